@@ -27,7 +27,11 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
+from dhkin.ik.assemble import ACCEPT_TOL, LIMIT_TOL, NEAR_DUPLICATE_TOL
+from dhkin.ik.decoupling import FREE_TOL
+from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.structure import Plan
+from dhkin.ik.subproblems import DOUBLE_ROOT_TOL, MARGIN_NOISE, ROOT_TOL, SPLIT_TOL
 from dhkin.transforms import DEFAULT_TOL
 
 __all__ = ["FAMILY_CODES", "constants", "kernel"]
@@ -39,10 +43,15 @@ Matrix = tuple[float, float, float, float, float, float, float, float, float]
 FAMILY_CODES = {("spherical-wrist", "elbow"): 0, ("spherical-wrist", "shoulder-R"): 1,
                 ("spherical-wrist", "shoulder-P"): 2, ("three-parallel", "elbow"): 3}
 
-NEAR = 1e-8      # dhkin.ik.position.NEAR_SINGULAR
-ROOT = 1e-9      # dhkin.ik.subproblems.ROOT_TOL
-ACCEPT = 1e-6    # dhkin.ik.assemble.ACCEPT_TOL
-LIMIT = 1e-12    # dhkin.ik.assemble.LIMIT_TOL
+NEAR = NEAR_SINGULAR
+ROOT = ROOT_TOL
+DOUBLE = DOUBLE_ROOT_TOL
+NOISE = MARGIN_NOISE
+SPLIT = SPLIT_TOL
+FREE = FREE_TOL
+ACCEPT = ACCEPT_TOL
+LIMIT = LIMIT_TOL
+NEAR_SAME = NEAR_DUPLICATE_TOL
 POSE_TOL = DEFAULT_TOL
 TWO_PI = 2.0 * math.pi
 
@@ -197,8 +206,18 @@ def _sp1(k: Any, p: Any, q: Any) -> float:
     return math.atan2(_dot(k, _cross(pp, qp)), _dot(pp, qp))
 
 
-def _sp4(h: Any, k: Any, p: Any, d: float) -> tuple[float, float, bool, bool, float]:
-    """(θ+, θ-, real, degenerate, r) of h^T rot(k, θ) p = d."""
+def _snap(delta: float, margin: float, scale: float) -> float:
+    """δ of roots φ ± δ, a double root set to 0 or π (subproblems._snap_double)."""
+    noise = abs(margin) <= NOISE * scale
+    if delta < DOUBLE or (noise and delta < SPLIT):
+        return 0.0
+    if math.pi - delta < DOUBLE or (noise and math.pi - delta < SPLIT):
+        return math.pi
+    return delta
+
+
+def _sp4(h: Any, k: Any, p: Any, d: float) -> tuple[float, float, bool, bool, float, float]:
+    """(θ+, θ-, real, degenerate, r, margin r - |e|) of h^T rot(k, θ) p = d."""
     kp = _dot(k, p)
     perp = _sub(p, _scale(kp, k))
     A = _dot(h, perp)
@@ -211,8 +230,8 @@ def _sp4(h: Any, k: Any, p: Any, d: float) -> tuple[float, float, bool, bool, fl
     cosine = e / r if r > 0 else 0.0
     cosine = min(max(cosine, -1.0), 1.0)
     phi = math.atan2(B, A)
-    delta = math.acos(cosine)
-    return phi + delta, phi - delta, ok, degenerate, r
+    delta = _snap(math.acos(cosine), r - abs(e), scale)
+    return phi + delta, phi - delta, ok, degenerate, r, r - abs(e)
 
 
 def _sp3(k: Any, p: Any, q: Any, d: float) -> tuple[float, float, bool, float]:
@@ -233,7 +252,7 @@ def _sp3(k: Any, p: Any, q: Any, d: float) -> tuple[float, float, bool, float]:
     den = 2.0 * norm_p * norm_q
     cosine = (norm_p * norm_p + norm_q * norm_q - d_perp * d_perp) / den if den > 0 else 1.0
     phi = _sp1(k, pp, qp)
-    delta = math.acos(min(max(cosine, -1.0), 1.0))
+    delta = _snap(math.acos(min(max(cosine, -1.0), 1.0)), margin, scale)
     return phi + delta, phi - delta, ok, margin
 
 
@@ -262,7 +281,7 @@ def _zyz(X: Any, phi_free: float) -> tuple[float, float, float, float]:
     theta = math.atan2(sin_t, X[8])
     rho = math.sqrt(sin_t * sin_t + X[8] * X[8])
     ct, st = X[8] / rho, sin_t / rho
-    if sin_t < 1e-12:
+    if sin_t < FREE:
         phi = phi_free
         cf, sf = math.cos(phi), math.sin(phi)
     else:
@@ -283,7 +302,7 @@ def _wrist(beta: float, R123: Any, F: Any, B: Any, phi_free: float, out: Any,
     out[slot, 3] = _wrap(phi)
     out[slot, 4] = _wrap(theta) - beta
     out[slot, 5] = _wrap(psi)
-    if sin_t < 1e-12:
+    if sin_t < FREE:
         for j in range(3, 6):
             out[slot + 1, j] = out[slot, j]
     else:
@@ -320,8 +339,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
         valid[s] = False
         codes[s] = 0
     if family == 0:
-        a, b, ok1, deg1, r1 = _sp4(h2, h1, _sub(pw, p1), _dot(h2, _sub(point, p1)))
-        if r1 < NEAR:
+        a, b, ok1, deg1, r1, m1 = _sp4(h2, h1, _sub(pw, p1), _dot(h2, _sub(point, p1)))
+        if r1 < NEAR or abs(m1) < NEAR:
             delicate = True
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
@@ -372,6 +391,9 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 ok3 = disc >= -1e-9 * max(dist * dist, 1.0)
                 margin3 = disc
                 root = math.sqrt(max(disc, 0.0))
+                scale3 = max(dist * dist, 1.0)
+                if root < DOUBLE * math.sqrt(scale3) or abs(disc) <= NOISE * scale3:
+                    root = 0.0  # one double root, as position.shoulder
                 j3 = -bb + root if i3 == 0 else -bb - root
                 y = _add(point, _scale(j3, h3))
                 R3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -390,6 +412,13 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
             rest = length_sq - al * al - be * be - 2.0 * al * be * k12
             ok2 = rest >= -ROOT * max(length_sq, 1.0)
             gamma = math.sqrt(max(rest, 0.0) / sin_sq)
+            lever = min(math.sqrt(max(_dot(target, target) - at * at, 0.0)),
+                        math.sqrt(max(_dot(p, p) - bt * bt, 0.0)))
+            if _snap(math.atan2(gamma * math.sqrt(sin_sq), lever), rest,
+                     max(length_sq, 1.0)) == 0.0:
+                gamma = 0.0  # one double root, as subproblems.two_rotations
+            if abs(rest) < NEAR:
+                delicate = True
             off = _sub(target, _scale(at, h1))
             if math.sqrt(_dot(off, off)) <= ROOT * math.sqrt(max(length_sq, 1.0)):
                 delicate = True
@@ -419,8 +448,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 codes[slot] = code
                 codes[slot + 1] = code | 4
     else:
-        a, b, ok1, deg1, r1 = _sp4(h2, h1, _sub(pw, p1), _dot(h2, _sub(point, p1)))
-        if r1 < NEAR:
+        a, b, ok1, deg1, r1, m1 = _sp4(h2, h1, _sub(pw, p1), _dot(h2, _sub(point, p1)))
+        if r1 < NEAR or abs(m1) < NEAR:
             delicate = True
         # a unit vector perpendicular to h2, as parallel._perpendicular
         ax = 0
@@ -436,7 +465,7 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
             R1 = _rot(h1, t1)
             h2G = _tmv(RG, _mv(R1, h2))
             d5 = _dot(h2G, h6)
-            a5, b5, ok5, _, _ = _sp4(h2, h5, h6, d5)
+            a5, b5, ok5, _, _, _ = _sp4(h2, h5, h6, d5)
             # exact small δ near s5 = 0, as dhkin.ik.parallel._accurate_theta5
             C5 = _dot(h2, h5) * _dot(h5, h6)
             a6 = _sub(h6, _scale(_dot(h5, h6), h5))
@@ -471,7 +500,7 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 off_norm = math.sqrt(_dot(offax, offax))
                 if off_norm < NEAR:
                     delicate = True
-                t6 = q_ref[5] if off_norm < 1e-14 else -_sp1(h6, source, h2G)
+                t6 = q_ref[5] if off_norm < FREE else -_sp1(h6, source, h2G)
                 # R14 = R1^T RG R6^T R5^T
                 Q = _matmult(_matmult(_tmatmul(R1, RG), _rot(h6, t6)), R5)
                 t234 = _sp1(h2, vv, _mv(Q, vv))
@@ -650,6 +679,14 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
             key[best] = np.inf
             count += 1
         out_count[n] = count
+        for i in range(count):  # two nearly equal solutions: a singular pose, for NumPy
+            for k in range(i + 1, count):
+                gap = 0.0
+                for j in range(6):
+                    d = out_q[n, i, j] - out_q[n, k, j]
+                    gap = max(gap, abs(_wrap(d)) if c[_REV + j] > 0.5 else abs(d))
+                if gap < NEAR_SAME:
+                    flag = True
         for s in range(count, 8):
             for j in range(6):
                 out_q[n, s, j] = np.nan
@@ -693,7 +730,7 @@ def kernel() -> Any:
         _failed = True
         return None
     for helper in ("_v", "_sub", "_add", "_scale", "_dot", "_cross", "_rotate", "_rot", "_matmul",
-                   "_tmatmul", "_matmult", "_mv", "_tmv", "_m", "_sp1", "_sp4", "_sp3", "_right",
+                   "_tmatmul", "_matmult", "_mv", "_tmv", "_m", "_sp1", "_snap", "_sp4", "_sp3", "_right",
                    "_elbow_up", "_wrap", "_zyz", "_wrist", "_candidates", "_pose_ok",
                    "_state_error"):
         globals()[helper] = numba.njit(cache=True)(globals()[helper])

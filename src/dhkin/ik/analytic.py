@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from dhkin.ik import position
 from dhkin.ik.candidates import Candidates, Label, Note
-from dhkin.ik.decoupling import wrist_angles, wrist_centre, wrist_frame
+from dhkin.ik.decoupling import FREE_TOL, wrist_angles, wrist_centre, wrist_frame
 from dhkin.ik.parallel import planar, three_parallel
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.structure import Plan
@@ -45,9 +45,7 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     labels.append(Label(np.broadcast_to(np.array([False, True]), (N, m, 2)).reshape(N, 2 * m),
                         "flip", "no-flip"))
     near = np.any((sin5 < NEAR_SINGULAR) & arm.valid, axis=1)
-    singular = [*arm.singular, Note(near, lambda k: (
-        f"the wrist is singular (s5 = {float(np.min(sin5[k])):.2g}): axes 4 and 6 line up, "
-        "only θ4 + θ6 (or θ4 − θ6) is determined; θ4 set to its value in q_near"))]
+    singular = [*arm.singular, Note(near, lambda k: _wrist_text(float(np.min(sin5[k])), "5"))]
     return Candidates(q, valid.copy(), labels, singular, arm.failures)
 
 
@@ -63,10 +61,18 @@ def wrist_only(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     F, beta = wrist_frame(*plan.chain.axes)
     angles, _, sin5 = wrist_angles(G[:, :3, :3], F, beta, q_ref[:, 0])
     flip = Label(np.broadcast_to(np.array([False, True]), (N, 2)), "flip", "no-flip")
-    singular = [Note(sin5 < NEAR_SINGULAR, lambda k: (
-        f"the wrist is singular (s2 = {sin5[k]:.2g}): only θ1 + θ3 (or θ1 − θ3) is determined; "
-        "θ1 set to its value in q_near"))]
+    singular = [Note(sin5 < NEAR_SINGULAR, lambda k: _wrist_text(float(sin5[k]), "2"))]
     return Candidates(angles, np.ones((N, 2), dtype=bool), [flip], singular, [])
+
+
+def _wrist_text(sine: float, middle: str) -> str:
+    """Why a wrist with middle joint ``middle`` and |sin| ``sine`` is singular."""
+    first, last = ("4", "6") if middle == "5" else ("1", "3")
+    text = (f"the wrist is singular (s{middle} = {sine:.2g}): axes {first} and {last} line up, "
+            f"only θ{first} + θ{last} (or θ{first} − θ{last}) is determined")
+    if sine < FREE_TOL:
+        return text + f"; θ{first} set to its value in q_near"
+    return text
 
 
 _FAMILIES = {"spherical-wrist": spherical_wrist, "three-parallel": three_parallel, "planar": planar,

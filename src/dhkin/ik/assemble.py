@@ -21,11 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.ik.candidates import Candidates
+from dhkin.ik.candidates import Candidates, Note
 from dhkin.ik.result import ReasonTable
 from dhkin.robot import Robot
 
-__all__ = ["ACCEPT_TOL", "DUPLICATE_TOL", "Packed", "pack", "pose_error"]
+__all__ = ["ACCEPT_TOL", "DUPLICATE_TOL", "NEAR_DUPLICATE_TOL", "Packed", "pack", "pose_error"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -35,6 +35,14 @@ ACCEPT_TOL = 1e-6
 
 DUPLICATE_TOL = 1e-9
 """Joint-space distance below which two solutions of one pose are the same."""
+
+NEAR_DUPLICATE_TOL = 1e-6
+"""Largest joint gap [rad or m] below which two solutions mark the pose as singular.
+
+Branches of a closed form meet only on a singular set, so two solutions this close
+are a double root seen through rounding; the pose is flagged ``singular`` (with a
+reason) even where no structural test of the family caught it.
+"""
 
 LIMIT_TOL = 1e-12
 """Slack on joint limits [rad or m]."""
@@ -148,16 +156,22 @@ def pack(
     solves = valid & (error <= ACCEPT_TOL)
     keep = solves & inside if limits else solves
     # merge duplicates (branches meet only at singular poses): a candidate equal to an
-    # earlier kept one is dropped
-    repeat = np.flatnonzero(found.repeats() & (keep.sum(axis=1) > 1))
+    # earlier kept one is dropped; nearly equal ones mark the pose as singular
+    meeting = np.zeros(N, dtype=bool)
+    meeting_gap = np.full(N, np.inf)
+    repeat = np.flatnonzero(keep.sum(axis=1) > 1)
     if repeat.size:
         qr = q[repeat]
         gaps = _angle_difference(robot, qr[:, :, None, :] - qr[:, None, :, :])
         difference = np.max(gaps, axis=-1)
         earlier = np.tril(np.ones((m, m), dtype=bool), k=-1)
         kept = keep[repeat]
-        same = (difference < DUPLICATE_TOL) & earlier & kept[:, None, :]
+        pairs = earlier & kept[:, None, :] & kept[:, :, None]
+        same = (difference < DUPLICATE_TOL) & pairs
         keep[repeat] = kept & ~np.any(same, axis=-1)
+        near = np.where(pairs & ~same, difference, np.inf).min(axis=(1, 2))
+        meeting[repeat] = near < NEAR_DUPLICATE_TOL
+        meeting_gap[repeat] = near
     if q_near is not None:
         key = np.sqrt(np.sum((q - q_near[:, None, :]) ** 2, axis=-1))
     else:
@@ -175,6 +189,12 @@ def pack(
     singular = np.zeros(N, dtype=bool)
     for note in found.singular:
         singular |= note.mask
+    unexplained = meeting & ~singular
+    if unexplained.any():
+        found.singular.append(Note(unexplained, lambda k: (
+            f"two solutions coincide to {meeting_gap[k]:.2g} (rad or m): the pose is at a "
+            "singularity where two branches meet")))
+        singular |= unexplained
     singular &= count > 0
     reason = _reasons(robot, found, count, singular, valid, solves, inside, error, q, describe)
     return Packed(packed_q, packed_valid, codes, packed_error, packed_inside, singular, reason)

@@ -17,10 +17,19 @@ import numpy.typing as npt
 
 from dhkin.transforms import zyz_from_rotation
 
-__all__ = ["axis_rotation", "wrist_angles", "wrist_centre", "wrist_frame"]
+__all__ = ["FREE_TOL", "axis_rotation", "wrist_angles", "wrist_centre", "wrist_frame"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+
+FREE_TOL = 1e-11
+"""Sine of the wrist's middle angle below which its first angle is taken as free.
+
+Below it the first angle (θ4) is fixed by the pose only to rounding divided by the
+sine, while any value reproduces the pose to within twice the sine; it is set to
+its value in ``q_near`` and the last angle absorbs the rest (§4.4, Figure 4.12).
+The same bound frees θ6 of a UR-type arm when axis 6 lines up with axes 2–4.
+"""
 
 
 def axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
@@ -99,14 +108,14 @@ def wrist_angles(
     angles : (..., 2, 3) ndarray
         Rows (θ4, θ5, θ6): "no-flip" (sin of the Euler angle ≥ 0) then "flip" [rad].
     singular : (...) ndarray of bool
-        Exactly singular wrist (s5 = 0 to rounding): both rows are equal.
+        Singular wrist (s5 below :data:`FREE_TOL`): both rows are equal.
     sin5 : (...) ndarray
         ``|sin|`` of the middle Euler angle, to flag nearly singular wrists.
     """
     c, s = np.cos(beta), np.sin(beta)
     Ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     X = F.T @ R_wrist @ (F @ Ry)
-    zyz = zyz_from_rotation(X, phi_singular=phi_free)
+    zyz = zyz_from_rotation(X, phi_singular=phi_free, tol=FREE_TOL)
     angles = zyz.angles.copy()
     angles[..., 1] -= beta
     sin5 = np.hypot(X[..., 0, 2], X[..., 1, 2])

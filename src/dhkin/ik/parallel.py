@@ -19,8 +19,14 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.ik.candidates import Candidates, Label, Note
-from dhkin.ik.decoupling import axis_rotation
-from dhkin.ik.position import NEAR_SINGULAR, arm_side, elbow_up
+from dhkin.ik.decoupling import FREE_TOL, axis_rotation
+from dhkin.ik.position import (
+    NEAR_SINGULAR,
+    arm_side,
+    elbow_up,
+    shoulder_offset_note,
+    stretched_note,
+)
 from dhkin.ik.structure import Plan
 from dhkin.ik.subproblems import rotate, rotation_at_distance, rotation_in_plane, rotation_to
 
@@ -73,7 +79,7 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     source = np.einsum("nbcji,j->nbci", R5, h2)  # R5^T h2
     target6 = np.broadcast_to(h2_in_G[:, :, None, :], source.shape)
     off_axis = _norm(source - (source @ h6)[..., None] * h6)
-    free6 = off_axis < 1e-14
+    free6 = off_axis < FREE_TOL
     theta6 = np.where(free6, _free_theta6(chain, plan.point, G, pt, theta1, theta5, q_ref),
                       -rotation_to(h6, source, target6))
     R6 = axis_rotation(h6, theta6)
@@ -122,11 +128,13 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     singular = [
         Note(roots1.high < NEAR_SINGULAR, lambda k: (
             "the wrist point is on axis 1: θ1 is free; θ1 set to its value in q_near")),
-        Note(np.any(off_axis < NEAR_SINGULAR, axis=(-1, -2)), lambda k: (
-            "axis 6 is parallel to axes 2–4 (s5 = 0): θ6 and θ2 + θ3 + θ4 are coupled; "
-            "θ6 set to its value in q_near")),
-        Note(np.any(np.abs(roots3.margin) < NEAR_SINGULAR, axis=(-1, -2, -3)) & ~reach_fail,
-             lambda k: "the elbow is fully stretched or folded: θ2, θ3, θ4 are coupled"),
+        Note(np.any((off_axis < NEAR_SINGULAR) & valid.any(axis=-1), axis=(-1, -2)), lambda k: (
+            f"axis 6 is parallel to axes 2–4 (s5 = {float(np.min(off_axis[k])):.2g}): θ6 and "
+            "θ2 + θ3 + θ4 are coupled"
+            + ("; θ6 set to its value in q_near (or the nearest value at which the elbow "
+               "reaches)" if np.any(free6[k]) else ""))),
+        shoulder_offset_note(roots1, "the point where axes 5 and 6 meet"),
+        stretched_note(roots3.margin, valid, "θ2, θ3, θ4 are coupled"),
     ]
     return Candidates(q, valid.reshape(N, 8), labels, singular, failures)
 

@@ -25,6 +25,9 @@ from dhkin.ik.candidates import Label, Note
 from dhkin.ik.decoupling import axis_rotation
 from dhkin.ik.structure import Plan
 from dhkin.ik.subproblems import (
+    DOUBLE_ROOT_TOL,
+    MARGIN_NOISE,
+    Roots,
     rotate,
     rotation_at_distance,
     rotation_in_plane,
@@ -94,6 +97,27 @@ def _reach_note(stage: str, roots_value: FloatArray, low: FloatArray, high: Floa
     return Note(fail, text)
 
 
+def shoulder_offset_note(roots1: Roots, what: str) -> Note:
+    """Left = right: ``what`` lies at exactly the shoulder offset from axis 1 (a double θ1)."""
+    mask = (np.abs(roots1.margin) < NEAR_SINGULAR) & (roots1.high >= NEAR_SINGULAR)
+    return Note(mask, lambda k: (
+        f"{what} is at the shoulder offset's distance from axis 1 (to {roots1.margin[k]:.2g} m): "
+        "the left and right arms coincide"))
+
+
+def stretched_note(margin: FloatArray, valid: BoolArray, coupled: str) -> Note:
+    """The elbow fully stretched or folded on a real branch: its two roots coincide.
+
+    ``margin`` (N, ..., 2) of subproblem 3 per shoulder branch, ``valid`` (N, ...)
+    the real candidates, reshaped alike.
+    """
+    N = margin.shape[0]
+    near = np.abs(margin.reshape(N, -1)) < NEAR_SINGULAR
+    real = valid.reshape(N, near.shape[1], -1).any(axis=-1)
+    return Note(np.any(near & real, axis=1), lambda k: (
+        f"the elbow is fully stretched or folded: {coupled}"))
+
+
 def elbow(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     r"""Axes 2 ∥ 3: shoulder (4.16)–(4.28), elbow (4.29)–(4.31), in subproblem form.
 
@@ -135,7 +159,7 @@ def elbow(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
               "elbow-up", "elbow-down"),
     ]
     offset_fail = roots1.margin < 0
-    reach_fail = ~np.any(roots3.valid, axis=-1).all(axis=-1)
+    reach_fail = ~np.any(roots3.valid & roots1.valid[:, :, None], axis=(-1, -2))
     failures = [
         Note(offset_fail & ~roots1.valid[:, 0], lambda k: (
             f"the wrist centre lies {roots1.high[k]:.6g} m from axis 1 across the arm, "
@@ -147,9 +171,8 @@ def elbow(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
         Note(roots1.high < NEAR_SINGULAR, lambda k: (
             f"the wrist centre is on axis 1 (within {roots1.high[k]:.2g} m): θ1 is free; "
             "θ1 set to its value in q_near" )),
-        Note(np.any(np.abs(roots3.margin) < NEAR_SINGULAR, axis=-1) & ~reach_fail, lambda k: (
-            "the elbow is fully stretched or folded: θ2 and θ3 are coupled "
-            "(elbow-up = elbow-down)")),
+        shoulder_offset_note(roots1, "the wrist centre"),
+        stretched_note(roots3.margin, valid, "θ2 and θ3 are coupled (elbow-up = elbow-down)"),
     ]
     return ArmSolution(q, valid.reshape(N, 4), R.reshape(N, 4, 3, 3), labels, singular, failures)
 
@@ -175,7 +198,8 @@ def shoulder(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
         joint3 = roots3.theta  # (N, 2)
         y = p3 + rotate(h3, joint3, c - p3)
         valid3 = roots3.valid
-        margin3, value3, low3, high3 = roots3.margin, roots3.value, roots3.low, roots3.high
+        margin3 = np.broadcast_to(roots3.margin[:, None], joint3.shape)
+        value3, low3, high3 = roots3.value, roots3.low, roots3.high
         R3 = axis_rotation(h3, joint3)
         third = ("elbow-up", "elbow-down")
     else:
@@ -183,15 +207,18 @@ def shoulder(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
         disc = b * b - (c - s) @ (c - s) + distance * distance
         scale = np.maximum(distance * distance, 1.0)
         root = np.sqrt(np.maximum(disc, 0.0))
+        # one double root (subproblems.DOUBLE_ROOT_TOL, in metres of slide)
+        root = np.where((root < DOUBLE_ROOT_TOL * np.sqrt(scale))
+                        | (np.abs(disc) <= MARGIN_NOISE * scale), 0.0, root)
         joint3 = np.stack([-b + root, -b - root], axis=-1)
         y = c + joint3[..., None] * h3
         valid3 = np.broadcast_to((disc >= -1e-9 * scale)[:, None], joint3.shape)
-        margin3 = disc
+        margin3 = np.broadcast_to(disc[:, None], joint3.shape)
         closest = float(np.sqrt(max((c - s) @ (c - s) - b * b, 0.0)))
         value3, low3, high3 = distance, np.full(N, closest), np.full(N, np.inf)
         R3 = np.broadcast_to(np.eye(3), (*joint3.shape, 3, 3))
         third = ("extended", "reversed")
-    theta1, theta2, valid12, _, degenerate = two_rotations(
+    theta1, theta2, valid12, rest, degenerate = two_rotations(
         h1, h2, y - s, (pw - s)[:, None, :], theta1_free=q_ref[:, :1])
     joint3 = np.broadcast_to(joint3[:, :, None], theta1.shape)
     valid = valid3[:, :, None] & valid12
@@ -211,11 +238,16 @@ def shoulder(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     reach_fail = ~np.any(valid3, axis=-1)
     failures = [_reach_note("the shoulder (where axes 1 and 2 meet)", value3, low3, high3,
                             reach_fail, "the wrist centre")]
+    real = valid.reshape(N, 2, 2)
     singular = [
-        Note(np.any(degenerate, axis=-1), lambda k: (
+        Note(np.any(degenerate & real.any(axis=-1), axis=-1), lambda k: (
             "the wrist centre is on axis 1: θ1 is free; θ1 set to its value in q_near")),
-        Note(np.any(np.abs(margin3) < NEAR_SINGULAR, axis=-1) & ~reach_fail,
+        Note(np.any((np.abs(margin3) < NEAR_SINGULAR) & real.any(axis=-1), axis=-1),
              lambda k: "joint 3 is at the limit of reach: its two roots coincide"),
+        Note(np.any((np.abs(rest) < NEAR_SINGULAR) & ~degenerate & real.any(axis=-1), axis=-1),
+             lambda k: (
+            "the arm from the shoulder to the wrist centre lies in the plane of axes 1 and 2: "
+            "the left and right arms coincide")),
     ]
     return ArmSolution(q, valid.reshape(N, 4), R.reshape(N, 4, 3, 3), labels, singular, failures)
 

@@ -31,7 +31,10 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "DOUBLE_ROOT_TOL",
+    "MARGIN_NOISE",
     "ROOT_TOL",
+    "SPLIT_TOL",
     "Roots",
     "rotate",
     "rotation_at_distance",
@@ -45,6 +48,31 @@ BoolArray = npt.NDArray[np.bool_]
 
 ROOT_TOL = 1e-9
 """Relative slack below which a double root is accepted (a pose on the boundary of reach)."""
+
+DOUBLE_ROOT_TOL = 3e-8
+"""Half-split [rad] below which two roots of a subproblem are one double root.
+
+Two nearly equal roots θ = φ ± δ have δ ≈ √(2·margin / lever), and the margin is
+known only to rounding (:data:`MARGIN_NOISE` of the arm's size), so a small computed
+δ is noise. Where δ is below this bound, or the margin is within rounding of zero
+and δ below :data:`SPLIT_TOL`, both roots are set to φ: the equation then holds to
+within the margin (≲ 4e-15 of the arm's size), and the two equal solutions are
+merged by :mod:`dhkin.ik.assemble` on a pose flagged singular.
+"""
+
+MARGIN_NOISE = 16 * np.finfo(float).eps
+"""Relative size of a subproblem's margin that is rounding, not geometry (3.6e-15)."""
+
+SPLIT_TOL = 3e-7
+"""Largest half-split [rad] that a margin within rounding of zero may close."""
+
+
+def _snap_double(delta: FloatArray, margin: FloatArray, scale: FloatArray) -> FloatArray:
+    """δ of two roots φ ± δ, with a double root (see :data:`DOUBLE_ROOT_TOL`) set to 0 or π."""
+    noise = np.abs(margin) <= MARGIN_NOISE * scale
+    delta = np.where((delta < DOUBLE_ROOT_TOL) | (noise & (delta < SPLIT_TOL)), 0.0, delta)
+    back = np.pi - delta
+    return np.where((back < DOUBLE_ROOT_TOL) | (noise & (back < SPLIT_TOL)), np.pi, delta)
 
 
 class Roots(NamedTuple):
@@ -148,7 +176,7 @@ def rotation_in_plane(
     e, r = np.broadcast_arrays(e, r)
     cosine = np.clip(np.divide(e, r, out=np.zeros_like(r), where=r > 0), -1.0, 1.0)
     phi = np.arctan2(B, A)
-    delta = np.arccos(cosine)
+    delta = _snap_double(np.arccos(cosine), margin, scale)
     theta = np.stack([phi + delta, phi - delta], axis=-1)
     valid = np.broadcast_to((ok | degenerate)[..., None], theta.shape).copy()
     return Roots(theta, valid, margin, degenerate, np.abs(e), np.zeros_like(r), r)
@@ -193,7 +221,7 @@ def rotation_at_distance(
         out=np.ones_like(denominator), where=denominator > 0,
     )
     phi = rotation_to(k, p_perp, q_perp)
-    delta = np.arccos(np.clip(cosine, -1.0, 1.0))
+    delta = _snap_double(np.arccos(np.clip(cosine, -1.0, 1.0)), margin, scale)
     theta = np.stack([phi + delta, phi - delta], axis=-1)
     valid = np.broadcast_to((ok | degenerate)[..., None], theta.shape).copy()
     low3 = np.broadcast_to(np.sqrt(low * low + height * height), margin.shape)
@@ -244,6 +272,11 @@ def two_rotations(
     scale = np.maximum(length_sq, 1.0)
     ok = rest >= -tol * scale
     gamma = np.sqrt(np.maximum(rest, 0.0) / sin_sq)
+    # the roots ±γ differ by about 2γ|k1 × k2| / |q ⊥ k1| in θ1 and / |p ⊥ k2| in θ2
+    lever = np.minimum(np.sqrt(np.maximum(_dot(q, q) - a_target * a_target, 0.0)),
+                       np.sqrt(np.maximum(_dot(p, p) - b_target * b_target, 0.0)))
+    split = np.arctan2(gamma * np.sqrt(sin_sq), lever)
+    gamma = np.where(_snap_double(split, rest, scale) == 0.0, 0.0, gamma)
     signs = np.array([1.0, -1.0])
     c = (alpha[..., None, None] * k1[..., None, :] + beta[..., None, None] * k2[..., None, :]
          + (signs[:, None] * gamma[..., None, None]) * cross[..., None, :])
