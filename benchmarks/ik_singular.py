@@ -52,10 +52,7 @@ def move(chain, joints, q, x):
     x = np.broadcast_to(np.asarray(x, dtype=float), (q.shape[0], 3))
     for j in reversed(joints):
         h, p = chain.axes[j], chain.points[j]
-        if chain.kinds[j] == "R":
-            x = p + rotate(h, q[:, j], x - p)
-        else:
-            x = x + q[:, j, None] * h
+        x = p + rotate(h, q[:, j], x - p) if chain.kinds[j] == "R" else x + q[:, j, None] * h
     return x
 
 

@@ -730,7 +730,8 @@ def kernel() -> Any:
         _failed = True
         return None
     for helper in ("_v", "_sub", "_add", "_scale", "_dot", "_cross", "_rotate", "_rot", "_matmul",
-                   "_tmatmul", "_matmult", "_mv", "_tmv", "_m", "_sp1", "_snap", "_sp4", "_sp3", "_right",
+                   "_tmatmul", "_matmult", "_mv", "_tmv", "_m", "_sp1", "_snap", "_sp4", "_sp3",
+                   "_right",
                    "_elbow_up", "_wrap", "_zyz", "_wrist", "_candidates", "_pose_ok",
                    "_state_error"):
         globals()[helper] = numba.njit(cache=True)(globals()[helper])
