@@ -12,6 +12,9 @@ from dhkin.transforms import (
     homogeneous,
     inverse,
     is_rotation,
+    nearest_rotation,
+    pose_defects,
+    rigid_pose,
     rot_x,
     rot_y,
     rot_z,
@@ -189,3 +192,61 @@ def test_pose_defects_measure_each_pose():
     assert_allclose(defects.bottom_error, [0, 0.5, 0, 0, 0])
     assert_allclose(defects.gram_error, [0, 0, 3.0, 0, 0])
     assert_allclose(defects.determinant, [1, 1, 2, -1, 1])
+
+
+# ---------------------------------------------------------------------- rounded poses (issue 14)
+
+
+@pytest.mark.parametrize("shape", [(), (1,), (2, 3)])
+def test_nearest_rotation_is_the_polar_factor(shape):
+    """nearest_rotation gives a rotation (det +1), is the identity on rotations, and equals
+    the polar factor M (MᵀM)^(-1/2) of a perturbed rotation; shapes map exactly."""
+    rng = np.random.default_rng(3)
+    R = random_pose(rng, shape)[..., :3, :3]
+    M = R + 1e-3 * rng.normal(size=R.shape)
+    P = nearest_rotation(M)
+    assert P.shape == (*shape, 3, 3)
+    assert np.all(is_rotation(P, 1e-12))
+    assert_allclose(nearest_rotation(R), R, atol=1e-14)
+    w, V = np.linalg.eigh(np.swapaxes(M, -1, -2) @ M)
+    inverse_root = V @ (V.swapaxes(-1, -2) / np.sqrt(w)[..., :, None])
+    assert_allclose(P, M @ inverse_root, atol=1e-12)
+
+
+def test_nearest_rotation_of_a_reflection_has_det_plus_one():
+    """A matrix with negative determinant still gives a proper rotation."""
+    P = nearest_rotation(np.diag([1.0, 1.0, -1.01]))
+    assert_allclose(np.linalg.det(P), 1.0, atol=1e-14)
+
+
+@pytest.mark.parametrize("shape", [(), (1,), (2, 3)])
+def test_rigid_pose_projects_rounded_rotations_and_reports_the_defect(shape):
+    """rigid_pose: exact poses come back unchanged with defect 0, 6-decimal ones are made
+    rigid with defect = max |RᵀR − I| of the given rotation; translations are kept."""
+    rng = np.random.default_rng(4)
+    T = random_pose(rng, shape)
+    P, defect = rigid_pose(T)
+    assert defect.shape == shape
+    assert np.all(defect == 0.0)
+    assert_allclose(P, T, atol=0)
+    rounded = np.round(T, 6)
+    P, defect = rigid_pose(rounded)
+    expected = pose_defects(rounded).gram_error.reshape(shape)
+    assert_allclose(defect, np.where(expected > 1e-9, expected, 0.0), atol=0)
+    assert np.all(is_rotation(P[..., :3, :3], 1e-12))
+    assert_allclose(P[..., :3, 3], rounded[..., :3, 3], atol=0)
+    assert_allclose(P, rounded, atol=5e-6)
+
+
+def test_the_default_bound_covers_6_decimals_but_not_3():
+    """POSE_TOL accepts every 6-decimal rounding of 2000 random rotations and refuses 3
+    decimals, saying the defect and the hint."""
+    from dhkin.tolerances import POSE_TOL
+
+    T = random_pose(np.random.default_rng(5), (2000,))
+    assert pose_defects(np.round(T, 6)).gram_error.max() < POSE_TOL / 2
+    rigid_pose(np.round(T, 6))
+    with pytest.raises(InvalidPoseError, match=r"index \d+: rotation .* > 1e-05\); try this"):
+        rigid_pose(np.round(T, 3), hint="try this")
+    with pytest.raises(InvalidPoseError, match=r"> 1e-05\); try this"):
+        rigid_pose(np.round(T[0], 3), hint="try this")

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import InvalidPoseError
+from dhkin.tolerances import POSE_TOL
 
 __all__ = [
     "DEFAULT_TOL",
@@ -28,7 +29,9 @@ __all__ = [
     "homogeneous",
     "inverse",
     "is_rotation",
+    "nearest_rotation",
     "pose_defects",
+    "rigid_pose",
     "rot_x",
     "rot_y",
     "rot_z",
@@ -162,8 +165,13 @@ def is_rotation(R: npt.ArrayLike, tol: float = DEFAULT_TOL) -> npt.NDArray[np.bo
     return orthonormal & (np.linalg.det(R) > 0) & finite
 
 
-def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> FloatArray:
+def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL, *,
+               rotation_tol: float | None = None, hint: str = "") -> FloatArray:
     """Return ``T`` as a float64 ``(..., 4, 4)`` rigid transform, or raise.
+
+    ``tol`` bounds the bottom row's deviation from ``[0, 0, 0, 1]`` and, unless
+    ``rotation_tol`` is given, the largest entry of ``|RᵀR − I|``; ``hint`` is
+    appended to the message of a rotation that is not orthonormal (how to accept it).
 
     Raises
     ------
@@ -172,6 +180,92 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
         ``[0, 0, 0, 1]``, a rotation part that is not orthonormal or has det -1.
         For a batch, the message names the first offending pose.
     """
+    return _checked_pose(T, name, tol, tol if rotation_tol is None else rotation_tol, hint)[0]
+
+
+def rigid_pose(T: npt.ArrayLike, name: str = "T", tol: float = POSE_TOL, *,
+               hint: str = "") -> tuple[FloatArray, FloatArray]:
+    r"""``T`` with each rotation that is orthonormal to within ``tol`` made exactly one.
+
+    A rotation part whose ``|RᵀR − I|`` (largest entry) exceeds :data:`DEFAULT_TOL`
+    but not ``tol`` — a pose printed with few decimals — is replaced by
+    :func:`nearest_rotation`; the translation is kept. Everything else is checked
+    as :func:`check_pose` checks it (shape, NaN, bottom row to :data:`DEFAULT_TOL`,
+    det +1).
+
+    Parameters
+    ----------
+    T : (..., 4, 4) array_like
+    name : str
+        The argument's name for messages.
+    tol : float
+        Largest accepted entry of ``|RᵀR − I|`` [dimensionless]; default
+        :data:`dhkin.tolerances.POSE_TOL`.
+    hint : str
+        Appended to the message of a rotation beyond ``tol``.
+
+    Returns
+    -------
+    T : (..., 4, 4) ndarray
+        The poses, projected where needed (``T`` itself where none was).
+    defect : (...) ndarray
+        The largest entry of ``|RᵀR − I|`` of each given rotation where it was
+        projected, 0.0 where it was orthonormal to :data:`DEFAULT_TOL` and used as given.
+
+    Examples
+    --------
+    >>> T = np.round(homogeneous(rotation_from_zyz(0.1, 0.2, 0.3), [1.0, 0.0, 0.0]), 6)
+    >>> P, defect = rigid_pose(T)
+    >>> bool(is_rotation(P[:3, :3], 1e-14)), bool(1e-9 < defect < 1e-5)
+    (True, True)
+    """
+    if isinstance(T, np.ndarray) and T.shape == (4, 4) and T.dtype == np.float64:
+        measures = _rigidity(T.tolist())  # one pose: no array overhead
+        if measures is not None and measures[0] <= DEFAULT_TOL and measures[2] > 0:
+            if measures[1] <= DEFAULT_TOL:
+                return T, np.zeros(())
+            if measures[1] <= tol:
+                T = T.copy()
+                T[:3, :3] = nearest_rotation(T[:3, :3])
+                return T, np.array(measures[1])
+    T, gram = _checked_pose(T, name, DEFAULT_TOL, max(tol, DEFAULT_TOL), hint)
+    lead = T.shape[:-2]
+    if gram is None:  # one pose, rigid to DEFAULT_TOL
+        return T, np.zeros(lead)
+    gram = gram.reshape(lead)
+    rounded = gram > DEFAULT_TOL
+    if not np.any(rounded):
+        return T, np.zeros(lead)
+    T = T.copy()
+    T[rounded, :3, :3] = nearest_rotation(T[rounded, :3, :3])
+    return T, np.where(rounded, gram, 0.0)
+
+
+def nearest_rotation(M: npt.ArrayLike) -> FloatArray:
+    r"""The rotation nearest to each ``M`` (..., 3, 3) in the Frobenius norm (polar decomposition).
+
+    With the singular value decomposition :math:`M = U \Sigma V^T`,
+
+    .. math:: R = U\, \mathrm{diag}(1, 1, \det(U V^T))\, V^T,
+
+    the orthogonal factor of :math:`M`, with det +1 (the solution of Wahba's problem).
+    For an ``M`` that is already a rotation, ``R`` equals it to rounding.
+
+    >>> bool(np.allclose(nearest_rotation(1.001 * rot_z(0.4)[:3, :3]), rot_z(0.4)[:3, :3]))
+    True
+    """
+    M = np.asarray(M, dtype=float)
+    U, _, Vt = np.linalg.svd(M)
+    R = U @ Vt
+    # det(U Vᵀ) = -1: flip the last singular direction, R - 2 u₃ v₃ᵀ = U diag(1, 1, -1) Vᵀ
+    reflected = (np.linalg.det(R) < 0)[..., None, None]
+    return np.where(reflected, R - 2.0 * U[..., :, 2:3] * Vt[..., 2:3, :], R)
+
+
+def _checked_pose(T: npt.ArrayLike, name: str, tol: float, rotation_tol: float,
+                  hint: str) -> tuple[FloatArray, FloatArray | None]:
+    """``T`` checked (see :func:`check_pose`), and its (N,) ``|RᵀR − I|`` (None: one pose
+    that is rigid to ``tol`` and ``rotation_tol``, checked without arrays)."""
     try:
         T = np.asarray(T, dtype=float)
     except (TypeError, ValueError) as error:
@@ -180,8 +274,8 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
         ) from None
     if T.ndim < 2 or T.shape[-2:] != (4, 4):
         raise InvalidPoseError(f"`{name}` must have shape (..., 4, 4), got {T.shape}.")
-    if T.ndim == 2 and _is_rigid(T.tolist(), tol):  # one valid pose: no array overhead
-        return T
+    if T.ndim == 2 and _is_rigid(T.tolist(), min(tol, rotation_tol)):  # no array overhead
+        return T, None
     lead = T.shape[:-2]
     defects = pose_defects(T)
     if not np.all(defects.finite):
@@ -195,11 +289,12 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
             f"`{name}`{_where(bad.reshape(lead))} must have bottom row "
             f"[0, 0, 0, 1], got {rows.tolist()}."
         )
-    bad = defects.gram_error > tol
+    bad = defects.gram_error > rotation_tol
     if np.any(bad):
         raise InvalidPoseError(
             f"`{name}`{_where(bad.reshape(lead))}: rotation part is not orthonormal "
-            f"(|R^T R - I| = {float(np.max(defects.gram_error)):.3g} > {tol:g})."
+            f"(|R^T R - I| = {float(np.max(defects.gram_error)):.3g} > {rotation_tol:g})"
+            + (f"; {hint}" if hint else ".")
         )
     bad = defects.determinant < 0
     if np.any(bad):
@@ -207,7 +302,7 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
             f"`{name}`{_where(bad.reshape(lead))}: rotation part has determinant -1 "
             "(a reflection, not a rotation)."
         )
-    return T
+    return T, defects.gram_error
 
 
 class PoseDefects(NamedTuple):
@@ -248,20 +343,24 @@ def pose_defects(T: npt.ArrayLike) -> PoseDefects:
 
 def _is_rigid(rows: list[list[float]], tol: float) -> bool:
     """Whether one pose, as nested lists, is a finite rigid transform (no messages)."""
+    measures = _rigidity(rows)
+    return measures is not None and measures[0] <= tol and measures[1] <= tol and measures[2] > 0
+
+
+def _rigidity(rows: list[list[float]]) -> tuple[float, float, float] | None:
+    """(bottom-row error, largest entry of |RᵀR − I|, det R) of one pose as nested lists;
+    None where an entry is not finite. Plain floats: a single pose pays no array overhead."""
     if not all(math.isfinite(value) for row in rows for value in row):
-        return False
-    if max(abs(rows[3][0]), abs(rows[3][1]), abs(rows[3][2]), abs(rows[3][3] - 1.0)) > tol:
-        return False
+        return None
+    bottom = max(abs(rows[3][0]), abs(rows[3][1]), abs(rows[3][2]), abs(rows[3][3] - 1.0))
     (x0, y0, z0, _), (x1, y1, z1, _), (x2, y2, z2, _) = rows[0], rows[1], rows[2]
     gram = (
         x0 * x0 + x1 * x1 + x2 * x2 - 1.0, y0 * y0 + y1 * y1 + y2 * y2 - 1.0,
         z0 * z0 + z1 * z1 + z2 * z2 - 1.0, x0 * y0 + x1 * y1 + x2 * y2,
         x0 * z0 + x1 * z1 + x2 * z2, y0 * z0 + y1 * z1 + y2 * z2,
     )
-    if max(abs(value) for value in gram) > tol:
-        return False
     det = x0 * (y1 * z2 - y2 * z1) - x1 * (y0 * z2 - y2 * z0) + x2 * (y0 * z1 - y1 * z0)
-    return det > 0
+    return bottom, max(abs(value) for value in gram), det
 
 
 def _where(bad: npt.NDArray[np.bool_]) -> str:

@@ -277,3 +277,98 @@ def test_method_analytic_solves_any_6_joint_arm_with_the_general_6r():
     assert result.method.startswith("closed-form: general 6R")
     assert np.min(np.linalg.norm(np.angle(np.exp(1j * (result.q - q))), axis=1)) < 1e-8
     assert np.max(result.error) < 1e-10
+
+
+# ---------------------------------------------------------------------- rounded poses (issue 14)
+
+
+def _rounded_puma_poses(decimals, count=4, seed=14):
+    robot = _puma_unlimited()
+    q = random_q(robot, np.random.default_rng(seed), count)
+    return robot, q, robot.fk(q), np.round(robot.fk(q), decimals)
+
+
+def test_pose_rounded_to_6_decimals_is_projected_and_solved():
+    """Issue 14 point 3: a pose printed with 6 decimals is accepted by default, projected
+    onto the nearest rotation, and solved; pose_defect is its |RᵀR − I| and the solutions
+    are those of the exact pose to the rounding."""
+    from dhkin.tolerances import POSE_TOL
+    from dhkin.transforms import pose_defects
+
+    robot, q, exact, rounded = _rounded_puma_poses(6, 1)
+    result = robot.ik(rounded[0])
+    expected_defect = float(pose_defects(rounded[0]).gram_error[0])
+    assert 1e-9 < expected_defect < POSE_TOL
+    assert result.pose_defect == expected_defect
+    assert len(result) == len(robot.ik(exact[0])) == 8
+    assert result.method.startswith("closed-form")
+    assert result.error.max() <= ATOL  # exact for the projected pose
+    assert np.abs(result.nearest(q[0]) - q[0]).max() < 1e-4
+    np.testing.assert_allclose(robot.fk(result.q), np.broadcast_to(rounded[0], (8, 4, 4)),
+                               atol=1e-5)
+
+
+def test_exact_pose_has_zero_pose_defect():
+    """An exact pose is used as given: pose_defect 0.0, per pose in a batch too."""
+    robot, _, exact, _ = _rounded_puma_poses(6, 3)
+    assert robot.ik(exact[0]).pose_defect == 0.0
+    batch = robot.ik(exact)
+    np.testing.assert_array_equal(batch.pose_defect, np.zeros(3))
+    assert batch[1].pose_defect == 0.0
+
+
+def test_rounded_batch_carries_a_defect_per_pose_and_matches_single_calls():
+    """A batch with rounded and exact poses: pose_defect (N,) and the same solutions as one
+    call per pose, on the compiled and the NumPy path alike."""
+    robot, _, exact, rounded = _rounded_puma_poses(6, 4)
+    mixed = rounded.copy()
+    mixed[2] = exact[2]
+    batch = robot.ik(mixed)
+    assert batch.pose_defect.shape == (4,)
+    assert batch.pose_defect[2] == 0.0
+    assert np.all(batch.pose_defect[[0, 1, 3]] > 1e-9)
+    for k in range(4):
+        alone = robot.ik(mixed[k])
+        assert batch[k].pose_defect == alone.pose_defect
+        np.testing.assert_allclose(batch[k].q, alone.q, atol=1e-12)
+
+
+def test_pose_beyond_the_default_bound_names_the_defect_and_pose_tol():
+    """3 decimals (|RᵀR − I| ~ 1e-3) is refused with the defect and how to accept it;
+    pose_tol= accepts it."""
+    robot, q, _, rounded = _rounded_puma_poses(3, 1)
+    with pytest.raises(InvalidPoseError, match=r"not orthonormal .*> 1e-05.*pose_tol="):
+        robot.ik(rounded[0])
+    result = robot.ik(rounded[0], pose_tol=1e-2)
+    assert result.pose_defect > 1e-5
+    assert np.abs(result.nearest(q[0]) - q[0]).max() < 1e-1
+
+
+@pytest.mark.parametrize("method", ["numeric", "analytic"])
+def test_rounded_pose_projected_for_every_method(method):
+    """The projection happens once in solve, for the general 6R and numeric solvers too."""
+    robot = Robot.from_table([(0.1, 0.5, 0.2, 0), (0.6, -0.3, 0.1, 0), (0.1, 1.1, 0.3, 0),
+                              (0.2, 0.4, 0.2, 0), (0.05, -0.8, 0.1, 0), (0.1, 0.2, 0.1, 0)])
+    q = np.array([0.3, -0.2, 0.5, 0.1, 0.7, -0.4])
+    rounded = np.round(robot.fk(q), 6)
+    result = robot.ik(rounded, method=method, **({"q_near": q} if method == "numeric" else {}))
+    assert result.pose_defect > 1e-9
+    assert len(result) >= 1
+    assert np.abs(result.nearest(q) - q).max() < 1e-4
+
+
+def test_bad_poses_stay_errors_whatever_pose_tol():
+    """NaN, a bottom row, a reflection and a bad pose_tol are errors; pose_tol does not
+    loosen them."""
+    robot = _puma_unlimited()
+    T = robot.fk(np.zeros(6))
+    nan, bottom, mirror = T.copy(), T.copy(), T.copy()
+    nan[0, 0] = np.nan
+    bottom[3, 0] = 1e-6
+    mirror[:3, 0] *= -1
+    for pose, match in ((nan, "non-finite"), (bottom, "bottom row"), (mirror, "determinant")):
+        with pytest.raises(InvalidPoseError, match=match):
+            robot.ik(pose, pose_tol=0.5)
+    for bad in (-1.0, 2.0, "1e-3", True):
+        with pytest.raises(DHKinError, match="pose_tol"):
+            robot.ik(T, pose_tol=bad)

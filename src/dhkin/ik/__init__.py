@@ -22,6 +22,7 @@ True
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import weakref
@@ -34,6 +35,8 @@ import numpy.typing as npt
 from dhkin._validate import as_joint_values, as_transform
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
+from dhkin.tolerances import POSE_TOL
+from dhkin.transforms import rigid_pose
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -52,6 +55,7 @@ def solve(
     method: str = "auto",
     *,
     check: bool = True,
+    pose_tol: float | None = None,
     **options: Any,
 ) -> IKResult | IKBatchResult:
     """Every solution of ``robot.fk(q) = T`` (4.2).
@@ -79,6 +83,13 @@ def solve(
         6-joint closed forms, which are exact by construction, for throughput;
         their ``error`` is then NaN. Arms with fewer joints are always checked
         (the check is what rejects orientations they cannot reach).
+    pose_tol : float, optional
+        Largest entry of ``|RᵀR − I|`` [dimensionless] of a target rotation that is
+        accepted and projected onto the nearest rotation (polar decomposition,
+        :func:`dhkin.transforms.rigid_pose`) before solving: a pose rounded to a few
+        printed decimals. None: :data:`dhkin.tolerances.POSE_TOL` (1e-5, which
+        covers 6 decimals). The solutions and their ``error`` are those of the
+        projected pose; ``result.pose_defect`` says how far the given one was.
     **options
         Passed to the numerical solver.
 
@@ -90,13 +101,15 @@ def solve(
     Raises
     ------
     InvalidPoseError
-        ``T`` is not a rigid transform (or a stack of them).
+        ``T`` is not a rigid transform (or a stack of them) to within ``pose_tol``;
+        the message says by how much and how to accept it.
     NoClosedFormError
         ``method="analytic"`` and the structure admits no closed form: no structured
         one, and not a 6-joint chain for the general 6R.
     """
     if method not in METHODS:
         raise DHKinError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
+    tol = _pose_tol(pose_tol)
     if method != "numeric" and not options:
         try:
             plan = closed_form(robot)
@@ -108,9 +121,16 @@ def solve(
             fast = _compiled(robot, plan)
             if fast is not None and isinstance(T, np.ndarray) and T.dtype == np.float64 \
                     and T.ndim in (2, 3) and T.shape[-2:] == (4, 4):
-                # the compiled kernel checks rigidity itself and defers to as_transform
-                return _closed_form(robot, plan, T, q_near, limits, check)
-    T = as_transform(T)
+                # the compiled kernel checks rigidity itself; a pose it refuses is
+                # checked, projected and solved again (_closed_form)
+                return _closed_form(robot, plan, T, q_near, limits, check, tol)
+    T, defect = _rigid(T, tol)
+    return _with_defect(_solve_rigid(robot, T, q_near, limits, method, check, options), defect)
+
+
+def _solve_rigid(robot: Robot, T: np.ndarray, q_near: Any, limits: bool, method: str,
+                 check: bool, options: dict[str, Any]) -> IKResult | IKBatchResult:
+    """:func:`solve` for ``T`` already checked (and projected) by :func:`_rigid`."""
     if T.ndim not in (2, 3):
         raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
     if method == "numeric":
@@ -124,6 +144,36 @@ def solve(
             raise
         return _fallback(robot, T, q_near, limits, options)
     return _closed_form(robot, plan, T, q_near, limits, check)
+
+
+def _pose_tol(pose_tol: float | None) -> float:
+    """The bound on ``|RᵀR − I|`` of a target: ``pose_tol``, checked, or POSE_TOL."""
+    if pose_tol is None:
+        return POSE_TOL
+    if isinstance(pose_tol, bool) or not isinstance(pose_tol, (int, float, np.floating)) \
+            or not 0.0 <= float(pose_tol) < 1.0:
+        raise DHKinError(f"`pose_tol` must be a number in [0, 1), got {pose_tol!r}.")
+    return float(pose_tol)
+
+
+def _rigid(T: Any, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """``T`` checked, its rounded rotations projected (:func:`dhkin.transforms.rigid_pose`)."""
+    return rigid_pose(T, "T", tol, hint="pass robot.ik a `pose_tol=` at least that large to "
+                      "accept it (it is then projected onto the nearest rotation)")
+
+
+def _with_defect(result: IKResult | IKBatchResult, defect: np.ndarray
+                 ) -> IKResult | IKBatchResult:
+    """``result`` carrying ``pose_defect`` (unchanged where every pose was exact)."""
+    if not np.any(defect):
+        return result
+    if isinstance(result, IKResult):
+        return dataclasses.replace(result, pose_defect=float(defect))
+    return dataclasses.replace(result, pose_defect=defect.reshape(len(result)))
+
+
+class _NotRigid(Exception):
+    """The compiled kernel found a pose that is not rigid to DEFAULT_TOL."""
 
 
 def closed_form(robot: Robot) -> Any:
@@ -164,8 +214,11 @@ def _remember(robot: Robot, plan: Any, fast: Any) -> None:
 
 
 def _closed_form(
-    robot: Robot, plan: Any, T: np.ndarray, q_near: Any, limits: bool, check: bool = True
+    robot: Robot, plan: Any, T: np.ndarray, q_near: Any, limits: bool, check: bool = True,
+    tol: float | None = None,
 ) -> IKResult | IKBatchResult:
+    """The closed form of ``plan`` for ``T``; ``tol`` given: ``T`` is unchecked, and a pose
+    the compiled kernel refuses as not rigid is checked, projected and solved again."""
     single = T.ndim == 2
     poses = T[None] if single else T
     N = poses.shape[0]
@@ -183,6 +236,8 @@ def _closed_form(
 
         q, codes, error, inside, count, delicate, ok = _fast.run(*fast, poses, near, limits,
                                                                  check)
+        if not ok and tol is not None:
+            return _projected(robot, plan, T, q_near, limits, check, tol)
         if ok and not delicate[0] and count[0] > 0:  # else NumPy, which says why
             m = int(count[0])
             labels = _labels_by_code(fast[0])
@@ -190,7 +245,11 @@ def _closed_form(
             return IKResult(q=q[0, :m], branches=branches, method=method, error=error[0, :m],
                             within_limits=inside[0, :m], owned=True)
     if fast is not None:
-        packed, names = _run_compiled(robot, plan, fast, poses, near, limits, T, check)
+        try:
+            packed, names = _run_compiled(robot, plan, fast, poses, near, limits, T, check,
+                                          tol is not None)
+        except _NotRigid:
+            return _projected(robot, plan, T, q_near, limits, check, tol or POSE_TOL)
     else:
         packed, names = _run_numpy(robot, plan, poses, near, limits)
     if single:
@@ -206,6 +265,13 @@ def _closed_form(
         method=method, singular=packed.singular, reason=packed.reason, error=packed.error,
         within_limits=packed.within_limits, owned=True,
     )
+
+
+def _projected(robot: Robot, plan: Any, T: np.ndarray, q_near: Any, limits: bool,
+               check: bool, tol: float) -> IKResult | IKBatchResult:
+    """The closed form of ``T`` checked and projected by :func:`_rigid`, with its defect."""
+    T, defect = _rigid(T, tol)
+    return _with_defect(_closed_form(robot, plan, T, q_near, limits, check), defect)
 
 
 def _run_numpy(robot: Robot, plan: Any, poses: np.ndarray, near: np.ndarray | None,
@@ -252,14 +318,20 @@ def _labels_by_code(code: int) -> tuple[tuple[str, ...], ...]:
 def _run_compiled(robot: Robot, plan: Any, fast: tuple[int, np.ndarray, np.ndarray],
                   poses: np.ndarray,
                   near: np.ndarray | None, limits: bool,
-                  T: np.ndarray, check: bool = True) -> tuple[Any, tuple[tuple[str, str], ...]]:
-    """The compiled kernel for every pose; delicate ones (singular, unreachable) redone in NumPy."""
+                  T: np.ndarray, check: bool = True,
+                  unchecked: bool = False) -> tuple[Any, tuple[tuple[str, str], ...]]:
+    """The compiled kernel for every pose; delicate ones (singular, unreachable) redone in NumPy.
+
+    ``unchecked``: ``T`` has not been checked; a pose that is not rigid raises _NotRigid.
+    """
     from dhkin.ik import _fast
     from dhkin.ik.assemble import Packed
 
     code = fast[0]
     q, codes, error, inside, count, delicate, ok = _fast.run(*fast, poses, near, limits, check)
     if not ok:
+        if unchecked:
+            raise _NotRigid
         as_transform(T)  # raises, naming the defect
     N = poses.shape[0]
     singular = np.zeros(N, dtype=bool)

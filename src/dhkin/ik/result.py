@@ -140,6 +140,11 @@ class IKResult:
         (NaN where it was not measured: ``robot.ik(T, check=False)``).
     within_limits : (m,) ndarray of bool
         Whether each solution lies within the joint limits.
+    pose_defect : float
+        How far the given rotation was from orthonormal: the largest entry of
+        ``|RᵀR − I|`` of the target's rotation part R, which was then projected onto
+        the nearest rotation before solving (``robot.ik(T, pose_tol=...)``); 0.0
+        where it was orthonormal to 1e-9 and used as given.
     """
 
     q: FloatArray
@@ -149,6 +154,7 @@ class IKResult:
     reason: str = ""
     error: FloatArray = None  # type: ignore[assignment]
     within_limits: BoolArray = None  # type: ignore[assignment]
+    pose_defect: float = 0.0
     owned: bool = field(default=False, repr=False)
     """The arrays were made for this result by a solver, with the right shapes and
     dtypes, and the labels as tuples: keep them instead of copying and checking."""
@@ -250,6 +256,10 @@ class IKBatchResult:
         Pose error of each solution (NaN where not valid).
     within_limits : (N, m_max) ndarray of bool
         Whether each solution lies within the joint limits (False where not valid).
+    pose_defect : (N,) ndarray
+        Per pose, the largest entry of ``|RᵀR − I|`` of its rotation where it was
+        projected onto the nearest rotation before solving, else 0.0 (see
+        :attr:`IKResult.pose_defect`).
     """
 
     q: FloatArray
@@ -261,6 +271,7 @@ class IKBatchResult:
     reason: tuple[str, ...] = ()
     error: FloatArray = None  # type: ignore[assignment]
     within_limits: BoolArray = None  # type: ignore[assignment]
+    pose_defect: FloatArray = None  # type: ignore[assignment]
     owned: bool = field(default=False, repr=False)
     """The arrays were made for this result (by a solver): keep them instead of copying."""
 
@@ -297,6 +308,11 @@ class IKBatchResult:
         object.__setattr__(self, "error", _readonly(error, float, copy))
         limits = valid if self.within_limits is None else self.within_limits
         object.__setattr__(self, "within_limits", _readonly(limits, bool, copy))
+        defect = np.zeros(N) if self.pose_defect is None else self.pose_defect
+        object.__setattr__(self, "pose_defect", _readonly(defect))
+        if self.pose_defect.shape != (N,):
+            raise DHKinError(f"IKBatchResult.pose_defect must have shape ({N},), "
+                             f"got {self.pose_defect.shape}.")
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -312,6 +328,7 @@ class IKBatchResult:
             reason=self.reason[k],
             error=self.error[k][rows],
             within_limits=self.within_limits[k][rows],
+            pose_defect=float(self.pose_defect[k]),
         )
 
     def nearest(self, q: npt.ArrayLike) -> FloatArray:
