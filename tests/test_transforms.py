@@ -15,6 +15,9 @@ from dhkin.transforms import (
     nearest_rotation,
     pose_defects,
     rigid_pose,
+    rotation_from_axis_angle,
+    rotation_from_quaternion,
+    rotation_from_rpy,
     rot_x,
     rot_y,
     rot_z,
@@ -250,3 +253,79 @@ def test_the_default_bound_covers_6_decimals_but_not_3():
         rigid_pose(np.round(T, 3), hint="try this")
     with pytest.raises(InvalidPoseError, match=r"> 1e-05\); try this"):
         rigid_pose(np.round(T[0], 3), hint="try this")
+
+
+# ---------------------------------------------------------------------- orientation inputs (issue 14)
+
+
+class TestOrientationConversions:
+    def test_known_values(self):
+        """Quarter turns: rpy (0, 0, π/2), the quaternion (cos π/4, 0, 0, sin π/4) and the axis
+        (0, 0, 2) with angle π/2 are all Rz(π/2); roll alone is Rx, pitch alone Ry."""
+        expected = rot_z(np.pi / 2)[:3, :3]
+        assert_allclose(rotation_from_rpy(0, 0, np.pi / 2), expected, atol=1e-15)
+        assert_allclose(rotation_from_quaternion([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)]),
+                        expected, atol=1e-15)
+        assert_allclose(rotation_from_axis_angle([0, 0, 2.0], np.pi / 2), expected, atol=1e-15)
+        assert_allclose(rotation_from_rpy(0.3, 0, 0), rot_x(0.3)[:3, :3], atol=1e-15)
+        assert_allclose(rotation_from_rpy(0, 0.3, 0), rot_y(0.3)[:3, :3], atol=1e-15)
+
+    def test_rpy_is_yaw_pitch_roll_about_fixed_axes(self):
+        """R = Rz(yaw) Ry(pitch) Rx(roll)."""
+        roll, pitch, yaw = 0.3, -0.7, 1.9
+        assert_allclose(rotation_from_rpy(roll, pitch, yaw),
+                        (rot_z(yaw) @ rot_y(pitch) @ rot_x(roll))[:3, :3], atol=1e-15)
+
+    @pytest.mark.parametrize("shape", [(), (1,), (2, 3)])
+    def test_shapes_and_quaternion_axis_angle_agree(self, shape):
+        """Leading shapes map exactly; q = (cos θ/2, sin θ/2 k) and (k, θ) give one rotation."""
+        rng = np.random.default_rng(6)
+        k = rng.normal(size=(*shape, 3))
+        theta = rng.uniform(-np.pi, np.pi, shape)
+        unit = k / np.linalg.norm(k, axis=-1, keepdims=True)
+        quaternion = np.concatenate([np.cos(theta / 2)[..., None],
+                                     np.sin(theta / 2)[..., None] * unit], axis=-1)
+        R = rotation_from_axis_angle(k, theta)
+        assert R.shape == (*shape, 3, 3)
+        assert_allclose(rotation_from_quaternion(quaternion), R, atol=1e-14)
+        assert_allclose(rotation_from_quaternion(-quaternion), R, atol=1e-14)
+        assert np.all(is_rotation(R, 1e-14))
+        roll, pitch, yaw = rng.uniform(-np.pi, np.pi, (3, *shape))
+        assert rotation_from_rpy(roll, pitch, yaw).shape == (*shape, 3, 3)
+
+    def test_against_scipy(self):
+        """The same rotations as scipy's Rotation (its quaternions are x, y, z, w)."""
+        transform = pytest.importorskip("scipy.spatial.transform")
+        rng = np.random.default_rng(8)
+        angles = rng.uniform(-np.pi, np.pi, (5, 3))
+        assert_allclose(rotation_from_rpy(*angles.T),
+                        transform.Rotation.from_euler("xyz", angles).as_matrix(), atol=1e-14)
+        xyzw = transform.Rotation.from_euler("xyz", angles).as_quat()
+        assert_allclose(rotation_from_quaternion(np.roll(xyzw, 1, axis=-1)),
+                        transform.Rotation.from_quat(xyzw).as_matrix(), atol=1e-14)
+        rotvec = rng.normal(size=(5, 3))
+        assert_allclose(rotation_from_axis_angle(rotvec, np.linalg.norm(rotvec, axis=-1)),
+                        transform.Rotation.from_rotvec(rotvec).as_matrix(), atol=1e-14)
+
+    def test_quaternion_rounded_to_6_decimals_is_normalised(self):
+        """A quaternion off unit norm by less than QUATERNION_TOL is normalised, its rotation
+        is exact; one further off is an error naming the norm."""
+        q = np.round([0.5, 0.5, 0.5, 0.5 + 3e-6], 7)
+        assert np.all(is_rotation(rotation_from_quaternion(q), 1e-14))
+        with pytest.raises(InvalidPoseError, match="norm 1 .*got 1.41421"):
+            rotation_from_quaternion([1.0, 1.0, 0.0, 0.0])
+        with pytest.raises(InvalidPoseError, match=r"index 1.*norm 1"):
+            rotation_from_quaternion([[1.0, 0, 0, 0], [0.9, 0, 0, 0]])
+
+    def test_bad_input(self):
+        """Wrong shapes, NaN and a zero axis raise InvalidPoseError naming the argument."""
+        with pytest.raises(InvalidPoseError, match=r"`quaternion` must have shape \(\.\.\., 4\)"):
+            rotation_from_quaternion([1.0, 0.0, 0.0])
+        with pytest.raises(InvalidPoseError, match="`quaternion` must be finite"):
+            rotation_from_quaternion([np.nan, 0.0, 0.0, 1.0])
+        with pytest.raises(InvalidPoseError, match="`axis` must be a non-zero vector"):
+            rotation_from_axis_angle([0.0, 0.0, 0.0], 1.0)
+        with pytest.raises(InvalidPoseError, match=r"`axis` must have shape"):
+            rotation_from_axis_angle([1.0, 0.0], 1.0)
+        with pytest.raises(InvalidPoseError, match="finite angle"):
+            rotation_from_axis_angle([1.0, 0.0, 0.0], np.inf)

@@ -85,7 +85,7 @@ import numpy.typing as npt
 from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.joints import Convention, Joint, Prismatic, Revolute
 from dhkin.robot import Robot
-from dhkin.transforms import check_pose, homogeneous, rot_x, rot_y, rot_z, rotation_from_zyz
+from dhkin.transforms import check_pose, homogeneous, rotation_from_rpy, rotation_from_zyz
 
 __all__ = ["FORMATS", "dumps", "load", "loads", "save"]
 
@@ -353,7 +353,7 @@ class _Reader:
         R = np.eye(3)
         if "rpy" in value:
             roll, pitch, yaw = self.numbers(value["rpy"], f"{key}.rpy", 3, self.angle)
-            R = (rot_z(yaw) @ rot_y(pitch) @ rot_x(roll))[:3, :3]
+            R = rotation_from_rpy(roll, pitch, yaw)
         elif "zyz" in value:
             R = rotation_from_zyz(*self.numbers(value["zyz"], f"{key}.zyz", 3, self.angle))
         return self.pose(homogeneous(R, xyz), key)

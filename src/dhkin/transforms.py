@@ -1,4 +1,4 @@
-r"""Rotations, homogeneous transforms and ZYZ Euler angles.
+r"""Rotations, homogeneous transforms, Euler/RPY angles, quaternions and axis-angle.
 
 The chapter-2 material that the seed's chapters 3 and 4 stand on: the basic
 rotations and translations that make up an A-matrix (3.10), the homogeneous
@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import InvalidPoseError
-from dhkin.tolerances import POSE_TOL
+from dhkin.tolerances import POSE_TOL, QUATERNION_TOL
 
 __all__ = [
     "DEFAULT_TOL",
@@ -35,11 +35,15 @@ __all__ = [
     "rot_x",
     "rot_y",
     "rot_z",
+    "rotation_from_axis_angle",
+    "rotation_from_quaternion",
+    "rotation_from_rpy",
     "rotation_from_zyz",
     "trans_x",
     "trans_y",
     "trans_z",
     "translation",
+    "unit_axis_rotation",
     "wrap_angle",
     "zyz_from_rotation",
 ]
@@ -399,6 +403,128 @@ def rotation_from_zyz(phi: npt.ArrayLike, theta: npt.ArrayLike, psi: npt.ArrayLi
         [-st * cp, st * sp, ct],
     ]
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def rotation_from_rpy(roll: npt.ArrayLike, pitch: npt.ArrayLike,
+                      yaw: npt.ArrayLike) -> FloatArray:
+    r"""Rotation of roll, pitch, yaw angles [rad] about the fixed axes x, y, z (URDF's ``rpy``).
+
+    .. math:: R = R_{z,\text{yaw}}\, R_{y,\text{pitch}}\, R_{x,\text{roll}}
+
+    (the seed's §2.5.2, roll-pitch-yaw: roll about :math:`x_0` first, then pitch about
+    :math:`y_0`, then yaw about :math:`z_0`). Angles broadcast; the result is ``(..., 3, 3)``.
+
+    >>> rotation_from_rpy(0.0, 0.0, np.pi / 2).round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    roll, pitch, yaw = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                             for x in (roll, pitch, yaw)))
+    return (rot_z(yaw) @ rot_y(pitch) @ rot_x(roll))[..., :3, :3]
+
+
+def rotation_from_quaternion(quaternion: npt.ArrayLike, *,
+                             tol: float = QUATERNION_TOL) -> FloatArray:
+    r"""Rotation of unit quaternions ``(..., 4)`` in the order **w, x, y, z** (scalar first).
+
+    .. math::
+        R = \begin{bmatrix}
+        1 - 2(y^2 + z^2) & 2(xy - wz) & 2(xz + wy) \\
+        2(xy + wz) & 1 - 2(x^2 + z^2) & 2(yz - wx) \\
+        2(xz - wy) & 2(yz + wx) & 1 - 2(x^2 + y^2)
+        \end{bmatrix}
+
+    A quaternion whose norm is within ``tol`` of 1 (one printed with few decimals) is
+    normalised first; any other is an error. Note that scipy's
+    ``Rotation.from_quat`` takes x, y, z, w unless given ``scalar_first=True``.
+
+    Raises
+    ------
+    InvalidPoseError
+        The shape is not ``(..., 4)``, an entry is not finite, or the norm is not 1
+        to within ``tol`` (default :data:`dhkin.tolerances.QUATERNION_TOL`).
+
+    >>> rotation_from_quaternion([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]).round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    quaternion = _numbers(quaternion, "quaternion", 4)
+    norm = np.linalg.norm(quaternion, axis=-1)
+    off = np.abs(norm - 1.0) > tol
+    if np.any(off):
+        raise InvalidPoseError(
+            f"`quaternion`{_where(off)} must have norm 1 (w, x, y, z), got "
+            f"{float(norm[off].flat[0]):.6g}; norms within {tol:g} of 1 are normalised."
+        )
+    w, x, y, z = np.moveaxis(quaternion / norm[..., None], -1, 0)
+    rows = [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def rotation_from_axis_angle(axis: npt.ArrayLike, angle: npt.ArrayLike) -> FloatArray:
+    r"""Rotation by ``angle`` [rad] about ``axis`` ``(..., 3)`` (right-hand rule; Rodrigues).
+
+    .. math:: R = I + \sin\theta\, [k]_\times + (1 - \cos\theta)\, [k]_\times^2,
+        \qquad k = \text{axis} / \lVert \text{axis} \rVert
+
+    (the seed's rotation about an arbitrary axis, :math:`R_{k,\theta}`, §2.5.3). The axis
+    need not be a unit vector, only non-zero; shapes broadcast with ``angle``.
+
+    Raises
+    ------
+    InvalidPoseError
+        The axis has the wrong shape, is not finite, or is zero.
+
+    >>> rotation_from_axis_angle([0.0, 0.0, 2.0], np.pi / 2).round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    axis = _numbers(axis, "axis", 3)
+    angle = np.asarray(angle, dtype=float)
+    length = np.linalg.norm(axis, axis=-1)
+    zero = ~(length > 0.0)
+    if np.any(zero) or not np.all(np.isfinite(angle)):
+        what = "a non-zero vector" if np.any(zero) else "given with a finite angle"
+        raise InvalidPoseError(f"`axis` must be {what}, got {np.asarray(axis).tolist()} "
+                               f"and angle {angle.tolist()}.")
+    return unit_axis_rotation(axis / length[..., None], angle)
+
+
+def unit_axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
+    r"""Rodrigues' :math:`\mathrm{rot}(k, \theta)` ``(..., 3, 3)`` of a *unit* axis, unchecked.
+
+    The formula of :func:`rotation_from_axis_angle` for callers that hold unit axes
+    (the IK solvers: :func:`dhkin.ik.decoupling.axis_rotation`).
+    """
+    k = np.asarray(k, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    c = np.cos(theta)[..., None, None]
+    s = np.sin(theta)[..., None, None]
+    K = np.zeros((*k.shape[:-1], 3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    outer = k[..., :, None] * k[..., None, :]
+    return c * np.eye(3) + s * K + (1.0 - c) * outer
+
+
+def _numbers(value: npt.ArrayLike, name: str, size: int) -> FloatArray:
+    """``value`` as a finite float array of shape ``(..., size)``, or InvalidPoseError."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidPoseError(f"`{name}` must be numbers of shape (..., {size}).") from None
+    if array.ndim == 0 or array.shape[-1] != size:
+        raise InvalidPoseError(f"`{name}` must have shape (..., {size}), got {array.shape}.")
+    if not np.all(np.isfinite(array)):
+        raise InvalidPoseError(f"`{name}` must be finite, got {array.tolist()}.")
+    return array
 
 
 class ZYZAngles(NamedTuple):

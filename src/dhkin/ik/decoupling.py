@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.transforms import zyz_from_rotation
+from dhkin.transforms import unit_axis_rotation, zyz_from_rotation
 
 __all__ = ["axis_rotation", "wrist_angles", "wrist_centre", "wrist_frame"]
 
@@ -33,15 +33,7 @@ def axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
            [ 1.,  0.,  0.],
            [ 0.,  0.,  1.]])
     """
-    k = np.asarray(k, dtype=float)
-    theta = np.asarray(theta, dtype=float)
-    c = np.cos(theta)[..., None, None]
-    s = np.sin(theta)[..., None, None]
-    K = np.zeros((*k.shape[:-1], 3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
-    outer = k[..., :, None] * k[..., None, :]
-    return c * np.eye(3) + s * K + (1.0 - c) * outer
+    return unit_axis_rotation(k, theta)
 
 
 def wrist_centre(G: FloatArray, centre: FloatArray) -> FloatArray:
