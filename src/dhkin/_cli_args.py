@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import importlib
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import ModuleType
@@ -20,7 +21,16 @@ import numpy.typing as npt
 import dhkin
 from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.robot import Robot
-from dhkin.transforms import check_pose, homogeneous, rotation_from_zyz, zyz_from_rotation
+from dhkin.tolerances import POSE_TOL
+from dhkin.transforms import (
+    check_pose,
+    homogeneous,
+    rotation_from_axis_angle,
+    rotation_from_quaternion,
+    rotation_from_rpy,
+    rotation_from_zyz,
+    zyz_from_rotation,
+)
 
 __all__ = [
     "Unavailable",
@@ -31,14 +41,32 @@ __all__ = [
     "numbers",
     "optional",
     "target_pose",
+    "warn",
+    "warnings",
     "zyz_angles",
 ]
 
-NUMBER_OPTIONS = ("--q", "--pose", "--xyz", "--zyz", "--from-q", "--near", "--nearest")
+NUMBER_OPTIONS = ("--q", "--pose", "--xyz", "--zyz", "--rpy", "--quat", "--axis-angle",
+                  "--from-q", "--near", "--nearest")
 """Options followed by several numbers (``--q 0 0.3 -0.2``)."""
 
 CONFIGURATION_OPTIONS = ("--q", "--from-q", "--near")
 """Options that also take a named configuration of a built-in model (``--q qr``)."""
+
+ORIENTATION_OPTIONS = {
+    "--zyz": "PHI THETA PSI: ZYZ Euler angles, R = Rz(phi) Ry(theta) Rz(psi) (default 0 0 0).",
+    "--rpy": "R P Y: roll, pitch, yaw about the fixed x, y, z axes, R = Rz(Y) Ry(P) Rx(R) "
+             "(as URDF's rpy).",
+    "--quat": "W X Y Z: a unit quaternion, scalar first (scipy's as_quat() is X Y Z W); "
+              "normalised if within 1e-5 of unit norm.",
+    "--axis-angle": "X Y Z ANGLE: a rotation by ANGLE about the axis (X, Y, Z), right-handed; "
+                    "the axis need not be unit.",
+}
+"""The orientation that goes with ``--xyz``, one of these, and the help of each."""
+
+DEGREE_LIKE = 2.0 * np.pi
+"""A revolute joint value or an orientation angle beyond this [rad] without ``--deg``
+looks like degrees: the CLI warns (one turn either way is what radians need)."""
 
 ROBOT_FILE_SUFFIXES = (".toml", ".json")
 
@@ -177,10 +205,14 @@ def joint_values(robot: Robot, text: str | None, option: str, degrees: bool) -> 
 
     ``text`` is the numbers, or the label of a named configuration of a built-in
     model (``qz``, ``qr``, ...; see ``dhkin.models.configurations``), which is in
-    radians whatever ``degrees`` says.
+    radians whatever ``degrees`` says. Values that look like degrees without
+    ``degrees`` (a revolute |q| > 2π), and for ``--q``/``--from-q`` values outside
+    a joint's limits, are warned about (:func:`warn`), one line per joint.
     """
     if text is not None and _is_label(text.strip()):
-        return _configuration(robot, text.strip(), option)
+        q = _configuration(robot, text.strip(), option)
+        _check_joint_values(robot, q, option, degrees=False, named=True)
+        return q
     values = numbers(text, option)
     if values is None:
         raise click.UsageError(f"missing option '{option}' (one value per joint).")
@@ -193,7 +225,50 @@ def joint_values(robot: Robot, text: str | None, option: str, degrees: bool) -> 
     q = np.array(values)
     if degrees:
         q = np.where(np.array(list(robot.kinds)) == "R", np.radians(q), q)
+    _check_joint_values(robot, q, option, degrees)
     return q
+
+
+def _check_joint_values(robot: Robot, q: np.ndarray, option: str, degrees: bool,
+                        named: bool = False) -> None:
+    """Warn, one line per joint, where ``q`` [rad, m] is outside the limits or looks like
+    degrees (not for a ``named`` configuration, which is in radians)."""
+    low, high = robot.qlim
+    for i, (kind, value) in enumerate(zip(robot.kinds, q.tolist())):
+        unit = "deg" if degrees and kind == "R" else "rad" if kind == "R" else "m"
+        shown = math.degrees(value) if unit == "deg" else value
+        problems = []
+        if option in ("--q", "--from-q") and not low[i] <= value <= high[i]:
+            scale = math.degrees if unit == "deg" else float
+            problems.append(f"is outside its limits [{scale(low[i]):g}, {scale(high[i]):g}] "
+                            f"{unit} (in Python: robot.within_limits(q))")
+        if kind == "R" and not degrees and not named and abs(value) > DEGREE_LIKE:
+            problems.append("looks like degrees (beyond 2π): give --deg if it is")
+        if problems:
+            name = robot.joints[i].name
+            label = f"joint {i + 1}" + (f" ({name!r})" if name else "")
+            warn(f"{option}: {label} = {shown:g} {unit} " + "; it ".join(problems))
+
+
+def warn(message: str) -> None:
+    """A one-line warning: on stderr, or with ``--json`` in the output's ``warnings`` field
+    (so that stderr stays empty for machines, as on every success)."""
+    context = click.get_current_context(silent=True)
+    if context is not None:
+        kept = context.find_root().meta.setdefault("dhkin.warnings", [])
+        if message in kept:
+            return
+        kept.append(message)
+        if context.params.get("as_json"):
+            return
+    where = context.command_path if context is not None else "dhkin"
+    click.echo(f"{where}: warning: {message}", err=True)
+
+
+def warnings() -> list[str]:
+    """The warnings of the running command so far (the ``warnings`` field of ``--json``)."""
+    context = click.get_current_context(silent=True)
+    return list(context.find_root().meta.get("dhkin.warnings", [])) if context else []
 
 
 def _configuration(robot: Robot, label: str, option: str) -> np.ndarray:
@@ -214,25 +289,63 @@ def _label(robot: Robot) -> str:
 
 
 def target_pose(robot: Robot, pose: str | None, xyz: str | None, zyz: str | None,
-                from_q: str | None, degrees: bool) -> np.ndarray:
-    """The pose of ``--pose``, ``--xyz``/``--zyz`` or ``--from-q`` (exactly one of them)."""
+                from_q: str | None, degrees: bool, *, rpy: str | None = None,
+                quat: str | None = None, axis_angle: str | None = None,
+                pose_tol: float | None = None) -> np.ndarray:
+    """The pose of ``--pose``, ``--xyz`` with one orientation of ORIENTATION_OPTIONS, or
+    ``--from-q`` (exactly one of them).
+
+    ``--pose`` is checked with ``pose_tol`` on its rotation (default POSE_TOL, which
+    accepts poses printed with 6 decimals) and returned as given: ``robot.ik`` projects
+    it and reports the defect.
+    """
     given = [name for name, value in (("--pose", pose), ("--xyz", xyz), ("--from-q", from_q))
              if value is not None]
     if len(given) != 1:
         raise click.UsageError("give the pose with exactly one of --pose (16 numbers), "
-                               "--xyz X Y Z [--zyz PHI THETA PSI] or --from-q Q1 ...; "
-                               f"got {', '.join(given) or 'none'}.")
-    if zyz is not None and xyz is None:
-        raise click.UsageError("--zyz goes with --xyz.")
+                               "--xyz X Y Z [--zyz, --rpy, --quat or --axis-angle] or "
+                               f"--from-q Q1 ...; got {', '.join(given) or 'none'}.")
+    orientation = {name: text for name, text in
+                   (("--zyz", zyz), ("--rpy", rpy), ("--quat", quat), ("--axis-angle", axis_angle))
+                   if text is not None}
+    if len(orientation) > 1:
+        raise click.UsageError(f"give at most one orientation, got {', '.join(orientation)}.")
+    if orientation and xyz is None:
+        raise click.UsageError(f"{next(iter(orientation))} goes with --xyz.")
     if pose is not None:
         T = np.array(numbers(pose, "--pose", 16)).reshape(4, 4)
-        return check_pose(T, name="--pose")
+        tol = POSE_TOL if pose_tol is None else pose_tol
+        return check_pose(T, name="--pose", rotation_tol=tol,
+                          hint="give --pose-tol with a bound at least that large to accept "
+                               "it (dhkin then solves for the nearest rotation)")
     if xyz is not None:
-        angles = np.array(numbers(zyz, "--zyz", 3) or [0.0, 0.0, 0.0])
-        if degrees:
-            angles = np.radians(angles)
-        return homogeneous(rotation_from_zyz(*angles), np.array(numbers(xyz, "--xyz", 3)))
+        position = np.array(numbers(xyz, "--xyz", 3))
+        name, text = next(iter(orientation.items()), ("--zyz", "0 0 0"))
+        return homogeneous(_rotation(name, text, degrees), position)
     return robot.fk(joint_values(robot, from_q, "--from-q", degrees))
+
+
+def _rotation(option: str, text: str, degrees: bool) -> np.ndarray:
+    """The rotation of one option of ORIENTATION_OPTIONS; its angles in degrees if asked."""
+    values = np.array(numbers(text, option, 4 if option in ("--quat", "--axis-angle") else 3))
+    angles = values[3:] if option == "--axis-angle" else values if option != "--quat" else None
+    if angles is not None:
+        if not degrees and np.any(np.abs(angles) > DEGREE_LIKE):
+            warn(f"{option}: angle {float(np.max(np.abs(angles))):g} rad looks like degrees "
+                 "(beyond 2π): give --deg if it is")
+        if degrees:
+            values = np.concatenate([values[:3], np.radians(values[3:])]) \
+                if option == "--axis-angle" else np.radians(values)
+    try:
+        if option == "--zyz":
+            return rotation_from_zyz(*values)
+        if option == "--rpy":
+            return rotation_from_rpy(*values)
+        if option == "--quat":
+            return rotation_from_quaternion(values)
+        return rotation_from_axis_angle(values[:3], values[3])
+    except DHKinError as error:
+        raise click.BadParameter(str(error), param_hint=option) from None
 
 
 def zyz_angles(T: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:

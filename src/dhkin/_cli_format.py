@@ -7,6 +7,8 @@ redirects it, such as pytest's ``capsys``, gets the text); JSON is plain
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import sys
@@ -27,12 +29,14 @@ __all__ = [
     "console",
     "dh_table",
     "frame_table",
+    "ik_csv",
     "ik_table",
     "joint_text",
     "json_text",
     "matrix_table",
     "models_table",
     "number",
+    "pose_words",
 ]
 
 WIDTH = 160
@@ -198,6 +202,27 @@ def ik_table(robot: Robot, solutions: npt.ArrayLike, branches: Sequence[Sequence
         table.add_row(str(k), *joint_text(robot, q, degrees), " / ".join(map(str, branch)),
                       f"{float(e):.1e}", "yes" if ok else "no")
     return table
+
+
+def ik_csv(robot: Robot, solutions: npt.ArrayLike, branches: Sequence[Sequence[str]],
+           error: npt.ArrayLike, within: npt.ArrayLike) -> str:
+    """The IK solutions as CSV: a header ``q1..qn,branch,error,within_limits``, then one
+    row per solution, joint values in radians and metres as exact ``repr`` floats."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow([*(f"q{i}" for i in range(1, robot.n + 1)), "branch", "error",
+                     "within_limits"])
+    for q, branch, e, ok in zip(np.asarray(solutions), branches, np.asarray(error),
+                                np.asarray(within)):
+        writer.writerow([*map(repr, q.tolist()), "/".join(map(str, branch)), repr(float(e)),
+                         "true" if ok else "false"])
+    return buffer.getvalue()
+
+
+def pose_words(T: npt.ArrayLike) -> str:
+    """The 16 entries of a pose, row by row, each as its shortest exact ``repr``: what
+    ``dhkin ik --pose`` takes back without loss."""
+    return " ".join(repr(float(x)) for x in np.asarray(T, dtype=float).reshape(16))
 
 
 def duration(seconds: float) -> str:

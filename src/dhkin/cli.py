@@ -12,7 +12,7 @@ a bad command line, 1 for a kinematics failure (no IK solution, a bad robot file
 models     the built-in robots (``dhkin.models``)
 show       the DH table of a robot; ``--json``/``--toml`` print its robot file
 fk         the tool pose at ``--q`` (3.5), ``--frames`` for frames 0..n
-ik         every solution for ``--pose``, ``--xyz``/``--zyz`` or ``--from-q`` (4.2)
+ik         every solution for ``--pose``, ``--xyz`` or ``--from-q`` (4.2)
 jacobian   the geometric Jacobian at ``--q`` and its manipulability
 symbolic   T_n^0 in the seed's c1, s12 notation (``--latex``, ``--entry r13``)
 urdf       import a URDF chain as a DH robot (``--out robot.toml``)
@@ -53,6 +53,7 @@ from dhkin import _cli_format as fmt
 from dhkin.errors import DHKinError
 from dhkin.ik.result import IKResult
 from dhkin.robot import Robot
+from dhkin.tolerances import POSE_TOL
 
 __all__ = ["main"]
 
@@ -202,7 +203,7 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
     if as_json:
         click.echo(fmt.json_text({
             "robot": arm.name or robot, "q": q, "pose": T, "xyz": T[:3, 3], "zyz": angles,
-            "zyz_singular": bool(singular), "frames": every,
+            "zyz_singular": bool(singular), "frames": every, "warnings": parse.warnings(),
         }))
         return 0
     out = fmt.console()
@@ -219,30 +220,50 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
     out.print(f"xyz [m]     {'  '.join(fmt.fixed(x) for x in T[:3, 3])}")
     out.print(f"zyz [{unit}]   {'  '.join(fmt.fixed(x) for x in shown)}"
               + ("   (singular: only φ ± ψ is fixed)" if singular else ""))
+    out.print(f"for dhkin ik (exact): --pose {fmt.pose_words(T)}")
     return 0
 
 
 @cli.command()
 @robot_argument
 @click.option("--pose", metavar="T11 ... T44", help="The pose as 16 numbers, row by row.")
-@click.option("--xyz", metavar="X Y Z", help="The position of the tool [m].")
-@click.option("--zyz", metavar="PHI THETA PSI", help="Its ZYZ Euler angles (default 0 0 0).")
+@click.option("--xyz", metavar="X Y Z", help="The position of the tool [m]; its orientation "
+              "by one of the next four options (angles in rad, or deg with --deg).")
+@click.option("--zyz", metavar="PHI THETA PSI", help=parse.ORIENTATION_OPTIONS["--zyz"])
+@click.option("--rpy", metavar="R P Y", help=parse.ORIENTATION_OPTIONS["--rpy"])
+@click.option("--quat", metavar="W X Y Z", help=parse.ORIENTATION_OPTIONS["--quat"])
+@click.option("--axis-angle", "axis_angle", metavar="X Y Z ANGLE",
+              help=parse.ORIENTATION_OPTIONS["--axis-angle"])
 @click.option("--from-q", "from_q", metavar="Q1 ...", help="The pose that fk gives at these q.")
+@click.option("--pose-tol", "pose_tol", type=click.FloatRange(0.0, 1.0, max_open=True),
+              metavar="TOL", help="Accept a --pose whose rotation is orthonormal to within TOL "
+              "(largest entry of |RᵀR − I|) and solve for the nearest rotation "
+              f"[default: {POSE_TOL:g}, which covers 6 printed decimals].")
 @click.option("--method", type=click.Choice(["auto", "analytic", "numeric"]), default="auto",
               show_default=True, help="Closed form, numerical, or closed form where it exists.")
 @click.option("--near", metavar="Q1 ...", help="Order solutions by distance to these q.")
 @click.option("--no-limits", is_flag=True, help="Keep solutions outside the joint limits.")
 @deg_option
 @json_option
+@click.option("--csv", "as_csv", is_flag=True, help="The solutions as CSV: q1..qn (radians "
+              "and metres), branch, error, within_limits; one row per solution.")
+@click.option("-o", "--output", metavar="FILE.csv", help="With --csv: write it here, not to "
+              "stdout.")
 def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None,
-       zyz: str | None, from_q: str | None, method: str, near: str | None, no_limits: bool,
-       degrees: bool, as_json: bool) -> int:
+       zyz: str | None, rpy: str | None, quat: str | None, axis_angle: str | None,
+       from_q: str | None, pose_tol: float | None, method: str, near: str | None,
+       no_limits: bool, degrees: bool, as_json: bool, as_csv: bool, output: str | None) -> int:
     """Inverse kinematics: every joint solution of ROBOT for a pose (4.2)."""
+    if as_json and as_csv:
+        raise click.UsageError("give at most one of --json and --csv.")
+    if output is not None and not as_csv:
+        raise click.UsageError("--output goes with --csv.")
     arm = parse.load_robot(robot, constants)
-    T = parse.target_pose(arm, pose, xyz, zyz, from_q, degrees)
+    T = parse.target_pose(arm, pose, xyz, zyz, from_q, degrees, rpy=rpy, quat=quat,
+                          axis_angle=axis_angle, pose_tol=pose_tol)
     q_near = parse.joint_values(arm, near, "--near", degrees) if near is not None else None
     parse.optional("dhkin.ik")
-    result = arm.ik(T, q_near=q_near, limits=not no_limits, method=method)
+    result = arm.ik(T, q_near=q_near, limits=not no_limits, method=method, pose_tol=pose_tol)
     if not isinstance(result, IKResult):  # one pose gives one IKResult
         raise DHKinError(f"expected one IKResult for one pose, got {type(result).__name__}.")
     error = np.asarray(getattr(result, "error", np.zeros(len(result))))
@@ -251,11 +272,20 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
         click.echo(fmt.json_text({
             "robot": arm.name or robot, "pose": T, "method": result.method,
             "singular": bool(result.singular), "reason": result.reason, "count": len(result),
+            "pose_defect": result.pose_defect,
             "solutions": [
                 {"q": q, "branch": list(branch), "error": e, "within_limits": ok}
                 for q, branch, e, ok in zip(result.q, result.branches, error, within)
             ],
+            "warnings": parse.warnings(),
         }))
+    elif as_csv:
+        text = fmt.ik_csv(arm, result.q, result.branches, error, within)
+        if output is None:
+            click.echo(text, nl=False)
+        else:
+            Path(output).write_text(text, encoding="utf-8")
+            click.echo(f"wrote {len(result)} solution(s) to {output}", err=True)
     else:
         out = fmt.console()
         out.print(f"{arm.name or robot}: {len(result)} solution(s) by {result.method}"
@@ -264,6 +294,9 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
             out.print(fmt.ik_table(arm, result.q, result.branches, error, within, degrees))
         if result.reason and len(result):
             out.print(f"note: {result.reason}")
+        if result.pose_defect:
+            out.print(f"note: the rotation of the pose is off orthonormal by |RᵀR − I| = "
+                      f"{result.pose_defect:.2g}; solved for the nearest rotation")
     if not len(result):
         _error(f"no solution: {result.reason or 'the solver found none.'}", "dhkin ik")
         return 1
@@ -288,6 +321,7 @@ def jacobian(robot: str, constants: tuple[str, ...], q_text: str | None, degrees
             "robot": arm.name or robot, "q": q, "jacobian": J, "manipulability": measure,
             "rank": int(report.rank), "singular": bool(report.singular),
             "coupled_joints": [int(i) + 1 for i in np.flatnonzero(report.coupled_joints)],
+            "warnings": parse.warnings(),
         }))
         return 0
     out = fmt.console()
