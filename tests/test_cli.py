@@ -444,3 +444,192 @@ def test_batch_ik_near_keeps_one_solution_per_pose(
     assert "8 rows" in out
     solutions = np.load(target)["q"]
     assert_allclose(robot.fk(solutions), robot.fk(q), atol=1e-9)
+
+
+# ---------------------------------------------------------------------- real inputs (issue 14)
+
+
+def _fk_text_poses(out: str) -> tuple[list[float], list[float]]:
+    """The 6-decimal matrix table and the exact '--pose' line of `dhkin fk` text output."""
+    lines = out.splitlines()
+    start = lines.index("pose of the tool in the world:") + 1
+    table = [float(word) for line in lines[start:start + 4] for word in line.split()]
+    exact = next(line for line in lines if "--pose " in line).split("--pose ", 1)[1]
+    return table, [float(word) for word in exact.split()]
+
+
+@pytest.mark.parametrize("which", ["table", "exact"])
+def test_fk_text_output_pasted_into_ik_pose_round_trips(capsys, which) -> None:
+    """Issue 14 point 3: the pose `dhkin fk` prints (its 6-decimal table, or its exact line)
+    pasted into `dhkin ik --pose` is accepted and gives back the q it came from."""
+    q = [0.3, -0.5, 0.4, 0.9, -0.7, 0.2]
+    code, out, err = run(capsys, "fk", "ur5", "--q", *q)
+    assert (code, err) == (0, "")
+    table, exact = _fk_text_poses(out)
+    pose = table if which == "table" else exact
+    assert len(pose) == 16
+    data = run_json(capsys, "ik", "ur5", "--pose", *(repr(x) for x in pose))
+    best = min(data["solutions"], key=lambda s: np.abs(np.subtract(s["q"], q)).max())
+    assert_allclose(best["q"], q, atol=1e-5 if which == "table" else 1e-12)
+    if which == "exact":
+        assert np.array_equal(np.reshape(pose, (4, 4)), dhkin.models.ur5().fk(q))
+        assert data["pose_defect"] == 0.0
+    else:
+        assert 1e-9 < data["pose_defect"] < 1e-5
+    code, out, err = run(capsys, "ik", "ur5", "--pose", *(repr(x) for x in pose))
+    assert code == 0
+    assert err == ""
+    assert ("nearest rotation" in out) == (which == "table")
+
+
+def test_ik_pose_beyond_the_bound_names_pose_tol(capsys) -> None:
+    """A pose rounded to 3 decimals is refused with a line that names --pose-tol; with
+    --pose-tol it is solved and the JSON says by how much it was off."""
+    T = np.round(dhkin.models.puma560().fk(PUMA_Q), 3)
+    code, _, err = run(capsys, "ik", "puma560", "--pose", *T.ravel())
+    assert code == 1
+    assert_one_line_error(err, "not orthonormal", "> 1e-05", "--pose-tol")
+    data = run_json(capsys, "ik", "puma560", "--pose", *T.ravel(), "--pose-tol", "0.01")
+    assert data["count"] >= 1
+    assert 1e-5 < data["pose_defect"] < 1e-2
+    code, _, err = run(capsys, "ik", "puma560", "--pose", *T.ravel(), "--pose-tol", "-1")
+    assert code == 2
+    assert "--pose-tol" in err
+
+
+@pytest.mark.parametrize("option", ["--rpy", "--quat", "--axis-angle"])
+def test_orientation_options_give_the_pose_of_their_rotation(capsys, option) -> None:
+    """--xyz with --rpy / --quat / --axis-angle solves the pose of the rotation of
+    dhkin.transforms' conversion (radians, and degrees with --deg for angles)."""
+    from dhkin import transforms
+
+    rng = np.random.default_rng(14)
+    values = {"--rpy": rng.uniform(-3, 3, 3), "--quat": rng.normal(size=4),
+              "--axis-angle": np.append(rng.normal(size=3), 2.5)}[option]
+    if option == "--quat":
+        values /= np.linalg.norm(values)
+    R = {"--rpy": lambda v: transforms.rotation_from_rpy(*v),
+         "--quat": transforms.rotation_from_quaternion,
+         "--axis-angle": lambda v: transforms.rotation_from_axis_angle(v[:3], v[3])}[option](values)
+    xyz = [0.4, 0.1, 0.5]
+    data = run_json(capsys, "ik", "puma560", "--no-limits", "--xyz", *xyz, option,
+                    *(repr(float(v)) for v in values))
+    assert_allclose(data["pose"], transforms.homogeneous(R, xyz), atol=1e-15)
+    if option != "--quat":
+        shown = np.degrees(values) if option == "--rpy" else np.append(values[:3],
+                                                                      np.degrees(values[3]))
+        in_degrees = run_json(capsys, "ik", "puma560", "--no-limits", "--deg", "--xyz", *xyz,
+                              option, *(repr(float(v)) for v in shown))
+        assert_allclose(in_degrees["pose"], data["pose"], atol=1e-12)
+
+
+def test_orientation_options_bad_input(capsys) -> None:
+    """A non-unit quaternion, two orientations and an orientation without --xyz are one-line
+    usage errors naming the option."""
+    code, _, err = run(capsys, "ik", "puma560", "--xyz", 0.4, 0.1, 0.5, "--quat", 0, 1, 1, 0)
+    assert code == 2
+    assert_one_line_error(err, "--quat", "norm 1")
+    code, _, err = run(capsys, "ik", "puma560", "--xyz", 0.4, 0.1, 0.5, "--rpy", 0, 0, 0,
+                       "--zyz", 0, 0, 0)
+    assert code == 2
+    assert_one_line_error(err, "at most one orientation", "--zyz", "--rpy")
+    code, _, err = run(capsys, "ik", "puma560", "--axis-angle", 0, 0, 1, 0.5)
+    assert code == 2
+    assert_one_line_error(err, "--axis-angle goes with --xyz")
+    code, _, err = run(capsys, "ik", "puma560", "--xyz", 0.4, 0.1, 0.5, "--axis-angle", 0, 0, 0,
+                       1)
+    assert code == 2
+    assert_one_line_error(err, "--axis-angle", "non-zero")
+
+
+def test_ik_help_states_the_conventions(capsys) -> None:
+    """--help says the RPY product, the quaternion order and the axis-angle layout."""
+    code, out, _ = run(capsys, "ik", "--help")
+    text = " ".join(out.split())
+    assert code == 0
+    for fragment in ("Rz(Y) Ry(P) Rx(R)", "W X Y Z", "scalar first", "X Y Z ANGLE", "--csv",
+                     "--pose-tol"):
+        assert fragment in text
+
+
+def test_ik_csv_lists_every_solution(capsys, tmp_path) -> None:
+    """--csv: header q1..qn, branch, error, within_limits, one exact row per solution, the
+    same as --json; -o writes it to a file; --csv with --json is a usage error."""
+    args = ("ik", "puma560", "--from-q", *PUMA_Q)
+    data = run_json(capsys, *args)
+    code, out, err = run(capsys, *args, "--csv")
+    assert (code, err) == (0, "")
+    lines = out.splitlines()
+    assert lines[0] == "q1,q2,q3,q4,q5,q6,branch,error,within_limits"
+    assert len(lines) == 1 + data["count"]
+    for line, solution in zip(lines[1:], data["solutions"]):
+        cells = line.split(",")
+        assert [float(x) for x in cells[:6]] == solution["q"]
+        assert cells[6] == "/".join(solution["branch"])
+        assert float(cells[7]) == solution["error"]
+        assert cells[8] == ("true" if solution["within_limits"] else "false")
+    target = tmp_path / "solutions.csv"
+    code, out, _ = run(capsys, *args, "--csv", "-o", target)
+    assert code == 0
+    assert out == ""
+    assert target.read_text() == "\n".join(lines) + "\n"
+    code, _, err = run(capsys, *args, "--csv", "--json")
+    assert code == 2
+    assert "--json" in err
+    code, _, err = run(capsys, *args, "-o", target)
+    assert code == 2
+    assert "--csv" in err
+
+
+def test_q_in_degrees_without_deg_warns_once_per_joint(capsys) -> None:
+    """Issue 14 point 4: --q 10 20 30 40 50 60 without --deg warns on stderr, one line per
+    joint, naming it and robot.within_limits; --json carries the same lines as warnings
+    (stderr empty); with --deg there is nothing to say."""
+    args = ("fk", "puma560", "--q", 10, 20, 30, 40, 50, 60)
+    code, _, err = run(capsys, *args)
+    lines = err.splitlines()
+    assert code == 0
+    assert len(lines) == 6
+    for i, line in enumerate(lines, start=1):
+        assert line.startswith(f"dhkin fk: warning: --q: joint {i} ")
+        assert "outside its limits" in line
+        assert "robot.within_limits" in line
+        assert "--deg" in line
+    data = run_json(capsys, *args)
+    assert [f"dhkin fk: warning: {w}" for w in data["warnings"]] == lines
+    code, _, err = run(capsys, *args, "--deg")
+    assert (code, err) == (0, "")
+    assert run_json(capsys, *args, "--deg")["warnings"] == []
+
+
+def test_q_outside_the_limits_in_radians_warns_without_the_degree_hint(capsys) -> None:
+    """A value inside 2π but outside the limits names the limits only; jacobian warns too."""
+    robot = dhkin.models.puma560()
+    q = list(PUMA_Q)
+    q[4] = float(robot.qlim[1, 4]) + 0.1
+    code, _, err = run(capsys, "jacobian", "puma560", "--q", *q)
+    assert code == 0
+    assert_one_line_error(err.replace("warning:", "error:"), "joint 5", "outside its limits")
+    assert "--deg" not in err
+    assert not robot.within_limits(q)
+
+
+def test_orientation_angles_in_degrees_without_deg_warn(capsys) -> None:
+    """--zyz 0 180 0 without --deg warns (one line); the JSON carries it."""
+    args = ("ik", "puma560", "--xyz", 0.4, 0.1, 0.5, "--zyz", 0, 180, 0)
+    _, _, err = run(capsys, *args)
+    assert "dhkin ik: warning: --zyz: angle 180 rad looks like degrees" in err.splitlines()[0]
+    data = json.loads(run(capsys, *args, "--json")[1])
+    assert any("--zyz" in w for w in data["warnings"])
+    _, _, err = run(capsys, "ik", "puma560", "--xyz", 0.4, 0.1, 0.5, "--zyz", 0, 180, 0, "--deg")
+    assert "warning" not in err
+
+
+def test_python_fk_stays_silent_for_any_values() -> None:
+    """Robot.fk is a math function: values past the limits or in degrees give no warning."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        T = dhkin.models.puma560().fk([10, 20, 30, 40, 50, 60])
+    assert T.shape == (4, 4)

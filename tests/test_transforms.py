@@ -15,12 +15,12 @@ from dhkin.transforms import (
     nearest_rotation,
     pose_defects,
     rigid_pose,
-    rotation_from_axis_angle,
-    rotation_from_quaternion,
-    rotation_from_rpy,
     rot_x,
     rot_y,
     rot_z,
+    rotation_from_axis_angle,
+    rotation_from_quaternion,
+    rotation_from_rpy,
     rotation_from_zyz,
     trans_x,
     trans_y,
@@ -255,7 +255,7 @@ def test_the_default_bound_covers_6_decimals_but_not_3():
         rigid_pose(np.round(T[0], 3), hint="try this")
 
 
-# ---------------------------------------------------------------------- orientation inputs (issue 14)
+# ------------------------------------------------------------ orientation inputs (issue 14)
 
 
 class TestOrientationConversions:
@@ -312,7 +312,7 @@ class TestOrientationConversions:
         is exact; one further off is an error naming the norm."""
         q = np.round([0.5, 0.5, 0.5, 0.5 + 3e-6], 7)
         assert np.all(is_rotation(rotation_from_quaternion(q), 1e-14))
-        with pytest.raises(InvalidPoseError, match="norm 1 .*got 1.41421"):
+        with pytest.raises(InvalidPoseError, match=r"norm 1 .*got 1\.41421"):
             rotation_from_quaternion([1.0, 1.0, 0.0, 0.0])
         with pytest.raises(InvalidPoseError, match=r"index 1.*norm 1"):
             rotation_from_quaternion([[1.0, 0, 0, 0], [0.9, 0, 0, 0]])

@@ -299,12 +299,6 @@ def target_pose(robot: Robot, pose: str | None, xyz: str | None, zyz: str | None
     accepts poses printed with 6 decimals) and returned as given: ``robot.ik`` projects
     it and reports the defect.
     """
-    given = [name for name, value in (("--pose", pose), ("--xyz", xyz), ("--from-q", from_q))
-             if value is not None]
-    if len(given) != 1:
-        raise click.UsageError("give the pose with exactly one of --pose (16 numbers), "
-                               "--xyz X Y Z [--zyz, --rpy, --quat or --axis-angle] or "
-                               f"--from-q Q1 ...; got {', '.join(given) or 'none'}.")
     orientation = {name: text for name, text in
                    (("--zyz", zyz), ("--rpy", rpy), ("--quat", quat), ("--axis-angle", axis_angle))
                    if text is not None}
@@ -312,6 +306,12 @@ def target_pose(robot: Robot, pose: str | None, xyz: str | None, zyz: str | None
         raise click.UsageError(f"give at most one orientation, got {', '.join(orientation)}.")
     if orientation and xyz is None:
         raise click.UsageError(f"{next(iter(orientation))} goes with --xyz.")
+    given = [name for name, value in (("--pose", pose), ("--xyz", xyz), ("--from-q", from_q))
+             if value is not None]
+    if len(given) != 1:
+        raise click.UsageError("give the pose with exactly one of --pose (16 numbers), "
+                               "--xyz X Y Z [--zyz, --rpy, --quat or --axis-angle] or "
+                               f"--from-q Q1 ...; got {', '.join(given) or 'none'}.")
     if pose is not None:
         T = np.array(numbers(pose, "--pose", 16)).reshape(4, 4)
         tol = POSE_TOL if pose_tol is None else pose_tol

@@ -220,7 +220,7 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
     out.print(f"xyz [m]     {'  '.join(fmt.fixed(x) for x in T[:3, 3])}")
     out.print(f"zyz [{unit}]   {'  '.join(fmt.fixed(x) for x in shown)}"
               + ("   (singular: only φ ± ψ is fixed)" if singular else ""))
-    out.print(f"for dhkin ik (exact): --pose {fmt.pose_words(T)}")
+    click.echo(f"for dhkin ik (exact): --pose {fmt.pose_words(T)}")  # one line, unwrapped
     return 0
 
 
