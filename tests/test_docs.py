@@ -85,3 +85,88 @@ def test_page_examples_run(page: Path, tmp_path: Path, monkeypatch: pytest.Monke
     outcome = runner.run(test, out=report.write)
     assert outcome.attempted > 0
     assert outcome.failed == 0, report.getvalue()
+
+
+# ---------------------------------------------------------------------- README (issue 14 point 7)
+
+README = DOCS.parent / "README.md"
+README_BLOCK = re.compile(r"^```(?P<language>python|bash)[ \t]*\n(?P<body>.*?)^```[ \t]*$",
+                          re.MULTILINE | re.DOTALL)
+SETUP_COMMANDS = (("pip",), ("python", "-m", "pytest"))
+"""Commands of the README that set up or test the checkout: not run by its test."""
+
+
+def readme_blocks(text: str, language: str) -> list[str]:
+    """The bodies of the README's ```` ```python ```` or ```` ```bash ```` blocks, in order."""
+    return [m["body"] for m in README_BLOCK.finditer(text) if m["language"] == language]
+
+
+def shell_commands(block: str) -> list[list[str]]:
+    """The commands of a shell block: one per line and per ``&&``, comments dropped."""
+    import shlex
+
+    commands: list[list[str]] = []
+    for line in block.splitlines():
+        words = shlex.split(line, comments=True)
+        while words:
+            cut = words.index("&&") if "&&" in words else len(words)
+            commands.append(words[:cut])
+            words = words[cut + 1:]
+    return commands
+
+
+def test_readme_shell_commands_are_split_as_a_shell_would() -> None:
+    """&& separates commands, # starts a comment outside quotes, quotes group words."""
+    block = 'pip install ".[all]" && dhkin fk puma560 --q 0 0  # a comment\npython -c "a # b"\n'
+    assert shell_commands(block) == [["pip", "install", ".[all]"],
+                                     ["dhkin", "fk", "puma560", "--q", "0", "0"],
+                                     ["python", "-c", "a # b"]]
+
+
+def _readme_checkout(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A temporary directory that looks like a fresh clone's root: ``examples/`` in it."""
+    import shutil
+
+    pytest.importorskip("matplotlib").use("Agg")
+    pytest.importorskip("sympy")
+    shutil.copytree(DOCS.parent / "examples", tmp_path / "examples")
+    monkeypatch.chdir(tmp_path)
+
+
+def test_readme_python_blocks_run_as_written(tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every ```python block of README.md runs, in order, in one namespace, from a checkout's
+    root: no placeholder file names or undefined variables."""
+    blocks = readme_blocks(README.read_text("utf-8"), "python")
+    assert len(blocks) >= 3
+    _readme_checkout(tmp_path, monkeypatch)
+    namespace: dict[str, object] = {"__name__": "__readme__"}
+    for number, block in enumerate(blocks, start=1):
+        exec(compile(block, f"README.md python block {number}", "exec"), namespace)
+    assert "arm" in namespace
+    assert (tmp_path / "arm.html").is_file()
+
+
+def test_readme_shell_commands_run_as_written(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """Every command of the README's ```bash blocks succeeds: ``dhkin ...`` through the CLI's
+    main in process, ``python -c`` in process; only the install and test-suite commands are
+    skipped. The files they name ship with the project or are made by an earlier command."""
+    from dhkin.cli import main
+
+    commands = [c for block in readme_blocks(README.read_text("utf-8"), "bash")
+                for c in shell_commands(block)]
+    assert sum(c[0] == "dhkin" for c in commands) >= 10
+    _readme_checkout(tmp_path, monkeypatch)
+    for command in commands:
+        if any(tuple(command[:len(setup)]) == setup for setup in SETUP_COMMANDS):
+            continue
+        if command[:2] == ["python", "-c"]:
+            exec(compile(command[2], "README.md python -c", "exec"), {"__name__": "__readme__"})
+            continue
+        assert command[0] == "dhkin", f"README command not runnable by this test: {command}"
+        code = main(command[1:])
+        _, err = capsys.readouterr()
+        assert code == 0, f"{' '.join(command)} failed: {err}"
+    assert (tmp_path / "solutions.npz").is_file()
+    assert (tmp_path / "ur5.toml").is_file()
