@@ -1,4 +1,4 @@
-r"""Rotations, homogeneous transforms and ZYZ Euler angles.
+r"""Rotations, homogeneous transforms, Euler/RPY angles, quaternions and axis-angle.
 
 The chapter-2 material that the seed's chapters 3 and 4 stand on: the basic
 rotations and translations that make up an A-matrix (3.10), the homogeneous
@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import InvalidPoseError
+from dhkin.tolerances import POSE_TOL, QUATERNION_TOL
 
 __all__ = [
     "DEFAULT_TOL",
@@ -28,15 +29,21 @@ __all__ = [
     "homogeneous",
     "inverse",
     "is_rotation",
+    "nearest_rotation",
     "pose_defects",
+    "rigid_pose",
     "rot_x",
     "rot_y",
     "rot_z",
+    "rotation_from_axis_angle",
+    "rotation_from_quaternion",
+    "rotation_from_rpy",
     "rotation_from_zyz",
     "trans_x",
     "trans_y",
     "trans_z",
     "translation",
+    "unit_axis_rotation",
     "wrap_angle",
     "zyz_from_rotation",
 ]
@@ -162,8 +169,13 @@ def is_rotation(R: npt.ArrayLike, tol: float = DEFAULT_TOL) -> npt.NDArray[np.bo
     return orthonormal & (np.linalg.det(R) > 0) & finite
 
 
-def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> FloatArray:
+def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL, *,
+               rotation_tol: float | None = None, hint: str = "") -> FloatArray:
     """Return ``T`` as a float64 ``(..., 4, 4)`` rigid transform, or raise.
+
+    ``tol`` bounds the bottom row's deviation from ``[0, 0, 0, 1]`` and, unless
+    ``rotation_tol`` is given, the largest entry of ``|RᵀR − I|``; ``hint`` is
+    appended to the message of a rotation that is not orthonormal (how to accept it).
 
     Raises
     ------
@@ -172,6 +184,92 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
         ``[0, 0, 0, 1]``, a rotation part that is not orthonormal or has det -1.
         For a batch, the message names the first offending pose.
     """
+    return _checked_pose(T, name, tol, tol if rotation_tol is None else rotation_tol, hint)[0]
+
+
+def rigid_pose(T: npt.ArrayLike, name: str = "T", tol: float = POSE_TOL, *,
+               hint: str = "") -> tuple[FloatArray, FloatArray]:
+    r"""``T`` with each rotation that is orthonormal to within ``tol`` made exactly one.
+
+    A rotation part whose ``|RᵀR − I|`` (largest entry) exceeds :data:`DEFAULT_TOL`
+    but not ``tol`` — a pose printed with few decimals — is replaced by
+    :func:`nearest_rotation`; the translation is kept. Everything else is checked
+    as :func:`check_pose` checks it (shape, NaN, bottom row to :data:`DEFAULT_TOL`,
+    det +1).
+
+    Parameters
+    ----------
+    T : (..., 4, 4) array_like
+    name : str
+        The argument's name for messages.
+    tol : float
+        Largest accepted entry of ``|RᵀR − I|`` [dimensionless]; default
+        :data:`dhkin.tolerances.POSE_TOL`.
+    hint : str
+        Appended to the message of a rotation beyond ``tol``.
+
+    Returns
+    -------
+    T : (..., 4, 4) ndarray
+        The poses, projected where needed (``T`` itself where none was).
+    defect : (...) ndarray
+        The largest entry of ``|RᵀR − I|`` of each given rotation where it was
+        projected, 0.0 where it was orthonormal to :data:`DEFAULT_TOL` and used as given.
+
+    Examples
+    --------
+    >>> T = np.round(homogeneous(rotation_from_zyz(0.1, 0.2, 0.3), [1.0, 0.0, 0.0]), 6)
+    >>> P, defect = rigid_pose(T)
+    >>> bool(is_rotation(P[:3, :3], 1e-14)), bool(1e-9 < defect < 1e-5)
+    (True, True)
+    """
+    if isinstance(T, np.ndarray) and T.shape == (4, 4) and T.dtype == np.float64:
+        measures = _rigidity(T.tolist())  # one pose: no array overhead
+        if measures is not None and measures[0] <= DEFAULT_TOL and measures[2] > 0:
+            if measures[1] <= DEFAULT_TOL:
+                return T, np.zeros(())
+            if measures[1] <= tol:
+                T = T.copy()
+                T[:3, :3] = nearest_rotation(T[:3, :3])
+                return T, np.array(measures[1])
+    T, gram = _checked_pose(T, name, DEFAULT_TOL, max(tol, DEFAULT_TOL), hint)
+    lead = T.shape[:-2]
+    if gram is None:  # one pose, rigid to DEFAULT_TOL
+        return T, np.zeros(lead)
+    gram = gram.reshape(lead)
+    rounded = gram > DEFAULT_TOL
+    if not np.any(rounded):
+        return T, np.zeros(lead)
+    T = T.copy()
+    T[rounded, :3, :3] = nearest_rotation(T[rounded, :3, :3])
+    return T, np.where(rounded, gram, 0.0)
+
+
+def nearest_rotation(M: npt.ArrayLike) -> FloatArray:
+    r"""The rotation nearest to each ``M`` (..., 3, 3) in the Frobenius norm (polar decomposition).
+
+    With the singular value decomposition :math:`M = U \Sigma V^T`,
+
+    .. math:: R = U\, \mathrm{diag}(1, 1, \det(U V^T))\, V^T,
+
+    the orthogonal factor of :math:`M`, with det +1 (the solution of Wahba's problem).
+    For an ``M`` that is already a rotation, ``R`` equals it to rounding.
+
+    >>> bool(np.allclose(nearest_rotation(1.001 * rot_z(0.4)[:3, :3]), rot_z(0.4)[:3, :3]))
+    True
+    """
+    M = np.asarray(M, dtype=float)
+    U, _, Vt = np.linalg.svd(M)
+    R = U @ Vt
+    # det(U Vᵀ) = -1: flip the last singular direction, R - 2 u₃ v₃ᵀ = U diag(1, 1, -1) Vᵀ
+    reflected = (np.linalg.det(R) < 0)[..., None, None]
+    return np.where(reflected, R - 2.0 * U[..., :, 2:3] * Vt[..., 2:3, :], R)
+
+
+def _checked_pose(T: npt.ArrayLike, name: str, tol: float, rotation_tol: float,
+                  hint: str) -> tuple[FloatArray, FloatArray | None]:
+    """``T`` checked (see :func:`check_pose`), and its (N,) ``|RᵀR − I|`` (None: one pose
+    that is rigid to ``tol`` and ``rotation_tol``, checked without arrays)."""
     try:
         T = np.asarray(T, dtype=float)
     except (TypeError, ValueError) as error:
@@ -180,8 +278,8 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
         ) from None
     if T.ndim < 2 or T.shape[-2:] != (4, 4):
         raise InvalidPoseError(f"`{name}` must have shape (..., 4, 4), got {T.shape}.")
-    if T.ndim == 2 and _is_rigid(T.tolist(), tol):  # one valid pose: no array overhead
-        return T
+    if T.ndim == 2 and _is_rigid(T.tolist(), min(tol, rotation_tol)):  # no array overhead
+        return T, None
     lead = T.shape[:-2]
     defects = pose_defects(T)
     if not np.all(defects.finite):
@@ -195,11 +293,12 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
             f"`{name}`{_where(bad.reshape(lead))} must have bottom row "
             f"[0, 0, 0, 1], got {rows.tolist()}."
         )
-    bad = defects.gram_error > tol
+    bad = defects.gram_error > rotation_tol
     if np.any(bad):
         raise InvalidPoseError(
             f"`{name}`{_where(bad.reshape(lead))}: rotation part is not orthonormal "
-            f"(|R^T R - I| = {float(np.max(defects.gram_error)):.3g} > {tol:g})."
+            f"(|R^T R - I| = {float(np.max(defects.gram_error)):.3g} > {rotation_tol:g})"
+            + (f"; {hint}" if hint else ".")
         )
     bad = defects.determinant < 0
     if np.any(bad):
@@ -207,7 +306,7 @@ def check_pose(T: npt.ArrayLike, name: str = "T", tol: float = DEFAULT_TOL) -> F
             f"`{name}`{_where(bad.reshape(lead))}: rotation part has determinant -1 "
             "(a reflection, not a rotation)."
         )
-    return T
+    return T, defects.gram_error
 
 
 class PoseDefects(NamedTuple):
@@ -248,20 +347,24 @@ def pose_defects(T: npt.ArrayLike) -> PoseDefects:
 
 def _is_rigid(rows: list[list[float]], tol: float) -> bool:
     """Whether one pose, as nested lists, is a finite rigid transform (no messages)."""
+    measures = _rigidity(rows)
+    return measures is not None and measures[0] <= tol and measures[1] <= tol and measures[2] > 0
+
+
+def _rigidity(rows: list[list[float]]) -> tuple[float, float, float] | None:
+    """(bottom-row error, largest entry of |RᵀR − I|, det R) of one pose as nested lists;
+    None where an entry is not finite. Plain floats: a single pose pays no array overhead."""
     if not all(math.isfinite(value) for row in rows for value in row):
-        return False
-    if max(abs(rows[3][0]), abs(rows[3][1]), abs(rows[3][2]), abs(rows[3][3] - 1.0)) > tol:
-        return False
+        return None
+    bottom = max(abs(rows[3][0]), abs(rows[3][1]), abs(rows[3][2]), abs(rows[3][3] - 1.0))
     (x0, y0, z0, _), (x1, y1, z1, _), (x2, y2, z2, _) = rows[0], rows[1], rows[2]
     gram = (
         x0 * x0 + x1 * x1 + x2 * x2 - 1.0, y0 * y0 + y1 * y1 + y2 * y2 - 1.0,
         z0 * z0 + z1 * z1 + z2 * z2 - 1.0, x0 * y0 + x1 * y1 + x2 * y2,
         x0 * z0 + x1 * z1 + x2 * z2, y0 * z0 + y1 * z1 + y2 * z2,
     )
-    if max(abs(value) for value in gram) > tol:
-        return False
     det = x0 * (y1 * z2 - y2 * z1) - x1 * (y0 * z2 - y2 * z0) + x2 * (y0 * z1 - y1 * z0)
-    return det > 0
+    return bottom, max(abs(value) for value in gram), det
 
 
 def _where(bad: npt.NDArray[np.bool_]) -> str:
@@ -300,6 +403,128 @@ def rotation_from_zyz(phi: npt.ArrayLike, theta: npt.ArrayLike, psi: npt.ArrayLi
         [-st * cp, st * sp, ct],
     ]
     return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def rotation_from_rpy(roll: npt.ArrayLike, pitch: npt.ArrayLike,
+                      yaw: npt.ArrayLike) -> FloatArray:
+    r"""Rotation of roll, pitch, yaw angles [rad] about the fixed axes x, y, z (URDF's ``rpy``).
+
+    .. math:: R = R_{z,\text{yaw}}\, R_{y,\text{pitch}}\, R_{x,\text{roll}}
+
+    (the seed's §2.5.2, roll-pitch-yaw: roll about :math:`x_0` first, then pitch about
+    :math:`y_0`, then yaw about :math:`z_0`). Angles broadcast; the result is ``(..., 3, 3)``.
+
+    >>> rotation_from_rpy(0.0, 0.0, np.pi / 2).round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    roll, pitch, yaw = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                             for x in (roll, pitch, yaw)))
+    return (rot_z(yaw) @ rot_y(pitch) @ rot_x(roll))[..., :3, :3]
+
+
+def rotation_from_quaternion(quaternion: npt.ArrayLike, *,
+                             tol: float = QUATERNION_TOL) -> FloatArray:
+    r"""Rotation of unit quaternions ``(..., 4)`` in the order **w, x, y, z** (scalar first).
+
+    .. math::
+        R = \begin{bmatrix}
+        1 - 2(y^2 + z^2) & 2(xy - wz) & 2(xz + wy) \\
+        2(xy + wz) & 1 - 2(x^2 + z^2) & 2(yz - wx) \\
+        2(xz - wy) & 2(yz + wx) & 1 - 2(x^2 + y^2)
+        \end{bmatrix}
+
+    A quaternion whose norm is within ``tol`` of 1 (one printed with few decimals) is
+    normalised first; any other is an error. Note that scipy's
+    ``Rotation.from_quat`` takes x, y, z, w unless given ``scalar_first=True``.
+
+    Raises
+    ------
+    InvalidPoseError
+        The shape is not ``(..., 4)``, an entry is not finite, or the norm is not 1
+        to within ``tol`` (default :data:`dhkin.tolerances.QUATERNION_TOL`).
+
+    >>> rotation_from_quaternion([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]).round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    quaternion = _numbers(quaternion, "quaternion", 4)
+    norm = np.linalg.norm(quaternion, axis=-1)
+    off = np.abs(norm - 1.0) > tol
+    if np.any(off):
+        raise InvalidPoseError(
+            f"`quaternion`{_where(off)} must have norm 1 (w, x, y, z), got "
+            f"{float(norm[off].flat[0]):.6g}; norms within {tol:g} of 1 are normalised."
+        )
+    w, x, y, z = np.moveaxis(quaternion / norm[..., None], -1, 0)
+    rows = [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def rotation_from_axis_angle(axis: npt.ArrayLike, angle: npt.ArrayLike) -> FloatArray:
+    r"""Rotation by ``angle`` [rad] about ``axis`` ``(..., 3)`` (right-hand rule; Rodrigues).
+
+    .. math:: R = I + \sin\theta\, [k]_\times + (1 - \cos\theta)\, [k]_\times^2,
+        \qquad k = \text{axis} / \lVert \text{axis} \rVert
+
+    (the seed's rotation about an arbitrary axis, :math:`R_{k,\theta}`, §2.5.3). The axis
+    need not be a unit vector, only non-zero; shapes broadcast with ``angle``.
+
+    Raises
+    ------
+    InvalidPoseError
+        The axis has the wrong shape, is not finite, or is zero.
+
+    >>> rotation_from_axis_angle([0.0, 0.0, 2.0], np.pi / 2).round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    axis = _numbers(axis, "axis", 3)
+    angle = np.asarray(angle, dtype=float)
+    length = np.linalg.norm(axis, axis=-1)
+    zero = ~(length > 0.0)
+    if np.any(zero) or not np.all(np.isfinite(angle)):
+        what = "a non-zero vector" if np.any(zero) else "given with a finite angle"
+        raise InvalidPoseError(f"`axis` must be {what}, got {np.asarray(axis).tolist()} "
+                               f"and angle {angle.tolist()}.")
+    return unit_axis_rotation(axis / length[..., None], angle)
+
+
+def unit_axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
+    r"""Rodrigues' :math:`\mathrm{rot}(k, \theta)` ``(..., 3, 3)`` of a *unit* axis, unchecked.
+
+    The formula of :func:`rotation_from_axis_angle` for callers that hold unit axes
+    (the IK solvers: :func:`dhkin.ik.decoupling.axis_rotation`).
+    """
+    k = np.asarray(k, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    c = np.cos(theta)[..., None, None]
+    s = np.sin(theta)[..., None, None]
+    K = np.zeros((*k.shape[:-1], 3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    outer = k[..., :, None] * k[..., None, :]
+    return c * np.eye(3) + s * K + (1.0 - c) * outer
+
+
+def _numbers(value: npt.ArrayLike, name: str, size: int) -> FloatArray:
+    """``value`` as a finite float array of shape ``(..., size)``, or InvalidPoseError."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidPoseError(f"`{name}` must be numbers of shape (..., {size}).") from None
+    if array.ndim == 0 or array.shape[-1] != size:
+        raise InvalidPoseError(f"`{name}` must have shape (..., {size}), got {array.shape}.")
+    if not np.all(np.isfinite(array)):
+        raise InvalidPoseError(f"`{name}` must be finite, got {array.tolist()}.")
+    return array
 
 
 class ZYZAngles(NamedTuple):
