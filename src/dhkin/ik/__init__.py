@@ -5,8 +5,10 @@ decides from the DH table which closed form applies (:mod:`dhkin.ik.structure`:
 a spherical wrist with an elbow, a spherical or Stanford shoulder, cylindrical or
 Cartesian slides; three parallel axes; planar and SCARA chains), computes every
 branch of every pose with array operations and packs the solutions
-(:mod:`dhkin.ik.assemble`). Robots without a closed form go to the solver of all
-solutions of the general 6R (``dhkin.ik.general6r``) or the numerical one
+(:mod:`dhkin.ik.assemble`). Calibrated arms, within calibration tolerances of a
+structured one, get its closed form carried onto them by Newton
+(:mod:`dhkin.ik.calibrated`); other robots without a closed form go to the solver
+of all solutions of the general 6R (``dhkin.ik.general6r``) or the numerical one
 (:mod:`dhkin.ik.numeric`).
 
 Examples
@@ -322,8 +324,14 @@ def _numeric(robot: Robot, T: np.ndarray, q_near: Any, limits: bool,
 
 def _fallback(robot: Robot, T: np.ndarray, q_near: Any, limits: bool,
               options: dict[str, Any]) -> IKResult | IKBatchResult:
-    """No structured closed form: every solution of the general 6R (any 6-joint chain
-    with a revolute joint, :mod:`dhkin.ik.general6r`), else the numerical solver."""
+    """No structured closed form: a calibrated arm's nominal closed form carried onto it
+    (:mod:`dhkin.ik.calibrated`), else every solution of the general 6R (any 6-joint
+    chain with a revolute joint, :mod:`dhkin.ik.general6r`), else the numerical solver."""
+    if not options and robot.n == 6:
+        from dhkin.ik import calibrated
+
+        if calibrated.applies(robot):
+            return calibrated.solve_valid(robot, T, q_near, limits)
     if not options and _general_6r_applies(robot):
         from dhkin.ik import general6r
 

@@ -1,0 +1,555 @@
+r"""Near-structured (calibrated) 6-joint arms at closed-form speed (issue 14, point 2).
+
+A calibrated arm — a UR10e from its factory calibration, a KUKA after laser-tracker
+identification — has axes that are parallel or intersecting only to 1e-4..1e-2 rad
+and 0.1..2 mm. It has no exact closed form (:func:`dhkin.ik.closed_form` raises), so
+it would go to the general 6R (:mod:`dhkin.ik.general6r`), 50–100× slower than the
+closed form of the same arm. This module solves it as follows.
+
+1. **Nominal arm** (:func:`nominal`): the DH table is snapped to the nearest
+   structured one. A twist α (and the constant θ of a prismatic joint) within
+   :data:`ANGLE_BOUND` of a multiple of π/2 goes to it; a length a (and the constant
+   d of a revolute joint) below :data:`LENGTH_BOUND` × the arm's size (its largest
+   length) goes to 0. Base, tool, offsets and limits are kept. The snapped arm must
+   have a closed form; then every snap that is not needed for it is undone again
+   (largest first), so the nominal arm is as close to the true one as the structure
+   allows. The snap works on the DH table: a table whose nearly parallel axes were
+   given a far-away common normal (large d) is not near a structured *table* and keeps
+   the general 6R.
+2. **Closed form** on the nominal arm, every branch of every pose — also the branches
+   that do not exist at the pose, whose subproblems the compiled kernel
+   (:mod:`dhkin.ik._fast`) clamps to their closest approach.
+3. **Newton** on the true arm's exact forward kinematics from every nominal solution
+   (:func:`dhkin.ik.numeric.newton_polish`, compiled with numba where installed; the
+   general 6R's NumPy polish otherwise).
+4. **Certificate**, per pose: every solution reproduces the pose to
+   :data:`dhkin.ik.general6r.ACCEPT_TOL` (1e-10 per metre of size), moved by at most
+   :data:`STEP_LIMIT` from its nominal start, no two converged to the same solution,
+   the nominal pose is not singular, and no branch missing at the nominal arm comes
+   within :data:`MARGIN_FACTOR` × the perturbation's margin of the pose. The margin is
+   a bound on :math:`|T_{true}(q) - T_{nominal}(q)|` (position [m] + angle [rad]) over
+   all q: :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|`, the sum
+   over the snapped lengths ℓ and angles α. Near such a branch boundary the nominal
+   arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm / 1 mrad: 5
+   of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
+   certificate goes to the general 6R, batched on the subset: nothing is missed.
+
+The result's ``method`` says what happened; labels are the nominal arm's branch
+labels (``"root k of m"`` for the poses of the general 6R).
+
+Examples
+--------
+>>> from dhkin import models
+>>> ur10 = models.ur10()
+>>> joints = list(ur10.joints)
+>>> joints[1] = joints[1].__class__(a=joints[1].a + 5e-4, alpha=1e-3)  # a2 + 0.5 mm, α2 1 mrad
+>>> calibrated = ur10.replace(joints=tuple(joints))
+>>> arm, what = nominal(calibrated)
+>>> what
+'UR type, snapped: α2 by 1.0e-03 rad'
+>>> q = np.array([0.3, -1.1, 1.4, -0.6, 1.2, 0.4])
+>>> result = calibrated.ik(calibrated.fk(q))
+>>> result.method.startswith("closed-form on the nominal arm")
+True
+>>> bool(np.allclose(result.nearest(q), q, atol=1e-9))
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import weakref
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from dhkin import _kernels
+from dhkin._validate import as_joint_values, as_transform
+from dhkin.errors import DHKinError, NoClosedFormError
+from dhkin.ik import general6r
+from dhkin.ik.assemble import pose_error
+from dhkin.ik.numeric import newton_polish
+from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable, joint_distance
+from dhkin.joints import Convention
+
+if TYPE_CHECKING:
+    from dhkin.ik.structure import Plan
+    from dhkin.robot import Robot
+
+__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "STEP_LIMIT", "Nominal", "applies",
+           "nominal", "solve"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+ANGLE_BOUND = 2e-2
+"""Largest deviation [rad] of a twist from a multiple of π/2 that is snapped to it
+(covers calibrations to 10 mrad with room)."""
+LENGTH_BOUND = 2e-2
+"""Largest length, as a fraction of the arm's size (its largest DH length), snapped to 0
+(20 mm on a 1 m arm: covers calibrations to 2 mm with room)."""
+MARGIN_FACTOR = 3.0
+"""A missing nominal branch closer to the pose than this × the perturbation's margin
+(position [m] + angle [rad]) sends the pose to the general 6R."""
+STEP_LIMIT = 0.1
+"""Largest move [rad or m, any joint] of a solution from its nominal start; a larger one
+means an ill-conditioned (near-singular) solution, and the pose goes to the general 6R."""
+SEPARATION = 1e-6
+"""Solutions of one pose closer than this in every joint converged to the same one."""
+
+HALF_PI = 0.5 * np.pi
+
+
+class Nominal(NamedTuple):
+    """The structured arm nearest a calibrated one, and what was snapped."""
+
+    robot: Robot
+    """The nominal arm: the true one with the snapped DH constants (same base, tool, limits)."""
+    description: str
+    """Its closed-form family and each snapped constant with its deviation, e.g.
+    ``"UR type, snapped: α2 by 1.0e-03 rad, a5 by 5.0e-04 m"``."""
+
+
+class _Setup(NamedTuple):
+    """What :func:`solve` needs of a robot, found once (:func:`_setup`)."""
+
+    nominal: Nominal
+    plan: Plan
+    margin: float
+    """Bound on the pose difference of the true and the nominal arm [m + rad]."""
+    size: float
+    """The size [m] of the true arm's tolerances (:func:`dhkin.ik.general6r` ``_size``)."""
+    compiled: tuple[int, FloatArray] | None
+    """The nominal arm's compiled family code and constants, or None (NumPy path)."""
+    names: tuple[tuple[str, str], ...]
+    """The branch label pairs of the nominal arm's family, in bit order."""
+
+
+def applies(robot: Robot) -> bool:
+    """Whether ``robot`` is a calibrated arm that :func:`solve` takes: 6 joints, no exact
+    closed form, and a structured nominal arm within the bounds (:func:`nominal`)."""
+    return _setup(robot) is not None
+
+
+def nominal(robot: Robot) -> Nominal | None:
+    """The nearest structured arm of a calibrated ``robot`` and what was snapped, or None.
+
+    None where the robot has not 6 joints, already has a closed form, or no snap within
+    :data:`ANGLE_BOUND` and :data:`LENGTH_BOUND` gives one. Cached per robot.
+
+    Examples
+    --------
+    >>> from dhkin import Robot, models
+    >>> nominal(models.puma560()) is None  # exact: nothing to snap
+    True
+    >>> rows = models.puma560().table.copy()
+    >>> rows[2, 1] += 2e-3  # α3 off by 2 mrad: axes 3 and 4 no longer meet
+    >>> arm, what = nominal(Robot.from_table(rows))
+    >>> what
+    'articulated arm (axes 2 ∥ 3) + spherical wrist, snapped: α3 by 2.0e-03 rad'
+    """
+    setup = _setup(robot)
+    return None if setup is None else setup.nominal
+
+
+_SETUPS: dict[int, tuple[Any, _Setup | None]] = {}
+
+
+def _setup(robot: Robot) -> _Setup | None:
+    """The set-up of ``robot`` (or None), cached by identity until the robot is collected."""
+    entry = _SETUPS.get(id(robot))
+    if entry is not None and entry[0]() is robot:
+        return entry[1]
+    setup = _build(robot)
+    key = id(robot)
+    _SETUPS[key] = (weakref.ref(robot), setup)
+    weakref.finalize(robot, _SETUPS.pop, key, None)
+    return setup
+
+
+def _closed_form(robot: Robot) -> Plan | None:
+    from dhkin.ik import closed_form
+
+    try:
+        return closed_form(robot)  # type: ignore[no-any-return]
+    except NoClosedFormError:
+        return None
+
+
+def _build(robot: Robot) -> _Setup | None:
+    if robot.n != 6 or _closed_form(robot) is not None:
+        return None
+    table = np.asarray(robot.table, dtype=float)
+    size = float(np.max(np.abs(table[:, [0, 2]]), initial=0.0))
+    if size == 0.0:
+        return None
+    # every snap within the bounds: (row, column, deviation); columns a, alpha, d, theta
+    snaps: list[tuple[int, int, float]] = []
+    for i, kind in enumerate(robot.kinds):
+        angles = (1, 3) if kind == "P" else (1,)
+        lengths = (0, 2) if kind == "R" else (0,)
+        for column in angles:
+            deviation = table[i, column] - HALF_PI * np.round(table[i, column] / HALF_PI)
+            if 0.0 < abs(deviation) <= ANGLE_BOUND:
+                snaps.append((i, column, float(deviation)))
+        for column in lengths:
+            if 0.0 < abs(table[i, column]) <= LENGTH_BOUND * size:
+                snaps.append((i, column, float(table[i, column])))
+    if not snaps:
+        return None
+    chosen = list(snaps)
+    candidate = _snapped(robot, table, chosen)
+    plan = _closed_form(candidate)
+    if plan is None:
+        return None
+    # undo the snaps that the same closed form does not need, largest deviation first
+    for snap in sorted(snaps, key=lambda s: -abs(s[2]) * (1.0 if s[1] in (0, 2) else size)):
+        trial = [s for s in chosen if s != snap]
+        arm = _snapped(robot, table, trial)
+        found = _closed_form(arm)
+        if found is not None and (found.family, found.position, found.reversed) == (
+                plan.family, plan.position, plan.reversed):
+            chosen, candidate, plan = trial, arm, found
+    names = _describe(robot, chosen)
+    description = f"{_family(plan)}, snapped: {names}"
+    reach = float(np.sum(np.abs(table[:, [0, 2]])) + np.linalg.norm(robot.tool[:3, 3]))
+    margin = sum(abs(d) for _, c, d in chosen if c in (0, 2)) + (1.0 + reach) * sum(
+        abs(d) for _, c, d in chosen if c in (1, 3))
+    compiled = _compile(candidate, plan)
+    if compiled is not None:
+        from dhkin.ik import _LABELS
+
+        labels = _LABELS[compiled[0]]
+    else:
+        labels = _numpy_names(candidate, plan)
+    size_of_tolerances = general6r._plan(robot).size
+    return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, compiled,
+                  labels)
+
+
+def _family(plan: Plan) -> str:
+    if plan.family == "three-parallel":
+        return "UR type"
+    return plan.description
+
+
+def _snapped(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]) -> Robot:
+    """``robot`` with the snapped constants: angles to the multiple of π/2, lengths to 0."""
+    rows = table.copy()
+    for i, column, deviation in snaps:
+        rows[i, column] -= deviation
+    joints = []
+    for joint, row in zip(robot.joints, rows, strict=True):
+        fields = {name: getattr(joint, name) for name in joint.__slots__}
+        fields.update(a=float(row[0]), alpha=float(row[1]))
+        if joint.kind == "R":
+            fields["d"] = float(row[2])
+        else:
+            fields["theta"] = float(row[3])
+        joints.append(type(joint)(**fields))
+    return robot.replace(joints=tuple(joints))
+
+
+def _describe(robot: Robot, snaps: Sequence[tuple[int, int, float]]) -> str:
+    """``"α2 by 1.0e-03 rad, a5 by 5.0e-04 m"``: DH names as in the robot's convention."""
+    modified = robot.convention is Convention.MODIFIED
+    parts = []
+    for i, column, deviation in sorted(snaps):
+        symbol = "aαdθ"[column]
+        index = i if modified and column in (0, 1) else i + 1  # Craig: a_{i-1}, α_{i-1}
+        unit = "m" if column in (0, 2) else "rad"
+        parts.append(f"{symbol}{index} by {abs(deviation):.1e} {unit}")
+    return ", ".join(parts)
+
+
+def _compile(arm: Robot, plan: Plan) -> tuple[int, FloatArray] | None:
+    """The compiled family and constants of the nominal arm, or None (NumPy path)."""
+    from dhkin.ik import _fast
+
+    code = _fast.family_code(plan)
+    if code is None or _raw_kernel() is None:
+        return None
+    return code, _fast.constants(plan, np.asarray(arm.qlim))
+
+
+def _numpy_names(arm: Robot, plan: Plan) -> tuple[tuple[str, str], ...]:
+    from dhkin.ik.analytic import candidates
+
+    found = candidates(plan, arm.fk(np.zeros((1, 6))), np.zeros((1, 6)))
+    return found.label_names()
+
+
+# ---------------------------------------------------------------------- raw candidates
+
+
+def _raw_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, cand: Any,
+               valid: Any, codes: Any, delicate: Any) -> None:  # pragma: no cover - numba
+    """Every branch of every pose, also those that do not exist (clamped): _fast's kernel."""
+    q_ref = np.zeros(6)
+    for n in range(T.shape[0]):
+        if has_near:
+            for j in range(6):
+                q_ref[j] = q_near[n, j]
+        delicate[n] = _candidates(family, c, T, n, q_ref, cand[n], valid[n], codes[n])
+
+
+_candidates: Any = None
+_raw_state: dict[str, Any] = {}
+
+
+def _raw_kernel() -> Any:
+    """The compiled raw-candidate loop, or None without numba."""
+    if "kernel" in _raw_state:
+        return _raw_state["kernel"]
+    from dhkin.ik import _fast
+
+    numba = _kernels.numba_module()
+    compiled = None
+    if numba is not None and _fast.kernel() is not None:
+        global _candidates
+        _candidates = _fast._candidates  # compiled by _fast.kernel()
+        compiled = numba.njit(cache=True, nogil=True)(_raw_range)
+    _raw_state["kernel"] = compiled
+    return compiled
+
+
+def _raw(setup: _Setup, T: FloatArray, near: FloatArray | None) -> tuple[
+        FloatArray, BoolArray, npt.NDArray[np.int64], BoolArray]:
+    """Nominal candidates (N, m, 6), valid (N, m), codes (N, m), delicate (N,)."""
+    N = T.shape[0]
+    if setup.compiled is not None:
+        code, constants = setup.compiled
+        cand = np.full((N, 8, 6), np.nan)
+        valid = np.zeros((N, 8), dtype=np.bool_)
+        codes = np.zeros((N, 8), dtype=np.int64)
+        delicate = np.zeros(N, dtype=np.bool_)
+        has_near = near is not None
+        _raw_kernel()(code, constants, np.ascontiguousarray(T),
+                      np.ascontiguousarray(near) if has_near else np.zeros((1, 6)), has_near,
+                      cand, valid, codes, delicate)
+        return cand, valid, codes, delicate
+    from dhkin.ik.analytic import candidates
+
+    found = candidates(setup.plan, T, near if near is not None else np.zeros((N, 6)))
+    delicate = np.zeros(N, dtype=bool)
+    for note in found.singular:
+        delicate |= note.mask
+    return found.q, found.valid.copy(), found.branch_codes(), delicate
+
+
+# ---------------------------------------------------------------------- solving
+
+
+def solve(
+    robot: Robot,
+    T: npt.ArrayLike,
+    *,
+    q_near: npt.ArrayLike | None = None,
+    limits: bool = True,
+) -> IKResult | IKBatchResult:
+    """Every solution of ``robot.fk(q) = T`` for a calibrated 6-joint arm (4.2).
+
+    The nominal arm's closed form carried onto the true arm by Newton and certified
+    per pose; uncertified poses are solved by :func:`dhkin.ik.general6r.solve`
+    (module docstring). Parameters and results as :func:`dhkin.ik.general6r.solve`.
+
+    Raises
+    ------
+    DHKinError
+        ``robot`` is not a calibrated arm (:func:`applies`), or ``q_near`` has the
+        wrong shape.
+    InvalidPoseError
+        ``T`` is not a rigid transform.
+    """
+    T = as_transform(T)
+    if T.ndim not in (2, 3):
+        raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
+    return solve_valid(robot, T, q_near, limits)
+
+
+def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
+                ) -> IKResult | IKBatchResult:
+    """:func:`solve` for a validated ``T`` (4, 4) or (N, 4, 4) (what ``dhkin.ik.solve`` calls)."""
+    setup = _setup(robot)
+    if setup is None:
+        raise DHKinError("the robot is not a calibrated arm near a structured one: "
+                         "it has an exact closed form, or no snap within the bounds gives one.")
+    single = T.ndim == 2
+    poses = T[None] if single else T
+    N = poses.shape[0]
+    near = None
+    if q_near is not None:
+        near = as_joint_values(q_near, 6, name="q_near")
+        if near.ndim > 2 or (near.ndim == 2 and near.shape[0] not in (1, N)):
+            raise DHKinError(f"`q_near` must have shape (6,) or ({N}, 6), got {near.shape}.")
+        near = np.broadcast_to(near.reshape(-1, 6), (N, 6))
+    cand, valid, codes, delicate = _raw(setup, poses, near)
+    x, error, certified, missed = _carry(robot, setup, poses, cand, valid, delicate)
+    handed = np.flatnonzero(~certified)
+    method = f"closed-form on the nominal arm ({setup.nominal.description}) + Newton"
+    if single and handed.size:
+        result = general6r.solve(robot, T, q_near=q_near, limits=limits)
+        assert isinstance(result, IKResult)
+        return dataclasses.replace(
+            result, method=f"{general6r.METHOD} (calibrated arm near a branch boundary of its "
+                           f"nominal arm: {setup.nominal.description})")
+    q, error, within, keep, codes = _tidy(robot, x, error, valid & certified[:, None], codes,
+                                          near, limits)
+    count = keep.sum(axis=1)
+    if single:
+        m = int(count[0])
+        labels = BranchTable(codes[:1, :m], keep[:1, :m], setup.names)[0]
+        return IKResult(q=q[0, :m], branches=labels, method=method,
+                        reason=_reason(valid[0], count[0], missed[0]), error=error[0, :m],
+                        within_limits=within[0, :m], owned=True)
+    singular = np.zeros(N, dtype=bool)
+    reasons: Sequence[str] = ReasonTable(
+        count == 0, lambda k: _reason(valid[k], int(count[k]), float(missed[k])))
+    if handed.size:
+        method += f"; {handed.size} of {N} poses by the general 6R"
+        other = general6r.solve(robot, poses[handed], q_near=None if near is None
+                                else near[handed], limits=limits)
+        assert isinstance(other, IKBatchResult)
+        width = max(q.shape[1], other.q.shape[1])
+        q, error, within, keep, codes = (_widen(a, width, f) for a, f in (
+            (q, np.nan), (error, np.nan), (within, False), (keep, False), (codes, 0)))
+        m = other.q.shape[1]
+        q[handed] = np.nan
+        q[handed, :m] = other.q
+        error[handed] = np.nan
+        error[handed, :m] = other.error
+        within[handed] = False
+        within[handed, :m] = other.within_limits
+        keep[handed] = False
+        keep[handed, :m] = other.valid
+        codes[handed] = 0
+        assert isinstance(other.branches, BranchTable)
+        codes[handed, :m] = other.branches.codes
+        singular[handed] = other.singular
+        reasons = _merged_reasons(reasons, other.reason, handed, N)
+    return IKBatchResult(
+        q=q, valid=keep, branches=_Labels(codes, keep, setup.names), method=method,
+        singular=singular, reason=reasons, error=error, within_limits=within, owned=True)
+
+
+def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: BoolArray,
+           delicate: BoolArray) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
+    """Newton from the nominal solutions on the true arm: x (N, m, 6), pose error (N, m),
+    certified (N,) and missed (N,).
+
+    ``missed`` is how far the closest missing branch of the nominal arm misses the pose
+    (inf where none is missing).
+    """
+    N, m, _ = cand.shape
+    finite = np.all(np.isfinite(cand), axis=-1)
+    valid &= finite
+    pose_index, slot = np.nonzero(valid)
+    start = cand[pose_index, slot]
+    target = T[pose_index]
+    size = setup.size
+    polished = newton_polish(
+        robot, target, start, steps=general6r.NEWTON_STEPS,
+        converged=general6r.CONVERGED_TOL * size, stall_steps=general6r.STALL_STEPS,
+        stall_ratio=general6r.STALL_RATIO, damping=general6r.NEWTON_DAMPING)
+    if polished is not None:
+        moved, error, _ = polished
+    else:
+        moved, error, _ = general6r._polish_numpy(robot, target, start.copy(), size)
+    step = np.max(np.abs(moved - start), axis=-1)
+    good = (error < general6r.ACCEPT_TOL * size) & (step <= STEP_LIMIT)
+    certified = ~delicate & (np.bincount(pose_index[~good], minlength=N) == 0)
+    x = np.full_like(cand, np.nan)
+    x[pose_index, slot] = moved
+    errors = np.full(valid.shape, np.inf)
+    errors[pose_index, slot] = error
+    # two rows of one pose that converged to one solution
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    gap = x[:, :, None, :] - x[:, None, :, :]
+    gap = np.where(revolute, np.abs(np.angle(np.exp(1j * gap))), np.abs(gap))
+    same = np.all(gap < SEPARATION, axis=-1) & valid[:, :, None] & valid[:, None, :]
+    same &= ~np.eye(m, dtype=bool)
+    certified &= ~np.any(same, axis=(1, 2))
+    # the branches that do not exist at the nominal arm: how closely they miss the pose
+    missed = np.full(N, np.inf)
+    absent = ~valid & finite
+    if np.any(absent):
+        pose_absent, slot_absent = np.nonzero(absent)
+        clamped = cand[pose_absent, slot_absent]
+        miss = pose_error(setup.nominal.robot.fk(clamped), T[pose_absent])
+        np.minimum.at(missed, pose_absent, miss)
+    certified &= missed > MARGIN_FACTOR * setup.margin
+    return x, errors, certified, missed
+
+
+def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
+          codes: npt.NDArray[np.int64], near: FloatArray | None, limits: bool) -> tuple[
+        FloatArray, FloatArray, BoolArray, BoolArray, npt.NDArray[np.int64]]:
+    """Wrap into the limits, drop (``limits``) and order (by ``near``, else by branch):
+    q (N, w, 6), error (N, w), within limits (N, w), valid (N, w), codes (N, w)."""
+    N, m, _ = x.shape
+    q = general6r._wrap(robot, np.where(valid[..., None], x, 0.0))
+    within = valid & robot.within_limits(q)
+    keep = within if limits else valid
+    if near is not None:
+        key = np.where(keep, joint_distance(q, near[:, None, :]), np.inf)
+    else:
+        key = np.where(keep, np.arange(m, dtype=float), np.inf)
+    width = int(keep.sum(axis=1).max(initial=0))
+    order = np.argsort(key, axis=1, kind="stable")[:, :width]
+    keep = np.take_along_axis(keep, order, axis=1)
+    q = np.take_along_axis(q, order[..., None], axis=1)
+    q[~keep] = np.nan
+    error = np.where(keep, np.take_along_axis(error, order, axis=1), np.nan)
+    inside = np.take_along_axis(within, order, axis=1) & keep
+    return q, error, inside, keep, np.take_along_axis(codes, order, axis=1)
+
+
+def _widen(array: npt.NDArray[Any], width: int, fill: Any) -> npt.NDArray[Any]:
+    extra = width - array.shape[1]
+    if extra <= 0:
+        return array.copy()
+    pad = np.full((array.shape[0], extra, *array.shape[2:]), fill, dtype=array.dtype)
+    return np.concatenate([array, pad], axis=1)
+
+
+def _reason(valid: BoolArray, count: int, missed: float) -> str:
+    if count > 0:
+        return ""
+    if not np.any(valid):
+        return ("unreachable: no branch of the nominal arm's closed form has a solution, "
+                f"the closest misses the pose by {missed:.3g} (position [m] + orientation "
+                "[rad]), beyond the calibration's margin")
+    return general6r.REASONS[2] % int(np.count_nonzero(valid))
+
+
+def _merged_reasons(reasons: Sequence[str], other: Sequence[str], rows: npt.NDArray[np.intp],
+                    N: int) -> ReasonTable:
+    """The reasons of N poses, of which ``rows`` were solved by the general 6R (``other``)."""
+    position = np.full(N, -1)
+    position[rows] = np.arange(rows.size)
+    return ReasonTable(_due(reasons, other, position),
+                       lambda k: reasons[k] if position[k] < 0 else other[int(position[k])])
+
+
+def _due(reasons: Sequence[str], other: Sequence[str], position: npt.NDArray[np.intp]) -> BoolArray:
+    """Which poses have a reason: the calibrated path's, or the general 6R's for its rows."""
+    due = np.asarray(reasons.due if isinstance(reasons, ReasonTable) else
+                     [bool(text) for text in reasons], dtype=bool).copy()
+    mine = np.flatnonzero(position >= 0)
+    if isinstance(other, ReasonTable):
+        due[mine] = other.due
+    else:
+        due[mine] = [bool(text) for text in other]
+    return due
+
+
+class _Labels(BranchTable):
+    """The nominal arm's branch labels; codes from 64 on are the general 6R's roots."""
+
+    def labels(self, code: int) -> tuple[str, ...]:
+        """The labels of one code."""
+        if code >= 64:
+            return (f"root {code >> 6} of {code & 63}",)
+        return super().labels(code)
