@@ -24,8 +24,9 @@ closed form of the same arm. This module solves it as follows.
    general 6R's NumPy polish otherwise).
 4. **Certificate**, per pose: every solution reproduces the pose to
    :data:`dhkin.ik.general6r.ACCEPT_TOL` (1e-10 per metre of size), moved by at most
-   :data:`STEP_LIMIT` from its nominal start, no two converged to the same solution,
-   the nominal pose is not singular, and no branch missing at the nominal arm comes
+   :data:`STEP_LIMIT` from its nominal start and is not near-singular
+   (:data:`SINGULAR_FACTOR`), no two converged to the same solution, the nominal pose
+   is not singular, and no branch missing at the nominal arm comes
    within :data:`MARGIN_FACTOR` × the perturbation's margin of the pose. The margin is
    a bound on :math:`|T_{true}(q) - T_{nominal}(q)|` (position [m] + angle [rad]) over
    all q: :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|`, the sum
@@ -78,7 +79,7 @@ if TYPE_CHECKING:
     from dhkin.ik.structure import Plan
     from dhkin.robot import Robot
 
-__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "STEP_LIMIT", "Nominal", "applies",
+__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT", "Nominal", "applies",
            "nominal", "solve"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -96,6 +97,13 @@ MARGIN_FACTOR = 3.0
 STEP_LIMIT = 0.1
 """Largest move [rad or m, any joint] of a solution from its nominal start; a larger one
 means an ill-conditioned (near-singular) solution, and the pose goes to the general 6R."""
+SINGULAR_FACTOR = 4.0
+"""A solution whose Jacobian's smallest singular value is below this × the perturbation's
+margin is near-singular within the margin (near s5 = 0, a stretched elbow): there the
+true arm can have more solutions than the nominal one, and the pose goes to the general
+6R. Chosen from measurement: the poses where the general 6R found more solutions than the
+nominal closed form carried had ratios up to 2.1 (UR10, PUMA, KR 5, IRB 140 perturbed by
+0.5 mm / 1 mrad, 24,000 poses)."""
 SEPARATION = 1e-6
 """Solutions of one pose closer than this in every joint converged to the same one."""
 
@@ -454,11 +462,14 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
         converged=general6r.CONVERGED_TOL * size, stall_steps=general6r.STALL_STEPS,
         stall_ratio=general6r.STALL_RATIO, damping=general6r.NEWTON_DAMPING)
     if polished is not None:
-        moved, error, _ = polished
+        moved, error, jacobians = polished
     else:
-        moved, error, _ = general6r._polish_numpy(robot, target, start.copy(), size)
+        moved, error, jacobians = general6r._polish_numpy(robot, target, start.copy(), size)
     step = np.max(np.abs(moved - start), axis=-1)
     good = (error < general6r.ACCEPT_TOL * size) & (step <= STEP_LIMIT)
+    if np.any(good):  # near-singular solutions: the true arm may have more there
+        smallest = np.linalg.svd(jacobians[good], compute_uv=False)[:, -1]
+        good[good] = smallest >= SINGULAR_FACTOR * setup.margin
     certified = ~delicate & (np.bincount(pose_index[~good], minlength=N) == 0)
     x = np.full_like(cand, np.nan)
     x[pose_index, slot] = moved

@@ -1,0 +1,218 @@
+"""Calibrated (near-structured) arms (issue 14, point 2): dhkin.ik.calibrated.
+
+Expected values come from forward kinematics (the generating q, the pose each solution
+must reproduce) and from the general 6R (every solution, found independently of any
+closed form), never from the solver under test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dhkin import Robot, models
+from dhkin.errors import DHKinError
+from dhkin.ik import calibrated, general6r
+from dhkin.ik.result import IKBatchResult, IKResult
+
+POSE_TOL = 1e-10
+"""Largest pose error [m + rad] of a solution (per metre of size; these arms are < 2 m)."""
+SAME_TOL = 1e-6
+"""Joint distance [rad] at which two solutions are the same."""
+
+KR16 = [(0.26, -np.pi / 2, 0.675, 0.0), (0.68, 0.0, 0.0, 0.0), (0.035, np.pi / 2, 0.0, 0.0),
+        (0.0, -np.pi / 2, -0.67, 0.0), (0.0, np.pi / 2, 0.0, 0.0), (0.0, np.pi, -0.158, 0.0)]
+"""KUKA KR 16 (DH as dhkin.models.kr5, with the KR 16-2 lengths)."""
+
+
+def arm(name: str) -> Robot:
+    """A structured arm without joint limits (so every solution counts)."""
+    if name == "kr16":
+        return Robot.from_table(KR16, name="kr16")
+    robot = models.get(name)
+    return robot.replace(joints=tuple(
+        type(joint)(**{**{f: getattr(joint, f) for f in joint.__slots__}, "qlim": None})
+        for joint in robot.joints))
+
+
+def perturb(robot: Robot, rng: np.random.Generator, length: float, angle: float) -> Robot:
+    """Every a, α, d, θ moved by a uniform amount up to ``length`` [m] / ``angle`` [rad]."""
+    joints = []
+    for joint in robot.joints:
+        fields = {f: getattr(joint, f) for f in joint.__slots__}
+        fields["a"] += rng.uniform(-length, length)
+        fields["alpha"] += rng.uniform(-angle, angle)
+        fields["offset"] += rng.uniform(-angle, angle)
+        fields["d"] += rng.uniform(-length, length)
+        joints.append(type(joint)(**fields))
+    return robot.replace(joints=tuple(joints))
+
+
+def gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Largest joint difference modulo 2π of every row of a (m, 6) to every row of b (k, 6)."""
+    return np.abs(np.angle(np.exp(1j * (a[:, None, :] - b[None, :, :])))).max(axis=-1)
+
+
+def same_sets(a: np.ndarray, b: np.ndarray) -> bool:
+    if len(a) != len(b):
+        return False
+    return len(a) == 0 or bool(gap(a, b).min(axis=1).max() < SAME_TOL
+                               and gap(b, a).min(axis=1).max() < SAME_TOL)
+
+
+def by_general(result: IKBatchResult, k: int) -> bool:
+    """Whether pose k was handed to the general 6R (its labels are its roots)."""
+    return any(label[0].startswith("root ") for label in result.branches[k])
+
+
+CASES = [("ur5", 1e-3, 2e-3, 0.3), ("ur10", 5e-4, 1e-3, 0.5), ("puma560", 5e-4, 1e-3, 0.5),
+         ("kr16", 2e-3, 1e-2, 0.0), ("irb140", 1e-4, 1e-4, 0.8)]
+"""Arm, largest length [m] and angle [rad] perturbation, least fraction carried (the rest
+is near a branch boundary within the calibration's margin, which grows with it)."""
+
+
+@pytest.mark.parametrize(("seed", "case"), enumerate(CASES))
+def test_solution_sets_equal_the_general_6r(seed: int, case: tuple[str, float, float, float]
+                                            ) -> None:
+    """Random calibrations (0.1–2 mm, 0.1–10 mrad): none missed, none extra, q found."""
+    name, length, angle, fraction = case
+    rng = np.random.default_rng(seed)
+    robot = perturb(arm(name), rng, length, angle)
+    assert calibrated.nominal(robot) is not None
+    q = rng.uniform(-np.pi, np.pi, (60, 6))
+    T = robot.fk(q)
+    result = robot.ik(T)
+    assert isinstance(result, IKBatchResult)
+    assert result.method.startswith("closed-form on the nominal arm")
+    general = general6r.solve(robot, T)
+    assert isinstance(general, IKBatchResult)
+    carried = 0
+    for k in range(len(T)):
+        mine = result[k].q
+        assert gap(mine, q[k:k + 1]).min() < SAME_TOL  # the generating q is found
+        errors = np.abs(robot.fk(mine) - T[k]).max(axis=(-2, -1))
+        assert errors.max() < POSE_TOL
+        if not by_general(result, k):
+            carried += 1
+            assert same_sets(mine, general[k].q), k
+    assert carried >= fraction * len(T)  # the closed form did the work where it could
+
+
+def test_nominal_snaps_only_what_the_structure_needs() -> None:
+    """α2, α3 of a UR10 off by 1 mrad: exactly those two come back, by their amounts."""
+    robot = arm("ur10")
+    joints = list(robot.joints)
+    for i, delta in ((1, 1e-3), (2, -2e-3)):
+        joints[i] = type(joints[i])(**{**{f: getattr(joints[i], f)
+                                          for f in joints[i].__slots__},
+                                       "alpha": joints[i].alpha + delta})
+    found = calibrated.nominal(robot.replace(joints=tuple(joints)))
+    assert found is not None
+    nominal, what = found
+    assert what == "UR type, snapped: α2 by 1.0e-03 rad, α3 by 2.0e-03 rad"
+    np.testing.assert_array_equal(nominal.table, robot.table)
+    np.testing.assert_array_equal(nominal.qlim, robot.qlim)
+
+
+def test_modified_convention_names_craig_indices() -> None:
+    """In modified DH row i holds α_{i-1}: the description says so."""
+    rows = np.array(arm("puma560").table)
+    rows[3, 1] += 3e-3
+    robot = Robot.from_table(rows)
+    found = calibrated.nominal(robot)
+    assert found is not None and found.description.endswith("α4 by 3.0e-03 rad")
+
+
+def test_no_nominal_for_exact_far_or_short_arms() -> None:
+    """Exact structured arms, arms beyond the bounds and 5-joint arms are not calibrated."""
+    assert calibrated.nominal(arm("puma560")) is None
+    rows = np.array(arm("puma560").table)
+    rows[4, 1] += 5 * calibrated.ANGLE_BOUND  # far beyond a calibration: general 6R
+    far = Robot.from_table(rows)
+    assert calibrated.nominal(far) is None
+    assert far.ik(far.fk(np.full(6, 0.3))).method == general6r.METHOD
+    assert calibrated.nominal(Robot.from_table(rows[:5])) is None
+    with pytest.raises(DHKinError, match="not a calibrated arm"):
+        calibrated.solve(far, far.fk(np.zeros(6)))
+
+
+def test_single_pose_matches_batch_with_labels_and_q_near() -> None:
+    rng = np.random.default_rng(2)
+    robot = perturb(arm("puma560"), rng, 5e-4, 1e-3)
+    q = np.array([0.4, -0.7, 0.9, 0.5, 1.1, -0.6])
+    T = robot.fk(q)
+    single = robot.ik(T, q_near=q)
+    batch = robot.ik(T[None], q_near=q)
+    assert isinstance(single, IKResult)
+    assert isinstance(batch, IKBatchResult)
+    assert single.method == batch.method
+    np.testing.assert_allclose(single.q, batch[0].q, atol=1e-12)
+    assert joint_distance_first(single.q, q) < SAME_TOL  # q_near first
+    assert single.branches[0] == ("left", "elbow-up", "no-flip") or len(single.branches[0]) == 3
+    assert single.branches == batch.branches[0]
+    assert len(set(single.branches)) == len(single)
+    assert np.all(single.error < POSE_TOL)
+    assert not single.singular
+
+
+def joint_distance_first(solutions: np.ndarray, q: np.ndarray) -> float:
+    return float(gap(solutions[:1], q[None])[0, 0])
+
+
+def test_limits_drop_and_flag() -> None:
+    rng = np.random.default_rng(3)
+    robot = perturb(models.puma560(), rng, 5e-4, 1e-3)  # with the PUMA's limits
+    q = np.array([0.2, -0.5, 0.6, 0.3, 0.8, 0.1])
+    free = robot.ik(robot.fk(q), limits=False)
+    kept = robot.ik(robot.fk(q))
+    assert isinstance(free, IKResult) and isinstance(kept, IKResult)
+    assert len(kept) == int(free.within_limits.sum()) < len(free)
+    assert np.all(robot.within_limits(kept.q))
+    assert gap(kept.q, q[None]).min() < SAME_TOL
+
+
+def test_unreachable_pose_is_empty_with_a_reason() -> None:
+    rng = np.random.default_rng(4)
+    robot = perturb(arm("ur10"), rng, 5e-4, 1e-3)
+    T = robot.fk(np.zeros(6))
+    T[:3, 3] = [5.0, 0.0, 0.0]
+    result = robot.ik(T)
+    assert isinstance(result, IKResult)
+    assert len(result) == 0
+    assert "unreachable" in result.reason
+
+
+def test_stretched_elbow_is_handed_on() -> None:
+    """At the elbow's branch boundary the true arm's count differs: general 6R decides."""
+    rng = np.random.default_rng(5)
+    robot = perturb(arm("puma560"), rng, 5e-4, 1e-3)
+    # θ3 where the elbow is stretched: the wrist centre farthest from the shoulder
+    q = np.tile([0.3, -0.4, 0.0, 0.2, 0.9, 0.1], (7, 1))
+    scan = np.tile(q[0], (3601, 1))
+    scan[:, 2] = np.linspace(-np.pi, np.pi, 3601)
+    frames = robot.fk_all(scan)
+    reach = np.linalg.norm(frames[:, 4, :3, 3] - frames[:, 1, :3, 3], axis=-1)
+    stretched = scan[int(np.argmax(reach)), 2]
+    q[:, 2] = stretched + np.linspace(-3e-3, 3e-3, 7)
+    T = robot.fk(q)
+    result = robot.ik(T)
+    general = general6r.solve(robot, T)
+    assert isinstance(result, IKBatchResult) and isinstance(general, IKBatchResult)
+    assert "by the general 6R" in result.method
+    for k in range(len(T)):
+        assert same_sets(result[k].q, general[k].q)
+
+
+def test_wrist_near_s5_zero_is_handed_on() -> None:
+    rng = np.random.default_rng(6)
+    robot = perturb(arm("ur10"), rng, 5e-4, 1e-3)
+    q = np.tile([0.3, -1.2, 1.1, -0.4, 0.0, 0.7], (5, 1))
+    q[:, 4] = np.linspace(-2e-3, 2e-3, 5)
+    T = robot.fk(q)
+    result = robot.ik(T)
+    general = general6r.solve(robot, T)
+    assert isinstance(result, IKBatchResult) and isinstance(general, IKBatchResult)
+    assert all(by_general(result, k) for k in range(len(T)))
+    for k in range(len(T)):
+        assert same_sets(result[k].q, general[k].q)
+        assert gap(result[k].q, q[k:k + 1]).min() < SAME_TOL
