@@ -153,10 +153,10 @@ def nominal(robot: Robot) -> Nominal | None:
     >>> nominal(models.puma560()) is None  # exact: nothing to snap
     True
     >>> rows = models.puma560().table.copy()
-    >>> rows[2, 1] += 2e-3  # α3 off by 2 mrad: axes 3 and 4 no longer meet
+    >>> rows[3, 1] += 2e-3  # α4 off by 2 mrad: axes 4 and 5 no longer perpendicular
     >>> arm, what = nominal(Robot.from_table(rows))
     >>> what
-    'articulated arm (axes 2 ∥ 3) + spherical wrist, snapped: α3 by 2.0e-03 rad'
+    'articulated arm (axes 2 ∥ 3) + spherical wrist, snapped: α4 by 2.0e-03 rad'
     """
     setup = _setup(robot)
     return None if setup is None else setup.nominal
