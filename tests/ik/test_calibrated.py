@@ -120,7 +120,8 @@ def test_modified_convention_names_craig_indices() -> None:
     rows[3, 1] += 3e-3
     robot = Robot.from_table(rows)
     found = calibrated.nominal(robot)
-    assert found is not None and found.description.endswith("α4 by 3.0e-03 rad")
+    assert found is not None
+    assert found.description.endswith("α4 by 3.0e-03 rad")
 
 
 def test_no_nominal_for_exact_far_or_short_arms() -> None:
@@ -165,7 +166,8 @@ def test_limits_drop_and_flag() -> None:
     q = np.array([0.2, -0.5, 0.6, 0.3, 0.8, 0.1])
     free = robot.ik(robot.fk(q), limits=False)
     kept = robot.ik(robot.fk(q))
-    assert isinstance(free, IKResult) and isinstance(kept, IKResult)
+    assert isinstance(free, IKResult)
+    assert isinstance(kept, IKResult)
     assert len(kept) == int(free.within_limits.sum()) < len(free)
     assert np.all(robot.within_limits(kept.q))
     assert gap(kept.q, q[None]).min() < SAME_TOL
@@ -197,7 +199,8 @@ def test_stretched_elbow_is_handed_on() -> None:
     T = robot.fk(q)
     result = robot.ik(T)
     general = general6r.solve(robot, T)
-    assert isinstance(result, IKBatchResult) and isinstance(general, IKBatchResult)
+    assert isinstance(result, IKBatchResult)
+    assert isinstance(general, IKBatchResult)
     assert "by the general 6R" in result.method
     for k in range(len(T)):
         assert same_sets(result[k].q, general[k].q)
@@ -211,7 +214,8 @@ def test_wrist_near_s5_zero_is_handed_on() -> None:
     T = robot.fk(q)
     result = robot.ik(T)
     general = general6r.solve(robot, T)
-    assert isinstance(result, IKBatchResult) and isinstance(general, IKBatchResult)
+    assert isinstance(result, IKBatchResult)
+    assert isinstance(general, IKBatchResult)
     assert all(by_general(result, k) for k in range(len(T)))
     for k in range(len(T)):
         assert same_sets(result[k].q, general[k].q)

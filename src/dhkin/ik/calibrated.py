@@ -79,8 +79,8 @@ if TYPE_CHECKING:
     from dhkin.ik.structure import Plan
     from dhkin.robot import Robot
 
-__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT", "Nominal", "applies",
-           "nominal", "solve"]
+__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT",
+           "Nominal", "applies", "nominal", "solve", "solve_valid"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -181,7 +181,7 @@ def _closed_form(robot: Robot) -> Plan | None:
     from dhkin.ik import closed_form
 
     try:
-        return closed_form(robot)  # type: ignore[no-any-return]
+        return closed_form(robot)
     except NoClosedFormError:
         return None
 
@@ -229,7 +229,7 @@ def _build(robot: Robot) -> _Setup | None:
     if compiled is not None:
         from dhkin.ik import _LABELS
 
-        labels = _LABELS[compiled[0]]
+        labels: tuple[tuple[str, str], ...] = _LABELS[compiled[0]]
     else:
         labels = _numpy_names(candidate, plan)
     size_of_tolerances = general6r._plan(robot).size
@@ -413,7 +413,7 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
                         reason=_reason(valid[0], count[0], missed[0]), error=error[0, :m],
                         within_limits=within[0, :m], owned=True)
     singular = np.zeros(N, dtype=bool)
-    reasons: Sequence[str] = ReasonTable(
+    reasons: Any = ReasonTable(
         count == 0, lambda k: _reason(valid[k], int(count[k]), float(missed[k])))
     if handed.size:
         method += f"; {handed.size} of {N} poses by the general 6R"
@@ -499,7 +499,7 @@ def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
         FloatArray, FloatArray, BoolArray, BoolArray, npt.NDArray[np.int64]]:
     """Wrap into the limits, drop (``limits``) and order (by ``near``, else by branch):
     q (N, w, 6), error (N, w), within limits (N, w), valid (N, w), codes (N, w)."""
-    N, m, _ = x.shape
+    _N, m, _ = x.shape
     q = general6r._wrap(robot, np.where(valid[..., None], x, 0.0))
     within = valid & robot.within_limits(q)
     keep = within if limits else valid
