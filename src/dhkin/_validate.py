@@ -52,6 +52,16 @@ def as_joint_values(q: Any, n: int, name: str = "q") -> FloatArray:
     return q
 
 
+def as_tolerance(value: Any, name: str) -> float:
+    """A tolerance: a positive finite number, or a :class:`DHKinError` naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise DHKinError(f"`{name}` must be a positive number, got {_describe(value)}.")
+    tol = float(value)
+    if not (math.isfinite(tol) and tol > 0.0):
+        raise DHKinError(f"`{name}` must be positive and finite, got {tol}.")
+    return tol
+
+
 def as_transform(T: Any, name: str = "T", tol: float = DEFAULT_TOL) -> FloatArray:
     """A rigid transform of shape ``(..., 4, 4)`` (see :func:`dhkin.transforms.check_pose`)."""
     return check_pose(T, name=name, tol=tol)

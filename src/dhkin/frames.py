@@ -37,18 +37,20 @@ from dhkin._validate import as_float_array, as_limits, as_transform
 from dhkin.errors import DHKinError, NotDHError
 from dhkin.joints import Convention, Joint, Prismatic, Revolute
 from dhkin.robot import Robot
+from dhkin.tolerances import DH_TOL, GEOMETRY_TOL
 from dhkin.transforms import homogeneous, inverse
 
 __all__ = ["AXIS_TOL", "DEFAULT_TOL", "AxisCase", "FrameStep", "assign", "dh_params", "explain"]
 
 FloatArray = npt.NDArray[np.float64]
 
-DEFAULT_TOL = 1e-9
-"""Default tolerance of :func:`dh_params` on (DH1) and (DH2)."""
+DEFAULT_TOL = DH_TOL
+"""Default tolerance of :func:`dh_params` on (DH1) and (DH2) (:data:`dhkin.tolerances.DH_TOL`)."""
 
-AXIS_TOL = 1e-6
-"""Default tolerance of :func:`assign` and :func:`explain`: axes whose directions differ by
-a sine below it are parallel, axes closer than it (in the units of the points, metres)
+AXIS_TOL = GEOMETRY_TOL
+"""Default tolerance of :func:`assign` and :func:`explain` (:data:`dhkin.tolerances.GEOMETRY_TOL`,
+which the structure tests of :mod:`dhkin.ik.structure` use too): axes whose directions
+differ by a sine below it are parallel, axes closer than it (in the units of the points, metres)
 meet. Robot descriptions print angles such as π/2 to a handful of digits; a tighter
 tolerance would turn such axes into skew ones with common normals kilometres away."""
 

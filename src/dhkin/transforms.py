@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import InvalidPoseError
+from dhkin.tolerances import POSE_TOL
 
 __all__ = [
     "DEFAULT_TOL",
@@ -41,8 +42,9 @@ __all__ = [
     "zyz_from_rotation",
 ]
 
-DEFAULT_TOL = 1e-9
-"""Tolerance on orthonormality used by :func:`is_rotation` and :func:`check_pose`."""
+DEFAULT_TOL = POSE_TOL
+"""Tolerance on orthonormality used by :func:`is_rotation` and :func:`check_pose`
+(:data:`dhkin.tolerances.POSE_TOL`)."""
 
 FloatArray = npt.NDArray[np.float64]
 

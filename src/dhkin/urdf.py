@@ -70,7 +70,11 @@ def from_urdf(
     convention : {"standard", "modified"}
         The DH table to produce (see :func:`dhkin.frames.assign`).
     tol : float
-        Tolerance for parallel and intersecting axes, as in :func:`dhkin.frames.assign`.
+        Tolerance for parallel and intersecting axes, as in :func:`dhkin.frames.assign`
+        (default :data:`dhkin.tolerances.GEOMETRY_TOL`, the structure tolerance of the
+        inverse kinematics too). If you loosen it here, pass the same value as
+        ``structure_tol`` to :meth:`dhkin.Robot.ik` (or ``tol`` to :func:`dhkin.ik.plan`)
+        so that the closed forms accept what the import snapped.
 
     Returns
     -------

@@ -36,9 +36,10 @@ from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
 
 if TYPE_CHECKING:
+    from dhkin.ik.planning import SolverPlan
     from dhkin.robot import Robot
 
-__all__ = ["METHODS", "IKBatchResult", "IKResult", "closed_form", "solve"]
+__all__ = ["METHODS", "IKBatchResult", "IKResult", "SolverPlan", "closed_form", "plan", "solve"]
 
 METHODS = ("auto", "analytic", "numeric")
 """Accepted values of ``method``."""
@@ -52,6 +53,7 @@ def solve(
     method: str = "auto",
     *,
     check: bool = True,
+    structure_tol: float | None = None,
     **options: Any,
 ) -> IKResult | IKBatchResult:
     """Every solution of ``robot.fk(q) = T`` (4.2).
@@ -78,7 +80,16 @@ def solve(
         pose error (the default). ``False`` skips the check in the compiled
         6-joint closed forms, which are exact by construction, for throughput;
         their ``error`` is then NaN. Arms with fewer joints are always checked
-        (the check is what rejects orientations they cannot reach).
+        (the check is what rejects orientations they cannot reach), and so are
+        structures accepted within ``structure_tol`` but not exactly.
+    structure_tol : float, optional
+        Tolerance of the structure tests that choose the closed form [rad, or m per
+        metre of the arm's size]; default :data:`dhkin.tolerances.GEOMETRY_TOL`, the
+        tolerance :func:`dhkin.from_urdf` snaps axes to. A structure that holds only
+        within it is solved in closed form and every solution is refined by Newton
+        on the exact arm to :data:`dhkin.tolerances.SOLUTION_TOL`
+        (:mod:`dhkin.ik.refine`); :func:`plan` says what was tolerated. The decision
+        is cached per robot and tolerance.
     **options
         Passed to the numerical solver.
 
@@ -97,9 +108,10 @@ def solve(
     """
     if method not in METHODS:
         raise DHKinError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
+    tol = _structure_tol(structure_tol)
     if method != "numeric" and not options:
         try:
-            plan = closed_form(robot)
+            plan = closed_form(robot, tol)
         except NoClosedFormError:
             if method == "analytic" and not _general_6r_applies(robot):
                 raise
@@ -118,7 +130,7 @@ def solve(
     if method == "analytic" and options:
         raise DHKinError(f"unknown option(s) for the closed form: {', '.join(sorted(options))}.")
     try:
-        plan = closed_form(robot)
+        plan = closed_form(robot, tol)
     except NoClosedFormError:
         if method == "analytic" and not _general_6r_applies(robot):
             raise
@@ -126,21 +138,47 @@ def solve(
     return _closed_form(robot, plan, T, q_near, limits, check)
 
 
-def closed_form(robot: Robot) -> Any:
+def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
+    """Which solver ``robot.ik`` uses, and why (see :mod:`dhkin.ik.planning`).
+
+    ``tol`` is the structure tolerance, as ``structure_tol`` of :func:`solve`.
+    """
+    from dhkin.ik.planning import plan as make
+
+    return make(robot, tol=tol)
+
+
+def __getattr__(name: str) -> Any:
+    if name == "SolverPlan":
+        from dhkin.ik.planning import SolverPlan
+
+        return SolverPlan
+    raise AttributeError(f"module 'dhkin.ik' has no attribute {name!r}")
+
+
+def closed_form(robot: Robot, tol: float | None = None) -> Any:
     """The closed-form plan of ``robot`` (cached), or :class:`~dhkin.NoClosedFormError`."""
-    return _prepared(robot)[0]
+    return _prepared(robot, _structure_tol(tol))[0]
 
 
-_PREPARED: dict[int, tuple[Any, Any, Any]] = {}
+def _structure_tol(tol: float | None) -> float:
+    from dhkin._validate import as_tolerance
+    from dhkin.tolerances import GEOMETRY_TOL
+
+    return GEOMETRY_TOL if tol is None else as_tolerance(tol, "structure_tol")
 
 
-def _prepared(robot: Robot) -> tuple[Any, Any]:
-    """(plan or None-raising, compiled constants) of ``robot``, cached by identity.
+_PREPARED: dict[tuple[int, float], tuple[Any, Any, Any]] = {}
+
+
+def _prepared(robot: Robot, tol: float) -> tuple[Any, Any]:
+    """(plan or None-raising, compiled constants) of ``robot``, cached by identity and
+    structure tolerance.
 
     Hashing a Robot hashes its whole table; one IK call should not pay that, so the
     structure found for a robot object is kept until that object is collected.
     """
-    entry = _PREPARED.get(id(robot))
+    entry = _PREPARED.get((id(robot), tol))
     if entry is not None and entry[0]() is robot:
         if isinstance(entry[1], NoClosedFormError):
             raise entry[1]
@@ -148,22 +186,33 @@ def _prepared(robot: Robot) -> tuple[Any, Any]:
     from dhkin.ik.structure import closed_form as detect
 
     try:
-        plan = detect(robot)
+        plan = detect(robot, tol)
     except NoClosedFormError as error:
-        _remember(robot, error, None)
+        _remember(robot, tol, error, None)
         raise
     fast = _compile_plan(robot, plan)
-    _remember(robot, plan, fast)
+    _remember(robot, tol, plan, fast)
     return plan, fast
 
 
-def _remember(robot: Robot, plan: Any, fast: Any) -> None:
-    key = id(robot)
+def _remember(robot: Robot, tol: float, plan: Any, fast: Any) -> None:
+    key = (id(robot), tol)
     _PREPARED[key] = (weakref.ref(robot), plan, fast)
     weakref.finalize(robot, _PREPARED.pop, key, None)
 
 
 def _closed_form(
+    robot: Robot, plan: Any, T: np.ndarray, q_near: Any, limits: bool, check: bool = True
+) -> IKResult | IKBatchResult:
+    from dhkin.ik import refine
+
+    if refine.needed(plan):  # a structure accepted within tolerance: exact on the true arm
+        result = _closed_form_as_is(robot, plan, T, q_near, limits, True)
+        return refine.refine(robot, plan, T, result, q_near, limits)
+    return _closed_form_as_is(robot, plan, T, q_near, limits, check)
+
+
+def _closed_form_as_is(
     robot: Robot, plan: Any, T: np.ndarray, q_near: Any, limits: bool, check: bool = True
 ) -> IKResult | IKBatchResult:
     single = T.ndim == 2
@@ -220,7 +269,7 @@ def _run_numpy(robot: Robot, plan: Any, poses: np.ndarray, near: np.ndarray | No
 
 def _compiled(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray] | None:
     """The compiled family and constants of ``robot``, or None (no numba, other family)."""
-    return _prepared(robot)[1]
+    return _prepared(robot, plan.tol)[1]
 
 
 def _compile_plan(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray] | None:

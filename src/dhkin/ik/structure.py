@@ -26,14 +26,13 @@ import numpy.typing as npt
 from dhkin.errors import NoClosedFormError
 from dhkin.joints import Convention
 from dhkin.robot import Robot
+from dhkin.tolerances import GEOMETRY_TOL
 from dhkin.transforms import inverse
 
-__all__ = ["GEOMETRY_TOL", "Chain", "Plan", "chain_of", "closed_form", "intersection"]
+__all__ = ["GEOMETRY_TOL", "Chain", "Check", "Finding", "Plan", "Survey", "chain_of",
+           "closed_form", "intersection", "survey"]
 
 FloatArray = npt.NDArray[np.float64]
-
-GEOMETRY_TOL = 1e-9
-"""Tolerance on sines and distances [m] when testing axes for parallelism and intersection."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,30 +91,157 @@ def chain_of(robot: Robot) -> Chain:
     return Chain(axes, points, robot.kinds, robot.fk(zero))
 
 
-def intersection(
-    chain: Chain, joints: tuple[int, ...], tol: float = GEOMETRY_TOL
-) -> FloatArray | None:
-    """The common point of the axes ``joints`` (0-based), or None if they do not meet.
+def _size(chain: Chain) -> float:
+    """The arm's size for distance tolerances: its largest coordinate at q = 0, at least 1 m."""
+    return max(1.0, float(np.max(np.abs(chain.points))))
 
-    Least squares over the lines; accepted when every line passes within ``tol``
-    (scaled by the size of the arm) and the lines are not all parallel. Two of
-    them may coincide, as axes 4 and 6 of a spherical wrist do at θ5 = 0.
-    """
-    if all(chain.parallel(joints[0], j, 1e-6) for j in joints[1:]):
-        return None
+
+def _meeting(chain: Chain, joints: tuple[int, ...]) -> tuple[FloatArray, float] | None:
+    """Least-squares common point of the axes ``joints`` and the largest distance of an
+    axis from it [m]; None where the axes are all parallel (exactly: no unique point)."""
     A = np.zeros((3, 3))
     rhs = np.zeros(3)
     for j in joints:
         P = np.eye(3) - np.outer(chain.axes[j], chain.axes[j])
         A += P
         rhs += P @ chain.points[j]
+    if np.linalg.cond(A) > 1e14:
+        return None
     point = np.linalg.solve(A, rhs)
-    size = max(1.0, float(np.max(np.abs(chain.points))))
+    miss = 0.0
     for j in joints:
         offset = point - chain.points[j]
-        if np.linalg.norm(offset - (offset @ chain.axes[j]) * chain.axes[j]) > tol * size:
+        miss = max(miss, float(np.linalg.norm(offset - (offset @ chain.axes[j]) * chain.axes[j])))
+    return np.asarray(point, dtype=np.float64), miss
+
+
+def intersection(
+    chain: Chain, joints: tuple[int, ...], tol: float = GEOMETRY_TOL
+) -> FloatArray | None:
+    """The common point of the axes ``joints`` (0-based), or None if they do not meet.
+
+    Least squares over the lines; accepted when every line passes within ``tol``
+    (scaled by the size of the arm) and the lines are not all parallel (to ``tol``).
+    Two of them may coincide, as axes 4 and 6 of a spherical wrist do at θ5 = 0.
+    """
+    if all(chain.parallel(joints[0], j, tol) for j in joints[1:]):
+        return None
+    found = _meeting(chain, joints)
+    if found is None or found[1] > tol * _size(chain):
+        return None
+    return found[0]
+
+
+def _names(joints: tuple[int, ...]) -> str:
+    numbers = [str(j + 1) for j in joints]
+    return ", ".join(numbers[:-1]) + " and " + numbers[-1]
+
+
+@dataclass(frozen=True)
+class Check:
+    """One structural property measured on a chain, for :func:`dhkin.ik.plan`.
+
+    Attributes
+    ----------
+    name : str
+        The property, as a sentence: ``"axes 2 and 3 are parallel"``.
+    value : float
+        How far the chain is from it: the sine of the angle between two axes
+        (parallel), the cosine of their angle (perpendicular) [rad, to first order],
+        or the largest distance of an axis from the common point [m].
+    unit : str
+        ``"rad"`` or ``"m"``.
+    tol : float
+        The tolerance ``value`` is held to, in the same unit (for distances, the
+        structure tolerance times the arm's size).
+    wanted : bool
+        True where the family needs the property, False where it needs its absence
+        (axes 1 and 2 of an elbow arm must not be parallel).
+    """
+
+    name: str
+    value: float
+    unit: str
+    tol: float
+    wanted: bool = True
+
+    @property
+    def holds(self) -> bool:
+        """The property holds within the tolerance."""
+        return self.value <= self.tol
+
+    @property
+    def ok(self) -> bool:
+        """The family's condition is met (the property holds, or is absent, as wanted)."""
+        return self.holds == self.wanted
+
+    def __str__(self) -> str:
+        if self.value == np.inf:
+            return f"{self.name}"
+        if self.wanted and self.ok:
+            return f"{self.name} to {self.value:.2g} {self.unit}"
+        if self.wanted:
+            return (f"{self.name} only to {self.value:.2g} {self.unit}; "
+                    f"the structure tolerance is {self.tol:.2g} {self.unit}")
+        if self.ok:
+            return f"{self.name} fails by {self.value:.2g} {self.unit}, as needed"
+        return (f"{self.name} fails by only {self.value:.2g} {self.unit}, within the "
+                f"structure tolerance {self.tol:.2g} {self.unit}, which makes the family degenerate")
+
+    def as_dict(self) -> dict[str, object]:
+        """The check as plain data (for ``--json``)."""
+        return {"property": self.name, "value": self.value, "unit": self.unit, "tol": self.tol,
+                "wanted": self.wanted, "ok": self.ok}
+
+
+class _Probe:
+    """The structure tests of one chain at one tolerance, each recorded as a :class:`Check`."""
+
+    def __init__(self, chain: Chain, tol: float) -> None:
+        self.chain, self.tol, self.size = chain, tol, _size(chain)
+        self.checks: list[Check] = []
+        self.tried: list[Check] = []
+
+    def _record(self, check: Check) -> bool:
+        self.checks.append(check)
+        return check.holds
+
+    def parallel(self, i: int, j: int, wanted: bool = True) -> bool:
+        sine = float(np.linalg.norm(np.cross(self.chain.axes[i], self.chain.axes[j])))
+        return self._record(Check(f"axes {i + 1} and {j + 1} are parallel", sine, "rad",
+                                  self.tol, wanted))
+
+    def perpendicular(self, i: int, j: int) -> bool:
+        cosine = abs(float(self.chain.axes[i] @ self.chain.axes[j]))
+        return self._record(Check(f"axes {i + 1} and {j + 1} are perpendicular", cosine, "rad",
+                                  self.tol))
+
+    def meet(self, joints: tuple[int, ...]) -> FloatArray | None:
+        """The common point of the axes ``joints`` (recorded as a check), or None."""
+        tol_m = self.tol * self.size
+        name = f"axes {_names(joints)} meet in a point"
+        found = _meeting(self.chain, joints)
+        if found is None or all(np.linalg.norm(np.cross(self.chain.axes[joints[0]],
+                                                         self.chain.axes[j])) <= self.tol
+                                for j in joints[1:]):
+            self._record(Check(name + " (they are parallel)", np.inf, "m", tol_m))
             return None
-    return np.asarray(point, dtype=np.float64)
+        point, miss = found
+        return point if self._record(Check(name, miss, "m", tol_m)) else None
+
+    def option(self) -> int:
+        return len(self.checks)
+
+    def discard(self, start: int) -> None:
+        """The checks since ``start`` belong to an option that failed: keep them as tried."""
+        self.tried.extend(self.checks[start:])
+        del self.checks[start:]
+
+    def deviation(self) -> float:
+        """Largest tolerated deviation of the checks used, relative (distances / size)."""
+        values = [check.value / (self.size if check.unit == "m" else 1.0)
+                  for check in self.checks if check.wanted and check.ok]
+        return max(values, default=0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +269,14 @@ class Plan:
         The meeting point of axes 1 and 2 (``position == "shoulder"``).
     description : str
         Human-readable name for :attr:`IKResult.method`.
+    tol : float
+        The structure tolerance the plan was found at.
+    deviation : float
+        The largest deviation from the structure that was tolerated [rad, or m per
+        metre of the arm's size]; above :data:`dhkin.tolerances.EXACT_TOL` the
+        solutions are refined on the exact arm.
+    checks : tuple of Check
+        The structural properties the plan rests on, as measured.
     """
 
     family: str
@@ -153,105 +287,123 @@ class Plan:
     shoulder: FloatArray | None = None
     description: str = ""
     extra: dict[str, object] = field(default_factory=dict)
+    tol: float = GEOMETRY_TOL
+    deviation: float = 0.0
+    checks: tuple[Check, ...] = ()
 
 
-def _spherical_wrist(chain: Chain) -> tuple[Plan | None, str]:
+def _spherical_wrist(probe: _Probe) -> tuple[Plan | None, str]:
+    chain = probe.chain
     if chain.n != 6:
         return None, f"a spherical wrist needs 6 joints, this robot has {chain.n}"
     if chain.kinds[3:] != "RRR":
         return None, "the last three joints are not revolute"
-    centre = intersection(chain, (3, 4, 5))
+    centre = probe.meet((3, 4, 5))
     if centre is None:
         return None, "the last three axes do not meet in a point (no spherical wrist)"
-    if not (chain.perpendicular(3, 4) and chain.perpendicular(4, 5)):
+    if not (probe.perpendicular(3, 4) and probe.perpendicular(4, 5)):
         return None, "the wrist axes are not mutually perpendicular (axis 5 ⟂ axes 4 and 6)"
-    return _positioner(chain, centre, "spherical-wrist", " + spherical wrist")
+    return _positioner(probe, centre, "spherical-wrist", " + spherical wrist")
 
 
 def _positioner(
-    chain: Chain, centre: FloatArray, family: str, suffix: str
+    probe: _Probe, centre: FloatArray, family: str, suffix: str
 ) -> tuple[Plan | None, str]:
     """How joints 1–3 carry the point ``centre``: the inverse position problem of §4.3."""
+    chain, tol = probe.chain, probe.tol
     kinds = chain.kinds[:3]
-    if kinds == "RRR" and chain.parallel(1, 2) and not chain.parallel(0, 1):
+    start = probe.option()
+    if kinds == "RRR" and probe.parallel(1, 2) and not probe.parallel(0, 1, wanted=False):
         return Plan(family, "elbow", chain, False, centre,
                     description=f"articulated arm (axes 2 ∥ 3){suffix}"), ""
-    if kinds[:2] == "RR" and not chain.parallel(0, 1):
-        shoulder = intersection(chain, (0, 1))
-        if shoulder is not None and _moves_distance(chain, 2, shoulder, centre):
+    probe.discard(start)
+    if kinds[:2] == "RR" and not probe.parallel(0, 1, wanted=False):
+        shoulder = probe.meet((0, 1))
+        if shoulder is not None and _moves_distance(probe, 2, shoulder, centre):
             arm = "Stanford/spherical arm" if kinds[2] == "P" else "arm with intersecting axes 1, 2"
             return Plan(family, "shoulder", chain, False, centre, shoulder,
                         description=f"{arm}{suffix}"), ""
+    probe.discard(start)
     if kinds == "RPP":
         h1 = chain.axes[0]
         a2, a3 = float(h1 @ chain.axes[1]), float(h1 @ chain.axes[2])
-        if max(abs(a2), abs(a3)) > 1e-6 and not chain.parallel(1, 2):
+        if max(abs(a2), abs(a3)) > tol and not probe.parallel(1, 2, wanted=False):
             return Plan(family, "prismatic", chain, False, centre,
                         description=f"cylindrical arm{suffix}"), ""
-    if kinds == "PPP" and abs(np.linalg.det(chain.axes[:3])) > 1e-6:
+    probe.discard(start)
+    if kinds == "PPP" and abs(np.linalg.det(chain.axes[:3])) > tol:
         return Plan(family, "cartesian", chain, False, centre,
                     description=f"Cartesian arm{suffix}"), ""
-    if kinds == "RRR" and family == "spherical-wrist" and _pieper_ok(chain, centre):
+    if kinds == "RRR" and family == "spherical-wrist" and _pieper_ok(probe, centre):
         return Plan(family, "pieper", chain, False, centre,
                     description=f"general 3R arm (Pieper's quartic){suffix}"), ""
+    probe.discard(start)
     return None, ("the first three joints have neither axes 2 ∥ 3, nor axes 1 and 2 meeting, "
                   "nor the prismatic joints of a cylindrical or Cartesian arm")
 
 
-def _pieper_ok(chain: Chain, centre: FloatArray) -> bool:
+def _pieper_ok(probe: _Probe, centre: FloatArray) -> bool:
     """Joint 3 moves the wrist centre both radially and along axis 2 (M3 invertible)."""
+    chain = probe.chain
     h2, h3 = chain.axes[1], chain.axes[2]
     p2, p3 = chain.points[1], chain.points[2]
-    if chain.parallel(0, 1):
+    if probe.parallel(0, 1, wanted=False):
         return False
     v = centre - p3
     along = (h3 @ v) * h3
     rows = np.array([[(p3 - p2) @ (v - along), (p3 - p2) @ np.cross(h3, v)],
                      [h2 @ (v - along), h2 @ np.cross(h3, v)]])
-    size = max(1.0, float(np.max(np.abs(chain.points))))
-    return bool(abs(np.linalg.det(rows)) > 1e-6 * size * size)
+    return bool(abs(np.linalg.det(rows)) > probe.tol * probe.size * probe.size)
 
 
-def _three_joints(chain: Chain) -> tuple[Plan | None, str]:
+def _three_joints(probe: _Probe) -> tuple[Plan | None, str]:
     """A 3-joint positioning arm (tool origin placed) or a spherical wrist alone."""
+    chain = probe.chain
     if chain.n != 3:
         return None, "not a 3-joint arm"
     if chain.kinds == "RRR":
-        centre = intersection(chain, (0, 1, 2))
-        if centre is not None and chain.perpendicular(0, 1) and chain.perpendicular(1, 2):
+        start = probe.option()
+        centre = probe.meet((0, 1, 2))
+        if centre is not None and probe.perpendicular(0, 1) and probe.perpendicular(1, 2):
             return Plan("wrist", "wrist", chain, False, centre,
                         description="spherical wrist alone (ZYZ angles)"), ""
-    return _positioner(chain, chain.M[:3, 3].copy(), "arm", " (positioning only)")
+        probe.discard(start)
+    return _positioner(probe, chain.M[:3, 3].copy(), "arm", " (positioning only)")
 
 
-def _moves_distance(chain: Chain, joint: int, shoulder: FloatArray, centre: FloatArray) -> bool:
+def _moves_distance(probe: _Probe, joint: int, shoulder: FloatArray, centre: FloatArray) -> bool:
     """Whether joint ``joint`` changes the distance from ``shoulder`` to ``centre``."""
+    chain = probe.chain
     if chain.kinds[joint] == "P":
         return True
     offset = shoulder - chain.points[joint]
     off_axis = np.linalg.norm(offset - (offset @ chain.axes[joint]) * chain.axes[joint])
     lever = centre - chain.points[joint]
     lever_off = np.linalg.norm(lever - (lever @ chain.axes[joint]) * chain.axes[joint])
-    return bool(off_axis > 1e-9 and lever_off > 1e-9)
+    least = probe.tol * probe.size
+    return bool(off_axis > least and lever_off > least)
 
 
-def _three_parallel(chain: Chain) -> tuple[Plan | None, str]:
+def _three_parallel(probe: _Probe) -> tuple[Plan | None, str]:
+    chain = probe.chain
     if chain.n != 6 or chain.kinds != "RRRRRR":
         return None, "not a 6R arm"
-    if not (chain.parallel(1, 2) and chain.parallel(2, 3)):
+    if not (probe.parallel(1, 2) and probe.parallel(2, 3)):
         return None, "axes 2, 3 and 4 are not parallel"
-    if chain.parallel(0, 1) or chain.parallel(4, 1) or chain.parallel(4, 5):
+    if (probe.parallel(0, 1, wanted=False) or probe.parallel(4, 1, wanted=False)
+            or probe.parallel(4, 5, wanted=False)):
         return None, "axes 1 or 5 are parallel to axes 2–4, or axis 6 to axis 5"
-    wrist = intersection(chain, (4, 5))
+    wrist = probe.meet((4, 5))
     if wrist is None:
         return None, "axes 5 and 6 do not meet"
     return Plan("three-parallel", "elbow", chain, False, wrist,
                 description="three parallel axes 2 ∥ 3 ∥ 4 (UR type)"), ""
 
 
-def _planar(chain: Chain) -> tuple[Plan | None, str]:
+def _planar(probe: _Probe) -> tuple[Plan | None, str]:
+    chain = probe.chain
     h = chain.axes[0]
-    if not all(chain.parallel(0, i) for i in range(chain.n)):
+    if not all([probe.parallel(0, i) for i in range(1, chain.n)]):
         return None, "not every axis is parallel to axis 1 (not planar or SCARA)"
     revolute = [i for i, kind in enumerate(chain.kinds) if kind == "R"]
     prismatic = [i for i, kind in enumerate(chain.kinds) if kind == "P"]
@@ -266,38 +418,119 @@ def _planar(chain: Chain) -> tuple[Plan | None, str]:
     return plan, ""
 
 
-def _plan(chain: Chain) -> tuple[Plan | None, list[str]]:
-    reasons = []
-    for detect in (_spherical_wrist, _three_parallel, _planar, _three_joints):
-        plan, why = detect(chain)
+_FAMILIES = (("spherical wrist", _spherical_wrist), ("three parallel axes", _three_parallel),
+             ("planar / SCARA", _planar), ("three-joint arm or wrist", _three_joints))
+"""The closed-form families, in the order they are tried."""
+
+
+@dataclass(frozen=True)
+class Finding:
+    """What one closed-form family found on a chain (one line of :func:`dhkin.ik.plan`).
+
+    Attributes
+    ----------
+    family : str
+        The family's name (``"spherical wrist"``, ...); ``"... (reversed chain)"`` for
+        the chain seen from the tool.
+    applies : bool
+    why : str
+        Where it does not apply, the property that is missing, in words.
+    checks : tuple of Check
+        The properties measured (those the plan rests on where it applies; those that
+        failed, and the ones tried before them, where it does not).
+    """
+
+    family: str
+    applies: bool
+    why: str
+    checks: tuple[Check, ...]
+
+    @property
+    def failed(self) -> tuple[Check, ...]:
+        """The checks that decided against the family."""
+        return tuple(check for check in self.checks if not check.ok)
+
+    def __str__(self) -> str:
+        if self.applies:
+            used = "; ".join(str(check) for check in self.checks if check.wanted)
+            return f"{self.family}: applies ({used})" if used else f"{self.family}: applies"
+        failed = self.failed
+        if not failed:
+            return f"{self.family}: {self.why}"
+        more = f", and {len(failed) - 1} more" if len(failed) > 1 else ""
+        return f"{self.family}: {self.why} ({failed[0]}{more})"
+
+    def as_dict(self) -> dict[str, object]:
+        """The finding as plain data (for ``--json``)."""
+        return {"family": self.family, "applies": self.applies, "why": self.why,
+                "checks": [check.as_dict() for check in self.checks]}
+
+
+@dataclass(frozen=True, eq=False)
+class Survey:
+    """Every closed-form family tried on a robot at one tolerance, and the plan chosen."""
+
+    plan: Plan | None
+    findings: tuple[Finding, ...]
+    tol: float
+    missing: str = ""
+
+
+def _try(chain: Chain, tol: float, reversed_chain: bool) -> tuple[Plan | None, list[Finding]]:
+    findings = []
+    for name, detect in _FAMILIES:
+        probe = _Probe(chain, tol)
+        plan, why = detect(probe)
+        label = name + (" (reversed chain)" if reversed_chain else "")
         if plan is not None:
-            return plan, []
-        reasons.append(why)
-    return None, reasons
+            if reversed_chain and plan.family == "planar":
+                findings.append(Finding(label, False, "a planar chain is solved forwards", ()))
+                continue
+            checks = tuple(probe.checks)
+            findings.append(Finding(label, True, "", checks))
+            plan = Plan(plan.family, plan.position, plan.chain, plan.reversed, plan.point,
+                        plan.shoulder, plan.description, plan.extra, tol, probe.deviation(),
+                        checks)
+            return plan, findings
+        findings.append(Finding(label, False, why, tuple(probe.tried + probe.checks)))
+    return None, findings
 
 
 @lru_cache(maxsize=256)
-def closed_form(robot: Robot) -> Plan:
-    """The closed-form plan of ``robot``, detected once and cached.
+def survey(robot: Robot, tol: float = GEOMETRY_TOL) -> Survey:
+    """Every closed-form family tried on ``robot`` at structure tolerance ``tol``, cached.
+
+    The families are tried in order (spherical wrist, three parallel axes, planar,
+    three joints), on the chain and then, for six joints, on the chain seen from the
+    tool; the first that applies is the plan.
+    """
+    chain = chain_of(robot)
+    plan, findings = _try(chain, tol, False)
+    if plan is None and chain.n == 6:
+        plan_reversed, more = _try(chain.reversed(), tol, True)
+        findings += more
+        if plan_reversed is not None:
+            plan = Plan(plan_reversed.family, plan_reversed.position, plan_reversed.chain, True,
+                        plan_reversed.point, plan_reversed.shoulder,
+                        plan_reversed.description + ", solved from the tool (reversed chain)",
+                        plan_reversed.extra, tol, plan_reversed.deviation, plan_reversed.checks)
+    forward = [finding.why for finding in findings if not finding.family.endswith("chain)")]
+    return Survey(plan, tuple(findings), tol, "; ".join(dict.fromkeys(forward)))
+
+
+def closed_form(robot: Robot, tol: float = GEOMETRY_TOL) -> Plan:
+    """The closed-form plan of ``robot`` at structure tolerance ``tol``, detected once and cached.
 
     Raises
     ------
     NoClosedFormError
         Naming, for each family, the structural property the robot lacks.
     """
-    chain = chain_of(robot)
-    plan, reasons = _plan(chain)
-    if plan is not None:
-        return plan
-    if chain.n == 6:
-        plan_reversed, _ = _plan(chain.reversed())
-        if plan_reversed is not None and plan_reversed.family != "planar":
-            return Plan(plan_reversed.family, plan_reversed.position, plan_reversed.chain, True,
-                        plan_reversed.point, plan_reversed.shoulder,
-                        plan_reversed.description + ", solved from the tool (reversed chain)")
-    missing = "; ".join(dict.fromkeys(reasons))
+    found = survey(robot, tol)
+    if found.plan is not None:
+        return found.plan
     raise NoClosedFormError(
         f"no closed-form inverse kinematics for this {robot.n}-joint {robot.kinds} robot: "
-        f"{missing}.",
-        missing=missing,
+        f"{found.missing}.",
+        missing=found.missing,
     )

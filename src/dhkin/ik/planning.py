@@ -1,0 +1,187 @@
+r"""Which solver ``robot.ik`` uses, and why: :func:`plan` (DESIGN.md: ``dhkin.ik.plan``).
+
+:func:`dhkin.ik.solve` decides from the DH table alone (:mod:`dhkin.ik.structure`):
+the first closed-form family whose structure the arm has, within the structure
+tolerance (:data:`dhkin.tolerances.GEOMETRY_TOL`), else every solution of the
+general 6R for a 6-joint chain, else the numerical solver. :func:`plan` runs the
+same decision and keeps its numbers: for the family found, the properties it rests
+on and the deviation it tolerated; for every family that does not apply, the
+property that is missing and by how much ("axes 4 and 5 are perpendicular only to
+1.8e-09 rad; the structure tolerance is 1e-09 rad").
+
+Examples
+--------
+>>> import dhkin
+>>> found = dhkin.ik.plan(dhkin.models.puma560())
+>>> found.solver, found.family
+('closed-form', 'spherical-wrist/elbow')
+>>> print(str(found).splitlines()[1])
+  solver: closed form, articulated arm (axes 2 ∥ 3) + spherical wrist
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from dataclasses import dataclass
+from typing import Any
+
+from dhkin.ik.structure import Finding, survey
+from dhkin.robot import Robot
+from dhkin.tolerances import EXACT_TOL, SOLUTION_TOL
+
+__all__ = ["SolverPlan", "plan"]
+
+
+@dataclass(frozen=True, eq=False)
+class SolverPlan:
+    """The solver ``robot.ik`` uses for a robot, and why; ``str()`` explains it.
+
+    Attributes
+    ----------
+    robot : str
+        The robot's name (or ``"robot"``), joint count and kinds, for the text.
+    solver : str
+        ``"closed-form"`` (a structured family), ``"general-6r"`` (every solution of
+        a 6-joint chain, :mod:`dhkin.ik.general6r`) or ``"numeric"``.
+    method : str
+        The ``method`` string the results of ``robot.ik`` carry.
+    family : str or None
+        The closed-form family and how its positioning joints work
+        (``"spherical-wrist/elbow"``), None without one.
+    tol : float
+        The structure tolerance the decision was made at.
+    deviation : float or None
+        The largest deviation from the family's structure that was tolerated [rad, or
+        m per metre of the arm's size]; above :data:`dhkin.tolerances.EXACT_TOL`
+        every solution is refined by Newton on the exact arm.
+    refined : bool
+        The closed-form solutions are refined (the structure holds within ``tol``,
+        not exactly).
+    findings : tuple of Finding
+        One per family tried, in order: whether it applies, and the measured
+        properties (:class:`dhkin.ik.structure.Check`) behind the answer.
+    calibrated : object or None
+        The near-structured (calibrated) path: what
+        ``dhkin.ik.calibrated.nominal(robot)`` returns where that module exists
+        (the nominal structured arm), else None.
+    """
+
+    robot: str
+    solver: str
+    method: str
+    family: str | None
+    tol: float
+    deviation: float | None
+    refined: bool
+    findings: tuple[Finding, ...]
+    calibrated: Any = None
+
+    def __str__(self) -> str:
+        lines = [f"IK plan for {self.robot}, structure tolerance {self.tol:.2g}:"]
+        used = next((finding for finding in self.findings if finding.applies), None)
+        if used is not None:
+            lines.append(f"  solver: closed form, {self.method.removeprefix('closed-form: ')}")
+            lines.append(f"  found: {used}")
+            assert self.deviation is not None
+            if self.refined:
+                lines.append(
+                    f"  tolerated deviation {self.deviation:.2g} (above {EXACT_TOL:g}): every "
+                    f"solution is refined by Newton on the exact arm to {SOLUTION_TOL:g}; "
+                    "a pose where that fails goes to the general 6R")
+            else:
+                lines.append(f"  exact structure (deviation {self.deviation:.2g})")
+        else:
+            lines.append("  no closed-form family applies:")
+            lines.extend(f"    {finding}" for finding in self.findings)
+            lines.append(f"  runs instead: {self.method}")
+        if self.calibrated is not None:
+            lines.append(f"  near-structured: {_describe(self.calibrated)}")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict[str, object]:
+        """The plan as plain data (``dhkin show --json``)."""
+        return {
+            "solver": self.solver, "method": self.method, "family": self.family,
+            "tol": self.tol, "deviation": self.deviation, "refined": self.refined,
+            "findings": [finding.as_dict() for finding in self.findings],
+            "calibrated": None if self.calibrated is None else _describe(self.calibrated),
+        }
+
+
+def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
+    """Which solver ``robot.ik(T, structure_tol=tol)`` uses, and why.
+
+    Parameters
+    ----------
+    robot : Robot
+    tol : float, optional
+        The structure tolerance [rad, or m per metre of the arm's size]; default
+        :data:`dhkin.tolerances.GEOMETRY_TOL`.
+
+    Returns
+    -------
+    SolverPlan
+        ``str()`` says it in words, with numbers; the attributes hold it as data.
+
+    Examples
+    --------
+    A 6R arm whose wrist axes miss each other by 1 cm has no spherical wrist:
+
+    >>> from dhkin import Robot
+    >>> import numpy as np
+    >>> rows = [(0, np.pi / 2, 0.5, 0), (0.4, 0, 0, 0), (0, np.pi / 2, 0, 0),
+    ...         (0, -np.pi / 2, 0.4, 0), (0.01, np.pi / 2, 0, 0), (0, 0, 0.1, 0)]
+    >>> found = plan(Robot.from_table(rows))
+    >>> found.solver
+    'general-6r'
+    >>> print(found.findings[0])  # doctest: +NORMALIZE_WHITESPACE
+    spherical wrist: the last three axes do not meet in a point (no spherical wrist)
+    (axes 4, 5 and 6 meet in a point only to 0.005 m; the structure tolerance is 1e-06 m)
+    """
+    from dhkin.ik import _structure_tol
+
+    tol = _structure_tol(tol)
+    found = survey(robot, tol)
+    name = f"{robot.name!r}" if robot.name else "robot"
+    label = f"{name} ({robot.n} joints, {robot.kinds})"
+    calibrated = _calibrated(robot)
+    if found.plan is not None:
+        from dhkin.ik import refine
+
+        chosen = found.plan
+        refined = refine.needed(chosen)
+        method = refine.method_of(chosen) if refined else f"closed-form: {chosen.description}"
+        return SolverPlan(label, "closed-form", method, f"{chosen.family}/{chosen.position}",
+                          tol, chosen.deviation, refined, found.findings, calibrated)
+    from dhkin.ik import _general_6r_applies
+
+    if _general_6r_applies(robot):
+        from dhkin.ik.general6r import METHOD
+
+        return SolverPlan(label, "general-6r", METHOD, None, tol, None, False, found.findings,
+                          calibrated)
+    from dhkin.ik.numeric import METHOD as NUMERIC
+
+    return SolverPlan(label, "numeric", NUMERIC, None, tol, None, False, found.findings,
+                      calibrated)
+
+
+def _calibrated(robot: Robot) -> Any:
+    """``dhkin.ik.calibrated.nominal(robot)`` where that module exists, else None."""
+    if importlib.util.find_spec("dhkin.ik.calibrated") is None:
+        return None
+    module = importlib.import_module("dhkin.ik.calibrated")
+    nominal = getattr(module, "nominal", None)
+    return None if nominal is None else nominal(robot)
+
+
+def _describe(value: Any) -> str:
+    """A one-line account of the near-structured path's answer."""
+    for attribute in ("description", "method"):
+        text = getattr(value, attribute, None)
+        if isinstance(text, str) and text:
+            return text
+    if isinstance(value, Robot):
+        return f"nominal structured arm {value.name or ''}".rstrip()
+    return str(value)

@@ -1,0 +1,179 @@
+r"""Closed-form solutions of a structure accepted within tolerance, made exact on the arm.
+
+A robot file that prints π/2 as ``1.570796325`` has wrist axes perpendicular only to
+1.8e-9 rad. :mod:`dhkin.ik.structure` accepts such a structure within
+:data:`dhkin.tolerances.GEOMETRY_TOL` and the closed form runs on the arm as it is,
+as if the structure were exact; its solutions then miss the pose by about the
+deviation times the arm's size. :func:`refine` takes them the rest of the way with
+Newton steps :math:`\Delta q = J^{-1} e` on the exact forward kinematics (the
+compiled polish of :func:`dhkin.ik.numeric.newton_polish`, else
+:func:`dhkin.ik.assemble.polish`), and certifies them: every solution must reproduce
+the pose to :data:`dhkin.tolerances.SOLUTION_TOL` (per metre of the arm's size). A
+pose where one does not is solved by the general 6R (:mod:`dhkin.ik.general6r`)
+instead, so the tolerance costs neither a solution nor its precision.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, TypeVar, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
+from dhkin.ik.structure import Plan, _size
+from dhkin.robot import Robot
+from dhkin.tolerances import EXACT_TOL, SOLUTION_TOL
+
+__all__ = ["NEWTON_STEPS", "needed", "refine"]
+
+FloatArray = npt.NDArray[np.float64]
+Item = TypeVar("Item")
+
+NEWTON_STEPS = 6
+"""Most Newton steps per solution (one or two suffice from a deviation of 1e-6)."""
+
+
+def needed(plan: Plan) -> bool:
+    """The plan tolerated a deviation from its structure beyond rounding."""
+    return plan.deviation > EXACT_TOL
+
+
+def method_of(plan: Plan) -> str:
+    """The ``method`` string of a refined closed form: what ran, and the deviation."""
+    return (f"closed-form: {plan.description}, refined by Newton on the exact arm "
+            f"(structure within {plan.deviation:.2g} of exact)")
+
+
+def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchResult,
+           q_near: Any, limits: bool) -> IKResult | IKBatchResult:
+    """``result`` of the closed form of ``plan`` on poses ``T``, refined and certified.
+
+    Parameters
+    ----------
+    robot : Robot
+    plan : Plan
+        The closed form that produced ``result``, with ``plan.deviation`` above
+        :data:`~dhkin.tolerances.EXACT_TOL`.
+    T : (4, 4) or (N, 4, 4) ndarray
+        The target poses (world).
+    result : IKResult or IKBatchResult
+    q_near, limits
+        As given to :func:`dhkin.ik.solve`, for the poses handed to the general 6R.
+
+    Returns
+    -------
+    IKResult or IKBatchResult
+        The same solutions, each reproducing its pose to ``SOLUTION_TOL`` × size, with
+        their errors; poses where that failed solved by the general 6R.
+    """
+    size = _size(plan.chain)
+    if isinstance(result, IKResult):
+        q, error, failed = _polish(robot, T[None], result.q[None], np.ones((1, len(result)), bool),
+                                   size)
+        if failed[0]:
+            return _general(robot, T, q_near, limits)
+        return IKResult(q=q[0], branches=result.branches, method=method_of(plan),
+                        singular=result.singular, reason=result.reason, error=error[0],
+                        within_limits=result.within_limits)
+    q, error, failed = _polish(robot, T, result.q, result.valid, size)
+    refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches,
+                            method=method_of(plan), singular=result.singular,
+                            reason=result.reason, error=error, within_limits=result.within_limits,
+                            owned=True)
+    redo = np.flatnonzero(failed)
+    if redo.size == 0:
+        return refined
+    near = None if q_near is None else np.broadcast_to(
+        np.asarray(q_near, dtype=float).reshape(-1, robot.n), (T.shape[0], robot.n))[redo]
+    other = _general(robot, T[redo], near, limits)
+    assert isinstance(other, IKBatchResult)
+    return _merge(refined, other, redo)
+
+
+def _polish(robot: Robot, T: FloatArray, q: FloatArray, valid: npt.NDArray[np.bool_],
+            size: float) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]]:
+    """Newton steps on every valid solution (N, m, n); their errors; poses where one fails."""
+    from dhkin.ik.assemble import pose_error, polish
+    from dhkin.ik.numeric import newton_polish
+
+    pose_index, slot = np.nonzero(valid)
+    out = np.array(q, dtype=float)
+    errors = np.full(valid.shape, np.nan)
+    if pose_index.size == 0:
+        return out, errors, np.zeros(valid.shape[0], dtype=bool)
+    targets = T[pose_index]
+    start = out[pose_index, slot]
+    compiled = newton_polish(robot, targets, start, steps=NEWTON_STEPS,
+                             converged=1e-14 * size, stall_steps=3, stall_ratio=0.7,
+                             damping=1e-14)
+    if compiled is not None:
+        x, error = compiled[0], compiled[1]
+    else:
+        x, error = polish(robot, start, targets, pose_error(robot.fk(start), targets))
+    error = pose_error(robot.fk(x), targets)  # measured as the closed forms measure it
+    out[pose_index, slot] = x
+    errors[pose_index, slot] = error
+    failed = np.zeros(valid.shape[0], dtype=bool)
+    failed[pose_index[~(error <= SOLUTION_TOL * size)]] = True
+    return out, errors, failed
+
+
+def _general(robot: Robot, T: FloatArray, q_near: Any, limits: bool) -> IKResult | IKBatchResult:
+    from dhkin.ik import general6r
+
+    solved: IKResult | IKBatchResult = general6r.solve(robot, T, q_near=q_near, limits=limits)
+    return solved
+
+
+class _Merged(Sequence[Item]):
+    """Per-pose items of a batch of which the poses ``rows`` come from ``other``."""
+
+    def __init__(self, first: Sequence[Item], other: Sequence[Item], rows: np.ndarray) -> None:
+        self._first, self._other = first, other
+        self._position = np.full(len(first), -1)
+        self._position[rows] = np.arange(rows.size)
+
+    def __len__(self) -> int:
+        return len(self._first)
+
+    @overload
+    def __getitem__(self, k: int) -> Item: ...
+
+    @overload
+    def __getitem__(self, k: slice) -> Sequence[Item]: ...
+
+    def __getitem__(self, k: int | slice) -> Any:
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        k = int(k) + (len(self) if k < 0 else 0)
+        where = int(self._position[k])
+        return self._first[k] if where < 0 else self._other[where]
+
+
+def _merge(first: IKBatchResult, other: IKBatchResult, rows: np.ndarray) -> IKBatchResult:
+    """``first`` with the poses ``rows`` replaced by the results ``other``."""
+    N, m1, n = first.q.shape
+    width = max(m1, other.q.shape[1])
+
+    def widen(array: np.ndarray, fill: Any) -> np.ndarray:
+        out = np.full((array.shape[0], width, *array.shape[2:]), fill, dtype=array.dtype)
+        out[:, :array.shape[1]] = array
+        return out
+
+    q, valid = widen(first.q, np.nan), widen(first.valid, False)
+    error, within = widen(first.error, np.nan), widen(first.within_limits, False)
+    q[rows] = widen(other.q, np.nan)
+    valid[rows] = widen(other.valid, False)
+    error[rows] = widen(other.error, np.nan)
+    within[rows] = widen(other.within_limits, False)
+    singular = first.singular.copy()
+    singular[rows] = other.singular
+    reasons = _Merged(first.reason, other.reason, rows)
+    due = singular | ~valid.any(axis=1)
+    return IKBatchResult(
+        q=q, valid=valid, branches=_Merged(first.branches, other.branches, rows),
+        method=f"{first.method}; {rows.size} pose(s) by the general 6R",
+        singular=singular, reason=ReasonTable(due, reasons.__getitem__),  # type: ignore[arg-type]
+        error=error, within_limits=within, owned=True)

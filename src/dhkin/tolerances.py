@@ -1,0 +1,74 @@
+r"""Every geometric tolerance of dhkin, in one place, with its unit and what it governs.
+
+One story runs through them: a robot description prints its angles and lengths to
+a handful of digits (π/2 as ``1.570796325`` in rtb-data's PUMA 560, 1.8e-9 off;
+``1.5708`` in the xArm's URDF, 3.7e-6 off), so the *structure* of an arm (which axes
+are parallel, perpendicular or meet) is decided to :data:`GEOMETRY_TOL`, not to the
+last bit. The same number serves
+
+- the URDF import and the DH frame assignment (:func:`dhkin.from_urdf`,
+  :func:`dhkin.frames.assign`: consecutive axes within it are snapped to exactly
+  parallel or intersecting), and
+- the structure detection of the inverse kinematics (:func:`dhkin.ik.plan`,
+  :mod:`dhkin.ik.structure`: which closed form applies),
+
+so that what ``from_urdf`` accepts as parallel, the structure check accepts too.
+A structure accepted within the tolerance but not exactly (a deviation above
+:data:`EXACT_TOL`) is solved in closed form on the arm as it is, and every solution
+is then refined by Newton steps on the exact forward kinematics until it reproduces
+the pose to :data:`SOLUTION_TOL`; a pose where that fails is handed to the solver of
+the general 6R, so the tolerance never costs a solution or its precision.
+
+The tolerance is set per call: ``robot.ik(T, structure_tol=...)``,
+``dhkin.ik.plan(robot, tol=...)``, ``dhkin.from_urdf(path, tol=...)``. The structure
+found is cached per robot and per tolerance, so a loop of ``robot.ik`` calls with
+the same ``structure_tol`` decides it once.
+
+Units
+-----
+Angles between axes are measured by the sine of the angle between their
+directions (parallel) or the cosine (perpendicular), which equal the angle's
+deviation [rad] to first order. Distances between axes are in metres, and the
+structure tests scale them by the size of the arm (its largest coordinate at the
+zero configuration, at least 1 m), so that an arm described in millimetres is
+held to the same relative precision.
+
+Examples
+--------
+>>> from dhkin import tolerances
+>>> tolerances.GEOMETRY_TOL, tolerances.POSE_TOL
+(1e-06, 1e-09)
+"""
+
+from __future__ import annotations
+
+__all__ = ["DH_TOL", "EXACT_TOL", "GEOMETRY_TOL", "POSE_TOL", "SOLUTION_TOL"]
+
+GEOMETRY_TOL = 1e-6
+"""Structure tolerance [rad, or m per metre of the arm's size]: axes whose directions
+differ by a sine below it are parallel, axes whose twist differs from 90° by a cosine
+below it are perpendicular, and axes that pass closer than it (times the arm's size,
+at least 1 m) meet. Governs :func:`dhkin.from_urdf` and :func:`dhkin.frames.assign`
+(there in metres, unscaled) and the closed-form detection of :mod:`dhkin.ik.structure`
+and :func:`dhkin.ik.plan`. It is also the margin of the non-degeneracy tests (axes 1
+and 2 of an elbow arm must be further from parallel than it)."""
+
+EXACT_TOL = 1e-12
+"""Structure deviation [rad, or m per metre of size] up to which a structure counts as
+exact (rounding of a table typed with π/2 as ``np.pi / 2``): the closed-form solutions
+are used as computed. Above it, and up to :data:`GEOMETRY_TOL`, they are refined by
+Newton steps on the exact forward kinematics."""
+
+SOLUTION_TOL = 1e-10
+"""Pose error [m + rad, per metre of the arm's size] that every refined closed-form
+solution of an inexact structure must reach; a pose where one does not is solved by
+the general 6R instead (:mod:`dhkin.ik.general6r`)."""
+
+POSE_TOL = 1e-9
+"""Orthonormality of a pose's rotation [dimensionless]: ``|RᵀR − I|`` (largest entry)
+and the bottom row ``[0, 0, 0, 1]`` must be within it (:func:`dhkin.transforms.check_pose`,
+every ``T`` argument)."""
+
+DH_TOL = 1e-9
+"""Tolerance of :func:`dhkin.frames.dh_params` on the conditions (DH1) and (DH2) of a
+link transform [dimensionless, entries of the rotation; m for the position]."""
