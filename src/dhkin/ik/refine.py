@@ -42,8 +42,18 @@ def needed(plan: Plan) -> bool:
 
 def method_of(plan: Plan) -> str:
     """The ``method`` string of a refined closed form: what ran, and the deviation."""
-    return (f"closed-form: {plan.description}, refined by Newton on the exact arm "
+    return _constants(plan)[1]
+
+
+def _constants(plan: Plan) -> tuple[float, str]:
+    """The arm's size [m] and the method string of ``plan``, computed once per plan."""
+    cached = plan.extra.get("refine")
+    if cached is None:
+        cached = plan.extra["refine"] = (
+            _size(plan.chain),
+            f"closed-form: {plan.description}, refined by Newton on the exact arm "
             f"(structure within {plan.deviation:.2g} of exact)")
+    return cached  # type: ignore[return-value]
 
 
 def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchResult,
@@ -68,20 +78,26 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
         The same solutions, each reproducing its pose to ``SOLUTION_TOL`` × size, with
         their errors; poses where that failed solved by the general 6R.
     """
-    size = _size(plan.chain)
+    size, method = _constants(plan)
     if isinstance(result, IKResult):
-        q, error, failed = _polish(robot, T[None], result.q[None], np.ones((1, len(result)), bool),
-                                   size)
-        if failed[0]:
+        m = len(result)
+        x, error = _newton(robot, np.repeat(T[None], m, axis=0), np.array(result.q), size)
+        if not np.all(error <= SOLUTION_TOL * size):
             return _general(robot, T, q_near, limits)
-        return IKResult(q=q[0], branches=result.branches, method=method_of(plan),
-                        singular=result.singular, reason=result.reason, error=error[0],
-                        within_limits=result.within_limits)
-    q, error, failed = _polish(robot, T, result.q, result.valid, size)
-    refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches,
-                            method=method_of(plan), singular=result.singular,
-                            reason=result.reason, error=error, within_limits=result.within_limits,
-                            owned=True)
+        return IKResult(q=x, branches=result.branches, method=method, singular=result.singular,
+                        reason=result.reason, error=error, within_limits=result.within_limits,
+                        owned=True)
+    pose_index, slot = np.nonzero(result.valid)
+    q = np.array(result.q)
+    errors = np.full(result.valid.shape, np.nan)
+    x, error = _newton(robot, T[pose_index], q[pose_index, slot], size)
+    q[pose_index, slot] = x
+    errors[pose_index, slot] = error
+    failed = np.zeros(result.valid.shape[0], dtype=bool)
+    failed[pose_index[~(error <= SOLUTION_TOL * size)]] = True
+    refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches, method=method,
+                            singular=result.singular, reason=result.reason, error=errors,
+                            within_limits=result.within_limits, owned=True)
     redo = np.flatnonzero(failed)
     if redo.size == 0:
         return refined
@@ -92,32 +108,21 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
     return _merge(refined, other, redo)
 
 
-def _polish(robot: Robot, T: FloatArray, q: FloatArray, valid: npt.NDArray[np.bool_],
-            size: float) -> tuple[FloatArray, FloatArray, npt.NDArray[np.bool_]]:
-    """Newton steps on every valid solution (N, m, n); their errors; poses where one fails."""
-    from dhkin.ik.assemble import pose_error, polish
+def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
+            ) -> tuple[FloatArray, FloatArray]:
+    """Newton steps from each row of ``q`` (K, n) to ``targets`` (K, 4, 4); rows and errors."""
+    if q.shape[0] == 0:
+        return q, np.zeros(0)
     from dhkin.ik.numeric import newton_polish
 
-    pose_index, slot = np.nonzero(valid)
-    out = np.array(q, dtype=float)
-    errors = np.full(valid.shape, np.nan)
-    if pose_index.size == 0:
-        return out, errors, np.zeros(valid.shape[0], dtype=bool)
-    targets = T[pose_index]
-    start = out[pose_index, slot]
-    compiled = newton_polish(robot, targets, start, steps=NEWTON_STEPS,
-                             converged=1e-14 * size, stall_steps=3, stall_ratio=0.7,
-                             damping=1e-14)
+    compiled = newton_polish(robot, targets, q, steps=NEWTON_STEPS, converged=1e-14 * size,
+                             stall_steps=3, stall_ratio=0.7, damping=1e-14)
     if compiled is not None:
-        x, error = compiled[0], compiled[1]
-    else:
-        x, error = polish(robot, start, targets, pose_error(robot.fk(start), targets))
-    error = pose_error(robot.fk(x), targets)  # measured as the closed forms measure it
-    out[pose_index, slot] = x
-    errors[pose_index, slot] = error
-    failed = np.zeros(valid.shape[0], dtype=bool)
-    failed[pose_index[~(error <= SOLUTION_TOL * size)]] = True
-    return out, errors, failed
+        return compiled[0], compiled[1]
+    from dhkin.ik.assemble import polish, pose_error
+
+    x, _ = polish(robot, q, targets, pose_error(robot.fk(q), targets))
+    return x, pose_error(robot.fk(x), targets)
 
 
 def _general(robot: Robot, T: FloatArray, q_near: Any, limits: bool) -> IKResult | IKBatchResult:
