@@ -17,6 +17,7 @@ from numpy.testing import assert_allclose
 import dhkin
 from dhkin import Robot, RobotDefinitionError
 from dhkin.transforms import rot_x, rot_z, translation
+from dhkin.ik import general6r
 from dhkin.urdf import from_urdf, to_urdf
 
 yourdfpy = pytest.importorskip("yourdfpy")
@@ -337,3 +338,158 @@ def test_from_urdf_panda_fingers_need_a_tip():
     path = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
     with pytest.raises(RobotDefinitionError, match="'panda_leftfinger', 'panda_rightfinger'"):
         from_urdf(path)
+
+
+# ------------------------------------------------------------------ inverse kinematics of files nobody here wrote
+
+
+def _typed(robot: Robot) -> Robot:
+    """The same arm typed as a DH table: twists within 1e-6 of a multiple of π/2 made exact,
+    lengths, base and tool rounded to 6 decimals (what a person copying the file writes)."""
+    import dataclasses
+
+    def snap(x: float) -> float:
+        k = round(x / (np.pi / 2))
+        return k * np.pi / 2 if abs(x - k * np.pi / 2) < 1e-6 else x
+
+    joints = tuple(dataclasses.replace(joint, alpha=snap(joint.alpha), a=round(joint.a, 6),
+                                       **({"d": round(joint.d, 6)} if joint.kind == "R" else {}))
+                   for joint in robot.joints)
+    return robot.replace(joints=joints, base=np.round(robot.base, 6), tool=np.round(robot.tool, 6))
+
+
+def _reachable(robot: Robot, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    low, high = robot.qlim
+    q = rng.uniform(np.maximum(low, -2.5), np.minimum(high, 2.5), size=(count, robot.n))
+    return q, robot.fk(q)
+
+
+def _every_solution_exact(robot: Robot, result, T: np.ndarray, tol: float) -> None:
+    rows = np.nonzero(result.valid)
+    found = robot.fk(result.q[rows])
+    assert np.max(np.abs(found - T[rows[0]])) <= tol
+
+
+def _rtb_path(relative: str) -> Path:
+    rtbdata = pytest.importorskip("rtbdata")
+    return Path(str(resources.files(rtbdata))) / "xacro" / relative
+
+
+def test_rtbdata_puma560_urdf_gets_its_closed_form_exact_on_the_file():
+    """rtb-data's PUMA writes π/2 as 1.570796325 (1.8e-9 off): the closed form runs (plan and
+    method say so and how far off), 8 solutions per generic pose, each exact to 1e-10 on the
+    arm of the file, the same count as the arm typed as a DH table and as the general 6R."""
+    robot = from_urdf(_rtb_path("unimation_puma560_description/urdf/puma560_robot.urdf"))
+    plan = dhkin.ik.plan(robot)
+    assert plan.solver == "closed-form" and plan.family == "spherical-wrist/elbow"
+    assert plan.refined and 1e-9 < plan.deviation < 1e-8
+    assert "refined by Newton" in plan.method
+    q, T = _reachable(robot, 60, 3)
+    result = robot.ik(T, limits=False)
+    assert result.method == plan.method
+    assert np.all(result.count == 8)
+    _every_solution_exact(robot, result, T, 1e-10)
+    assert np.nanmax(result.error) <= 1e-10
+    typed = _typed(robot)
+    assert dhkin.ik.plan(typed).family == plan.family and not dhkin.ik.plan(typed).refined
+    by_table = typed.ik(T, limits=False)
+    assert np.array_equal(by_table.count, result.count)
+    general = general6r.solve(robot, T[:5], limits=False)
+    assert np.array_equal(general.count, result.count[:5])
+    for k in range(5):  # the same solutions as the general 6R of the file's arm
+        ours, theirs = result.q[k][result.valid[k]], general.q[k][general.valid[k]]
+        gaps = np.abs(np.angle(np.exp(1j * (theirs[:, None] - ours[None]))))
+        assert np.all(np.min(np.max(gaps, axis=-1), axis=1) < 1e-6)
+    single = robot.ik(T[0], limits=False)
+    assert len(single) == 8 and np.max(single.error) <= 1e-10
+
+
+def test_rtbdata_puma560_urdf_at_a_tight_structure_tolerance_says_why_not():
+    """At structure_tol=1e-9 the PUMA file's wrist is 'perpendicular only to 1.8e-09 rad':
+    the plan says so in numbers, and robot.ik runs the general 6R with the same solutions."""
+    robot = from_urdf(_rtb_path("unimation_puma560_description/urdf/puma560_robot.urdf"))
+    plan = dhkin.ik.plan(robot, tol=1e-9)
+    assert plan.solver == "general-6r"
+    text = str(plan)
+    assert "perpendicular only to 1.8e-09 rad; the structure tolerance is 1e-09 rad" in text
+    _, T = _reachable(robot, 3, 4)
+    tight = robot.ik(T, limits=False, structure_tol=1e-9)
+    assert tight.method == general6r.METHOD
+    assert np.array_equal(tight.count, robot.ik(T, limits=False).count)
+
+
+def test_rtbdata_irb140_urdf_wrist_is_offset_and_the_plan_says_by_how_much():
+    """rtb-data's irb140.urdf puts joint 6 2 cm off axis 4 (joint_6 origin z = 0.02): no
+    spherical wrist, which the plan states with the distance; every solution is exact."""
+    robot = from_urdf(_rtb_path("abb_irb140_description/urdf/irb140.urdf"), tip_link="tool0")
+    plan = dhkin.ik.plan(robot)
+    assert plan.solver == "general-6r"
+    wrist = plan.findings[0]
+    assert not wrist.applies and wrist.failed[0].unit == "m"
+    assert 0.005 < wrist.failed[0].value < 0.03
+    assert dhkin.ik.plan(dhkin.models.irb140()).solver == "closed-form"  # the catalogue's arm
+    _, T = _reachable(robot, 3, 5)
+    result = robot.ik(T, limits=False)
+    assert np.all(result.count >= 1)
+    _every_solution_exact(robot, result, T, 1e-9)
+
+
+@pytest.mark.parametrize("relative", [
+    "kuka_description/kuka_kr16/urdf/kr16_2.urdf",
+    "kuka_description/kuka_kr210/urdf/kr210l150.urdf",
+    "kuka_description/kuka_kr120/urdf/kr120r2500pro.urdf",
+])
+def test_rtbdata_kuka_kr_urdfs_solve_in_closed_form(relative):
+    """The KUKA KR files: elbow + spherical wrist exactly; 4 or 8 solutions per generic pose
+    (limits off; 4 where the shoulder cannot reach over), as many as the general 6R finds,
+    each exact, the same count as the arm typed as a DH table."""
+    robot = from_urdf(_rtb_path(relative), tip_link="tool0")
+    plan = dhkin.ik.plan(robot)
+    assert plan.family == "spherical-wrist/elbow" and not plan.refined
+    _, T = _reachable(robot, 40, 6)
+    result = robot.ik(T, limits=False)
+    assert set(result.count.tolist()) <= {4, 8} and 8 in result.count
+    assert np.array_equal(general6r.solve(robot, T[:4], limits=False).count, result.count[:4])
+    _every_solution_exact(robot, result, T, 1e-9)
+    assert np.array_equal(_typed(robot).ik(T, limits=False).count, result.count)
+
+
+def _pybullet_path(relative: str) -> Path:
+    pybullet_data = pytest.importorskip("pybullet_data")
+    return Path(pybullet_data.getDataPath()) / relative
+
+
+def test_pybullet_xarm6_is_a_general_6r_with_every_solution_exact():
+    """The xArm 6 (twists printed as 1.5708, 3.7e-6 off; a 7.6 cm wrist offset) has no
+    structured closed form: the plan names the wrist offset, the general 6R solves it."""
+    robot = from_urdf(_pybullet_path("xarm/xarm6_robot.urdf"))
+    plan = dhkin.ik.plan(robot)
+    assert plan.solver == "general-6r"
+    assert "axes 4, 5 and 6 meet in a point only to" in str(plan)
+    q, T = _reachable(robot, 4, 7)
+    result = robot.ik(T, limits=False)
+    assert np.all(result.count >= 1)
+    _every_solution_exact(robot, result, T, 1e-9)
+    for k in range(4):  # the pose's own configuration is among the solutions
+        found = result.q[k][result.valid[k]]
+        gaps = np.abs(np.angle(np.exp(1j * (found - q[k]))))
+        assert np.min(np.max(gaps, axis=-1)) < 1e-6
+
+
+@pytest.mark.parametrize(("relative", "tip", "model"), [
+    ("kuka_iiwa/model.urdf", "lbr_iiwa_link_7", "iiwa14"),
+    ("franka_panda/panda.urdf", "panda_hand", "panda"),
+])
+def test_pybullet_redundant_arms_get_the_numerical_solver_like_their_dh_tables(relative, tip,
+                                                                              model):
+    """7-joint arms: no closed form (the plan says why), the numerical solver, as for the
+    built-in model of the same arm; its solution reproduces the pose."""
+    robot = from_urdf(_pybullet_path(relative), tip_link=tip)
+    plan = dhkin.ik.plan(robot)
+    assert plan.solver == "numeric" == dhkin.ik.plan(dhkin.models.get(model)).solver
+    assert "6 joints" in str(plan)
+    q, T = _reachable(robot, 1, 8)
+    result = robot.ik(T[0], q_near=q[0] + 0.05)
+    assert len(result) == 1
+    assert np.max(np.abs(robot.fk(result.q[0]) - T[0])) <= 1e-9

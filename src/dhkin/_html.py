@@ -58,6 +58,18 @@ def robot_table(robot: Robot) -> str:
     return _table(caption, ["link", "a [m]", "α", "d [m]", "θ", "limits", "name"], rows)
 
 
+def ik_plan(robot: Robot) -> str:
+    """Which solver ``robot.ik`` uses and why (:func:`dhkin.ik.plan`), as a ``<pre>`` block.
+
+    >>> from dhkin import models
+    >>> "closed form" in ik_plan(models.puma560())
+    True
+    """
+    from dhkin.ik import plan
+
+    return f"<pre style='font-family:monospace;white-space:pre-wrap'>{escape(str(plan(robot)))}</pre>"
+
+
 def ik_table(result: IKResult) -> str:
     """The solutions of an IK result, one row each, with branch, error and limits."""
     rows = [

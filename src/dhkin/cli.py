@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import difflib
 import inspect
+import json
 import math
 import os
 import sys
@@ -165,11 +166,16 @@ def show(robot: str, constants: tuple[str, ...], degrees: bool, as_json: bool,
     """Print the DH table of ROBOT (--json/--toml: the robot file)."""
     arm = parse.load_robot(robot, constants)
     unit = "deg" if degrees else "rad"
-    if as_json or as_toml:
-        click.echo(dhkin.files.dumps(arm, "json" if as_json else "toml", angle_unit=unit),
-                   nl=False)
+    if as_toml:
+        click.echo(dhkin.files.dumps(arm, "toml", angle_unit=unit), nl=False)
+        return 0
+    if as_json:  # the robot file, with the IK plan (ignored when the file is loaded)
+        data = json.loads(dhkin.files.dumps(arm, "json", angle_unit=unit))
+        data["ik_plan"] = dhkin.ik.plan(arm).as_dict()
+        click.echo(fmt.json_text(data))
         return 0
     _print_robot(arm, robot, degrees)
+    fmt.console().print(str(dhkin.ik.plan(arm)), markup=False, highlight=False)
     return 0
 
 

@@ -96,7 +96,9 @@ ANGLE_UNITS = ("rad", "deg")
 LENGTH_UNITS = {"m": 1.0, "mm": 1000.0}
 """How many of each length unit make a metre (lengths are divided by it)."""
 
-TOP_FIELDS = ("name", "convention", "angle_unit", "length_unit", "base", "tool", "joint")
+TOP_FIELDS = ("name", "convention", "angle_unit", "length_unit", "base", "tool", "joint", "ik_plan")
+"""Top-level fields of a robot file; ``ik_plan`` (written by ``dhkin show --json``:
+:func:`dhkin.ik.plan` as data) is read back and ignored."""
 JOINT_FIELDS = {
     "revolute": ("type", "name", "a", "alpha", "d", "offset", "qlim"),
     "prismatic": ("type", "name", "a", "alpha", "theta", "offset", "qlim"),

@@ -401,10 +401,10 @@ class Robot:
         return robot_to_pinocchio(self)
 
     def _repr_html_(self) -> str:
-        """The DH table as an HTML table, for Jupyter."""
-        from dhkin._html import robot_table
+        """The DH table as an HTML table, and the IK plan under it, for Jupyter."""
+        from dhkin._html import ik_plan, robot_table
 
-        return robot_table(self)
+        return robot_table(self) + ik_plan(self)
 
     # ------------------------------------------------------------------ helpers
 
