@@ -15,8 +15,8 @@ last bit. The same number serves
 so that what ``from_urdf`` accepts as parallel, the structure check accepts too.
 A structure accepted within the tolerance but not exactly (a deviation above
 :data:`EXACT_TOL`) is solved in closed form on the arm as it is, and every solution
-is then refined by Newton steps on the exact forward kinematics until it reproduces
-the pose to :data:`SOLUTION_TOL`; a pose where that fails is handed to the solver of
+that misses the pose by more than :data:`SOLUTION_TOL` is refined by Newton steps on
+the exact forward kinematics until it reproduces the pose to that; a pose where that fails is handed to the solver of
 the general 6R, so the tolerance never costs a solution or its precision.
 
 The tolerance is set per call: ``robot.ik(T, structure_tol=...)``,
@@ -56,8 +56,9 @@ and 2 of an elbow arm must be further from parallel than it)."""
 EXACT_TOL = 1e-12
 """Structure deviation [rad, or m per metre of size] up to which a structure counts as
 exact (rounding of a table typed with π/2 as ``np.pi / 2``): the closed-form solutions
-are used as computed. Above it, and up to :data:`GEOMETRY_TOL`, they are refined by
-Newton steps on the exact forward kinematics."""
+are used as computed. Above it, and up to :data:`GEOMETRY_TOL`, each solution that
+misses the pose by more than :data:`SOLUTION_TOL` is refined by Newton steps on the
+exact forward kinematics."""
 
 SOLUTION_TOL = 1e-10
 """Pose error [m + rad, per metre of the arm's size] that every refined closed-form

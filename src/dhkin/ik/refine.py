@@ -3,8 +3,9 @@ r"""Closed-form solutions of a structure accepted within tolerance, made exact o
 A robot file that prints π/2 as ``1.570796325`` has wrist axes perpendicular only to
 1.8e-9 rad. :mod:`dhkin.ik.structure` accepts such a structure within
 :data:`dhkin.tolerances.GEOMETRY_TOL` and the closed form runs on the arm as it is,
-as if the structure were exact; its solutions then miss the pose by about the
-deviation times the arm's size. :func:`refine` takes them the rest of the way with
+as if the structure were exact; its solutions may then miss the pose by about the
+deviation times the arm's size. :func:`refine` takes every solution that misses by
+more than :data:`dhkin.tolerances.SOLUTION_TOL` the rest of the way with
 Newton steps :math:`\Delta q = J^{-1} e` on the exact forward kinematics (the
 compiled polish of :func:`dhkin.ik.numeric.newton_polish`, else
 :func:`dhkin.ik.assemble.polish`), and certifies them: every solution must reproduce
@@ -80,16 +81,19 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
     """
     size, method = _constants(plan)
     if isinstance(result, IKResult):
-        m = len(result)
-        x, error = _newton(robot, np.repeat(T[None], m, axis=0), np.array(result.q), size)
+        x, error = np.array(result.q), np.array(result.error)
+        rough = ~(error <= SOLUTION_TOL * size)  # the closed form may be exact regardless
+        if np.any(rough):
+            x[rough], error[rough] = _newton(robot, np.repeat(T[None], int(rough.sum()), axis=0),
+                                             x[rough], size)
         if not np.all(error <= SOLUTION_TOL * size):
             return _general(robot, T, q_near, limits)
         return IKResult(q=x, branches=result.branches, method=method, singular=result.singular,
                         reason=result.reason, error=error, within_limits=result.within_limits,
                         owned=True)
-    pose_index, slot = np.nonzero(result.valid)
+    pose_index, slot = np.nonzero(result.valid & ~(result.error <= SOLUTION_TOL * size))
     q = np.array(result.q)
-    errors = np.full(result.valid.shape, np.nan)
+    errors = np.array(result.error)
     x, error = _newton(robot, T[pose_index], q[pose_index, slot], size)
     q[pose_index, slot] = x
     errors[pose_index, slot] = error

@@ -1,0 +1,100 @@
+"""dhkin.ik.plan: which solver robot.ik uses and why, in words and as data."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import dhkin
+from dhkin import Robot, models
+from dhkin.ik import closed_form
+
+WRIST_OFFSET = [(0, np.pi / 2, 0.5, 0), (0.4, 0, 0, 0), (0, np.pi / 2, 0, 0),
+                (0, -np.pi / 2, 0.4, 0), (0.01, np.pi / 2, 0, 0), (0, 0, 0.1, 0)]
+
+
+def puma_with_twist_error(error: float) -> Robot:
+    """The PUMA 560 with |α| of joints 3–5 short of π/2 by ``error`` (as rtb-data's file,
+    which prints π/2 as 1.570796325)."""
+    rows = np.array(models.puma560().table)
+    rows[2:5, 1] -= error * np.sign(rows[2:5, 1])
+    return Robot.from_table(rows)
+
+
+def test_plan_of_a_structured_arm_names_the_family_and_its_method():
+    """The built-in PUMA: closed form, exact, the method string robot.ik reports."""
+    robot = models.puma560()
+    found = dhkin.ik.plan(robot)
+    assert (found.solver, found.family, found.refined) == (
+        "closed-form", "spherical-wrist/elbow", False)
+    assert found.method == robot.ik(robot.fk(np.full(6, 0.3))).method
+    assert found.findings[0].applies and "axes 2 and 3 are parallel" in str(found)
+
+
+def test_plan_without_closed_form_gives_each_missing_property_in_numbers():
+    """A 1 cm wrist offset: every family's reason, the distance, and the general 6R."""
+    found = dhkin.ik.plan(Robot.from_table(WRIST_OFFSET))
+    assert found.solver == "general-6r"
+    assert not any(finding.applies for finding in found.findings)
+    wrist = found.findings[0].failed[0]
+    assert wrist.unit == "m" and 0.001 < wrist.value < 0.01
+    text = str(found)
+    assert "meet in a point only to" in text and "runs instead: closed-form: general 6R" in text
+
+
+def test_plan_of_a_redundant_arm_is_the_numerical_solver():
+    found = dhkin.ik.plan(models.panda())
+    assert found.solver == "numeric" and found.family is None
+    assert "a spherical wrist needs 6 joints, this robot has 7" in str(found)
+
+
+def test_tolerated_deviation_is_reported_and_the_tight_tolerance_says_why_not():
+    """α off by 2e-9: closed form within the default tolerance (refined, deviation 2e-9);
+    at tol=1e-9 the plan names the property and both numbers."""
+    robot = puma_with_twist_error(2e-9)
+    loose = dhkin.ik.plan(robot)
+    assert loose.refined and loose.deviation == pytest.approx(2e-9, rel=1e-3)
+    tight = dhkin.ik.plan(robot, tol=1e-9)
+    assert tight.solver == "general-6r"
+    assert "axes 4 and 5 are perpendicular only to 2e-09 rad; the structure tolerance is 1e-09" \
+        in str(tight)
+
+
+def test_plan_as_dict_is_json_and_carries_every_finding():
+    found = dhkin.ik.plan(Robot.from_table(WRIST_OFFSET))
+    data = json.loads(json.dumps(found.as_dict(), allow_nan=True))
+    assert data["solver"] == "general-6r"
+    assert len(data["findings"]) == len(found.findings)
+    assert data["calibrated"] is None
+
+
+def test_structure_is_cached_per_robot_and_per_tolerance():
+    robot = puma_with_twist_error(2e-9)
+    assert closed_form(robot) is closed_form(robot)
+    with pytest.raises(dhkin.NoClosedFormError, match="perpendicular"):
+        closed_form(robot, 1e-9)
+    assert closed_form(robot, 1e-8) is closed_form(robot, 1e-8)
+    assert closed_form(robot, 1e-8) is not closed_form(robot)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1e-6, float("nan"), "1e-6", True])
+def test_bad_structure_tolerance_is_refused_by_name(bad):
+    robot = models.puma560()
+    with pytest.raises(dhkin.DHKinError, match="structure_tol"):
+        robot.ik(robot.fk(np.zeros(6)), structure_tol=bad)
+
+
+def test_the_near_structured_line_is_filled_by_calibrated_nominal(monkeypatch):
+    """Where dhkin.ik.calibrated.nominal exists and answers, the plan carries its answer."""
+    import sys
+    import types
+
+    module = types.ModuleType("dhkin.ik.calibrated")
+    module.nominal = lambda robot: "nominal UR10 within 0.5 mm"  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "dhkin.ik.calibrated", module)
+    monkeypatch.setattr("importlib.util.find_spec", lambda name: object())
+    found = dhkin.ik.plan(models.ur10())
+    assert found.calibrated == "nominal UR10 within 0.5 mm"
+    assert "near-structured: nominal UR10 within 0.5 mm" in str(found)
