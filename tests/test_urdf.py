@@ -16,8 +16,8 @@ from numpy.testing import assert_allclose
 
 import dhkin
 from dhkin import Robot, RobotDefinitionError
-from dhkin.transforms import rot_x, rot_z, translation
 from dhkin.ik import general6r
+from dhkin.transforms import rot_x, rot_z, translation
 from dhkin.urdf import from_urdf, to_urdf
 
 yourdfpy = pytest.importorskip("yourdfpy")
@@ -340,7 +340,7 @@ def test_from_urdf_panda_fingers_need_a_tip():
         from_urdf(path)
 
 
-# ------------------------------------------------------------------ inverse kinematics of files nobody here wrote
+# ------------------------------------------------------------------ IK of files nobody here wrote
 
 
 def _typed(robot: Robot) -> Robot:
@@ -382,17 +382,20 @@ def test_rtbdata_puma560_urdf_gets_its_closed_form_exact_on_the_file():
     arm of the file, the same count as the arm typed as a DH table and as the general 6R."""
     robot = from_urdf(_rtb_path("unimation_puma560_description/urdf/puma560_robot.urdf"))
     plan = dhkin.ik.plan(robot)
-    assert plan.solver == "closed-form" and plan.family == "spherical-wrist/elbow"
-    assert plan.refined and 1e-9 < plan.deviation < 1e-8
+    assert plan.solver == "closed-form"
+    assert plan.family == "spherical-wrist/elbow"
+    assert plan.refined
+    assert 1e-9 < plan.deviation < 1e-8
     assert "refined by Newton" in plan.method
-    q, T = _reachable(robot, 60, 3)
+    _q, T = _reachable(robot, 60, 3)
     result = robot.ik(T, limits=False)
     assert result.method == plan.method
     assert np.all(result.count == 8)
     _every_solution_exact(robot, result, T, 1e-10)
     assert np.nanmax(result.error) <= 1e-10
     typed = _typed(robot)
-    assert dhkin.ik.plan(typed).family == plan.family and not dhkin.ik.plan(typed).refined
+    assert dhkin.ik.plan(typed).family == plan.family
+    assert not dhkin.ik.plan(typed).refined
     by_table = typed.ik(T, limits=False)
     assert np.array_equal(by_table.count, result.count)
     general = general6r.solve(robot, T[:5], limits=False)
@@ -402,7 +405,8 @@ def test_rtbdata_puma560_urdf_gets_its_closed_form_exact_on_the_file():
         gaps = np.abs(np.angle(np.exp(1j * (theirs[:, None] - ours[None]))))
         assert np.all(np.min(np.max(gaps, axis=-1), axis=1) < 1e-6)
     single = robot.ik(T[0], limits=False)
-    assert len(single) == 8 and np.max(single.error) <= 1e-10
+    assert len(single) == 8
+    assert np.max(single.error) <= 1e-10
 
 
 def test_rtbdata_puma560_urdf_at_a_tight_structure_tolerance_says_why_not():
@@ -426,7 +430,8 @@ def test_rtbdata_irb140_urdf_wrist_is_offset_and_the_plan_says_by_how_much():
     plan = dhkin.ik.plan(robot)
     assert plan.solver == "general-6r"
     wrist = plan.findings[0]
-    assert not wrist.applies and wrist.failed[0].unit == "m"
+    assert not wrist.applies
+    assert wrist.failed[0].unit == "m"
     assert 0.005 < wrist.failed[0].value < 0.03
     assert dhkin.ik.plan(dhkin.models.irb140()).solver == "closed-form"  # the catalogue's arm
     _, T = _reachable(robot, 3, 5)
@@ -446,10 +451,12 @@ def test_rtbdata_kuka_kr_urdfs_solve_in_closed_form(relative):
     each exact, the same count as the arm typed as a DH table."""
     robot = from_urdf(_rtb_path(relative), tip_link="tool0")
     plan = dhkin.ik.plan(robot)
-    assert plan.family == "spherical-wrist/elbow" and not plan.refined
+    assert plan.family == "spherical-wrist/elbow"
+    assert not plan.refined
     _, T = _reachable(robot, 40, 6)
     result = robot.ik(T, limits=False)
-    assert set(result.count.tolist()) <= {4, 8} and 8 in result.count
+    assert set(result.count.tolist()) <= {4, 8}
+    assert 8 in result.count
     assert np.array_equal(general6r.solve(robot, T[:4], limits=False).count, result.count[:4])
     _every_solution_exact(robot, result, T, 1e-9)
     assert np.array_equal(_typed(robot).ik(T, limits=False).count, result.count)

@@ -67,7 +67,8 @@ def ik_plan(robot: Robot) -> str:
     """
     from dhkin.ik import plan
 
-    return f"<pre style='font-family:monospace;white-space:pre-wrap'>{escape(str(plan(robot)))}</pre>"
+    text = escape(str(plan(robot)))
+    return f"<pre style='font-family:monospace;white-space:pre-wrap'>{text}</pre>"
 
 
 def ik_table(result: IKResult) -> str:

@@ -16,7 +16,8 @@ so that what ``from_urdf`` accepts as parallel, the structure check accepts too.
 A structure accepted within the tolerance but not exactly (a deviation above
 :data:`EXACT_TOL`) is solved in closed form on the arm as it is, and every solution
 that misses the pose by more than :data:`SOLUTION_TOL` is refined by Newton steps on
-the exact forward kinematics until it reproduces the pose to that; a pose where that fails is handed to the solver of
+the exact forward kinematics until it reproduces the pose to that; a pose where that
+fails is handed to the solver of
 the general 6R, so the tolerance never costs a solution or its precision.
 
 The tolerance is set per call: ``robot.ik(T, structure_tol=...)``,

@@ -30,7 +30,8 @@ def test_plan_of_a_structured_arm_names_the_family_and_its_method():
     assert (found.solver, found.family, found.refined) == (
         "closed-form", "spherical-wrist/elbow", False)
     assert found.method == robot.ik(robot.fk(np.full(6, 0.3))).method
-    assert found.findings[0].applies and "axes 2 and 3 are parallel" in str(found)
+    assert found.findings[0].applies
+    assert "axes 2 and 3 are parallel" in str(found)
 
 
 def test_plan_without_closed_form_gives_each_missing_property_in_numbers():
@@ -39,14 +40,17 @@ def test_plan_without_closed_form_gives_each_missing_property_in_numbers():
     assert found.solver == "general-6r"
     assert not any(finding.applies for finding in found.findings)
     wrist = found.findings[0].failed[0]
-    assert wrist.unit == "m" and 0.001 < wrist.value < 0.01
+    assert wrist.unit == "m"
+    assert 0.001 < wrist.value < 0.01
     text = str(found)
-    assert "meet in a point only to" in text and "runs instead: closed-form: general 6R" in text
+    assert "meet in a point only to" in text
+    assert "runs instead: closed-form: general 6R" in text
 
 
 def test_plan_of_a_redundant_arm_is_the_numerical_solver():
     found = dhkin.ik.plan(models.panda())
-    assert found.solver == "numeric" and found.family is None
+    assert found.solver == "numeric"
+    assert found.family is None
     assert "a spherical wrist needs 6 joints, this robot has 7" in str(found)
 
 
@@ -55,7 +59,8 @@ def test_tolerated_deviation_is_reported_and_the_tight_tolerance_says_why_not():
     at tol=1e-9 the plan names the property and both numbers."""
     robot = puma_with_twist_error(2e-9)
     loose = dhkin.ik.plan(robot)
-    assert loose.refined and loose.deviation == pytest.approx(2e-9, rel=1e-3)
+    assert loose.refined
+    assert loose.deviation == pytest.approx(2e-9, rel=1e-3)
     tight = dhkin.ik.plan(robot, tol=1e-9)
     assert tight.solver == "general-6r"
     assert "axes 4 and 5 are perpendicular only to 2e-09 rad; the structure tolerance is 1e-09" \

@@ -51,7 +51,8 @@ def test_a_pose_that_cannot_be_certified_goes_to_the_general_6r(arm, monkeypatch
     T = arm.fk(np.random.default_rng(2).uniform(-2, 2, size=(3, 6)))
     monkeypatch.setattr(refine, "SOLUTION_TOL", 1e-30)
     single = arm.ik(T[0], limits=False)
-    assert single.method == general6r.METHOD and len(single) >= 1
+    assert single.method == general6r.METHOD
+    assert len(single) >= 1
     batch = arm.ik(T, limits=False)
     assert batch.method.endswith("3 pose(s) by the general 6R")
     assert np.array_equal(batch.count, general6r.solve(arm, T, limits=False).count)

@@ -163,7 +163,7 @@ class _Merged(Sequence[Item]):
 
 def _merge(first: IKBatchResult, other: IKBatchResult, rows: np.ndarray) -> IKBatchResult:
     """``first`` with the poses ``rows`` replaced by the results ``other``."""
-    N, m1, n = first.q.shape
+    _N, m1, _n = first.q.shape
     width = max(m1, other.q.shape[1])
 
     def widen(array: np.ndarray, fill: Any) -> np.ndarray:

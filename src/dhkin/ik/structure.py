@@ -186,7 +186,7 @@ class Check:
         if self.ok:
             return f"{self.name} fails by {self.value:.2g} {self.unit}, as needed"
         return (f"{self.name} fails by only {self.value:.2g} {self.unit}, within the "
-                f"structure tolerance {self.tol:.2g} {self.unit}, which makes the family degenerate")
+                f"structure tolerance {self.tol:.2g} {self.unit}: the family degenerates")
 
     def as_dict(self) -> dict[str, object]:
         """The check as plain data (for ``--json``)."""
