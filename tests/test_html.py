@@ -3,7 +3,7 @@
 import numpy as np
 
 from dhkin import Robot
-from dhkin._html import ik_table, robot_table
+from dhkin._html import ik_plan, ik_table, robot_table
 from dhkin.ik.result import IKResult
 
 
@@ -14,7 +14,7 @@ def test_robot_table_shows_the_link_table_in_degrees_with_variables_marked():
         qlim=[(-170, 170), (0.0, 0.5)], name="arm",
     )
     html = robot._repr_html_()
-    assert html == robot_table(robot)
+    assert html.startswith(robot_table(robot))  # the IK plan follows the table
     assert html.count("<tr>") == 3  # header and two links
     assert "<td style='padding:2px 8px'>90°</td>" in html
     assert "<td style='padding:2px 8px'>0° *</td>" in html  # θ1 is variable
@@ -37,3 +37,14 @@ def test_ik_table_lists_every_solution():
     assert "elbow-down" in html
     assert "-0.400000" in html
     assert "2 solution(s), closed-form: planar 2R" in html
+
+
+def test_robot_repr_shows_the_ik_plan_under_the_table():
+    """Jupyter shows which solver robot.ik uses and why, escaped, after the DH table."""
+    from dhkin import models
+
+    robot = models.puma560()
+    html = robot._repr_html_()
+    assert html == robot_table(robot) + ik_plan(robot)
+    assert "<pre" in html and "closed form, articulated arm (axes 2 ∥ 3)" in html
+    assert "&#x27;puma560&#x27;" in html  # the name's quotes are escaped

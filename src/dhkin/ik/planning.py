@@ -137,7 +137,7 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
     'general-6r'
     >>> print(found.findings[0])  # doctest: +NORMALIZE_WHITESPACE
     spherical wrist: the last three axes do not meet in a point (no spherical wrist)
-    (axes 4, 5 and 6 meet in a point only to 0.005 m; the structure tolerance is 1e-06 m)
+    (axes 4, 5 and 6 meet in a point only to 0.0067 m; the structure tolerance is 1e-06 m)
     """
     from dhkin.ik import _structure_tol
 
