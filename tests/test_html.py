@@ -46,5 +46,6 @@ def test_robot_repr_shows_the_ik_plan_under_the_table():
     robot = models.puma560()
     html = robot._repr_html_()
     assert html == robot_table(robot) + ik_plan(robot)
-    assert "<pre" in html and "closed form, articulated arm (axes 2 ∥ 3)" in html
+    assert "<pre" in html
+    assert "closed form, articulated arm (axes 2 ∥ 3)" in html
     assert "&#x27;puma560&#x27;" in html  # the name's quotes are escaped
