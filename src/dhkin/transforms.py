@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import InvalidPoseError
-from dhkin.tolerances import POSE_TOL, QUATERNION_TOL
+from dhkin.tolerances import POSE_TOL, QUATERNION_TOL, RIGID_TOL
 
 __all__ = [
     "DEFAULT_TOL",
@@ -48,8 +48,9 @@ __all__ = [
     "zyz_from_rotation",
 ]
 
-DEFAULT_TOL = 1e-9
-"""Tolerance on orthonormality used by :func:`is_rotation` and :func:`check_pose`."""
+DEFAULT_TOL = RIGID_TOL
+"""Tolerance on orthonormality used by :func:`is_rotation` and :func:`check_pose`
+(:data:`dhkin.tolerances.RIGID_TOL`)."""
 
 FloatArray = npt.NDArray[np.float64]
 

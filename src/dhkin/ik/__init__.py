@@ -41,9 +41,10 @@ from dhkin.tolerances import POSE_TOL
 from dhkin.transforms import rigid_pose
 
 if TYPE_CHECKING:
+    from dhkin.ik.planning import SolverPlan
     from dhkin.robot import Robot
 
-__all__ = ["METHODS", "IKBatchResult", "IKResult", "closed_form", "solve"]
+__all__ = ["METHODS", "IKBatchResult", "IKResult", "SolverPlan", "closed_form", "plan", "solve"]
 
 METHODS = ("auto", "analytic", "numeric")
 """Accepted values of ``method``."""
@@ -58,6 +59,7 @@ def solve(
     *,
     check: bool = True,
     pose_tol: float | None = None,
+    structure_tol: float | None = None,
     **options: Any,
 ) -> IKResult | IKBatchResult:
     """Every solution of ``robot.fk(q) = T`` (4.2).
@@ -84,7 +86,16 @@ def solve(
         pose error (the default). ``False`` skips the check in the compiled
         6-joint closed forms, which are exact by construction, for throughput;
         their ``error`` is then NaN. Arms with fewer joints are always checked
-        (the check is what rejects orientations they cannot reach).
+        (the check is what rejects orientations they cannot reach), and so are
+        structures accepted within ``structure_tol`` but not exactly.
+    structure_tol : float, optional
+        Tolerance of the structure tests that choose the closed form [rad, or m per
+        metre of the arm's size]; default :data:`dhkin.tolerances.GEOMETRY_TOL`, the
+        tolerance :func:`dhkin.from_urdf` snaps axes to. A structure that holds only
+        within it is solved in closed form and every solution is refined by Newton
+        on the exact arm to :data:`dhkin.tolerances.SOLUTION_TOL`
+        (:mod:`dhkin.ik.refine`); :func:`plan` says what was tolerated. The decision
+        is cached per robot and tolerance.
     pose_tol : float, optional
         Largest entry of ``|RᵀR − I|`` [dimensionless] of a target rotation that is
         accepted and projected onto the nearest rotation (polar decomposition,
@@ -112,9 +123,10 @@ def solve(
     if method not in METHODS:
         raise DHKinError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
     tol = _pose_tol(pose_tol)
+    structure = _structure_tol(structure_tol)
     if method != "numeric" and not options:
         try:
-            plan = closed_form(robot)
+            plan = closed_form(robot, structure)
         except NoClosedFormError:
             if method == "analytic" and not _general_6r_applies(robot):
                 raise
@@ -127,11 +139,13 @@ def solve(
                 # checked, projected and solved again (_closed_form)
                 return _closed_form(robot, plan, T, q_near, limits, check, tol)
     T, defect = _rigid(T, tol)
-    return _with_defect(_solve_rigid(robot, T, q_near, limits, method, check, options), defect)
+    return _with_defect(
+        _solve_rigid(robot, T, q_near, limits, method, check, options, structure), defect)
 
 
 def _solve_rigid(robot: Robot, T: np.ndarray, q_near: Any, limits: bool, method: str,
-                 check: bool, options: dict[str, Any]) -> IKResult | IKBatchResult:
+                 check: bool, options: dict[str, Any], structure: float
+                 ) -> IKResult | IKBatchResult:
     """:func:`solve` for ``T`` already checked (and projected) by :func:`_rigid`."""
     if T.ndim not in (2, 3):
         raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
@@ -140,7 +154,7 @@ def _solve_rigid(robot: Robot, T: np.ndarray, q_near: Any, limits: bool, method:
     if method == "analytic" and options:
         raise DHKinError(f"unknown option(s) for the closed form: {', '.join(sorted(options))}.")
     try:
-        plan = closed_form(robot)
+        plan = closed_form(robot, structure)
     except NoClosedFormError:
         if method == "analytic" and not _general_6r_applies(robot):
             raise
@@ -178,21 +192,47 @@ class _NotRigid(Exception):
     """The compiled kernel found a pose that is not rigid to DEFAULT_TOL."""
 
 
-def closed_form(robot: Robot) -> Any:
+def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
+    """Which solver ``robot.ik`` uses, and why (see :mod:`dhkin.ik.planning`).
+
+    ``tol`` is the structure tolerance, as ``structure_tol`` of :func:`solve`.
+    """
+    from dhkin.ik.planning import plan as make
+
+    return make(robot, tol=tol)
+
+
+def __getattr__(name: str) -> Any:
+    if name == "SolverPlan":
+        from dhkin.ik.planning import SolverPlan
+
+        return SolverPlan
+    raise AttributeError(f"module 'dhkin.ik' has no attribute {name!r}")
+
+
+def closed_form(robot: Robot, tol: float | None = None) -> Any:
     """The closed-form plan of ``robot`` (cached), or :class:`~dhkin.NoClosedFormError`."""
-    return _prepared(robot)[0]
+    return _prepared(robot, _structure_tol(tol))[0]
 
 
-_PREPARED: dict[int, tuple[Any, Any, Any]] = {}
+def _structure_tol(tol: float | None) -> float:
+    from dhkin._validate import as_tolerance
+    from dhkin.tolerances import GEOMETRY_TOL
+
+    return GEOMETRY_TOL if tol is None else as_tolerance(tol, "structure_tol")
 
 
-def _prepared(robot: Robot) -> tuple[Any, Any]:
-    """(plan or None-raising, compiled constants) of ``robot``, cached by identity.
+_PREPARED: dict[tuple[int, float], tuple[Any, Any, Any]] = {}
+
+
+def _prepared(robot: Robot, tol: float) -> tuple[Any, Any]:
+    """(plan or None-raising, compiled constants) of ``robot``, cached by identity and
+    structure tolerance.
 
     Hashing a Robot hashes its whole table; one IK call should not pay that, so the
     structure found for a robot object is kept until that object is collected.
     """
-    entry = _PREPARED.get(id(robot))
+    entry = _PREPARED.get((id(robot), tol))
     if entry is not None and entry[0]() is robot:
         if isinstance(entry[1], NoClosedFormError):
             raise entry[1]
@@ -200,17 +240,17 @@ def _prepared(robot: Robot) -> tuple[Any, Any]:
     from dhkin.ik.structure import closed_form as detect
 
     try:
-        plan = detect(robot)
+        plan = detect(robot, tol)
     except NoClosedFormError as error:
-        _remember(robot, error, None)
+        _remember(robot, tol, error, None)
         raise
     fast = _compile_plan(robot, plan)
-    _remember(robot, plan, fast)
+    _remember(robot, tol, plan, fast)
     return plan, fast
 
 
-def _remember(robot: Robot, plan: Any, fast: Any) -> None:
-    key = id(robot)
+def _remember(robot: Robot, tol: float, plan: Any, fast: Any) -> None:
+    key = (id(robot), tol)
     _PREPARED[key] = (weakref.ref(robot), plan, fast)
     weakref.finalize(robot, _PREPARED.pop, key, None)
 
@@ -221,6 +261,24 @@ def _closed_form(
 ) -> IKResult | IKBatchResult:
     """The closed form of ``plan`` for ``T``; ``tol`` given: ``T`` is unchecked, and a pose
     the compiled kernel refuses as not rigid is checked, projected and solved again."""
+    from dhkin.ik import refine
+
+    if refine.needed(plan):  # a structure accepted within tolerance: exact on the true arm
+        defect = None
+        if tol is not None:
+            T, defect = _rigid(T, tol)
+        result = refine.refine(robot, plan, T,
+                               _closed_form_as_is(robot, plan, T, q_near, limits, True),
+                               q_near, limits)
+        return result if defect is None else _with_defect(result, defect)
+    return _closed_form_as_is(robot, plan, T, q_near, limits, check, tol)
+
+
+def _closed_form_as_is(
+    robot: Robot, plan: Any, T: np.ndarray, q_near: Any, limits: bool, check: bool = True,
+    tol: float | None = None,
+) -> IKResult | IKBatchResult:
+    """:func:`_closed_form` without refinement (exact structures, or its first pass)."""
     single = T.ndim == 2
     poses = T[None] if single else T
     N = poses.shape[0]
@@ -288,7 +346,7 @@ def _run_numpy(robot: Robot, plan: Any, poses: np.ndarray, near: np.ndarray | No
 
 def _compiled(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray] | None:
     """The compiled family and constants of ``robot``, or None (no numba, other family)."""
-    return _prepared(robot)[1]
+    return _prepared(robot, plan.tol)[1]
 
 
 def _compile_plan(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray] | None:

@@ -1,0 +1,188 @@
+r"""Closed-form solutions of a structure accepted within tolerance, made exact on the arm.
+
+A robot file that prints π/2 as ``1.570796325`` has wrist axes perpendicular only to
+1.8e-9 rad. :mod:`dhkin.ik.structure` accepts such a structure within
+:data:`dhkin.tolerances.GEOMETRY_TOL` and the closed form runs on the arm as it is,
+as if the structure were exact; its solutions may then miss the pose by about the
+deviation times the arm's size. :func:`refine` takes every solution that misses by
+more than :data:`dhkin.tolerances.SOLUTION_TOL` the rest of the way with
+Newton steps :math:`\Delta q = J^{-1} e` on the exact forward kinematics (the
+compiled polish of :func:`dhkin.ik.numeric.newton_polish`, else
+:func:`dhkin.ik.assemble.polish`), and certifies them: every solution must reproduce
+the pose to :data:`dhkin.tolerances.SOLUTION_TOL` (per metre of the arm's size). A
+pose where one does not is solved by the general 6R (:mod:`dhkin.ik.general6r`)
+instead, so the tolerance costs neither a solution nor its precision.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, TypeVar, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
+from dhkin.ik.structure import Plan, _size
+from dhkin.robot import Robot
+from dhkin.tolerances import EXACT_TOL, SOLUTION_TOL
+
+__all__ = ["NEWTON_STEPS", "needed", "refine"]
+
+FloatArray = npt.NDArray[np.float64]
+Item = TypeVar("Item")
+
+NEWTON_STEPS = 6
+"""Most Newton steps per solution (one or two suffice from a deviation of 1e-6)."""
+
+
+def needed(plan: Plan) -> bool:
+    """The plan tolerated a deviation from its structure beyond rounding."""
+    return plan.deviation > EXACT_TOL
+
+
+def method_of(plan: Plan) -> str:
+    """The ``method`` string of a refined closed form: what ran, and the deviation."""
+    return _constants(plan)[1]
+
+
+def _constants(plan: Plan) -> tuple[float, str]:
+    """The arm's size [m] and the method string of ``plan``, computed once per plan."""
+    cached = plan.extra.get("refine")
+    if cached is None:
+        cached = plan.extra["refine"] = (
+            _size(plan.chain),
+            f"closed-form: {plan.description}, refined by Newton on the exact arm "
+            f"(structure within {plan.deviation:.2g} of exact)")
+    return cached  # type: ignore[return-value]
+
+
+def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchResult,
+           q_near: Any, limits: bool) -> IKResult | IKBatchResult:
+    """``result`` of the closed form of ``plan`` on poses ``T``, refined and certified.
+
+    Parameters
+    ----------
+    robot : Robot
+    plan : Plan
+        The closed form that produced ``result``, with ``plan.deviation`` above
+        :data:`~dhkin.tolerances.EXACT_TOL`.
+    T : (4, 4) or (N, 4, 4) ndarray
+        The target poses (world).
+    result : IKResult or IKBatchResult
+    q_near, limits
+        As given to :func:`dhkin.ik.solve`, for the poses handed to the general 6R.
+
+    Returns
+    -------
+    IKResult or IKBatchResult
+        The same solutions, each reproducing its pose to ``SOLUTION_TOL`` × size, with
+        their errors; poses where that failed solved by the general 6R.
+    """
+    size, method = _constants(plan)
+    if isinstance(result, IKResult):
+        x, error = np.array(result.q), np.array(result.error)
+        rough = ~(error <= SOLUTION_TOL * size)  # the closed form may be exact regardless
+        if np.any(rough):
+            x[rough], error[rough] = _newton(robot, np.repeat(T[None], int(rough.sum()), axis=0),
+                                             x[rough], size)
+        if not np.all(error <= SOLUTION_TOL * size):
+            return _general(robot, T, q_near, limits)
+        return IKResult(q=x, branches=result.branches, method=method, singular=result.singular,
+                        reason=result.reason, error=error, within_limits=result.within_limits,
+                        owned=True)
+    pose_index, slot = np.nonzero(result.valid & ~(result.error <= SOLUTION_TOL * size))
+    q = np.array(result.q)
+    errors = np.array(result.error)
+    x, error = _newton(robot, T[pose_index], q[pose_index, slot], size)
+    q[pose_index, slot] = x
+    errors[pose_index, slot] = error
+    failed = np.zeros(result.valid.shape[0], dtype=bool)
+    failed[pose_index[~(error <= SOLUTION_TOL * size)]] = True
+    refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches, method=method,
+                            singular=result.singular, reason=result.reason, error=errors,
+                            within_limits=result.within_limits, owned=True)
+    redo = np.flatnonzero(failed)
+    if redo.size == 0:
+        return refined
+    near = None if q_near is None else np.broadcast_to(
+        np.asarray(q_near, dtype=float).reshape(-1, robot.n), (T.shape[0], robot.n))[redo]
+    other = _general(robot, T[redo], near, limits)
+    assert isinstance(other, IKBatchResult)
+    return _merge(refined, other, redo)
+
+
+def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
+            ) -> tuple[FloatArray, FloatArray]:
+    """Newton steps from each row of ``q`` (K, n) to ``targets`` (K, 4, 4); rows and errors."""
+    if q.shape[0] == 0:
+        return q, np.zeros(0)
+    from dhkin.ik.numeric import newton_polish
+
+    compiled = newton_polish(robot, targets, q, steps=NEWTON_STEPS, converged=1e-14 * size,
+                             stall_steps=3, stall_ratio=0.7, damping=1e-14)
+    if compiled is not None:
+        return compiled[0], compiled[1]
+    from dhkin.ik.assemble import polish, pose_error
+
+    x, _ = polish(robot, q, targets, pose_error(robot.fk(q), targets))
+    return x, pose_error(robot.fk(x), targets)
+
+
+def _general(robot: Robot, T: FloatArray, q_near: Any, limits: bool) -> IKResult | IKBatchResult:
+    from dhkin.ik import general6r
+
+    solved: IKResult | IKBatchResult = general6r.solve(robot, T, q_near=q_near, limits=limits)
+    return solved
+
+
+class _Merged(Sequence[Item]):
+    """Per-pose items of a batch of which the poses ``rows`` come from ``other``."""
+
+    def __init__(self, first: Sequence[Item], other: Sequence[Item], rows: np.ndarray) -> None:
+        self._first, self._other = first, other
+        self._position = np.full(len(first), -1)
+        self._position[rows] = np.arange(rows.size)
+
+    def __len__(self) -> int:
+        return len(self._first)
+
+    @overload
+    def __getitem__(self, k: int) -> Item: ...
+
+    @overload
+    def __getitem__(self, k: slice) -> Sequence[Item]: ...
+
+    def __getitem__(self, k: int | slice) -> Any:
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        k = int(k) + (len(self) if k < 0 else 0)
+        where = int(self._position[k])
+        return self._first[k] if where < 0 else self._other[where]
+
+
+def _merge(first: IKBatchResult, other: IKBatchResult, rows: np.ndarray) -> IKBatchResult:
+    """``first`` with the poses ``rows`` replaced by the results ``other``."""
+    _N, m1, _n = first.q.shape
+    width = max(m1, other.q.shape[1])
+
+    def widen(array: np.ndarray, fill: Any) -> np.ndarray:
+        out = np.full((array.shape[0], width, *array.shape[2:]), fill, dtype=array.dtype)
+        out[:, :array.shape[1]] = array
+        return out
+
+    q, valid = widen(first.q, np.nan), widen(first.valid, False)
+    error, within = widen(first.error, np.nan), widen(first.within_limits, False)
+    q[rows] = widen(other.q, np.nan)
+    valid[rows] = widen(other.valid, False)
+    error[rows] = widen(other.error, np.nan)
+    within[rows] = widen(other.within_limits, False)
+    singular = first.singular.copy()
+    singular[rows] = other.singular
+    reasons = _Merged(first.reason, other.reason, rows)
+    due = singular | ~valid.any(axis=1)
+    return IKBatchResult(
+        q=q, valid=valid, branches=_Merged(first.branches, other.branches, rows),
+        method=f"{first.method}; {rows.size} pose(s) by the general 6R",
+        singular=singular, reason=ReasonTable(due, reasons.__getitem__),  # type: ignore[arg-type]
+        error=error, within_limits=within, owned=True)
