@@ -22,6 +22,7 @@ from dhkin.errors import (
     NoClosedFormError,
     NotDHError,
     RobotDefinitionError,
+    UnitWarning,
 )
 from dhkin.joints import Convention, Prismatic, Revolute
 from dhkin.robot import Robot
@@ -39,6 +40,7 @@ __all__ = [
     "Revolute",
     "Robot",
     "RobotDefinitionError",
+    "UnitWarning",
     "__version__",
     "batch",
     "dask",

@@ -8,26 +8,78 @@ code trusts what these return.
 from __future__ import annotations
 
 import math
+import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.errors import DHKinError, InvalidPoseError, RobotDefinitionError
+from dhkin.errors import DHKinError, InvalidPoseError, RobotDefinitionError, UnitWarning
 from dhkin.transforms import DEFAULT_TOL, check_pose
 
 FloatArray = npt.NDArray[np.float64]
 
+MAX_LENGTH = 1e6
+"""Largest magnitude of a constant length of a robot (a, d, a prismatic offset, a base
+or tool translation) [m]. Nothing built is a thousand kilometres long, and below it the
+squares and sums of forward and inverse kinematics stay far from float overflow (a
+length of 1e308 made ``fk`` return inf)."""
+
+MAX_TWIST = 2 * math.pi
+"""Largest |α|, |revolute offset| and |prismatic θ| of a table in radians [rad]; a
+larger one is an angle written in degrees."""
+
+MAX_REVOLUTE_LIMIT = 4 * math.pi
+"""Largest |finite revolute limit| in radians (two turns each way) [rad]; a larger one
+is a limit written in degrees."""
+
+ARM_LENGTH_WARNING = 20.0
+"""Sum of the constant lengths of a table (every |a|, and |d| of the revolute joints)
+above which :class:`~dhkin.errors.UnitWarning` says the table may be in millimetres
+[m]. The largest industrial arms reach about 4.7 m; 20 m leaves room for gantries and
+long-reach arms, while any arm in millimetres read as metres exceeds it by far."""
+
+_ANGLE_SLACK = 1e-9
+"""Rounding allowed beyond MAX_TWIST and MAX_REVOLUTE_LIMIT (360 degrees is 2π)."""
+
 
 def as_float_array(value: Any, name: str) -> FloatArray:
-    """``value`` as a float64 array, or a :class:`DHKinError` naming ``name``."""
-    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+    """``value`` as a float64 array, or a :class:`DHKinError` naming ``name``.
+
+    Complex numbers and masked arrays with masked entries are refused rather than
+    losing their imaginary part or mask.
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64:
         return value
+    if np.ma.isMaskedArray(value):
+        if np.ma.is_masked(value):
+            count = int(np.ma.count_masked(value))
+            raise DHKinError(
+                f"`{name}` is a masked array with {count} masked "
+                f"entr{'y' if count == 1 else 'ies'}; fill or drop them first (numpy.ma.filled)."
+            )
+        value = np.ma.getdata(value)
     try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+        raw = np.asarray(value)
+        if np.iscomplexobj(raw):
+            raise DHKinError(f"`{name}` must hold real numbers, got complex values.")
+        array = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError) as error:
+        if isinstance(error, DHKinError):
+            raise
         raise DHKinError(f"`{name}` must be an array of numbers, got {_describe(value)}.") from None
     return array
+
+
+def as_tolerance(value: Any, name: str = "tol") -> float:
+    """A tolerance: a finite number >= 0, or a :class:`DHKinError` naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise DHKinError(f"`{name}` must be a number >= 0, got {_describe(value)}.")
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0.0):
+        raise DHKinError(f"`{name}` must be a finite number >= 0, got {value}.")
+    return value
 
 
 def as_joint_values(q: Any, n: int, name: str = "q") -> FloatArray:
@@ -53,8 +105,34 @@ def as_joint_values(q: Any, n: int, name: str = "q") -> FloatArray:
 
 
 def as_transform(T: Any, name: str = "T", tol: float = DEFAULT_TOL) -> FloatArray:
-    """A rigid transform of shape ``(..., 4, 4)`` (see :func:`dhkin.transforms.check_pose`)."""
-    return check_pose(T, name=name, tol=tol)
+    """A rigid transform of shape ``(..., 4, 4)`` (see :func:`dhkin.transforms.check_pose`).
+
+    Complex and masked arrays are refused; so is a translation beyond
+    :data:`MAX_LENGTH` (whose squares would overflow in the solvers).
+    """
+    if not (type(T) is np.ndarray and T.dtype == np.float64):
+        try:
+            T = as_float_array(T, name)
+        except DHKinError as error:
+            raise InvalidPoseError(str(error)) from None
+    T = check_pose(T, name=name, tol=tol)
+    check_translation(T, name)
+    return T
+
+
+def check_translation(T: FloatArray, name: str = "T") -> None:
+    """Refuse a pose (..., 4, 4) whose translation exceeds :data:`MAX_LENGTH`."""
+    if T.ndim == 2:
+        p = T[:3, 3]
+        if abs(p[0]) <= MAX_LENGTH and abs(p[1]) <= MAX_LENGTH and abs(p[2]) <= MAX_LENGTH:
+            return
+    elif not T.size or np.abs(T[..., :3, 3]).max() <= MAX_LENGTH:
+        return
+    worst = float(np.abs(T[..., :3, 3]).max())
+    raise InvalidPoseError(
+        f"`{name}`: a translation of {worst:g} m is beyond the {MAX_LENGTH:g} m that dhkin "
+        "accepts for a length."
+    )
 
 
 def as_rotation(R: Any, name: str = "R", tol: float = DEFAULT_TOL) -> FloatArray:
@@ -82,8 +160,13 @@ def as_vector3(p: Any, name: str = "p") -> FloatArray:
     return p
 
 
-def as_length(value: Any, field: str, joint: int | None = None, where: str = "") -> float:
-    """A finite real number for a DH field, or a :class:`RobotDefinitionError`."""
+def as_length(
+    value: Any, field: str, joint: int | None = None, where: str = "", bound: float = math.inf
+) -> float:
+    """A finite real number for a DH field, or a :class:`RobotDefinitionError`.
+
+    ``bound`` is the largest magnitude accepted (:data:`MAX_LENGTH` for lengths).
+    """
     prefix = _joint_prefix(joint, where)
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise RobotDefinitionError(
@@ -95,6 +178,13 @@ def as_length(value: Any, field: str, joint: int | None = None, where: str = "")
     if not math.isfinite(value):
         raise RobotDefinitionError(
             f"{prefix}`{field}` must be finite, got {value}.", joint=joint, field=field
+        )
+    if abs(value) > bound:
+        raise RobotDefinitionError(
+            f"{prefix}`{field}` = {value:g} m is beyond the {bound:g} m that dhkin accepts "
+            "for a length.",
+            joint=joint,
+            field=field,
         )
     return value
 
@@ -120,7 +210,60 @@ def as_limits(qlim: Any, joint: int | None = None, where: str = "") -> tuple[flo
         raise RobotDefinitionError(
             f"{prefix}`qlim` is reversed: low {low} > high {high}.", joint=joint, field="qlim"
         )
+    if low == high and math.isinf(low):
+        raise RobotDefinitionError(
+            f"{prefix}`qlim` = ({low}, {high}) is an empty range: no value of q lies in it; "
+            "use (-inf, inf) or None for an unlimited joint.",
+            joint=joint,
+            field="qlim",
+        )
     return (low, high)
+
+
+def check_radians(joints: Sequence[Any], where: str, hint: str) -> None:
+    """Refuse angles of a table in radians that only make sense in degrees (issue 14).
+
+    |α|, a revolute offset or a prismatic θ beyond :data:`MAX_TWIST`, or a finite
+    revolute limit beyond :data:`MAX_REVOLUTE_LIMIT`, raises a
+    :class:`RobotDefinitionError` naming the joint and the field, ending in ``hint``
+    (how to say the table is in degrees). ``where`` prefixes the message.
+    """
+    prefix = f"{where}: " if where else ""
+    for i, joint in enumerate(joints, start=1):
+        angles = [("alpha", joint.alpha)]
+        angles.append(("offset", joint.offset) if joint.kind == "R" else ("theta", joint.theta))
+        for field, value in angles:
+            if abs(value) > MAX_TWIST + _ANGLE_SLACK:
+                raise RobotDefinitionError(
+                    f"{prefix}joint {i}: `{field}` = {value:g} rad is more than a full turn "
+                    f"(|{field}| <= 2π); {hint}",
+                    joint=i,
+                    field=field,
+                )
+        if joint.kind == "R" and joint.qlim is not None:
+            low, high = joint.qlim
+            if any(math.isfinite(x) and abs(x) > MAX_REVOLUTE_LIMIT + _ANGLE_SLACK
+                   for x in (low, high)):
+                raise RobotDefinitionError(
+                    f"{prefix}joint {i}: `qlim` = ({low:g}, {high:g}) rad goes beyond two turns "
+                    f"each way (±4π); {hint}",
+                    joint=i,
+                    field="qlim",
+                )
+
+
+def warn_length_scale(joints: Sequence[Any], where: str, hint: str, stacklevel: int) -> None:
+    """Warn (:class:`UnitWarning`) when the constant lengths add up past
+    :data:`ARM_LENGTH_WARNING`: every |a| and the |d| of each revolute joint."""
+    total = sum(abs(joint.a) + (abs(joint.d) if joint.kind == "R" else 0.0) for joint in joints)
+    if total > ARM_LENGTH_WARNING:
+        prefix = f"{where}: " if where else ""
+        warnings.warn(
+            f"{prefix}the link lengths add up to {total:g} m, more than any arm needs "
+            f"(> {ARM_LENGTH_WARNING:g} m); {hint}",
+            UnitWarning,
+            stacklevel=stacklevel + 1,
+        )
 
 
 def as_dh_row(row: Any, index: int) -> tuple[float, float, float, float]:

@@ -15,6 +15,7 @@ __all__ = [
     "NoClosedFormError",
     "NotDHError",
     "RobotDefinitionError",
+    "UnitWarning",
 ]
 
 
@@ -86,3 +87,12 @@ class NotDHError(DHKinError):
 
 class DHKinWarning(UserWarning):
     """Base class of every warning issued by dhkin."""
+
+
+class UnitWarning(DHKinWarning):
+    """A robot's numbers look as if they were written in another unit.
+
+    Issued where the constant lengths of a table or robot file add up to more than
+    any arm needs (see :data:`dhkin._validate.ARM_LENGTH_WARNING`): millimetres read
+    as metres, usually.
+    """

@@ -9,6 +9,7 @@ its joint variable, its limits and a name. Joint variable q (3.1):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import ClassVar
@@ -16,7 +17,7 @@ from typing import ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_length, as_limits
+from dhkin._validate import MAX_LENGTH, as_length, as_limits
 from dhkin.errors import RobotDefinitionError
 
 __all__ = [
@@ -86,7 +87,7 @@ class Revolute:
     kind: ClassVar[str] = "R"
 
     def __post_init__(self) -> None:
-        _check_joint(self, ("a", "alpha", "d", "offset"))
+        _check_joint(self, ("a", "alpha", "d", "offset"), lengths=("a", "d"))
 
     @property
     def theta(self) -> float:
@@ -128,7 +129,7 @@ class Prismatic:
     kind: ClassVar[str] = "P"
 
     def __post_init__(self) -> None:
-        _check_joint(self, ("a", "alpha", "theta", "offset"))
+        _check_joint(self, ("a", "alpha", "theta", "offset"), lengths=("a", "offset"))
 
     @property
     def d(self) -> float:
@@ -143,10 +144,15 @@ class Prismatic:
 Joint = Revolute | Prismatic
 
 
-def _check_joint(joint: Revolute | Prismatic, fields: tuple[str, ...]) -> None:
+def _check_joint(
+    joint: Revolute | Prismatic, fields: tuple[str, ...], lengths: tuple[str, ...]
+) -> None:
+    """Each field a finite number (lengths within MAX_LENGTH), the limits a range."""
     where = f"{type(joint).__name__}" + (f" {joint.name!r}" if joint.name else "")
     for field in fields:
-        object.__setattr__(joint, field, as_length(getattr(joint, field), field, where=where))
+        bound = MAX_LENGTH if field in lengths else math.inf
+        value = as_length(getattr(joint, field), field, where=where, bound=bound)
+        object.__setattr__(joint, field, value)
     object.__setattr__(joint, "qlim", as_limits(joint.qlim, where=where))
     if joint.name is not None and not isinstance(joint.name, str):
         raise RobotDefinitionError(

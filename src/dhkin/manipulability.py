@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from dhkin._validate import as_tolerance
 from dhkin.errors import DHKinError
 
 if TYPE_CHECKING:
@@ -148,11 +149,16 @@ def singularity(
     q : (..., n) array_like
         Joint values [rad or m].
     tol : float
-        Singular values below ``tol`` count as zero.
+        Singular values below ``tol`` count as zero; a finite number >= 0.
 
     Returns
     -------
     SingularityReport
+
+    Raises
+    ------
+    DHKinError
+        ``tol`` is negative, NaN or infinite, or ``q`` is not a valid joint vector.
 
     Examples
     --------
@@ -165,6 +171,7 @@ def singularity(
     >>> bool(report.singular), int(report.rank), report.coupled_joints.tolist()
     (True, 2, [True, False, True])
     """
+    tol = as_tolerance(tol)
     J = robot.jacobian(q)
     n = J.shape[-1]
     k = min(6, n)

@@ -20,7 +20,16 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin._validate import as_dh_row, as_joint_values, as_limits, as_transform
+from dhkin._validate import (
+    as_dh_row,
+    as_float_array,
+    as_joint_values,
+    as_limits,
+    as_tolerance,
+    as_transform,
+    check_radians,
+    warn_length_scale,
+)
 from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.joints import Convention, Joint, Prismatic, Revolute, dh_transform, mdh_transform
 from dhkin.transforms import inverse
@@ -107,7 +116,7 @@ class Robot:
     def from_table(
         cls,
         rows: Sequence[Sequence[float]] | npt.ArrayLike,
-        joints: str = "",
+        joints: str | Sequence[str] = "",
         convention: str | Convention = "standard",
         *,
         degrees: bool = False,
@@ -124,8 +133,9 @@ class Robot:
         rows : (n, 4) array_like
             The link table in the seed's column order. θ is the offset of a
             revolute link, d the offset of a prismatic one.
-        joints : str
-            One letter per link, ``"R"`` or ``"P"``; all revolute by default.
+        joints : str or sequence of str
+            One letter per link, ``"R"`` or ``"P"`` (``"RRP"`` or ``["R", "R", "P"]``);
+            all revolute by default.
         convention : {"standard", "modified"}
             The table's DH convention.
         degrees : bool
@@ -142,7 +152,15 @@ class Robot:
         Raises
         ------
         RobotDefinitionError
-            Naming the joint and the field at fault.
+            Naming the joint and the field at fault; also for an angle beyond what
+            radians allow (|α|, a revolute offset or a prismatic θ beyond 2π, a revolute
+            limit beyond ±4π): a table in degrees needs ``degrees=True``.
+
+        Warns
+        -----
+        UnitWarning
+            If the lengths add up past ``dhkin._validate.ARM_LENGTH_WARNING`` (20 m):
+            a table in millimetres, usually.
         """
         try:
             table = list(rows)  # type: ignore[arg-type]
@@ -151,12 +169,7 @@ class Robot:
                 f"`rows` must be a sequence of (a, alpha, d, theta) rows, got {rows!r}."
             ) from None
         n = len(table)
-        kinds = joints.upper() if joints else "R" * n
-        if not isinstance(joints, str) or len(kinds) != n:
-            raise RobotDefinitionError(
-                f"`joints` must have one letter per row ({n} rows), got {joints!r}.",
-                field="joints",
-            )
+        kinds = _kinds_of(joints, n)
         limits = _per_joint(qlim, n, "qlim")
         labels = _per_joint(names, n, "names")
         scale = np.pi / 180.0 if degrees else 1.0
@@ -185,6 +198,14 @@ class Robot:
                 raise RobotDefinitionError(
                     f"joint {i}: {error}", joint=i, field=error.field
                 ) from None
+        hint = (
+            "is the table in degrees? Pass degrees=True." if not degrees
+            else "with degrees=True, give angles in degrees."
+        )
+        check_radians(built, "", hint)
+        warn_length_scale(
+            built, "", "is the table in millimetres? Divide the lengths by 1000.", stacklevel=2
+        )
         return cls(tuple(built), Convention.parse(convention), base, tool, name)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------ structure
@@ -227,7 +248,8 @@ class Robot:
         )
 
     def within_limits(self, q: npt.ArrayLike, tol: float = 0.0) -> npt.NDArray[np.bool_]:
-        """Whether every joint of ``q`` (..., n) lies within its limits (± ``tol``)."""
+        """Whether every joint of ``q`` (..., n) lies within its limits (± ``tol`` >= 0)."""
+        tol = as_tolerance(tol)
         q = as_joint_values(q, self.n)
         return np.all((q >= self.qlim[0] - tol) & (q <= self.qlim[1] + tol), axis=-1)
 
@@ -252,7 +274,7 @@ class Robot:
         np.float64(0.5)
         """
         i = self._check_index(i, 1, "i")
-        qi = np.asarray(qi, dtype=float)
+        qi = as_float_array(qi, "qi")
         if not np.all(np.isfinite(qi)):
             raise DHKinError(f"`qi` for joint {i} must be finite, got {qi}.")
         return self._link(i, qi)
@@ -464,19 +486,40 @@ _FLOAT64 = np.dtype(np.float64)
 
 def _kernels_input(q: Any, n: int) -> FloatArray:
     """``q`` as a float64 array with last axis n; finiteness is checked by the kernel."""
-    if not (isinstance(q, np.ndarray) and q.dtype == np.float64):
-        try:
-            q = np.asarray(q, dtype=float)
-        except (TypeError, ValueError):
-            return as_joint_values(q, n)  # raises with the message
+    if not (type(q) is np.ndarray and q.dtype == np.float64):
+        q = as_float_array(q, "q")  # refuses complex and masked values, naming q
     if q.ndim == 0 or q.shape[-1] != n:
         return as_joint_values(q, n)  # raises with the message
     return q
 
 
+def _kinds_of(joints: Any, n: int) -> str:
+    """The joint letters of ``from_table``: a string or a sequence of one-letter strings."""
+    if isinstance(joints, str):
+        kinds = joints.upper() if joints else "R" * n
+    elif isinstance(joints, Sequence) and all(isinstance(kind, str) for kind in joints):
+        kinds = "".join(joints).upper()
+    else:
+        raise RobotDefinitionError(
+            f"`joints` must be a string of 'R'/'P' letters, one per row, got {joints!r}.",
+            field="joints",
+        )
+    if len(kinds) != n:
+        raise RobotDefinitionError(
+            f"`joints` must have one letter per row ({n} rows), got {joints!r}.",
+            field="joints",
+        )
+    return kinds
+
+
 def _per_joint(values: Any, n: int, name: str) -> list[Any]:
     if values is None:
         return [None] * n
+    if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
+        raise RobotDefinitionError(
+            f"`{name}` must be a sequence with one entry per joint ({n}), got {values!r}.",
+            field=name,
+        )
     values = list(values)
     if len(values) != n:
         raise RobotDefinitionError(
