@@ -24,6 +24,11 @@ from dhkin.transforms import homogeneous, rotation_from_zyz
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 angles = st.floats(-2 * math.pi, 2 * math.pi, allow_nan=False)
 names = st.none() | st.text(max_size=12)
+# A robot file holds angles within what radians allow (|α| <= 2π, revolute limits within
+# ±4π, issue 14) and lengths that add up to less than ARM_LENGTH_WARNING (20 m) for up
+# to 7 joints; prismatic limits are any floats.
+lengths = st.floats(-1.4, 1.4, allow_nan=False)
+revolute_limits = st.floats(-4 * math.pi, 4 * math.pi, allow_nan=False)
 
 
 @st.composite
@@ -35,10 +40,12 @@ def limits(draw: st.DrawFn, values: st.SearchStrategy[float]) -> tuple[float, fl
 
 
 @st.composite
-def joints(draw: st.DrawFn, values: st.SearchStrategy[float]) -> Revolute | Prismatic:
-    a, alpha, constant, offset = (draw(values) for _ in range(4))
-    kind = Revolute if draw(st.booleans()) else Prismatic
-    return kind(a, alpha, constant, offset, draw(limits(values)), draw(names))
+def joints(draw: st.DrawFn) -> Revolute | Prismatic:
+    a, alpha = draw(lengths), draw(angles)
+    if draw(st.booleans()):
+        return Revolute(a, alpha, draw(lengths), draw(angles), draw(limits(revolute_limits)),
+                        draw(names))
+    return Prismatic(a, alpha, draw(angles), draw(lengths), draw(limits(finite)), draw(names))
 
 
 @st.composite
@@ -49,9 +56,9 @@ def frames(draw: st.DrawFn) -> np.ndarray:
 
 
 @st.composite
-def robots(draw: st.DrawFn, values: st.SearchStrategy[float] = finite) -> Robot:
+def robots(draw: st.DrawFn) -> Robot:
     return Robot(
-        tuple(draw(st.lists(joints(values), min_size=1, max_size=7))),
+        tuple(draw(st.lists(joints(), min_size=1, max_size=7))),
         draw(st.sampled_from(["standard", "modified"])),
         draw(st.none() | frames()),
         draw(st.none() | frames()),
@@ -81,7 +88,7 @@ def test_json_round_trip_is_bit_identical(robot: Robot) -> None:
     assert loads(text, "json") == robot
 
 
-@given(robots(st.floats(-1e6, 1e6)))
+@given(robots())
 def test_degree_files_read_back_to_rounding(robot: Robot) -> None:
     """Files written in degrees read back to within rounding of the radian values."""
     back = loads(dumps(robot, angle_unit="deg"))

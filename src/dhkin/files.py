@@ -73,6 +73,7 @@ import difflib
 import json
 import math
 import os
+import sys
 import tomllib
 from collections.abc import Callable, Mapping
 from decimal import Decimal
@@ -82,10 +83,11 @@ from typing import Any, NoReturn
 import numpy as np
 import numpy.typing as npt
 
+from dhkin._validate import MAX_LENGTH, as_transform, check_radians, warn_length_scale
 from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.joints import Convention, Joint, Prismatic, Revolute
 from dhkin.robot import Robot
-from dhkin.transforms import check_pose, homogeneous, rot_x, rot_y, rot_z, rotation_from_zyz
+from dhkin.transforms import homogeneous, rot_x, rot_y, rot_z, rotation_from_zyz
 
 __all__ = ["FORMATS", "dumps", "load", "loads", "save"]
 
@@ -128,22 +130,44 @@ def load(path: str | os.PathLike[str]) -> Robot:
     Raises
     ------
     RobotDefinitionError
-        If the file is not valid TOML/JSON or does not describe a robot; the
+        If ``path`` is not a path, the file cannot be read (missing, a directory,
+        no permission), is not valid TOML/JSON or does not describe a robot; the
         message names the file, the joint (1..n) and the field, and says what was
-        expected.
-    OSError
-        If the file cannot be read.
+        expected. An angle beyond what radians allow (|α|, a revolute offset or a
+        prismatic θ beyond 2π, a revolute limit beyond ±4π) is refused with a hint
+        to add ``angle_unit = "deg"``.
+
+    Warns
+    -----
+    UnitWarning
+        If the lengths add up past ``dhkin._validate.ARM_LENGTH_WARNING`` (20 m): a
+        file in millimetres without ``length_unit = "mm"``, usually.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise RobotDefinitionError(
+            f"`path` must be a file name (str or path-like), got {_type_of(path)}.",
+            field="path",
+        )
     source = os.fspath(path)
+    if not isinstance(source, str):
+        raise RobotDefinitionError(
+            f"`path` must be a file name (str or path-like), got {_type_of(source)}.",
+            field="path",
+        )
     fmt = _format_of(source)
-    raw = Path(source).read_bytes()
+    try:
+        raw = Path(source).read_bytes()
+    except OSError as error:
+        raise RobotDefinitionError(
+            f"cannot read robot file {source!r}: {error.strerror or error}.", file=source
+        ) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as error:
         raise RobotDefinitionError(
             f"{source}: not UTF-8 text (byte {error.start}).", file=source
         ) from None
-    return loads(text, fmt, source=source)
+    return _loads(text, fmt, source)
 
 
 def loads(text: str, format: str = "toml", *, source: str = "<string>") -> Robot:
@@ -162,24 +186,96 @@ def loads(text: str, format: str = "toml", *, source: str = "<string>") -> Robot
     ------
     RobotDefinitionError
         As :func:`load`.
+
+    Warns
+    -----
+    UnitWarning
+        As :func:`load`.
     """
-    if format == "toml":
-        try:
-            data: Any = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as error:
-            raise RobotDefinitionError(f"{source}: invalid TOML: {error}", file=source) from None
-    elif format == "json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise RobotDefinitionError(
-                f"{source}: invalid JSON: {error.msg} (at line {error.lineno}, "
-                f"column {error.colno})",
-                file=source,
-            ) from None
-    else:
-        raise DHKinError(f"`format` must be 'toml' or 'json', got {format!r}.")
-    return _Reader(source).robot(data)
+    return _loads(text, format, source)
+
+
+def _loads(text: str, format: str, source: str) -> Robot:
+    """:func:`loads`, for it and :func:`load` (a UnitWarning names their caller)."""
+    if not isinstance(text, str):
+        raise RobotDefinitionError(
+            f"{source}: `text` must be a str, got {_type_of(text)}.", file=source
+        )
+    try:
+        if format == "toml":
+            data: Any = _parse_toml(text, source)
+        elif format == "json":
+            data = _parse_json(text, source)
+        else:
+            raise DHKinError(f"`format` must be 'toml' or 'json', got {format!r}.")
+        return _Reader(source).robot(data)
+    except RecursionError:
+        raise RobotDefinitionError(
+            f"{source}: nested too deeply (lists or tables within each other beyond "
+            "Python's recursion limit); a robot file is two levels deep.",
+            file=source,
+        ) from None
+
+
+def _parse_toml(text: str, source: str) -> Any:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise RobotDefinitionError(f"{source}: invalid TOML: {error}", file=source) from None
+    except ValueError as error:  # tomllib's int() of an integer with thousands of digits
+        raise RobotDefinitionError(
+            f"{source}: invalid TOML: an integer with more than "
+            f"{sys.get_int_max_str_digits()} digits.",
+            file=source,
+        ) from None
+
+
+class _DuplicateKey(Exception):
+    """Raised inside the JSON parser for a key given twice in one object."""
+
+
+def _json_object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object, refusing a key given twice (which TOML refuses too)."""
+    table: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in table:
+            raise _DuplicateKey(key)
+        table[key] = value
+    return table
+
+
+class _LongInteger(Exception):
+    """Raised inside the JSON parser for an integer longer than Python reads."""
+
+
+def _json_int(digits: str) -> int:
+    """A JSON integer; one with more digits than ``int`` reads is refused by name."""
+    if len(digits.lstrip("-")) > sys.get_int_max_str_digits():
+        raise _LongInteger(len(digits.lstrip("-")))
+    return int(digits)
+
+
+def _parse_json(text: str, source: str) -> Any:
+    try:
+        return json.loads(text, object_pairs_hook=_json_object, parse_int=_json_int)
+    except json.JSONDecodeError as error:
+        raise RobotDefinitionError(
+            f"{source}: invalid JSON: {error.msg} (at line {error.lineno}, "
+            f"column {error.colno})",
+            file=source,
+        ) from None
+    except _LongInteger as error:
+        raise RobotDefinitionError(
+            f"{source}: invalid JSON: an integer with {error.args[0]} digits (more than "
+            f"{sys.get_int_max_str_digits()}); no float holds it.",
+            file=source,
+        ) from None
+    except _DuplicateKey as error:
+        raise RobotDefinitionError(
+            f"{source}: invalid JSON: the key {_show(error.args[0])} appears twice in one "
+            "object; give each field once.",
+            file=source, field=str(error.args[0]),
+        ) from None
 
 
 class _Reader:
@@ -189,6 +285,7 @@ class _Reader:
         self.source = source
         self.degrees = False
         self.per_metre = 1.0
+        self.stacklevel = 4  # a UnitWarning names the caller of load/loads (robot, _loads)
 
     def fail(self, message: str, joint: int | None = None, field: str | None = None) -> NoReturn:
         where = f"{self.source}: " + (f"joint {joint}: " if joint is not None else "")
@@ -237,7 +334,15 @@ class _Reader:
             self.fail(f"field '{key}' must be a number, got {_show(value)}.", joint, key)
         if not _is_finite(value):
             self.fail(f"field '{key}' must be finite, got {_show(value)}.", joint, key)
-        return convert(value)
+        result = convert(value)
+        if convert == self.length:
+            self.bounded(result, key, joint)
+        return result
+
+    def bounded(self, metres: float, key: str, joint: int | None = None) -> None:
+        if abs(metres) > MAX_LENGTH:
+            self.fail(f"field '{key}' is {metres:g} m, beyond the {MAX_LENGTH:g} m that dhkin "
+                      "accepts for a length.", joint, key)
 
     def numbers(self, value: Any, key: str, count: int, convert: Callable[[float], float],
                 joint: int | None = None) -> list[float]:
@@ -272,6 +377,11 @@ class _Reader:
         joints = [self.joint(entry, i) for i, entry in enumerate(entries, start=1)]
         base = self.frame(data, "base")
         tool = self.frame(data, "tool")
+        check_radians(joints, self.source, 'is the file in degrees? Add angle_unit = "deg".'
+                      if not self.degrees else "angle_unit is \"deg\": give angles in degrees.")
+        warn_length_scale(joints, self.source, 'is the file in millimetres? Add '
+                          'length_unit = "mm".' if self.per_metre == 1.0 else
+                          "check the lengths of the file.", stacklevel=self.stacklevel)
         try:
             return Robot(tuple(joints), Convention(convention), base, tool, name)
         except RobotDefinitionError as error:
@@ -302,9 +412,12 @@ class _Reader:
         fixed = self.number(entry, constant, self.length if constant == "d" else self.angle, i)
         offset = self.number(entry, "offset", unit, i)
         qlim = self.limits(entry["qlim"], i, unit) if "qlim" in entry else None
-        if kind == "revolute":
-            return Revolute(a, alpha, fixed, offset, qlim, name)
-        return Prismatic(a, alpha, fixed, offset, qlim, name)
+        try:
+            if kind == "revolute":
+                return Revolute(a, alpha, fixed, offset, qlim, name)
+            return Prismatic(a, alpha, fixed, offset, qlim, name)
+        except RobotDefinitionError as error:  # pragma: no cover - the checks above come first
+            self.fail(str(error), i, error.field)
 
     def limits(self, value: Any, i: int, unit: Callable[[float], float]) -> tuple[float, float]:
         pair = isinstance(value, list) and len(value) == 2
@@ -322,6 +435,9 @@ class _Reader:
             self.fail(f"field 'qlim' must not hold nan, got {_show(value)}.", i, "qlim")
         if low > high:
             self.fail(f"field 'qlim' is reversed: low {low!r} > high {high!r}.", i, "qlim")
+        if low == high and math.isinf(low):
+            self.fail(f"field 'qlim' is an empty range, [{low!r}, {high!r}]: no value of q lies "
+                      "in it; leave qlim out for an unlimited joint.", i, "qlim")
         return (unit(low), unit(high))
 
     def frame(self, data: dict[str, Any], key: str) -> npt.NDArray[np.float64]:
@@ -360,13 +476,17 @@ class _Reader:
 
     def pose(self, T: npt.NDArray[np.float64], key: str) -> npt.NDArray[np.float64]:
         try:
-            return check_pose(T, name=key)
+            return as_transform(T, name=key)
         except DHKinError as error:
             detail = str(error).removeprefix(f"`{key}`: ")
             self.fail(f"field '{key}' must be a rigid transform: {detail}", field=key)
 
 
 _EVERY_JOINT_FIELD = tuple(dict.fromkeys(JOINT_FIELDS["revolute"] + JOINT_FIELDS["prismatic"]))
+
+
+def _type_of(value: Any) -> str:
+    return f"{value!r} ({type(value).__name__})" if len(repr(value)) <= 40 else type(value).__name__
 
 
 def _is_number(value: Any) -> bool:
