@@ -258,8 +258,25 @@ def _parse(text: str, label: str) -> tuple[str, list[_Joint], set[str]]:
 
 
 def _joint(joint: Any, label: str) -> _Joint:
-    origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
-    axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    try:
+        origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
+        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    except (TypeError, ValueError):
+        raise RobotDefinitionError(
+            f"{label}: joint '{joint.name}' has an origin or axis that is not numbers.",
+            file=label, field=joint.name,
+        ) from None
+    if axis.shape != (3,):
+        raise RobotDefinitionError(
+            f"{label}: joint '{joint.name}': <axis xyz=...> must hold 3 numbers, got "
+            f"{axis.size}.",
+            file=label, field=joint.name,
+        )
+    if origin.shape != (4, 4):  # pragma: no cover - yourdfpy builds origins itself
+        raise RobotDefinitionError(
+            f"{label}: joint '{joint.name}' has a malformed <origin>.",
+            file=label, field=joint.name,
+        )
     if not (np.isfinite(origin).all() and np.isfinite(axis).all()):
         raise RobotDefinitionError(
             f"{label}: joint '{joint.name}' has a non-finite origin or axis.",
@@ -276,9 +293,11 @@ def _joint(joint: Any, label: str) -> _Joint:
     if joint.limit is not None:
         low = 0.0 if joint.limit.lower is None else float(joint.limit.lower)
         high = 0.0 if joint.limit.upper is None else float(joint.limit.upper)
-        if math.isnan(low) or math.isnan(high) or low > high:
+        if math.isnan(low) or math.isnan(high) or low > high or (
+                low == high and math.isinf(low)):
             raise RobotDefinitionError(
-                f"{label}: joint '{joint.name}' has limits lower={low}, upper={high}.",
+                f"{label}: joint '{joint.name}' has limits lower={low}, upper={high}"
+                + (" (an empty range)." if low == high else "."),
                 file=label, field=joint.name,
             )
         limit = (low, high)
@@ -309,6 +328,7 @@ def _chain(
                 file=label, field=joint.name,
             )
         parent_joint[joint.child] = joint
+    _check_no_loop(parent_joint, label)
     for link, given in (("base_link", base_link), ("tip_link", tip_link)):
         if given is not None and given not in links:
             raise RobotDefinitionError(
@@ -345,6 +365,27 @@ def _chain(
             f"{label}: base_link and tip_link are both '{base_link}'.", file=label
         )
     return chain[::-1]
+
+
+def _check_no_loop(parent_joint: dict[str, _Joint], label: str) -> None:
+    """Refuse joints that form a loop (a URDF is a tree), whatever base_link is given."""
+    settled: set[str] = set()  # links known to lead up to a root
+    for start in parent_joint:
+        path: list[str] = []
+        on_path: set[str] = set()
+        link = start
+        while link in parent_joint and link not in settled:
+            if link in on_path:
+                loop = path[path.index(link):]
+                names = " -> ".join(f"'{parent_joint[child].name}'" for child in loop)
+                raise RobotDefinitionError(
+                    f"{label}: the joints form a loop ({names}); a URDF is a tree.",
+                    file=label, field=parent_joint[link].name,
+                )
+            path.append(link)
+            on_path.add(link)
+            link = parent_joint[link].parent
+        settled.update(path)
 
 
 def _default_tip(joints: list[_Joint], base_link: str, label: str) -> str:
