@@ -121,17 +121,25 @@ def as_transform(T: Any, name: str = "T", tol: float = DEFAULT_TOL) -> FloatArra
 
 
 def check_translation(T: FloatArray, name: str = "T") -> None:
-    """Refuse a pose (..., 4, 4) whose translation exceeds :data:`MAX_LENGTH`."""
+    """Refuse a pose (..., 4, 4) whose finite translation exceeds :data:`MAX_LENGTH`.
+
+    NaN and inf are left to :func:`dhkin.transforms.check_pose`, which names them.
+    """
     if T.ndim == 2:
-        p = T[:3, 3]
-        if abs(p[0]) <= MAX_LENGTH and abs(p[1]) <= MAX_LENGTH and abs(p[2]) <= MAX_LENGTH:
+        x, y, z = abs(T[0, 3]), abs(T[1, 3]), abs(T[2, 3])
+        if not (x > MAX_LENGTH or y > MAX_LENGTH or z > MAX_LENGTH):  # NaN compares False
             return
-    elif not T.size or np.abs(T[..., :3, 3]).max() <= MAX_LENGTH:
+    p = np.abs(T[..., :3, 3])
+    bad = np.isfinite(p) & (p > MAX_LENGTH)
+    if not bad.any():
         return
-    worst = float(np.abs(T[..., :3, 3]).max())
+    where = ""
+    if T.ndim > 2:
+        index = np.argwhere(bad.any(axis=-1))[0]
+        where = f" at index {tuple(int(i) for i in index)}"
     raise InvalidPoseError(
-        f"`{name}`: a translation of {worst:g} m is beyond the {MAX_LENGTH:g} m that dhkin "
-        "accepts for a length."
+        f"`{name}`{where}: a translation of {float(p[bad].max()):g} m is beyond the "
+        f"{MAX_LENGTH:g} m that dhkin accepts for a length."
     )
 
 

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values, as_transform
+from dhkin._validate import as_joint_values, as_transform, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
 
@@ -80,7 +80,9 @@ def solve(
         their ``error`` is then NaN. Arms with fewer joints are always checked
         (the check is what rejects orientations they cannot reach).
     **options
-        Passed to the numerical solver.
+        Passed to the numerical solver (:func:`dhkin.ik.numeric.solve`: ``tol``,
+        ``iterations``, ``restarts``, ...); any other name is a :class:`~dhkin.DHKinError`
+        that lists the accepted ones.
 
     Returns
     -------
@@ -90,13 +92,18 @@ def solve(
     Raises
     ------
     InvalidPoseError
-        ``T`` is not a rigid transform (or a stack of them).
+        ``T`` is not a rigid transform (or a stack of them), or its translation is
+        beyond ``dhkin._validate.MAX_LENGTH``.
+    DHKinError
+        An unknown keyword option, naming the accepted ones.
     NoClosedFormError
         ``method="analytic"`` and the structure admits no closed form: no structured
         one, and not a 6-joint chain for the general 6R.
     """
     if method not in METHODS:
         raise DHKinError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
+    if options:
+        check_options(options)
     if method != "numeric" and not options:
         try:
             plan = closed_form(robot)
@@ -106,9 +113,10 @@ def solve(
             plan = None
         if plan is not None:
             fast = _compiled(robot, plan)
-            if fast is not None and isinstance(T, np.ndarray) and T.dtype == np.float64 \
+            if fast is not None and type(T) is np.ndarray and T.dtype == np.float64 \
                     and T.ndim in (2, 3) and T.shape[-2:] == (4, 4):
                 # the compiled kernel checks rigidity itself and defers to as_transform
+                check_translation(T)
                 return _closed_form(robot, plan, T, q_near, limits, check)
     T = as_transform(T)
     if T.ndim not in (2, 3):
@@ -124,6 +132,37 @@ def solve(
             raise
         return _fallback(robot, T, q_near, limits, options)
     return _closed_form(robot, plan, T, q_near, limits, check)
+
+
+@functools.cache
+def accepted_options() -> tuple[str, ...]:
+    """The keyword options of :func:`solve` beyond its own: those of the numerical solver."""
+    import inspect
+
+    numeric = importlib.import_module("dhkin.ik.numeric")
+    own = set(_own_options())
+    return tuple(name for name, parameter in inspect.signature(numeric.solve).parameters.items()
+                 if parameter.kind is inspect.Parameter.KEYWORD_ONLY and name not in own)
+
+
+@functools.cache
+def _own_options() -> tuple[str, ...]:
+    """The named parameters of :func:`solve` after the robot and the pose."""
+    import inspect
+
+    return tuple(name for name, parameter in inspect.signature(solve).parameters.items()
+                 if name not in ("robot", "T") and parameter.kind is not inspect.Parameter.VAR_KEYWORD)
+
+
+def check_options(options: dict[str, Any]) -> None:
+    """Refuse keyword options that no solver takes, naming the accepted ones (issue 19)."""
+    unknown = sorted(set(options) - set(accepted_options()))
+    if unknown:
+        raise DHKinError(
+            f"unknown option(s) {', '.join(map(repr, unknown))} for ik; it accepts "
+            f"{', '.join(_own_options())} and the numerical solver's "
+            f"{', '.join(accepted_options())}."
+        )
 
 
 def closed_form(robot: Robot) -> Any:

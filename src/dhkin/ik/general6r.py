@@ -171,6 +171,14 @@ def solve(
         if near.ndim > 2 or (near.ndim == 2 and near.shape[0] not in (1, N)):
             raise DHKinError(f"`q_near` must have shape (6,) or ({N}, 6), got {near.shape}.")
         near = np.broadcast_to(near.reshape(-1, 6), (N, 6))
+    if N == 0:  # an empty batch, as the closed forms give (issue 19)
+        empty = np.zeros((0, 0), dtype=bool)
+        return IKBatchResult(
+            q=np.zeros((0, 0, 6)), valid=empty, branches=_RootLabels(np.zeros((0, 0), int),
+                                                                     empty, ()),
+            method=METHOD, singular=np.zeros(0, dtype=bool), reason=(), error=np.zeros((0, 0)),
+            within_limits=empty,
+        )
     parts = [_solve_chunk(robot, poses[k:k + CHUNK], None if near is None else near[k:k + CHUNK],
                           limits) for k in range(0, N, CHUNK)]
     if len(parts) == 1:

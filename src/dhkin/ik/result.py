@@ -14,6 +14,7 @@ from typing import Any, overload
 import numpy as np
 import numpy.typing as npt
 
+from dhkin._validate import as_float_array, as_joint_values
 from dhkin.errors import DHKinError
 
 __all__ = ["BranchTable", "IKBatchResult", "IKResult", "joint_distance"]
@@ -200,9 +201,10 @@ class IKResult:
         DHKinError
             If there is no solution (the message carries :attr:`reason`).
         """
-        q = np.asarray(q, dtype=float)
+        q = as_float_array(q, "q")
         if q.shape != (self.n,):
             raise DHKinError(f"`q` must have shape ({self.n},), got {q.shape}.")
+        q = as_joint_values(q, self.n)
         if len(self) == 0:
             raise DHKinError(f"no IK solution to choose from: {self.reason}")
         return self.q[int(np.argmin(joint_distance(self.q, q)))].copy()
@@ -315,8 +317,22 @@ class IKBatchResult:
         )
 
     def nearest(self, q: npt.ArrayLike) -> FloatArray:
-        """For each pose, the solution nearest to ``q`` ((n,) or (N, n)); NaN rows where none."""
-        q = np.broadcast_to(np.asarray(q, dtype=float), (len(self), self.q.shape[2]))
+        """For each pose, the solution nearest to ``q`` ((n,) or (N, n)); NaN rows where none.
+
+        Raises
+        ------
+        DHKinError
+            If ``q`` is not of shape (n,) or (N, n), or holds NaN or inf.
+        """
+        N, n = len(self), self.q.shape[2]
+        q = as_joint_values(q, n)
+        if q.shape not in ((n,), (N, n)):
+            raise DHKinError(
+                f"`q` must have shape ({n},) or ({N}, {n}) for {N} poses, got {q.shape}."
+            )
+        q = np.broadcast_to(q, (N, n))
+        if self.q.shape[1] == 0:
+            return np.full((N, n), np.nan)
         distance = np.where(self.valid, joint_distance(self.q, q[:, None, :]), np.inf)
         best = np.argmin(distance, axis=1)
         chosen = self.q[np.arange(len(self)), best].copy()
