@@ -25,6 +25,7 @@ from dhkin.transforms import check_pose, homogeneous, rotation_from_zyz, zyz_fro
 __all__ = [
     "Unavailable",
     "gather_numbers",
+    "image_file",
     "joint_values",
     "library",
     "load_robot",
@@ -76,7 +77,7 @@ def gather_numbers(args: list[str]) -> list[str]:
             continue
         values = [value] if equals else []
         i += 1
-        while i < len(args) and _is_number(args[i]):
+        while i < len(args) and (_is_number(args[i]) or _is_typo(args, i, values)):
             values.append(args[i])
             i += 1
         if not values and name in CONFIGURATION_OPTIONS and i < len(args) and \
@@ -87,6 +88,14 @@ def gather_numbers(args: list[str]) -> list[str]:
         if values:
             out.append(" ".join(values))
     return out
+
+
+def _is_typo(args: list[str], i: int, values: list[str]) -> bool:
+    """Whether ``args[i]`` is a mistyped number among numbers (``--q 0 0.3 x 0``): a
+    word that is no option, after a number and before one. It is kept with the numbers
+    so that the option says "expects numbers" instead of click's "extra arguments"."""
+    return (bool(values) and not args[i].startswith("-") and i + 1 < len(args)
+            and _is_number(args[i + 1]))
 
 
 def _is_label(text: str) -> bool:
@@ -106,13 +115,26 @@ def numbers(text: str | None, option: str, count: int | None = None) -> list[flo
     if text is None:
         return None
     words = text.replace(",", " ").split()
-    try:
-        values = [float(word) for word in words]
-    except ValueError:
-        raise click.BadParameter(f"expects numbers, got {text!r}.", param_hint=option) from None
+    wrong = [word for word in words if not _is_number(word)]
+    if wrong:
+        raise click.BadParameter(f"expects numbers, got {text!r} ({wrong[0]!r} is not a number).",
+                                 param_hint=option)
+    values = [float(word) for word in words]
     if count is not None and len(values) != count:
         raise click.BadParameter(f"takes {count} numbers, got {len(values)}.", param_hint=option)
     return values
+
+
+def image_file(path: str, option: str) -> None:
+    """Refuse an image file name whose extension matplotlib cannot write (before drawing)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    suffix = Path(path).suffix.lstrip(".").lower()
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if suffix and suffix not in formats:
+        raise click.BadParameter(
+            f"cannot write a '.{suffix}' image; use one of "
+            f"{', '.join('.' + name for name in sorted(formats))}.", param_hint=option)
 
 
 # ---------------------------------------------------------------------- robots and values

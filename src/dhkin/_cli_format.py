@@ -7,8 +7,10 @@ redirects it, such as pytest's ``capsys``, gets the text); JSON is plain
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -39,11 +41,19 @@ WIDTH = 160
 """Line width of tables when stdout is not a terminal (files, pipes, tests)."""
 
 
+class _Console(Console):
+    """rich's console, but a closed stdout raises BrokenPipeError for :func:`dhkin.cli.main`
+    to report (rich itself exits with status 1 and no message, issue 19)."""
+
+    def on_broken_pipe(self) -> None:
+        raise BrokenPipeError(errno.EPIPE, "broken pipe")
+
+
 def console() -> Console:
     """A rich console on the current ``sys.stdout``, without colour when it is not a terminal."""
     out = sys.stdout
     terminal = hasattr(out, "isatty") and out.isatty()
-    return Console(file=out, highlight=False, markup=False, emoji=False,
+    return _Console(file=out, highlight=False, markup=False, emoji=False,
                    width=None if terminal else WIDTH, no_color=not terminal, soft_wrap=False)
 
 
@@ -264,3 +274,13 @@ def _json(value: Any, indent: str) -> str:
             return "[" + ", ".join(_json(item, inner) for item in value) + "]"
         return "[\n" + ",\n".join(inner + _json(item, inner) for item in value) + f"\n{indent}]"
     return json.dumps(value, ensure_ascii=False, allow_nan=False)
+
+
+def silence_stdout() -> None:
+    """Point stdout at the null device after a broken pipe, so that the interpreter's
+    last flush at exit raises nothing more."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no file descriptor (a test's buffer)
+        pass

@@ -92,6 +92,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DHKinError as error:
         _error(str(error))
         return 1
+    except _StdoutClosed:  # stdout closed early (`dhkin ... | head`)
+        fmt.silence_stdout()
+        _error("standard output was closed before all of the output was written (broken pipe).")
+        return 1
     except OSError as error:
         what = error.strerror or str(error)
         _error(f"{what}: {error.filename}" if error.filename else what)
@@ -128,7 +132,22 @@ json_option = click.option("--json", "as_json", is_flag=True,
                            help="Machine-readable JSON (radians and metres).")
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _StdoutClosed(Exception):
+    """Standard output was closed while a command wrote to it."""
+
+
+class _Group(click.Group):
+    """The command group; a broken pipe leaves it as _StdoutClosed, since click would
+    turn it into a silent exit with status 1 (issue 19)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError:
+            raise _StdoutClosed() from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(dhkin.__version__, prog_name="dhkin")
 def cli() -> None:
     """Kinematics of serial manipulators in the Denavit-Hartenberg convention.
@@ -345,6 +364,8 @@ def urdf(file: str, base_link: str | None, tip_link: str | None, modified: bool,
             raise parse.Unavailable("dhkin.from_urdf has no modified-DH option in this version.")
         options["convention"] = "modified"
     arm = from_urdf(file, **options)
+    if out is not None:  # first, so that a closed stdout (| head) cannot lose the file
+        dhkin.save(arm, out)
     _print_robot(arm, file, degrees)
     console = fmt.console()
     explain = getattr(parse.optional("dhkin.frames"), "explain", None)
@@ -352,7 +373,6 @@ def urdf(file: str, base_link: str | None, tip_link: str | None, modified: bool,
         for i, step in enumerate(explain(arm)):
             console.print(f"frame {i}: {step}")
     if out is not None:
-        dhkin.save(arm, out)
         console.print(f"wrote {out}")
     return 0
 
@@ -376,6 +396,7 @@ def plot(robot: str, constants: tuple[str, ...], q_text: str | None, workspace: 
     if workspace and solutions:
         raise click.UsageError("give at most one of --workspace and --solutions.")
     parse.optional("matplotlib").use("Agg")
+    parse.image_file(output, "--output")
     module = parse.optional("dhkin.plotting")
     if workspace:
         drawn = parse.library("dhkin.plotting", "plot_workspace")(

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from dhkin import Robot, models
-from dhkin.errors import DHKinError, InvalidPoseError
+from dhkin.errors import DHKinError, InvalidPoseError, UnitWarning
 from dhkin.ik import general6r
 from dhkin.ik.result import IKBatchResult, IKResult
 
@@ -110,7 +110,8 @@ def test_arm_in_millimetres() -> None:
     rng = np.random.default_rng(1000)
     metres = random_arm(rng)
     rows = np.asarray(metres.table) * np.array([1000.0, 1.0, 1000.0, 1.0])
-    millimetres = Robot.from_table(rows)
+    with pytest.warns(UnitWarning, match="millimetres"):  # issue 14: from_table says so
+        millimetres = Robot.from_table(rows)
     q = random_q(rng, metres, 20)
     T = millimetres.fk(q)
     result = general6r.solve(millimetres, T, limits=False)
