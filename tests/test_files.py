@@ -386,3 +386,190 @@ def test_the_documented_example_file_reads() -> None:
     assert robot.joints[0].qlim == (math.radians(-170.0), math.radians(170.0))
     assert_allclose(robot.base[:3, 3], [0.0, 0.0, 0.5])
     assert_allclose(robot.base[:3, 0], [0.0, 1.0, 0.0], atol=1e-15)  # yaw 90°: x0 along y
+
+
+# ---------------------------------------------------------------------- named errors (issue 19)
+
+
+@pytest.mark.parametrize("path", [None, 3, b"robot.toml"])
+def test_load_refuses_what_is_not_a_path(path: object) -> None:
+    """Issue 19: load(None) and load(3) raised TypeError; now a RobotDefinitionError naming path."""
+    with pytest.raises(RobotDefinitionError, match="`path` must be a file name"):
+        load(path)  # type: ignore[arg-type]
+
+
+def test_load_names_a_file_it_cannot_read(tmp_path: Path) -> None:
+    """Issue 19: a missing file or a directory raised OSError; now named, as from_urdf does."""
+    with pytest.raises(RobotDefinitionError, match="cannot read robot file .*missing.toml") as caught:
+        load(tmp_path / "missing.toml")
+    assert caught.value.file == str(tmp_path / "missing.toml")
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    with pytest.raises(RobotDefinitionError, match="cannot read robot file .*folder.toml"):
+        load(folder)
+
+
+@pytest.mark.parametrize(("text", "format"), [
+    ("a = " + "[" * 5000 + "]" * 5000, "toml"),
+    ("a = {" + "b = {" * 3000 + "}" * 3001, "toml"),
+    ("[" * 5000 + "]" * 5000, "json"),
+])
+def test_deep_nesting_is_a_named_error(text: str, format: str) -> None:
+    """Issue 19: 5,000 levels of nesting raised RecursionError."""
+    with pytest.raises(RobotDefinitionError, match="nested too deeply"):
+        loads(text, format)
+
+
+def test_integers_with_thousands_of_digits_are_named() -> None:
+    """Issue 19: a 5,000-digit integer raised Python's ValueError about int conversion."""
+    digits = "1" * 5000
+    with pytest.raises(RobotDefinitionError, match="invalid JSON: an integer with 5000 digits"):
+        loads(f'{{"joint": [{{"type": "revolute", "a": {digits}}}]}}', "json")
+    with pytest.raises(RobotDefinitionError, match="invalid TOML: an integer with more than"):
+        loads(joint_file(f'type = "revolute"\na = {digits}'))
+
+
+def test_json_duplicate_keys_are_refused_as_in_toml() -> None:
+    """Issue 19: JSON {"a": 1, "a": 2} read a = 2 silently; TOML refuses it, and so does JSON now."""
+    with pytest.raises(RobotDefinitionError, match="the key \"a\" appears twice"):
+        loads('{"joint": [{"type": "revolute", "a": 1, "a": 2}]}', "json")
+    with pytest.raises(RobotDefinitionError, match="invalid TOML"):
+        loads(joint_file('type = "revolute"\na = 1\na = 2'))
+    assert loads('{"joint": [{"type": "revolute", "a": 1}]}', "json").joints[0].a == 1.0
+
+
+@pytest.mark.parametrize("qlim", ["[inf, inf]", "[-inf, -inf]"])
+def test_an_empty_limit_range_in_a_file_is_refused(qlim: str) -> None:
+    """Issue 19: qlim = [inf, inf] was accepted; it is an empty range, named with file and joint."""
+    with pytest.raises(RobotDefinitionError, match="<string>: joint 1: field 'qlim' is an empty"):
+        loads(joint_file(f'type = "revolute"\nqlim = {qlim}'))
+
+
+def test_lengths_beyond_the_bound_are_refused_in_files() -> None:
+    """Issue 19: a = 1e308 loaded and fk gave inf; lengths are bounded (also after mm)."""
+    with pytest.raises(RobotDefinitionError, match="joint 1: field 'a' is 1e\\+308 m, beyond"):
+        loads(joint_file('type = "revolute"\na = 1e308'))
+    with pytest.raises(RobotDefinitionError, match="field 'base' must be a rigid transform"):
+        loads(joint_file('type = "revolute"', head="base = { xyz = [1e300, 0, 0] }\n"))
+    robot = loads(joint_file('type = "revolute"\na = 1000.0', head='length_unit = "mm"\n'))
+    assert robot.joints[0].a == 1.0
+
+
+# ---------------------------------------------------------------------- unit slips (issue 14)
+
+
+@pytest.mark.parametrize(("body", "field"), [
+    ('type = "revolute"\nalpha = 90.0', "alpha"),
+    ('type = "revolute"\noffset = -90.0', "offset"),
+    ('type = "prismatic"\ntheta = 180.0', "theta"),
+    ('type = "revolute"\nqlim = [-170.0, 170.0]', "qlim"),
+])
+def test_a_file_in_degrees_without_angle_unit_is_refused(body: str, field: str) -> None:
+    """Issue 14: angles beyond what radians allow name file, joint and field, and suggest
+    angle_unit = "deg"; with it, the same file loads."""
+    text = joint_file('type = "revolute"', body)
+    with pytest.raises(RobotDefinitionError, match=f'<string>: joint 2: `{field}`.*angle_unit = "deg"'
+                       ) as caught:
+        loads(text)
+    assert (caught.value.file, caught.value.joint, caught.value.field) == ("<string>", 2, field)
+    robot = loads('angle_unit = "deg"\n' + text)
+    assert robot.n == 2
+
+
+def test_a_file_in_millimetres_without_length_unit_warns(tmp_path: Path) -> None:
+    """Issue 14: lengths adding up past 20 m warn, naming the file and suggesting length_unit."""
+    from dhkin import UnitWarning
+
+    path = tmp_path / "ur5_mm.toml"
+    path.write_text(joint_file('type = "revolute"\na = 425.0', 'type = "revolute"\na = 392.0'))
+    with pytest.warns(UnitWarning, match='ur5_mm.toml: .*817 m.*length_unit = "mm"') as record:
+        load(path)
+    assert record[0].filename == __file__  # the warning points at the caller
+    robot = loads('length_unit = "mm"\n' + path.read_text())
+    assert robot.joints[0].a == 0.425
+
+
+def test_the_example_files_trip_no_unit_check() -> None:
+    """Every robot file in examples/ loads without an error or a UnitWarning."""
+    examples = sorted((Path(__file__).parent.parent / "examples").glob("*.[tj][os][mo]*"))
+    assert len(examples) >= 10
+    for path in examples:
+        assert load(path).n >= 1
+
+
+# ---------------------------------------------------------------------- fuzz (issue 19, point 4)
+
+_NASTY = ["nan", "inf", "-inf", "1e308", "-1e999", "1" * 5000, "[]", "{}", '"x"', "true",
+          "null", "[1, 2]", "[[1, 2], [3, 4]]", "[" * 3000 + "]" * 3000, '"revolute"',
+          '"prismatic"', "0", "-0.0", "1e-320", "9" * 400, "[null, null]", "[inf, inf]",
+          "170.0", "4000.0", '"deg"', '"mm"', "NaN", "Infinity"]
+
+
+@st.composite
+def mutated(draw: st.DrawFn, text: str, separator: str) -> str:
+    """``text`` with a few of its lines dropped, duplicated or swapped, and values garbled."""
+    lines = text.splitlines()
+    for _ in range(draw(st.integers(1, 4))):
+        k = draw(st.integers(0, len(lines) - 1))
+        action = draw(st.sampled_from(["drop", "duplicate", "garble", "swap", "cut"]))
+        if action == "drop":
+            del lines[k]
+        elif action == "duplicate":
+            lines.insert(k, lines[k])
+        elif action == "swap":
+            j = draw(st.integers(0, len(lines) - 1))
+            lines[k], lines[j] = lines[j], lines[k]
+        elif action == "cut":
+            lines[k] = lines[k][: draw(st.integers(0, len(lines[k])))]
+        elif separator in lines[k]:
+            key, _, _ = lines[k].partition(separator)
+            value = draw(st.sampled_from(_NASTY) | st.text(max_size=8))
+            lines[k] = f"{key}{separator}{value}" + ("," if separator == ": " else "")
+        if not lines:
+            break
+    return "\n".join(lines)
+
+
+def _loads_or_named_error(text: str, format: str) -> None:
+    import warnings
+
+    from dhkin import UnitWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnitWarning)  # lengths past 20 m are allowed, and said
+        try:
+            robot = loads(text, format)
+        except RobotDefinitionError:
+            return
+    assert isinstance(robot, Robot)
+    assert np.isfinite(robot.fk(np.zeros(robot.n))).all()
+
+
+_PUMA_TOML = dumps(dhkin.models.puma560(), angle_unit="deg")
+_STANFORD_JSON = dumps(dhkin.models.stanford(), "json").replace(", ", ",\n")
+
+
+def test_the_fuzzed_files_are_valid_before_mutation() -> None:
+    """The fuzz tests start from files that load (so that mutations reach the reader)."""
+    assert loads(_PUMA_TOML).n == 6
+    assert loads(_STANFORD_JSON, "json").kinds == "RRPRRR"
+
+
+@given(mutated(_PUMA_TOML, " = "))
+def test_fuzzed_toml_files_give_a_robot_or_a_named_error(text: str) -> None:
+    """Mutations of a valid TOML file (lines dropped, duplicated, swapped, cut, values garbled)
+    give a robot with finite fk or a RobotDefinitionError; nothing else escapes."""
+    _loads_or_named_error(text, "toml")
+
+
+@given(mutated(_STANFORD_JSON, ": "))
+def test_fuzzed_json_files_give_a_robot_or_a_named_error(text: str) -> None:
+    """The same for JSON files, split one field per line before mutating."""
+    _loads_or_named_error(text, "json")
+
+
+@given(st.text(max_size=200))
+def test_random_text_gives_a_robot_or_a_named_error(text: str) -> None:
+    """Any text at all, read as TOML and as JSON, gives a robot or a RobotDefinitionError."""
+    _loads_or_named_error(text, "toml")
+    _loads_or_named_error(text, "json")

@@ -249,3 +249,133 @@ class TestLimits:
         robot = Robot([Revolute(qlim=(-1, 1)), Prismatic(qlim=(0, 0.5))])
         inside = robot.within_limits([[0.0, 0.2], [1.5, 0.2], [0.0, -0.1]])
         assert inside.tolist() == [True, False, False]
+
+
+# ---------------------------------------------------------------------- named errors (issue 19)
+
+ROWS = [(1.0, 0.0, 0.0, 0.0), (0.5, 0.0, 0.0, 0.0)]
+
+
+def test_from_table_accepts_a_list_of_joint_letters() -> None:
+    """Issue 19: joints=["R", "P"] means "RP" (it raised AttributeError)."""
+    assert Robot.from_table(ROWS, joints=["R", "p"]).kinds == "RP"
+    with pytest.raises(RobotDefinitionError, match="`joints` must be a string"):
+        Robot.from_table(ROWS, joints=[1, 2])  # type: ignore[list-item]
+
+
+@pytest.mark.parametrize("name", ["qlim", "names"])
+def test_from_table_refuses_a_scalar_per_joint_option(name: str) -> None:
+    """Issue 19: qlim=5 or names=5 is a RobotDefinitionError naming it (it was a TypeError)."""
+    with pytest.raises(RobotDefinitionError, match=f"`{name}` must be a sequence with one entry"):
+        Robot.from_table(ROWS, **{name: 5})
+
+
+@pytest.mark.parametrize("limit", [(np.inf, np.inf), (-np.inf, -np.inf)])
+def test_an_empty_limit_range_is_refused(limit: tuple[float, float]) -> None:
+    """Issue 19: qlim = (inf, inf) holds no q; it is refused, not a joint nothing can satisfy."""
+    with pytest.raises(RobotDefinitionError, match="empty range"):
+        Robot.from_table(ROWS, qlim=[limit, None])
+    with pytest.raises(RobotDefinitionError, match="empty range"):
+        Revolute(qlim=limit)
+
+
+def test_lengths_are_bounded_so_fk_stays_finite() -> None:
+    """Issue 19: a length of 1e308 made fk return inf; lengths beyond MAX_LENGTH are refused."""
+    from dhkin._validate import MAX_LENGTH
+
+    with pytest.raises(RobotDefinitionError, match="joint 1: .*`a` = 1e\\+308 m is beyond"):
+        Robot.from_table([(1e308, 0, 0, 0), (1e308, 0, 0, 0)])
+    with pytest.raises(RobotDefinitionError, match="`offset`"):
+        Prismatic(offset=-2 * MAX_LENGTH)
+    with pytest.raises(RobotDefinitionError, match="`base`.*beyond"):
+        Robot.from_table(ROWS, base=homogeneous(np.eye(3), [1e308, 0, 0]))
+    far = Robot((Revolute(a=MAX_LENGTH), Prismatic(offset=MAX_LENGTH)))
+    assert np.isfinite(far.fk([0.3, 0.0])).all()
+
+
+@pytest.mark.parametrize("bad", [np.array([0.1, 0.2 + 1j]), [0.1, 1j]])
+def test_fk_refuses_complex_joint_values(bad: object) -> None:
+    """Issue 19: complex q lost its imaginary part silently; now a DHKinError naming q."""
+    robot = Robot.from_table(ROWS)
+    with pytest.raises(DHKinError, match="`q` must hold real numbers"):
+        robot.fk(bad)
+    with pytest.raises(DHKinError, match="`q` must hold real numbers"):
+        robot.fk_all(bad)
+
+
+def test_fk_refuses_masked_joint_values_and_reads_unmasked_ones() -> None:
+    """Issue 19: a masked entry was dropped silently; a mask with nothing masked is just data."""
+    robot = Robot.from_table(ROWS)
+    masked = np.ma.masked_array([0.1, 0.2], mask=[True, False])
+    with pytest.raises(DHKinError, match="`q` is a masked array with 1 masked entry"):
+        robot.fk(masked)
+    with pytest.raises(DHKinError, match="masked"):
+        robot.fk(np.ma.masked_array([[0.1, 0.2]] * 3, mask=[[0, 0], [0, 1], [0, 0]]))
+    clear = np.ma.masked_array([0.1, 0.2], mask=[False, False])
+    assert_allclose(robot.fk(clear), robot.fk(np.array([0.1, 0.2])), atol=0)
+
+
+@pytest.mark.parametrize("tol", [np.nan, -1.0, np.inf, "0.1"])
+def test_within_limits_refuses_a_bad_tolerance(tol: object) -> None:
+    """Issue 19: within_limits(q, tol=nan) answered False; tol must be a finite number >= 0."""
+    robot = Robot.from_table(ROWS, qlim=[(-1, 1), None])
+    with pytest.raises(DHKinError, match="`tol` must be"):
+        robot.within_limits([0.0, 0.0], tol=tol)  # type: ignore[arg-type]
+    assert bool(robot.within_limits([1.05, 0.0], tol=0.1))
+    assert not bool(robot.within_limits([1.05, 0.0]))
+
+
+def test_link_transform_refuses_a_non_number() -> None:
+    """Issue 19: robot.A(1, "x") raised numpy's ValueError; now a DHKinError naming qi."""
+    robot = Robot.from_table(ROWS)
+    with pytest.raises(DHKinError, match="`qi` must be an array of numbers, got 'x'"):
+        robot.A(1, "x")
+    with pytest.raises(DHKinError, match="`qi` must hold real numbers"):
+        robot.A(1, 1j)
+
+
+# ---------------------------------------------------------------------- unit slips (issue 14)
+
+
+@pytest.mark.parametrize(("row", "kind", "limit", "field"), [
+    ((0.0, 90.0, 0.0, 0.0), "R", None, "alpha"),
+    ((0.0, 0.0, 0.0, -90.0), "R", None, "offset"),
+    ((0.0, 0.0, 0.0, 180.0), "P", None, "theta"),
+    ((0.0, 0.0, 0.0, 0.0), "R", (-170.0, 170.0), "qlim"),
+])
+def test_angles_in_degrees_without_degrees_true_are_refused(
+        row: tuple[float, ...], kind: str, limit: tuple[float, float] | None, field: str) -> None:
+    """Issue 14: an angle beyond what radians allow names the joint and suggests degrees=True;
+    with degrees=True the same table is accepted."""
+    rows = [(0.4, 0.0, 0.0, 0.0), row]
+    with pytest.raises(RobotDefinitionError, match=f"joint 2: `{field}`.*degrees=True") as caught:
+        Robot.from_table(rows, joints="R" + kind, qlim=[None, limit])
+    assert (caught.value.joint, caught.value.field) == (2, field)
+    robot = Robot.from_table(rows, joints="R" + kind, qlim=[None, limit], degrees=True)
+    assert abs(robot.table[1, 1]) <= np.pi and abs(robot.table[1, 3]) <= np.pi
+
+
+def test_angles_at_the_bounds_are_accepted() -> None:
+    """Full turns (|α| = 2π, limits of ±4π) are still radians: the bounds are inclusive."""
+    robot = Robot.from_table([(0.0, 2 * np.pi, 0.0, -2 * np.pi)], qlim=[(-4 * np.pi, 4 * np.pi)])
+    assert robot.qlim[1, 0] == 4 * np.pi
+    with pytest.raises(RobotDefinitionError, match="more than a full turn"):
+        Robot.from_table([(0.0, 2 * np.pi + 1e-6, 0.0, 0.0)])
+
+
+def test_a_table_in_millimetres_warns() -> None:
+    """Issue 14: lengths adding up past 20 m give a UnitWarning; 19 m of arm does not."""
+    from dhkin import UnitWarning
+
+    with pytest.warns(UnitWarning, match="817 m.*millimetres"):
+        robot = Robot.from_table([(425.0, 0, 0, 0), (392.0, 0, 0, 0)])
+    assert robot.table[0, 0] == 425.0  # a warning, not a change
+    Robot.from_table([(9.5, 0, 0, 0), (0, 0, 9.5, 0)])  # no warning (pytest: warnings are errors)
+
+
+def test_built_in_models_trip_no_unit_check() -> None:
+    """Every built-in model is within the unit bounds: no error, no warning."""
+    from dhkin import models
+
+    for name in models.names():
+        assert models.get(name).n >= 1

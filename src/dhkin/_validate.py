@@ -228,13 +228,14 @@ def as_limits(qlim: Any, joint: int | None = None, where: str = "") -> tuple[flo
     return (low, high)
 
 
-def check_radians(joints: Sequence[Any], where: str, hint: str) -> None:
+def check_radians(joints: Sequence[Any], where: str, hint: str, file: str | None = None) -> None:
     """Refuse angles of a table in radians that only make sense in degrees (issue 14).
 
     |α|, a revolute offset or a prismatic θ beyond :data:`MAX_TWIST`, or a finite
     revolute limit beyond :data:`MAX_REVOLUTE_LIMIT`, raises a
     :class:`RobotDefinitionError` naming the joint and the field, ending in ``hint``
-    (how to say the table is in degrees). ``where`` prefixes the message.
+    (how to say the table is in degrees). ``where`` prefixes the message; ``file``
+    is the robot file, if any.
     """
     prefix = f"{where}: " if where else ""
     for i, joint in enumerate(joints, start=1):
@@ -245,6 +246,7 @@ def check_radians(joints: Sequence[Any], where: str, hint: str) -> None:
                 raise RobotDefinitionError(
                     f"{prefix}joint {i}: `{field}` = {value:g} rad is more than a full turn "
                     f"(|{field}| <= 2π); {hint}",
+                    file=file,
                     joint=i,
                     field=field,
                 )
@@ -255,6 +257,7 @@ def check_radians(joints: Sequence[Any], where: str, hint: str) -> None:
                 raise RobotDefinitionError(
                     f"{prefix}joint {i}: `qlim` = ({low:g}, {high:g}) rad goes beyond two turns "
                     f"each way (±4π); {hint}",
+                    file=file,
                     joint=i,
                     field="qlim",
                 )

@@ -378,7 +378,8 @@ class _Reader:
         base = self.frame(data, "base")
         tool = self.frame(data, "tool")
         check_radians(joints, self.source, 'is the file in degrees? Add angle_unit = "deg".'
-                      if not self.degrees else "angle_unit is \"deg\": give angles in degrees.")
+                      if not self.degrees else "angle_unit is \"deg\": give angles in degrees.",
+                      file=self.source)
         warn_length_scale(joints, self.source, 'is the file in millimetres? Add '
                           'length_unit = "mm".' if self.per_metre == 1.0 else
                           "check the lengths of the file.", stacklevel=self.stacklevel)
