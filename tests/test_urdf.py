@@ -337,3 +337,106 @@ def test_from_urdf_panda_fingers_need_a_tip():
     path = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
     with pytest.raises(RobotDefinitionError, match="'panda_leftfinger', 'panda_rightfinger'"):
         from_urdf(path)
+
+
+# ---------------------------------------------------------------------- named errors (issue 19)
+
+LOOP = """<robot name="loop">
+  <link name="a"/><link name="b"/><link name="c"/>
+  <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="c"/><child link="a"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"base_link": "a", "tip_link": "b"},
+                                    {"base_link": "b", "tip_link": "c"}])
+def test_from_urdf_refuses_joints_that_form_a_loop(kwargs):
+    """Issue 19: with base_link/tip_link given, a loop gave a 1-joint robot; now it is named."""
+    with pytest.raises(RobotDefinitionError, match=r"the joints form a loop \('j\d' -> 'j\d' -> 'j\d'\)"):
+        from_urdf(LOOP, **kwargs)
+
+
+@pytest.mark.parametrize("axis", ["0 1", "0 0 1 0", "1"])
+def test_from_urdf_refuses_an_axis_without_three_numbers(axis):
+    """Issue 19: <axis xyz="0 1"/> raised numpy's matmul error; now named with the joint."""
+    text = ARM.format(type="continuous", extra="", parent="b").replace(
+        'axis xyz="0 0 1"', f'axis xyz="{axis}"')
+    with pytest.raises(RobotDefinitionError, match="joint 'j1': <axis xyz=...> must hold 3 numbers"):
+        from_urdf(text)
+
+
+@pytest.mark.parametrize("bounds", ['lower="inf" upper="inf"', 'lower="-inf" upper="-inf"'])
+def test_from_urdf_refuses_an_empty_limit_range(bounds):
+    """Issue 19: limits (inf, inf) were accepted; they hold no q, so they are refused."""
+    text = ARM.format(type="revolute", extra="", parent="b").replace(
+        'lower="-1" upper="1"', bounds)
+    with pytest.raises(RobotDefinitionError, match="joint 'j2' has limits .*empty range"):
+        from_urdf(text)
+
+
+def test_from_urdf_of_the_test_files_trips_no_unit_check():
+    """The URDFs of tests/data import without errors or UnitWarnings (issue 14's bounds)."""
+    import warnings
+
+    from dhkin import UnitWarning
+
+    for path, tip in ((DATA / "ur5.urdf", "tool0"), (DATA / "stanford.urdf", None)):
+        robot = from_urdf(path, tip_link=tip)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", UnitWarning)
+            rebuilt = Robot.from_table(robot.table, joints=robot.kinds, qlim=list(robot.qlim.T))
+        assert rebuilt.n == robot.n
+
+
+# ---------------------------------------------------------------------- fuzz (issue 19, point 4)
+
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_URDF_NASTY = ["", "x", "nan", "inf", "-inf", "1e308", "0 1", "0 0 0", "1 2 3 4", "nan 0 0",
+               "a", "b", "c", "revolute", "prismatic", "floating", "fixed", "continuous"]
+
+
+@st.composite
+def mutated_urdf(draw):
+    """The UR5 URDF with attributes garbled and elements dropped or duplicated."""
+    import re
+
+    text = (DATA / "ur5.urdf").read_text()
+    attributes = list(re.finditer(r'(\w+)="([^"]*)"', text))
+    for _ in range(draw(st.integers(1, 4))):
+        if draw(st.booleans()):
+            match = draw(st.sampled_from(attributes))
+            value = draw(st.sampled_from(_URDF_NASTY) | st.text(
+                alphabet=st.characters(blacklist_characters='"<>&', blacklist_categories=["Cs"]),
+                max_size=6))
+            text = text.replace(match.group(0), f'{match.group(1)}="{value}"', 1)
+        else:
+            elements = list(re.finditer(r"<(joint|link)\b.*?(</\1>|/>)", text, re.S))
+            if not elements:
+                break
+            match = draw(st.sampled_from(elements))
+            keep = draw(st.sampled_from(["", match.group(0) * 2]))
+            text = text[:match.start()] + keep + text[match.end():]
+    return text
+
+
+@given(mutated_urdf(), st.sampled_from([{}, {"tip_link": "tool0"},
+                                        {"base_link": "base_link", "tip_link": "wrist_3_link"}]))
+def test_fuzzed_urdfs_give_a_robot_or_a_named_error(text, kwargs):
+    """Mutations of a valid URDF give a robot with finite fk or a RobotDefinitionError."""
+    import warnings
+
+    from dhkin import UnitWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnitWarning)
+        try:
+            robot = from_urdf(text, **kwargs)
+        except RobotDefinitionError:
+            return
+    assert np.isfinite(robot.fk(np.zeros(robot.n))).all()

@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.errors import RobotDefinitionError
+from dhkin._validate import MAX_LENGTH
+from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.frames import AXIS_TOL, assign
 from dhkin.joints import Convention, Prismatic
 from dhkin.robot import Robot
@@ -133,10 +134,15 @@ def from_urdf(
             f"'{chain[0].parent}' and '{chain[-1].child}'.",
             file=label,
         )
-    return assign(
-        np.array(points), np.array(directions), kinds, tool=pose, convention=convention,
-        tol=tol, qlim=limits, names=names, name=name,
-    )
+    try:
+        return assign(
+            np.array(points), np.array(directions), kinds, tool=pose, convention=convention,
+            tol=tol, qlim=limits, names=names, name=name,
+        )
+    except RobotDefinitionError:
+        raise
+    except DHKinError as error:  # a pose of the chain that no robot holds (issue 19)
+        raise RobotDefinitionError(f"{label}: {error}", file=label) from None
 
 
 def to_urdf(robot: Robot, path: str | os.PathLike[str] | None = None) -> str:
@@ -280,6 +286,12 @@ def _joint(joint: Any, label: str) -> _Joint:
     if not (np.isfinite(origin).all() and np.isfinite(axis).all()):
         raise RobotDefinitionError(
             f"{label}: joint '{joint.name}' has a non-finite origin or axis.",
+            file=label, field=joint.name,
+        )
+    if np.abs(origin[:3, 3]).max() > MAX_LENGTH:
+        raise RobotDefinitionError(
+            f"{label}: joint '{joint.name}' has an origin {np.abs(origin[:3, 3]).max():g} m "
+            f"away, beyond the {MAX_LENGTH:g} m that dhkin accepts for a length.",
             file=label, field=joint.name,
         )
     if joint.type in _MOVABLE:
