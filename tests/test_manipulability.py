@@ -101,3 +101,14 @@ def test_manipulability_equals_product_of_singular_values(seed):
     w = manipulability(robot, q)
     assert_allclose(w, np.prod(report.singular_values), rtol=1e-12)
     assert bool(report.singular) == (float(report.smallest_singular_value) <= report.tol)
+
+
+@pytest.mark.parametrize("tol", [np.nan, -1.0, np.inf, None])
+def test_singularity_refuses_a_bad_tolerance(tol):
+    """Issue 19: tol=nan reported rank 0 and tol=-1 full rank; tol must be finite and >= 0."""
+    robot = models.puma560()
+    with pytest.raises(DHKinError, match="`tol` must be"):
+        singularity(robot, np.zeros(6), tol=tol)
+    with pytest.raises(DHKinError, match="`tol` must be"):
+        robot.singularity(np.zeros(6), tol=tol)
+    assert int(singularity(robot, np.zeros(6), tol=0.0).rank) >= 5

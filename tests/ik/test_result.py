@@ -64,3 +64,21 @@ def test_batch_reasons_match_single_pose_reasons():
     assert any(batch.reason)
     for k in range(len(poses)):
         assert batch.reason[k] == robot.ik(poses[k]).reason
+
+
+def test_batch_nearest_checks_the_shape_of_q():
+    """Issue 19: a q of the wrong length raised numpy's broadcast error; now a DHKinError."""
+    from dhkin import DHKinError
+
+    robot = models.puma560()
+    result = robot.ik(robot.fk(np.full((3, 6), 0.3)))
+    with pytest.raises(DHKinError, match=r"`q` must have shape \(\.\.\., 6\)"):
+        result.nearest(np.zeros(5))
+    with pytest.raises(DHKinError, match=r"`q` must have shape \(6,\) or \(3, 6\) for 3 poses"):
+        result.nearest(np.zeros((2, 6)))
+    with pytest.raises(DHKinError, match="must be finite"):
+        result.nearest(np.full(6, np.nan))
+    np.testing.assert_allclose(result.nearest(np.full(6, 0.3)), np.full((3, 6), 0.3), atol=1e-9)
+    single = robot.ik(robot.fk(np.full(6, 0.3)))
+    with pytest.raises(DHKinError, match="`q` must be an array of numbers"):
+        single.nearest("x")

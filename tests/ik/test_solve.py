@@ -277,3 +277,54 @@ def test_method_analytic_solves_any_6_joint_arm_with_the_general_6r():
     assert result.method.startswith("closed-form: general 6R")
     assert np.min(np.linalg.norm(np.angle(np.exp(1j * (result.q - q))), axis=1)) < 1e-8
     assert np.max(result.error) < 1e-10
+
+
+@pytest.mark.parametrize("name", ["puma560", "jaco", "ur5"])
+def test_unknown_options_are_a_named_error_for_every_solver(name):
+    """Issue 19: puma.ik(T, foo=1) ignored foo and jaco.ik(T, foo=1) raised TypeError; one rule
+    now: a DHKinError naming the option and listing the accepted ones."""
+    robot = models.get(name)
+    T = robot.fk(np.full(robot.n, 0.3))
+    for method in ("auto", "analytic", "numeric"):
+        with pytest.raises(DHKinError, match=r"unknown option\(s\) 'foo' for ik; it accepts q_near"
+                                             r".*restarts"):
+            robot.ik(T, method=method, foo=1)
+    assert isinstance(robot.ik(T, method="numeric", restarts=2), IKResult)  # a known option
+
+
+@pytest.mark.parametrize("name", ["puma560", "jaco"])
+def test_an_empty_batch_gives_an_empty_result(name):
+    """Issue 19: jaco.ik(np.zeros((0, 4, 4))) raised "max() arg is an empty sequence"; the
+    general 6R gives an empty batch, as the closed forms do."""
+    robot = models.get(name)
+    result = robot.ik(np.zeros((0, 4, 4)))
+    assert isinstance(result, IKBatchResult)
+    assert (len(result), result.q.shape[0], result.q.shape[2]) == (0, 0, 6)
+    assert result.nearest(np.zeros(6)).shape == (0, 6)
+
+
+def test_poses_beyond_the_length_bound_are_refused():
+    """Issue 19: a pose 1e308 m away gave RuntimeWarnings and "misses it by inf"; a pose
+    beyond MAX_LENGTH is an InvalidPoseError naming T (one at 9e5 m is just unreachable)."""
+    robot = models.puma560()
+    T = np.eye(4)
+    T[0, 3] = 1e308
+    with pytest.raises(InvalidPoseError, match="`T`: a translation of 1e\\+308 m is beyond"):
+        robot.ik(T)
+    with pytest.raises(InvalidPoseError, match="`T` at index \\(1,\\)"):
+        robot.ik(np.stack([np.eye(4), T]))
+    T[0, 3] = 9e5
+    result = robot.ik(T)
+    assert len(result) == 0 and "unreachable" in result.reason
+
+
+def test_masked_and_complex_poses_are_refused():
+    """Issue 19: the mask or the imaginary part of a pose is not dropped silently."""
+    robot = models.puma560()
+    T = robot.fk(np.full(6, 0.3))
+    mask = np.zeros((4, 4), dtype=bool)
+    mask[0, 3] = True
+    with pytest.raises(InvalidPoseError, match="masked"):
+        robot.ik(np.ma.masked_array(T, mask=mask))
+    with pytest.raises(InvalidPoseError, match="real numbers"):
+        robot.ik(T + 0j)
