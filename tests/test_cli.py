@@ -444,3 +444,61 @@ def test_batch_ik_near_keeps_one_solution_per_pose(
     assert "8 rows" in out
     solutions = np.load(target)["q"]
     assert_allclose(robot.fk(solutions), robot.fk(q), atol=1e-9)
+
+
+# ---------------------------------------------------------------------- named errors (issue 19)
+
+
+@pytest.mark.parametrize(("args", "code", "fragments"), [
+    (["fk", "puma560", "--q", 0, 0.3, "x", 0, 0.5, 0], 2, ["--q", "'x' is not a number"]),
+    (["fk", "puma560", "--q", "0,0.3,x,0,0.5,0"], 2, ["--q", "'x' is not a number"]),
+    (["ik", "puma560", "--xyz", "1e308", 0, 0], 1, ["1e+308 m is beyond"]),
+    (["plot", "puma560", "-o", "arm.unknownext"], 2, ["--output", "'.unknownext'", ".png"]),
+])
+def test_issue_19_arguments_get_one_line(
+    capsys: pytest.CaptureFixture[str], args: list[object], code: int, fragments: list[str]
+) -> None:
+    """Issue 19: a non-number among --q numbers, a pose 1e308 m away and an image format
+    matplotlib cannot write each give one error line, not a numpy message or "extra
+    arguments" or "internal error"."""
+    got, out, err = run(capsys, *args)
+    assert got == code
+    assert_one_line_error(err, *fragments)
+    assert "internal error" not in err and "RuntimeWarning" not in err
+
+
+def test_robot_file_in_degrees_without_angle_unit_is_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """Issue 14: a file in degrees without angle_unit exits 1 naming the joint and the fix."""
+    path = tmp_path / "degrees.toml"
+    path.write_text('[[joint]]\ntype = "revolute"\nalpha = 90.0\n')
+    code, _, err = run(capsys, "show", path)
+    assert code == 1
+    assert_one_line_error(err, "degrees.toml", "joint 1", 'angle_unit = "deg"')
+
+
+def test_urdf_out_with_a_closed_stdout_writes_the_file_and_says_so(tmp_path: Path) -> None:
+    """Issue 19: `dhkin urdf ... --out x | head` exited 1 without a message (rich and click
+    swallow the broken pipe) and without the file; now the file is written first and one
+    line on stderr says that stdout was closed."""
+    import os
+    import subprocess
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # a reader that is already gone, as after `head -1`
+    out = tmp_path / "stanford.toml"
+    src = Path(__file__).parent.parent / "src"
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "dhkin", "urdf", str(Path(__file__).parent / "data" /
+                                                       "stanford.urdf"), "--out", str(out)],
+            stdout=write_end, stderr=subprocess.PIPE, env=env, timeout=120, check=False,
+        )
+    finally:
+        os.close(write_end)
+    assert done.returncode == 1
+    err = done.stderr.decode()
+    assert_one_line_error(err, "broken pipe")
+    assert dhkin.load(out).kinds == "RRPRRR"
