@@ -461,10 +461,11 @@ def test_issue_19_arguments_get_one_line(
     """Issue 19: a non-number among --q numbers, a pose 1e308 m away and an image format
     matplotlib cannot write each give one error line, not a numpy message or "extra
     arguments" or "internal error"."""
-    got, out, err = run(capsys, *args)
+    got, _, err = run(capsys, *args)
     assert got == code
     assert_one_line_error(err, *fragments)
-    assert "internal error" not in err and "RuntimeWarning" not in err
+    assert "internal error" not in err
+    assert "RuntimeWarning" not in err
 
 
 def test_robot_file_in_degrees_without_angle_unit_is_one_line(

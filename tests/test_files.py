@@ -400,12 +400,13 @@ def test_load_refuses_what_is_not_a_path(path: object) -> None:
 
 def test_load_names_a_file_it_cannot_read(tmp_path: Path) -> None:
     """Issue 19: a missing file or a directory raised OSError; now named, as from_urdf does."""
-    with pytest.raises(RobotDefinitionError, match="cannot read robot file .*missing.toml") as caught:
+    with pytest.raises(RobotDefinitionError,
+                       match=r"cannot read robot file .*missing\.toml") as caught:
         load(tmp_path / "missing.toml")
     assert caught.value.file == str(tmp_path / "missing.toml")
     folder = tmp_path / "folder.toml"
     folder.mkdir()
-    with pytest.raises(RobotDefinitionError, match="cannot read robot file .*folder.toml"):
+    with pytest.raises(RobotDefinitionError, match=r"cannot read robot file .*folder\.toml"):
         load(folder)
 
 
@@ -430,7 +431,7 @@ def test_integers_with_thousands_of_digits_are_named() -> None:
 
 
 def test_json_duplicate_keys_are_refused_as_in_toml() -> None:
-    """Issue 19: JSON {"a": 1, "a": 2} read a = 2 silently; TOML refuses it, and so does JSON now."""
+    """Issue 19: JSON {"a": 1, "a": 2} read a = 2 silently; TOML refuses it, and now JSON too."""
     with pytest.raises(RobotDefinitionError, match="the key \"a\" appears twice"):
         loads('{"joint": [{"type": "revolute", "a": 1, "a": 2}]}', "json")
     with pytest.raises(RobotDefinitionError, match="invalid TOML"):
@@ -468,8 +469,8 @@ def test_a_file_in_degrees_without_angle_unit_is_refused(body: str, field: str) 
     """Issue 14: angles beyond what radians allow name file, joint and field, and suggest
     angle_unit = "deg"; with it, the same file loads."""
     text = joint_file('type = "revolute"', body)
-    with pytest.raises(RobotDefinitionError, match=f'<string>: joint 2: `{field}`.*angle_unit = "deg"'
-                       ) as caught:
+    with pytest.raises(RobotDefinitionError,
+                       match=rf'<string>: joint 2: `{field}`.*angle_unit = "deg"') as caught:
         loads(text)
     assert (caught.value.file, caught.value.joint, caught.value.field) == ("<string>", 2, field)
     robot = loads('angle_unit = "deg"\n' + text)

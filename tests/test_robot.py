@@ -283,11 +283,11 @@ def test_lengths_are_bounded_so_fk_stays_finite() -> None:
     """Issue 19: a length of 1e308 made fk return inf; lengths beyond MAX_LENGTH are refused."""
     from dhkin._validate import MAX_LENGTH
 
-    with pytest.raises(RobotDefinitionError, match="joint 1: .*`a` = 1e\\+308 m is beyond"):
+    with pytest.raises(RobotDefinitionError, match=r"joint 1: .*`a` = 1e\+308 m is beyond"):
         Robot.from_table([(1e308, 0, 0, 0), (1e308, 0, 0, 0)])
     with pytest.raises(RobotDefinitionError, match="`offset`"):
         Prismatic(offset=-2 * MAX_LENGTH)
-    with pytest.raises(RobotDefinitionError, match="`base`.*beyond"):
+    with pytest.raises(RobotDefinitionError, match=r"`base`.*beyond"):
         Robot.from_table(ROWS, base=homogeneous(np.eye(3), [1e308, 0, 0]))
     far = Robot((Revolute(a=MAX_LENGTH), Prismatic(offset=MAX_LENGTH)))
     assert np.isfinite(far.fk([0.3, 0.0])).all()
@@ -352,7 +352,8 @@ def test_angles_in_degrees_without_degrees_true_are_refused(
         Robot.from_table(rows, joints="R" + kind, qlim=[None, limit])
     assert (caught.value.joint, caught.value.field) == (2, field)
     robot = Robot.from_table(rows, joints="R" + kind, qlim=[None, limit], degrees=True)
-    assert abs(robot.table[1, 1]) <= np.pi and abs(robot.table[1, 3]) <= np.pi
+    assert abs(robot.table[1, 1]) <= np.pi
+    assert abs(robot.table[1, 3]) <= np.pi
 
 
 def test_angles_at_the_bounds_are_accepted() -> None:

@@ -356,7 +356,8 @@ LOOP = """<robot name="loop">
                                     {"base_link": "b", "tip_link": "c"}])
 def test_from_urdf_refuses_joints_that_form_a_loop(kwargs):
     """Issue 19: with base_link/tip_link given, a loop gave a 1-joint robot; now it is named."""
-    with pytest.raises(RobotDefinitionError, match=r"the joints form a loop \('j\d' -> 'j\d' -> 'j\d'\)"):
+    with pytest.raises(RobotDefinitionError,
+                       match=r"the joints form a loop \('j\d' -> 'j\d' -> 'j\d'\)"):
         from_urdf(LOOP, **kwargs)
 
 
@@ -365,7 +366,8 @@ def test_from_urdf_refuses_an_axis_without_three_numbers(axis):
     """Issue 19: <axis xyz="0 1"/> raised numpy's matmul error; now named with the joint."""
     text = ARM.format(type="continuous", extra="", parent="b").replace(
         'axis xyz="0 0 1"', f'axis xyz="{axis}"')
-    with pytest.raises(RobotDefinitionError, match="joint 'j1': <axis xyz=...> must hold 3 numbers"):
+    with pytest.raises(RobotDefinitionError,
+                       match=r"joint 'j1': <axis xyz=\.\.\.> must hold 3 numbers"):
         from_urdf(text)
 
 
@@ -374,7 +376,7 @@ def test_from_urdf_refuses_an_empty_limit_range(bounds):
     """Issue 19: limits (inf, inf) were accepted; they hold no q, so they are refused."""
     text = ARM.format(type="revolute", extra="", parent="b").replace(
         'lower="-1" upper="1"', bounds)
-    with pytest.raises(RobotDefinitionError, match="joint 'j2' has limits .*empty range"):
+    with pytest.raises(RobotDefinitionError, match=r"joint 'j2' has limits .*empty range"):
         from_urdf(text)
 
 

@@ -222,7 +222,7 @@ def _parse_toml(text: str, source: str) -> Any:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise RobotDefinitionError(f"{source}: invalid TOML: {error}", file=source) from None
-    except ValueError as error:  # tomllib's int() of an integer with thousands of digits
+    except ValueError:  # tomllib's int() of an integer with thousands of digits
         raise RobotDefinitionError(
             f"{source}: invalid TOML: an integer with more than "
             f"{sys.get_int_max_str_digits()} digits.",

@@ -315,7 +315,8 @@ def test_poses_beyond_the_length_bound_are_refused():
         robot.ik(np.stack([np.eye(4), T]))
     T[0, 3] = 9e5
     result = robot.ik(T)
-    assert len(result) == 0 and "unreachable" in result.reason
+    assert len(result) == 0
+    assert "unreachable" in result.reason
 
 
 def test_masked_and_complex_poses_are_refused():

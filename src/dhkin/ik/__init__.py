@@ -151,7 +151,8 @@ def _own_options() -> tuple[str, ...]:
     import inspect
 
     return tuple(name for name, parameter in inspect.signature(solve).parameters.items()
-                 if name not in ("robot", "T") and parameter.kind is not inspect.Parameter.VAR_KEYWORD)
+                 if name not in ("robot", "T")
+                 and parameter.kind is not inspect.Parameter.VAR_KEYWORD)
 
 
 def check_options(options: dict[str, Any]) -> None:
