@@ -35,16 +35,18 @@ def test_plan_of_a_structured_arm_names_the_family_and_its_method():
 
 
 def test_plan_without_closed_form_gives_each_missing_property_in_numbers():
-    """A 1 cm wrist offset: every family's reason, the distance, and the general 6R."""
+    """A 1 cm wrist offset: every family's reason, the distance, and what runs instead
+    (the nominal arm's closed form, within the calibrated bound; the general 6R behind it)."""
     found = dhkin.ik.plan(Robot.from_table(WRIST_OFFSET))
-    assert found.solver == "general-6r"
+    assert found.solver == "calibrated"
     assert not any(finding.applies for finding in found.findings)
     wrist = found.findings[0].failed[0]
     assert wrist.unit == "m"
     assert 0.001 < wrist.value < 0.01
     text = str(found)
     assert "meet in a point only to" in text
-    assert "runs instead: closed-form: general 6R" in text
+    assert "runs instead: closed-form on the nominal arm" in text
+    assert "poses it cannot certify go to the general 6R" in text
 
 
 def test_plan_of_a_redundant_arm_is_the_numerical_solver():
@@ -70,8 +72,13 @@ def test_tolerated_deviation_is_reported_and_the_tight_tolerance_says_why_not():
 def test_plan_as_dict_is_json_and_carries_every_finding():
     found = dhkin.ik.plan(Robot.from_table(WRIST_OFFSET))
     data = json.loads(json.dumps(found.as_dict(), allow_nan=True))
-    assert data["solver"] == "general-6r"
+    assert data["solver"] == "calibrated"  # the 1 cm wrist offset is within the snap bound
     assert len(data["findings"]) == len(found.findings)
+    assert data["calibrated"] == found.calibrated.description
+    assert "snapped: a5 by 1.0e-02 m" in data["calibrated"]
+    far = [*WRIST_OFFSET[:4], (0.05, np.pi / 2, 0, 0), WRIST_OFFSET[5]]
+    data = dhkin.ik.plan(Robot.from_table(far)).as_dict()
+    assert data["solver"] == "general-6r"
     assert data["calibrated"] is None
 
 
@@ -99,7 +106,6 @@ def test_the_near_structured_line_is_filled_by_calibrated_nominal(monkeypatch):
     module = types.ModuleType("dhkin.ik.calibrated")
     module.nominal = lambda robot: "nominal UR10 within 0.5 mm"  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "dhkin.ik.calibrated", module)
-    monkeypatch.setattr("importlib.util.find_spec", lambda name: object())
     found = dhkin.ik.plan(models.ur10())
     assert found.calibrated == "nominal UR10 within 0.5 mm"
     assert "near-structured: nominal UR10 within 0.5 mm" in str(found)

@@ -21,8 +21,6 @@ Examples
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,8 +40,10 @@ class SolverPlan:
     robot : str
         The robot's name (or ``"robot"``), joint count and kinds, for the text.
     solver : str
-        ``"closed-form"`` (a structured family), ``"general-6r"`` (every solution of
-        a 6-joint chain, :mod:`dhkin.ik.general6r`) or ``"numeric"``.
+        ``"closed-form"`` (a structured family), ``"calibrated"`` (the closed form of
+        the nearest structured arm carried onto this one, :mod:`dhkin.ik.calibrated`),
+        ``"general-6r"`` (every solution of a 6-joint chain, :mod:`dhkin.ik.general6r`)
+        or ``"numeric"``.
     method : str
         The ``method`` string the results of ``robot.ik`` carry.
     family : str or None
@@ -63,8 +63,8 @@ class SolverPlan:
         properties (:class:`dhkin.ik.structure.Check`) behind the answer.
     calibrated : object or None
         The near-structured (calibrated) path: what
-        ``dhkin.ik.calibrated.nominal(robot)`` returns where that module exists
-        (the nominal structured arm), else None.
+        :func:`dhkin.ik.calibrated.nominal` returns (the nominal structured arm and
+        what was snapped), else None.
     """
 
     robot: str
@@ -96,7 +96,8 @@ class SolverPlan:
             lines.extend(f"    {finding}" for finding in self.findings)
             lines.append(f"  runs instead: {self.method}")
         if self.calibrated is not None:
-            lines.append(f"  near-structured: {_describe(self.calibrated)}")
+            lines.append(f"  near-structured: {_describe(self.calibrated)}; poses it cannot "
+                         "certify go to the general 6R")
         return "\n".join(lines)
 
     def as_dict(self) -> dict[str, object]:
@@ -126,14 +127,18 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
 
     Examples
     --------
-    A 6R arm whose wrist axes miss each other by 1 cm has no spherical wrist:
+    A 6R arm whose wrist axes miss each other by 1 cm has no spherical wrist; it is
+    near enough to one to be solved through it, and 5 cm is too far:
 
     >>> from dhkin import Robot
     >>> import numpy as np
     >>> rows = [(0, np.pi / 2, 0.5, 0), (0.4, 0, 0, 0), (0, np.pi / 2, 0, 0),
     ...         (0, -np.pi / 2, 0.4, 0), (0.01, np.pi / 2, 0, 0), (0, 0, 0.1, 0)]
     >>> found = plan(Robot.from_table(rows))
-    >>> found.solver
+    >>> found.solver, found.calibrated.description
+    ('calibrated', 'articulated arm (axes 2 ∥ 3) + spherical wrist, snapped: a5 by 1.0e-02 m')
+    >>> rows[4] = (0.05, np.pi / 2, 0, 0)
+    >>> plan(Robot.from_table(rows)).solver
     'general-6r'
     >>> print(found.findings[0])  # doctest: +NORMALIZE_WHITESPACE
     spherical wrist: the last three axes do not meet in a point (no spherical wrist)
@@ -156,6 +161,10 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
                           tol, chosen.deviation, refined, found.findings, calibrated)
     from dhkin.ik import _general_6r_applies
 
+    if calibrated is not None:
+        return SolverPlan(label, "calibrated",
+                          f"closed-form on the nominal arm ({calibrated.description}) + Newton",
+                          None, tol, None, False, found.findings, calibrated)
     if _general_6r_applies(robot):
         from dhkin.ik.general6r import METHOD
 
@@ -168,12 +177,10 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
 
 
 def _calibrated(robot: Robot) -> Any:
-    """``dhkin.ik.calibrated.nominal(robot)`` where that module exists, else None."""
-    if importlib.util.find_spec("dhkin.ik.calibrated") is None:
-        return None
-    module = importlib.import_module("dhkin.ik.calibrated")
-    nominal = getattr(module, "nominal", None)
-    return None if nominal is None else nominal(robot)
+    """``dhkin.ik.calibrated.nominal(robot)``: the nominal arm of a near-structured one."""
+    from dhkin.ik.calibrated import nominal
+
+    return nominal(robot)
 
 
 def _describe(value: Any) -> str:
