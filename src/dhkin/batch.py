@@ -16,7 +16,9 @@ nothing is silently dropped.
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -230,6 +232,7 @@ def run(
     tol: float = DEFAULT_TOL,
     on_chunk: Callable[[int], None] | None = None,
     dask: str | None = None,
+    degrees: bool = False,
     **ik_options: Any,
 ) -> BatchSummary:
     """Evaluate ``job`` on every row of ``input_path`` and write ``output_path``, in chunks.
@@ -265,8 +268,14 @@ def run(
         Evaluate the chunks on a Dask cluster: ``"local"`` starts one with two worker
         processes, anything else is a scheduler address. Rows are still read and
         written here, in order, with a few chunks in flight.
+    degrees : bool
+        fk, jacobian: the revolute joint values of the input rows are in degrees
+        (prismatic ones stay in metres); the results are as for radians. The ik job
+        refuses it: its rows are poses, and ``nearest`` and the solutions are radians.
     **ik_options
-        Passed to ``robot.ik`` (``method``, ``limits``, ...).
+        ik: passed to ``robot.ik`` (``method``, ``limits``, ``q_near``, ``check`` and
+        the numerical solver's options). Any other name, or any option for fk and
+        jacobian, is a :class:`~dhkin.DHKinError`.
 
     Returns
     -------
@@ -276,8 +285,26 @@ def run(
     ------
     BadRowsError
         If a row is bad and ``skip_bad`` is False; no output is written.
+    DHKinError
+        An unknown option, an input that cannot be read (named with its line or row),
+        before any output is begun.
+
+    Notes
+    -----
+    Rows are numbered from 0, in the order of the data: the index into the input, and
+    the ``row`` column of CSV and Parquet outputs. For a CSV input a bad row's message
+    also names its file line, counted from 1 (see :mod:`dhkin.batch_io` for the CSV
+    dialect). An interruption (Ctrl-C, SIGINT, or SIGTERM, which is turned into
+    ``SystemExit(143)`` while a run is in progress) removes the temporary files and
+    leaves an earlier output as it was.
     """
-    job = Job(job)
+    try:
+        job = Job(job)
+    except ValueError:
+        raise DHKinError(
+            f"`job` must be one of {', '.join(Job)}, got {job!r}."
+        ) from None
+    _check_options(job, ik_options, degrees)
     if chunk < 1:
         raise DHKinError(f"`chunk` must be a positive number of rows, got {chunk}.")
     width = 16 if job is Job.IK else robot.n
@@ -289,7 +316,21 @@ def run(
     if max_solutions is None:
         max_solutions = most_solutions(robot, ik_options)
     names = ("T", "poses") if job is Job.IK else ("q",)
+    with _terminate_as_exit():
+        return _run(job, robot, input_path, output_path, width, names, chunk, skip_bad, near,
+                    max_solutions, progress, tol, on_chunk, dask, degrees, ik_options)
+
+
+def _run(
+    job: Job, robot: Robot, input_path: str | os.PathLike[str],
+    output_path: str | os.PathLike[str], width: int, names: tuple[str, ...], chunk: int,
+    skip_bad: bool, near: FloatArray | None, max_solutions: int, progress: bool | None,
+    tol: float, on_chunk: Callable[[int], None] | None, dask: str | None, degrees: bool,
+    ik_options: dict[str, Any],
+) -> BatchSummary:
+    """The body of :func:`run`, its arguments checked."""
     reader = open_reader(input_path, width, names)
+    revolute = np.array([kind == "R" for kind in robot.kinds]) if degrees else None
     summary = BatchSummary()
     started = time.perf_counter()
     coded = Path(output_path).suffix.lower() in (".npy", ".npz")
@@ -321,6 +362,8 @@ def run(
                             on_chunk(summary.rows)
 
                 for part in reader.chunks(chunk):
+                    if revolute is not None:
+                        part.values[:, revolute] = np.radians(part.values[:, revolute])
                     good = _good_rows(job, part, skip_bad, tol, summary)
                     arguments = (job, robot, part.values, good, near, max_solutions, ik_options)
                     pending.append((part.start, len(part.values), submit(_evaluate, *arguments)))
@@ -336,6 +379,71 @@ def run(
         reader.close()
     summary.seconds = time.perf_counter() - started
     return summary
+
+
+def _check_options(job: Job, ik_options: dict[str, Any], degrees: bool) -> None:
+    """Unknown options, IK options for fk and jacobian, and degrees for ik are errors."""
+    if job is not Job.IK:
+        if ik_options:
+            raise DHKinError(
+                f"unknown option(s) for the {job} job: {', '.join(sorted(ik_options))} "
+                "(IK options go with the ik job)."
+            )
+        return
+    if degrees:
+        raise DHKinError(
+            "`degrees` applies to the joint values of fk and jacobian rows; ik rows are "
+            "poses, and `nearest` and the solutions are in radians."
+        )
+    unknown = sorted(set(ik_options) - _ik_option_names())
+    if unknown:
+        raise DHKinError(
+            f"unknown option(s) for the ik job: {', '.join(unknown)} "
+            f"(known: {', '.join(sorted(_ik_option_names()))})."
+        )
+
+
+def _ik_option_names() -> set[str]:
+    """The keyword options of ``robot.ik``: those of :func:`dhkin.ik.solve` and of the
+    numerical solver it passes the rest to (read from their signatures)."""
+    import inspect
+
+    from dhkin.ik import numeric, solve
+
+    names = set()
+    for function in (solve, numeric.solve):
+        for name, parameter in inspect.signature(function).parameters.items():
+            if parameter.kind in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY):
+                names.add(name)
+    return names - {"robot", "T"}
+
+
+@contextmanager
+def _terminate_as_exit() -> Iterator[None]:
+    """SIGTERM raises ``SystemExit(143)`` while the block runs, so that the writers'
+    clean-up (which already runs for Ctrl-C, a KeyboardInterrupt) removes their
+    temporary files; a second SIGTERM during the clean-up is ignored.
+
+    Only in the main thread (where Python handles signals) and only where SIGTERM has
+    its default action: a handler the caller installed is left alone.
+    """
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or not hasattr(signal, "SIGTERM")
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
+        yield
+        return
+
+    def terminate(number: int, frame: Any) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise SystemExit(128 + number)
+
+    signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 _IN_FLIGHT = 4
@@ -380,7 +488,9 @@ def _good_rows(
     """Which rows of a chunk can be evaluated; raises on bad rows unless ``skip_bad``."""
     problems = dict(part.problems)
     for row, problem in _row_problems(job, part.values, tol).items():
-        problems.setdefault(part.start + row, problem)
+        if part.start + row not in problems:
+            line = f"line {part.lines[row]}: " if part.lines is not None else ""
+            problems[part.start + row] = line + problem
     if problems and not skip_bad:
         last = part.start + len(part.values) - 1
         raise BadRowsError(

@@ -5,14 +5,38 @@ time and writes results the same way, so memory stays bounded by the chunk size 
 the file size. Each row of an input holds one configuration (n numbers) or one pose
 (16 numbers, the 4x4 matrix row-major; a ``.npy`` of shape (N, 4, 4) is accepted too).
 
-- ``.npy``: read through a memory map; written through one (the row count is known).
+- ``.npy``: integers or floating-point numbers, read a chunk at a time with plain reads
+  (its size is checked against its header when it is opened); written the same way.
 - ``.npz``: the first array of the archive (or the one named ``q`` / ``T``) is streamed
   from the zip member; outputs are written as ``.npy`` members one after another.
-- CSV: comma-separated, an optional header line, blank lines ignored; parsed a chunk
-  at a time with NumPy, and line by line only in a chunk that has a malformed row,
-  to name it.
+- CSV: read with the standard library's :mod:`csv`, streaming, in this dialect:
+
+  - UTF-8 text (a byte-order mark is allowed); lines end in ``\\n`` or ``\\r\\n``.
+  - The delimiter is a comma and the decimal mark a point. A first record that holds a
+    semicolon or a tab, or one field of numbers separated by spaces, is an error (no
+    other delimiter is guessed).
+  - A field is a number as Python's ``float`` reads it (``1``, ``-2.5e-3``, ``nan``,
+    ``inf``), spaces around it allowed; fields may be quoted (``"1.5"``).
+  - A line whose first character other than a space is ``#`` is a comment; empty lines
+    and lines of spaces are blank. Both are skipped wherever they are, and are not rows.
+  - The header: the first record (after comments and blank lines) is a header if and
+    only if every field of it is a name, i.e. starts with a letter or ``_`` and is not a
+    number (``nan`` and ``inf`` are numbers). It must have as many names as a row has
+    values. Any other first record is data: a malformed first row is a bad row 0, never
+    a dropped header.
+  - Rows are numbered from 0 in the order of the data, header, comments and blank
+    lines not counted: the index into the input array, the ``row`` column of CSV and
+    Parquet outputs. Messages about a CSV row also give its file line, counted from 1
+    with every line of the file, as an editor counts them (``row 7: line 10: ...``).
+  - A row with the wrong number of values or a field that is not a number is a bad row
+    (:mod:`dhkin.batch` stops, or writes NaN with ``skip_bad``). What is not CSV at all
+    (a quote that is not closed, bytes that are not UTF-8, a comment that a quote
+    carries on to later lines) is an error naming the line, raised when the file is
+    opened, before any output is begun: the file is read once then to count its rows.
+
 - Parquet (``pip install dhkin[batch]``, through pyarrow): one column per number,
-  read and written one row group per chunk.
+  integer or floating-point (any other type is an error naming the column and its
+  type; a null is a bad row), read and written one row group per chunk.
 
 Every writer writes into a temporary file beside the output and renames it over the
 output only when :meth:`Writer.commit` is called, so an interrupted run never leaves a
@@ -21,7 +45,8 @@ complete-looking file.
 
 from __future__ import annotations
 
-import io
+import csv
+import itertools
 import os
 import tempfile
 import zipfile
@@ -63,6 +88,8 @@ class Chunk:
     start: int
     values: FloatArray
     problems: dict[int, str] = field(default_factory=dict)
+    lines: list[int] | None = None
+    """The file line (from 1) of each row, where the format has lines (CSV)."""
 
 
 # --------------------------------------------------------------------------- readers
@@ -99,8 +126,11 @@ def _read_npy_header(stream: Any, path: Path) -> tuple[tuple[int, ...], np.dtype
         shape, fortran, dtype = read_header(stream)
     except ValueError as error:
         raise DHKinError(f"{path}: not a .npy array: {error}") from None
-    if fortran or dtype.hasobject or dtype.kind not in "biuf":
-        raise DHKinError(f"{path}: the array must hold numbers in C order, got {dtype}.")
+    if fortran or dtype.hasobject or dtype.kind not in "iuf":
+        raise DHKinError(
+            f"{path}: the array must hold integers or floating-point numbers in C order, "
+            f"got {dtype}{' in Fortran order' if fortran else ''}."
+        )
     return tuple(shape), dtype
 
 
@@ -111,7 +141,9 @@ class _NpyStreamReader(Reader):
     large the file.
     """
 
-    def __init__(self, path: Path, width: int, stream: Any, closers: tuple[Any, ...]) -> None:
+    def __init__(
+        self, path: Path, width: int, stream: Any, closers: tuple[Any, ...], size: int
+    ) -> None:
         super().__init__(path, width)
         self._stream = stream
         self._closers = closers
@@ -119,6 +151,13 @@ class _NpyStreamReader(Reader):
             shape, self._dtype = _read_npy_header(stream, path)
             self.rows = shape[0] if shape else 0
             self._check_width(int(np.prod(shape[1:])) if len(shape) > 1 else 1)
+            rows_bytes = self.rows * self.width * self._dtype.itemsize
+            if size - stream.tell() < rows_bytes:
+                whole = (size - stream.tell()) // max(self.width * self._dtype.itemsize, 1)
+                raise DHKinError(
+                    f"{path}: the file ends early: its header promises {self.rows} rows, "
+                    f"it holds {whole}."
+                )
         except BaseException:
             self.close()
             raise
@@ -143,7 +182,7 @@ def _npy_reader(path: Path, width: int) -> Reader:
         stream = open(path, "rb")  # noqa: SIM115 - closed by the reader
     except OSError as error:
         raise DHKinError(f"{path}: cannot open: {error.strerror}.") from None
-    return _NpyStreamReader(path, width, stream, (stream,))
+    return _NpyStreamReader(path, width, stream, (stream,), os.fstat(stream.fileno()).st_size)
 
 
 def _npz_reader(path: Path, width: int, names: tuple[str, ...]) -> Reader:
@@ -157,56 +196,135 @@ def _npz_reader(path: Path, width: int, names: tuple[str, ...]) -> Reader:
         archive.close()
         raise DHKinError(f"{path}: the archive holds no arrays.")
     preferred = [f"{name}.npy" for name in names if f"{name}.npy" in members]
-    stream = archive.open((preferred or members)[0])
-    return _NpyStreamReader(path, width, stream, (stream, archive))
+    member = (preferred or members)[0]
+    try:
+        stream = archive.open(member)
+    except (OSError, zipfile.BadZipFile, NotImplementedError, RuntimeError) as error:
+        archive.close()
+        raise DHKinError(f"{path}: cannot read the member {member}: {error}") from None
+    return _NpyStreamReader(
+        path, width, stream, (stream, archive), archive.getinfo(member).file_size
+    )
+
+
+_CSV_SCAN_ROWS = 65_536
+"""Rows per batch of the counting pass over a CSV file (bounds its memory)."""
 
 
 class _CsvReader(Reader):
+    """Rows of a CSV file in the dialect of the module docstring, read with :mod:`csv`.
+
+    The file is read twice by the same code (:meth:`_batches`): once when it is
+    opened, to count its rows and to reject what the dialect does not accept before
+    any output is begun, and once chunk by chunk. The row count and the row and line
+    numbers of the two passes are the same by construction.
+    """
+
     def __init__(self, path: Path, width: int) -> None:
         super().__init__(path, width)
+        self._pass: Iterator[tuple[list[int], list[list[str]]]] | None = None
+        self.rows = sum(len(records) for _, records in self._batches(_CSV_SCAN_ROWS))
+
+    def _batches(self, size: int) -> Iterator[tuple[list[int], list[list[str]]]]:
+        """(file lines, fields) of the data rows, ``size`` at a time.
+
+        Blank lines, comment lines and the header are left out; the first record is
+        checked for another delimiter than the comma.
+        """
+        numbers: list[int] = []
+        records: list[list[str]] = []
+        first = True
+        previous = 0
         try:
-            self._file = open(path, encoding="utf-8")  # noqa: SIM115 - closed in close()
+            stream = open(self.path, encoding="utf-8-sig", newline="")  # noqa: SIM115
         except OSError as error:
-            raise DHKinError(f"{path}: cannot open: {error.strerror}.") from None
-        first = self._file.readline()
-        self._header = bool(first.strip()) and not _is_numeric_row(first)
-        self._first_line = 2 if self._header else 1
-        self.rows = sum(1 for line in self._file if line.strip()) + (
-            0 if self._header or not first.strip() else 1
-        )
-        self._file.seek(0)
-        if self._header:
-            self._file.readline()
+            raise DHKinError(f"{self.path}: cannot open: {error.strerror}.") from None
+        with stream:
+            reader = csv.reader(stream, strict=True)
+            try:
+                for fields in reader:
+                    line, previous = previous + 1, reader.line_num
+                    if not fields:
+                        continue  # an empty line
+                    head = fields[0].lstrip()
+                    if head.startswith("#"):
+                        if previous != line:
+                            raise DHKinError(
+                                f"{self.path} line {line}: the comment runs on to line "
+                                f"{previous} (a quote opened in it is not closed)."
+                            )
+                        continue
+                    if len(fields) == 1 and not head:
+                        continue  # a line of spaces
+                    if first:
+                        first = False
+                        self._check_dialect(line, fields)
+                        if _is_header(fields):
+                            self._check_header(line, fields)
+                            continue
+                    numbers.append(line)
+                    records.append(fields)
+                    if len(records) == size:
+                        yield numbers, records
+                        numbers, records = [], []
+            except csv.Error as error:
+                raise DHKinError(f"{self.path} line {reader.line_num}: not CSV: {error}.") from None
+            except UnicodeDecodeError:
+                line = _undecodable_line(self.path)
+                raise DHKinError(f"{self.path} line {line}: not UTF-8 text.") from None
+        if records:
+            yield numbers, records
+
+    def _check_dialect(self, line: int, fields: list[str]) -> None:
+        """The first record shows the delimiter: only a comma is accepted."""
+        text = ",".join(fields)
+        for mark, name in ((";", "semicolons"), ("\t", "tabs")):
+            if mark in text:
+                raise DHKinError(
+                    f"{self.path} line {line}: values separated by {name}; dhkin reads "
+                    "comma-separated values with a decimal point."
+                )
+        if len(fields) == 1 and self.width > 1 and len(fields[0].split()) > 1:
+            raise DHKinError(
+                f"{self.path} line {line}: values separated by spaces; dhkin reads "
+                "comma-separated values."
+            )
+
+    def _check_header(self, line: int, fields: list[str]) -> None:
+        if len(fields) != self.width:
+            names = ", ".join(field.strip() for field in fields[:8])
+            more = ", ..." if len(fields) > 8 else ""
+            raise DHKinError(
+                f"{self.path} line {line}: the header names {len(fields)} column(s) "
+                f"({names}{more}); the rows of this job have {self.width} values."
+            )
 
     def chunks(self, size: int) -> Iterator[Chunk]:
-        line_number = self._first_line - 1
         row = 0
-        while True:
-            lines: list[tuple[int, str]] = []
-            for line in self._file:
-                line_number += 1
-                if line.strip():
-                    lines.append((line_number, line))
-                    if len(lines) == size:
-                        break
-            if not lines:
-                return
-            yield self._parse(row, lines)
-            row += len(lines)
+        self._pass = self._batches(size)
+        for numbers, records in self._pass:
+            yield self._parse(row, numbers, records)
+            row += len(records)
+        if row != self.rows:
+            raise DHKinError(
+                f"{self.path}: the file changed while it was read ({self.rows} rows "
+                f"when opened, {row} now)."
+            )
 
-    def _parse(self, start: int, lines: list[tuple[int, str]]) -> Chunk:
-        text = "".join(line for _, line in lines)
-        try:
-            values = np.loadtxt(io.StringIO(text), delimiter=",", ndmin=2, dtype=float)
-            if values.shape[1] == self.width:
-                return Chunk(start, values)
-        except ValueError:
-            pass
-        # a malformed row somewhere in this chunk: parse line by line to name it
-        values = np.full((len(lines), self.width), np.nan)
+    def _parse(self, start: int, numbers: list[int], records: list[list[str]]) -> Chunk:
+        if set(map(len, records)) == {self.width}:
+            try:
+                flat = np.fromiter(
+                    map(float, itertools.chain.from_iterable(records)),
+                    dtype=float, count=len(records) * self.width,
+                )
+                return Chunk(start, flat.reshape(len(records), self.width), lines=numbers)
+            except ValueError:
+                pass
+        # a malformed row somewhere in this chunk: parse record by record to name it
+        values = np.full((len(records), self.width), np.nan)
         problems: dict[int, str] = {}
-        for k, (number, line) in enumerate(lines):
-            fields = line.strip().split(",")
+        for k, (number, fields) in enumerate(zip(numbers, records)):
             if len(fields) != self.width:
                 problems[start + k] = (
                     f"line {number}: {len(fields)} values, expected {self.width}"
@@ -215,44 +333,94 @@ class _CsvReader(Reader):
             try:
                 values[k] = [float(value) for value in fields]
             except ValueError:
-                problems[start + k] = f"line {number}: not a number in {line.strip()[:60]!r}"
-        return Chunk(start, values, problems)
+                text = ",".join(fields)
+                problems[start + k] = f"line {number}: not a number in {text[:60]!r}"
+        return Chunk(start, values, problems, lines=numbers)
 
     def close(self) -> None:
-        self._file.close()
+        if self._pass is not None:
+            self._pass.close()  # type: ignore[attr-defined]
 
 
-def _is_numeric_row(line: str) -> bool:
+def _undecodable_line(path: Path) -> int:
+    """The number (from 1) of the first line of ``path`` that is not UTF-8."""
+    with open(path, "rb") as stream:
+        for number, raw in enumerate(stream, 1):
+            try:
+                raw.decode("utf-8-sig" if number == 1 else "utf-8")
+            except UnicodeDecodeError:
+                return number
+    return 0  # pragma: no cover - only called after a decoding error
+
+
+def _is_number(text: str) -> bool:
     try:
-        [float(value) for value in line.strip().split(",")]
+        float(text)
     except ValueError:
         return False
     return True
 
 
+def _is_header(fields: list[str]) -> bool:
+    """A header: every field a name, that is, it starts with a letter or ``_``, and is
+    not a number (``nan``, ``inf``)."""
+    for field in fields:
+        text = field.strip()
+        if not text or not (text[0].isalpha() or text[0] == "_") or _is_number(text):
+            return False
+    return True
+
+
 class _ParquetReader(Reader):
+    """Rows of a Parquet file: one integer or floating-point column per value."""
+
     def __init__(self, path: Path, width: int) -> None:
         super().__init__(path, width)
         parquet = _pyarrow_parquet()
+        import pyarrow as pa
+
         try:
             self._file = parquet.ParquetFile(path)
+            schema = self._file.schema_arrow
         except Exception as error:  # pyarrow raises its own error types
             raise DHKinError(f"{path}: cannot read as Parquet: {error}") from None
-        self.rows = self._file.metadata.num_rows
-        if self._file.metadata.num_columns != width:
+        try:
+            for column in schema:
+                if not (pa.types.is_integer(column.type) or pa.types.is_floating(column.type)):
+                    raise DHKinError(
+                        f"{path}: column {column.name!r} holds {column.type}; the values of "
+                        "a row must be integer or floating-point columns."
+                    )
+            self._names = list(schema.names)
+            self._check_width(len(self._names))
+            self.rows = self._file.metadata.num_rows
+        except BaseException:
             self._file.close()
-            self._check_width(self._file.metadata.num_columns)
+            raise
 
     def chunks(self, size: int) -> Iterator[Chunk]:
         start = 0
-        for batch in self._file.iter_batches(batch_size=size):
-            columns = [
-                batch.column(i).to_numpy(zero_copy_only=False).astype(float)
-                for i in range(batch.num_columns)
-            ]
-            values = np.column_stack(columns) if columns else np.empty((0, self.width))
-            yield Chunk(start, values)
-            start += len(values)
+        batches = self._file.iter_batches(batch_size=size)
+        while True:
+            try:
+                batch = next(batches, None)
+            except Exception as error:  # pyarrow raises its own error types
+                raise DHKinError(f"{self.path}: cannot read rows from {start}: {error}") from None
+            if batch is None:
+                return
+            values = np.empty((batch.num_rows, self.width))
+            problems: dict[int, str] = {}
+            for k in range(self.width):
+                column = batch.column(k)
+                values[:, k] = column.to_numpy(zero_copy_only=False)
+                if column.null_count:
+                    missing = np.asarray(column.is_null().to_numpy(zero_copy_only=False))
+                    for row in np.flatnonzero(missing):
+                        problems.setdefault(
+                            start + int(row), f"column {self._names[k]!r} is null"
+                        )
+            yield Chunk(start, values, problems)
+            start += batch.num_rows
 
     def close(self) -> None:
         self._file.close()
