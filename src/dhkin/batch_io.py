@@ -268,7 +268,12 @@ class _CsvReader(Reader):
                         yield numbers, records
                         numbers, records = [], []
             except csv.Error as error:
-                raise DHKinError(f"{self.path} line {reader.line_num}: not CSV: {error}.") from None
+                start = previous + 1
+                until = f" (the record runs on to line {reader.line_num})" if (
+                    reader.line_num > start) else ""
+                raise DHKinError(
+                    f"{self.path} line {start}: not CSV: {error}{until}."
+                ) from None
             except UnicodeDecodeError:
                 line = _undecodable_line(self.path)
                 raise DHKinError(f"{self.path} line {line}: not UTF-8 text.") from None

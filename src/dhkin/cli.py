@@ -449,8 +449,9 @@ def batch(job: str, robot: str, constants: tuple[str, ...], input_path: str,
           dask: str | None, degrees: bool, as_json: bool) -> int:
     """Run JOB (fk, jacobian, ik) of ROBOT on every row of INPUT, chunk by chunk.
 
-    Rows of INPUT are n joint values (fk, jacobian; radians) or 16 numbers, a pose
-    row by row (ik).
+    Rows of INPUT are n joint values (fk, jacobian; radians, or degrees with --deg)
+    or 16 numbers, a pose row by row (ik). CSV: comma-separated, '#' comments, an
+    optional header of names (see the batch how-to).
     """
     arm = parse.load_robot(robot, constants)
     module = parse.optional("dhkin.batch")
@@ -459,11 +460,17 @@ def batch(job: str, robot: str, constants: tuple[str, ...], input_path: str,
     if chunk is not None:
         options["chunk"] = chunk
     if job == "ik":
+        if degrees:
+            raise click.UsageError("--deg goes with the fk and jacobian jobs (joint values "
+                                   "in degrees); ik rows are poses, and --nearest and the "
+                                   "solutions are in radians.")
         options |= {"method": method, "limits": not no_limits, "max_solutions": max_solutions}
         if near is not None:
-            options["nearest"] = parse.joint_values(arm, near, "--nearest", degrees)
+            options["nearest"] = parse.joint_values(arm, near, "--nearest", False)
     elif near is not None or max_solutions is not None:
         raise click.UsageError("--nearest and --max-solutions go with the ik job.")
+    else:
+        options["degrees"] = degrees
     summary = module.run(job, arm, input_path, target, **options)
     record = {"job": job, "robot": arm.name or robot, "input": input_path, "output": target,
               "rows": summary.rows, "bad_rows": summary.bad_rows, "seconds": summary.seconds,
