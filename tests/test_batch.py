@@ -361,7 +361,8 @@ def test_sigterm_handler_is_restored_after_a_run(tmp_path, puma, joints):
         on_chunk=lambda rows: seen.append(signal.getsignal(signal.SIGTERM)))
     assert signal.getsignal(signal.SIGTERM) == before
     if before is signal.SIG_DFL:
-        assert seen and seen[0] is not signal.SIG_DFL
+        assert seen
+        assert seen[0] is not signal.SIG_DFL
 
 
 PLANAR = dhkin.models.planar_elbow()

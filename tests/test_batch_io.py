@@ -272,7 +272,7 @@ def test_parquet_columns_must_hold_numbers(tmp_path):
     with pytest.raises(DHKinError, match=r"t\.parquet: column 't' holds timestamp\[ns\]"):
         open_reader(tmp_path / "t.parquet", 2)
     pq.write_table(pa.table({"q1": [1, None, 3], "q2": [0.5, 1.5, None]}), tmp_path / "n.parquet")
-    reader, values, problems = read_values(tmp_path / "n.parquet", 2)
+    _, values, problems = read_values(tmp_path / "n.parquet", 2)
     assert problems == {1: "column 'q1' is null", 2: "column 'q2' is null"}
     assert_array_equal(values[0], [1.0, 0.5])
 

@@ -444,3 +444,49 @@ def test_batch_ik_near_keeps_one_solution_per_pose(
     assert "8 rows" in out
     solutions = np.load(target)["q"]
     assert_allclose(robot.fk(solutions), robot.fk(q), atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "fragments"),
+    [("first.csv", "0.1,x\n1,2\n", ("row 0: line 1: not a number",)),
+     ("semicolons.csv", "1;2\n3;4\n", ("semicolons.csv line 1", "semicolons")),
+     ("header.csv", "q1,q2,q3\n1,2,3\n", ("header.csv line 1", "3 column(s)")),
+     ("comment.csv", "# c\n1,2\nnan,3\n", ("row 1: line 3: joint 1 is nan",)),
+     ("binary.csv", b"1,2\n\xff\xfe,3\n", ("binary.csv line 2: not UTF-8",)),
+     ("empty.npy", b"\x93NUMPY", ("empty.npy: not a .npy array",))],
+)
+def test_batch_bad_files_exit_1_with_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, name: str, text: str | bytes,
+    fragments: tuple[str, ...],
+) -> None:
+    """Issue 19: each bad input file: exit 1, one line on stderr naming file/row/line,
+    no output written."""
+    source = tmp_path / name
+    if isinstance(text, bytes):
+        source.write_bytes(text)
+    else:
+        source.write_text(text)
+    code, out, err = run(capsys, "batch", "fk", "planar_elbow", source, "-o",
+                         tmp_path / "T.npy", "--no-progress")
+    assert (code, out) == (1, "")
+    assert_one_line_error(err, *fragments)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+def test_batch_deg_converts_fk_rows_and_is_refused_for_ik(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """Issue 19: --deg reads fk rows in degrees; for ik it is a usage error, not ignored."""
+    robot = dhkin.models.planar_elbow()
+    q = np.random.default_rng(13).uniform(-1, 1, (6, 2))
+    np.save(tmp_path / "q.npy", np.degrees(q))
+    code, _, err = run(capsys, "batch", "fk", "planar_elbow", tmp_path / "q.npy", "-o",
+                       tmp_path / "T.npy", "--deg", "--no-progress")
+    assert (code, err) == (0, "")
+    assert_allclose(np.load(tmp_path / "T.npy"), robot.fk(q), rtol=0, atol=1e-12)
+    np.save(tmp_path / "poses.npy", robot.fk(q).reshape(6, 16))
+    code, out, err = run(capsys, "batch", "ik", "planar_elbow", tmp_path / "poses.npy", "-o",
+                         tmp_path / "q.npz", "--deg", "--nearest", 0, 0, "--no-progress")
+    assert (code, out) == (2, "")
+    assert_one_line_error(err, "--deg goes with the fk and jacobian jobs")
+    assert not (tmp_path / "q.npz").exists()

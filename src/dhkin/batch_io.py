@@ -50,7 +50,7 @@ import itertools
 import os
 import tempfile
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -207,6 +207,8 @@ def _npz_reader(path: Path, width: int, names: tuple[str, ...]) -> Reader:
     )
 
 
+_Batches = Generator[tuple[list[int], list[list[str]]], None, None]
+"""Lists of (file line, fields) of CSV data rows."""
 _CSV_SCAN_ROWS = 65_536
 """Rows per batch of the counting pass over a CSV file (bounds its memory)."""
 
@@ -222,10 +224,10 @@ class _CsvReader(Reader):
 
     def __init__(self, path: Path, width: int) -> None:
         super().__init__(path, width)
-        self._pass: Iterator[tuple[list[int], list[list[str]]]] | None = None
+        self._pass: _Batches | None = None
         self.rows = sum(len(records) for _, records in self._batches(_CSV_SCAN_ROWS))
 
-    def _batches(self, size: int) -> Iterator[tuple[list[int], list[list[str]]]]:
+    def _batches(self, size: int) -> _Batches:
         """(file lines, fields) of the data rows, ``size`` at a time.
 
         Blank lines, comment lines and the header are left out; the first record is
@@ -344,7 +346,7 @@ class _CsvReader(Reader):
 
     def close(self) -> None:
         if self._pass is not None:
-            self._pass.close()  # type: ignore[attr-defined]
+            self._pass.close()
 
 
 def _undecodable_line(path: Path) -> int:
@@ -369,8 +371,8 @@ def _is_number(text: str) -> bool:
 def _is_header(fields: list[str]) -> bool:
     """A header: every field a name, that is, it starts with a letter or ``_``, and is
     not a number (``nan``, ``inf``)."""
-    for field in fields:
-        text = field.strip()
+    for value in fields:
+        text = value.strip()
         if not text or not (text[0].isalpha() or text[0] == "_") or _is_number(text):
             return False
     return True
