@@ -29,10 +29,11 @@ the file size. Each row of an input holds one configuration (n numbers) or one p
     Parquet outputs. Messages about a CSV row also give its file line, counted from 1
     with every line of the file, as an editor counts them (``row 7: line 10: ...``).
   - A row with the wrong number of values or a field that is not a number is a bad row
-    (:mod:`dhkin.batch` stops, or writes NaN with ``skip_bad``). What is not CSV at all
-    (a quote that is not closed, bytes that are not UTF-8, a comment that a quote
-    carries on to later lines) is an error naming the line, raised when the file is
-    opened, before any output is begun: the file is read once then to count its rows.
+    (:mod:`dhkin.batch` stops, or writes NaN with ``skip_bad``). What is not CSV of one
+    record per line (a quote that is not closed on its line, so that a record or a
+    comment runs on to later lines; bytes that are not UTF-8) is an error naming the
+    line, raised when the file is opened, before any output is begun: the file is
+    read once then to count its rows.
 
 - Parquet (``pip install dhkin[batch]``, through pyarrow): one column per number,
   integer or floating-point (any other type is an error naming the column and its
@@ -47,10 +48,11 @@ from __future__ import annotations
 
 import csv
 import itertools
+import operator
 import os
 import tempfile
 import zipfile
-from collections.abc import Generator, Iterator
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -88,7 +90,7 @@ class Chunk:
     start: int
     values: FloatArray
     problems: dict[int, str] = field(default_factory=dict)
-    lines: list[int] | None = None
+    lines: Sequence[int] | None = None
     """The file line (from 1) of each row, where the format has lines (CSV)."""
 
 
@@ -207,7 +209,7 @@ def _npz_reader(path: Path, width: int, names: tuple[str, ...]) -> Reader:
     )
 
 
-_Batches = Generator[tuple[list[int], list[list[str]]], None, None]
+_Batches = Generator[tuple[Sequence[int], list[list[str]]], None, None]
 """Lists of (file line, fields) of CSV data rows."""
 _CSV_SCAN_ROWS = 65_536
 """Rows per batch of the counting pass over a CSV file (bounds its memory)."""
@@ -228,36 +230,38 @@ class _CsvReader(Reader):
         self.rows = sum(len(records) for _, records in self._batches(_CSV_SCAN_ROWS))
 
     def _batches(self, size: int) -> _Batches:
-        """(file lines, fields) of the data rows, ``size`` at a time.
+        """(file lines, fields) of the data rows, ``size`` records at a time.
 
         Blank lines, comment lines and the header are left out; the first record is
-        checked for another delimiter than the comma.
+        checked for another delimiter than the comma. A batch of plain rows (each of
+        ``width`` fields, no comment, one line each) passes without a Python step per
+        row; the others are sorted record by record.
         """
-        numbers: list[int] = []
-        records: list[list[str]] = []
         first = True
-        previous = 0
         try:
             stream = open(self.path, encoding="utf-8-sig", newline="")  # noqa: SIM115
         except OSError as error:
             raise DHKinError(f"{self.path}: cannot open: {error.strerror}.") from None
         with stream:
             reader = csv.reader(stream, strict=True)
-            try:
-                for fields in reader:
-                    line, previous = previous + 1, reader.line_num
-                    if not fields:
-                        continue  # an empty line
-                    head = fields[0].lstrip()
-                    if head.startswith("#"):
-                        if previous != line:
-                            raise DHKinError(
-                                f"{self.path} line {line}: the comment runs on to line "
-                                f"{previous} (a quote opened in it is not closed)."
-                            )
+            while True:
+                before = reader.line_num
+                try:
+                    batch = list(itertools.islice(reader, size))
+                except (csv.Error, UnicodeDecodeError):
+                    raise self._located_error() from None
+                if not batch:
+                    return
+                if reader.line_num - before != len(batch):
+                    raise self._located_error()
+                if not first and self._plain(batch):
+                    yield range(before + 1, before + 1 + len(batch)), batch
+                    continue
+                numbers: list[int] = []
+                records: list[list[str]] = []
+                for line, fields in enumerate(batch, before + 1):
+                    if _skipped(fields):
                         continue
-                    if len(fields) == 1 and not head:
-                        continue  # a line of spaces
                     if first:
                         first = False
                         self._check_dialect(line, fields)
@@ -266,21 +270,46 @@ class _CsvReader(Reader):
                             continue
                     numbers.append(line)
                     records.append(fields)
-                    if len(records) == size:
-                        yield numbers, records
-                        numbers, records = [], []
-            except csv.Error as error:
-                start = previous + 1
-                until = f" (the record runs on to line {reader.line_num})" if (
-                    reader.line_num > start) else ""
-                raise DHKinError(
-                    f"{self.path} line {start}: not CSV: {error}{until}."
-                ) from None
-            except UnicodeDecodeError:
-                line = _undecodable_line(self.path)
-                raise DHKinError(f"{self.path} line {line}: not UTF-8 text.") from None
-        if records:
-            yield numbers, records
+                if records:
+                    yield numbers, records
+
+    def _plain(self, batch: list[list[str]]) -> bool:
+        """Whether every record of ``batch`` is a row of ``width`` fields, not a comment
+        nor blank (checked without a Python step per record)."""
+        if set(map(len, batch)) != {self.width}:
+            return False
+        heads = list(map(operator.itemgetter(0), batch))
+        return "#" not in "".join(heads) and (self.width > 1 or all(map(str.strip, heads)))
+
+    def _located_error(self) -> DHKinError:
+        """The error of a file that is not CSV of one record per line, at its line.
+
+        The fast reading above knows only the batch; this slower pass, run once on the
+        way to the error, finds the record."""
+        try:
+            with open(self.path, encoding="utf-8-sig", newline="") as stream:
+                reader = csv.reader(stream, strict=True)
+                previous = 0
+                try:
+                    for fields in reader:
+                        line, previous = previous + 1, reader.line_num
+                        if previous != line:
+                            what = "comment" if fields and fields[0].lstrip().startswith(
+                                "#") else "record"
+                            return DHKinError(
+                                f"{self.path} line {line}: the {what} runs on to line "
+                                f"{previous} (a quote opened in it is not closed on its "
+                                "line; a row is one line)."
+                            )
+                except csv.Error as error:
+                    start = previous + 1
+                    until = f" (the record runs on to line {reader.line_num})" if (
+                        reader.line_num > start) else ""
+                    return DHKinError(f"{self.path} line {start}: not CSV: {error}{until}.")
+        except UnicodeDecodeError:
+            line = _undecodable_line(self.path)
+            return DHKinError(f"{self.path} line {line}: not UTF-8 text.")
+        return DHKinError(f"{self.path}: the file changed while it was read.")
 
     def _check_dialect(self, line: int, fields: list[str]) -> None:
         """The first record shows the delimiter: only a comma is accepted."""
@@ -309,7 +338,19 @@ class _CsvReader(Reader):
     def chunks(self, size: int) -> Iterator[Chunk]:
         row = 0
         self._pass = self._batches(size)
-        for numbers, records in self._pass:
+        numbers: Sequence[int] = []
+        records: list[list[str]] = []
+        for more_numbers, more_records in self._pass:
+            if records:  # rows left over from a batch that had skipped lines
+                numbers = [*numbers, *more_numbers]
+                records += more_records
+            else:
+                numbers, records = more_numbers, more_records
+            while len(records) >= size:
+                yield self._parse(row, numbers[:size], records[:size])
+                row += size
+                numbers, records = numbers[size:], records[size:]
+        if records:
             yield self._parse(row, numbers, records)
             row += len(records)
         if row != self.rows:
@@ -318,7 +359,7 @@ class _CsvReader(Reader):
                 f"when opened, {row} now)."
             )
 
-    def _parse(self, start: int, numbers: list[int], records: list[list[str]]) -> Chunk:
+    def _parse(self, start: int, numbers: Sequence[int], records: list[list[str]]) -> Chunk:
         if set(map(len, records)) == {self.width}:
             try:
                 flat = np.fromiter(
@@ -347,6 +388,14 @@ class _CsvReader(Reader):
     def close(self) -> None:
         if self._pass is not None:
             self._pass.close()
+
+
+def _skipped(fields: list[str]) -> bool:
+    """A blank line, a line of spaces or a comment (first character other than a space ``#``)."""
+    if not fields:
+        return True
+    head = fields[0].lstrip()
+    return head.startswith("#") or (len(fields) == 1 and not head)
 
 
 def _undecodable_line(path: Path) -> int:
