@@ -425,10 +425,12 @@ def test_rtbdata_puma560_urdf_at_a_tight_structure_tolerance_says_why_not():
 
 def test_rtbdata_irb140_urdf_wrist_is_offset_and_the_plan_says_by_how_much():
     """rtb-data's irb140.urdf puts joint 6 2 cm off axis 4 (joint_6 origin z = 0.02): no
-    spherical wrist, which the plan states with the distance; every solution is exact."""
+    spherical wrist, which the plan states with the distance; the offset is within the
+    calibrated bound, so the nominal arm's closed form runs; every solution is exact."""
     robot = from_urdf(_rtb_path("abb_irb140_description/urdf/irb140.urdf"), tip_link="tool0")
     plan = dhkin.ik.plan(robot)
-    assert plan.solver == "general-6r"
+    assert plan.solver == "calibrated"
+    assert "spherical wrist" in plan.calibrated.description
     wrist = plan.findings[0]
     assert not wrist.applies
     assert wrist.failed[0].unit == "m"

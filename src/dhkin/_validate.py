@@ -112,14 +112,20 @@ def as_transform(T: Any, name: str = "T", tol: float = DEFAULT_TOL) -> FloatArra
     Complex and masked arrays are refused; so is a translation beyond
     :data:`MAX_LENGTH` (whose squares would overflow in the solvers).
     """
-    if not (type(T) is np.ndarray and T.dtype == np.float64):
-        try:
-            T = as_float_array(T, name)
-        except DHKinError as error:
-            raise InvalidPoseError(str(error)) from None
-    T = check_pose(T, name=name, tol=tol)
+    T = check_pose(as_pose_array(T, name), name=name, tol=tol)
     check_translation(T, name)
     return T
+
+
+def as_pose_array(T: Any, name: str = "T") -> Any:
+    """``T`` as a float array for the pose checks: complex and masked arrays refused
+    (:class:`~dhkin.InvalidPoseError`); a float64 ndarray passes untouched."""
+    if type(T) is np.ndarray and T.dtype == np.float64:
+        return T
+    try:
+        return as_float_array(T, name)
+    except DHKinError as error:
+        raise InvalidPoseError(str(error)) from None
 
 
 def check_translation(T: FloatArray, name: str = "T") -> None:

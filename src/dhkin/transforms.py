@@ -224,7 +224,7 @@ def rigid_pose(T: npt.ArrayLike, name: str = "T", tol: float = POSE_TOL, *,
     >>> bool(is_rotation(P[:3, :3], 1e-14)), bool(1e-9 < defect < 1e-5)
     (True, True)
     """
-    if isinstance(T, np.ndarray) and T.shape == (4, 4) and T.dtype == np.float64:
+    if type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64:
         measures = _rigidity(T.tolist())  # one pose: no array overhead
         if measures is not None and measures[0] <= DEFAULT_TOL and measures[2] > 0:
             if measures[1] <= DEFAULT_TOL:

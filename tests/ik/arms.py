@@ -146,6 +146,14 @@ def random_q(
     return rng.uniform(low, high, size=(*shape, robot.n))
 
 
+def unlimited(robot: Robot) -> Robot:
+    """The same arm with every joint limit removed (solvers then return every solution)."""
+    return robot.replace(joints=tuple(
+        type(joint)(**{field: getattr(joint, field) for field in ("a", "alpha", "offset", "name")},
+                    **({"d": joint.d} if joint.kind == "R" else {"theta": joint.theta}))
+        for joint in robot.joints))
+
+
 def joint_gap(robot: Robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     """Largest joint difference, revolute joints modulo 2π."""
     revolute = np.array([kind == "R" for kind in robot.kinds])

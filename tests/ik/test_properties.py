@@ -20,6 +20,7 @@ from tests.ik.arms import (
     random_q,
     scara_arm,
     shoulder_arm,
+    unlimited,
     ur_arm,
 )
 
@@ -64,7 +65,7 @@ def test_spherical_wrist_arms_without_shoulder_reach_limit_give_eight(seed, name
     """PUMA-type arms (a1 = 0) have eight solutions at generic poses (§4.3)."""
     rng = np.random.default_rng(seed)
     robot = models.get(name)
-    robot = robot.replace(joints=tuple(_unlimited(j) for j in robot.joints))
+    robot = unlimited(robot)
     if modified:
         robot = as_modified(robot)
     q = random_q(robot, rng, 6)
@@ -72,12 +73,6 @@ def test_spherical_wrist_arms_without_shoulder_reach_limit_give_eight(seed, name
     result = robot.ik(robot.fk(q))
     generic = ~result.singular
     assert np.all(result.count[generic] == 8)
-
-
-def _unlimited(joint):
-    fields = {f: getattr(joint, f) for f in ("a", "alpha", "offset", "name")}
-    fields["d" if joint.kind == "R" else "theta"] = joint.d if joint.kind == "R" else joint.theta
-    return type(joint)(**fields)
 
 
 @given(seed=st.integers(0, 2**32 - 1), family=st.sampled_from(["elbow", "ur"]),
@@ -107,7 +102,7 @@ def test_solution_count_matches_eaik():
     rng = np.random.default_rng(11)
     for name in ["puma560", "ur5", "irb140", "kr5"]:
         robot = models.get(name)
-        robot = robot.replace(joints=tuple(_unlimited(j) for j in robot.joints))
+        robot = unlimited(robot)
         chain = chain_of(robot)
         P = np.vstack([chain.points[0], np.diff(chain.points, axis=0),
                        chain.M[:3, 3] - chain.points[-1]])

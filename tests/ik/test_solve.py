@@ -6,16 +6,13 @@ import pytest
 from dhkin import DHKinError, InvalidPoseError, NoClosedFormError, Robot, models
 from dhkin.ik import IKBatchResult, IKResult, solve
 from dhkin.transforms import rot_z
-from tests.ik.arms import joint_gap, random_q
+from tests.ik.arms import joint_gap, random_q, unlimited
 
 ATOL = 1e-10
 
 
 def _puma_unlimited():
-    return models.puma560().replace(joints=tuple(
-        type(j)(**{**{f: getattr(j, f) for f in ("a", "alpha", "offset", "name")},
-                   **({"d": j.d} if j.kind == "R" else {"theta": j.theta}), "qlim": None})
-        for j in models.puma560().joints))
+    return unlimited(models.puma560())
 
 
 def test_single_pose_gives_ikresult_with_every_solution():

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values, as_transform, check_translation
+from dhkin._validate import as_joint_values, as_pose_array, as_transform, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
 from dhkin.tolerances import POSE_TOL
@@ -215,8 +215,9 @@ def _pose_tol(pose_tol: float | None) -> float:
 
 def _rigid(T: Any, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """``T`` checked, its rounded rotations projected (:func:`dhkin.transforms.rigid_pose`)."""
-    return rigid_pose(T, "T", tol, hint="pass robot.ik a `pose_tol=` at least that large to "
-                      "accept it (it is then projected onto the nearest rotation)")
+    return rigid_pose(as_pose_array(T), "T", tol,
+                      hint="pass robot.ik a `pose_tol=` at least that large to accept it "
+                      "(it is then projected onto the nearest rotation)")
 
 
 def _with_defect(result: IKResult | IKBatchResult, defect: np.ndarray

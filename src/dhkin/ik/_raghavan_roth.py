@@ -357,7 +357,7 @@ def _leading_condition(elimination: _Elimination) -> tuple[FloatArray, FloatArra
     N = M.shape[0]
     psi = np.full(N, MOBIUS_ANGLES[0])
     sigma = np.linalg.svd(_mobius(M, psi)[2], compute_uv=False)
-    cond = sigma[:, 0] / np.maximum(sigma[:, -1], 1e-300)
+    cond = np.where(sigma[:, 0] > 0, sigma[:, 0] / np.maximum(sigma[:, -1], 1e-300), np.inf)
     retry = np.nonzero(~(cond < GOOD_CONDITION))[0]
     if retry.size:
         others = np.broadcast_to(MOBIUS_ANGLES[1:], (retry.size, MOBIUS_ANGLES.size - 1))

@@ -117,7 +117,18 @@ def applies(robot: Robot) -> bool:
     >>> applies(Robot.from_table([(0.1, 0.2, 0.3, 0.0)] * 5))
     False
     """
-    return robot.n == 6 and "R" in robot.kinds
+    return robot.n == 6 and "R" in robot.kinds and _moves_freely(robot)
+
+
+@lru_cache(maxsize=64)
+def _moves_freely(robot: Robot) -> bool:
+    """The arm reaches six independent directions of motion: its Jacobian has rank 6 at
+    generic configurations (at least one of three random ones). A degenerate table
+    (coincident axes, say) has no finite set of solutions to find, and its elimination
+    is singular at every pose; such arms go to the numerical solver."""
+    rng = np.random.default_rng(6)
+    q = rng.uniform(-np.pi, np.pi, (3, robot.n))
+    return bool(np.max(np.linalg.matrix_rank(robot.jacobian(q))) == 6)
 
 
 def solve(
