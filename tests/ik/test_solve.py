@@ -419,3 +419,84 @@ def test_masked_and_complex_poses_are_refused():
         robot.ik(np.ma.masked_array(T, mask=mask))
     with pytest.raises(InvalidPoseError, match="real numbers"):
         robot.ik(T + 0j)
+
+
+# ---------------------------------------------------------------------- singular poses (issue 19)
+
+
+def _assert_flagged_and_exact(robot, q, expected_count=None):
+    T = robot.fk(q)
+    result = robot.ik(T, q_near=q, limits=False)
+    assert len(result) >= 1
+    assert result.singular
+    assert result.reason
+    assert np.max(np.abs(robot.fk(result.q) - T)) < 1e-9
+    gaps = joint_gap(robot, result.q[:, None], result.q[None]) + np.eye(len(result))
+    assert gaps.min() > 1e-9, "a singular result holds the same solution twice"
+    assert joint_gap(robot, result.q, q).min() < 1e-6, "q_near's member of the continuum"
+    if expected_count is not None:
+        assert len(result) == expected_count
+    return result
+
+
+def test_ur5_wrist_singular_near_stretched_elbow_is_reached():
+    """Issue 19: UR5 q5 = 1e-14, |q3| small: 'unreachable ... 0.817401 m' before."""
+    robot = unlimited(models.ur5())
+    result = _assert_flagged_and_exact(robot, np.array([0.5, -3.1, 0.02, -0.4, 1e-14, -1.1]))
+    assert "axis 6 is parallel to axes 2–4" in result.reason
+
+
+def test_stanford_shoulder_singular_left_equals_right_is_flagged_and_merged():
+    """Issue 19: Stanford q2 = 0: 8 solutions, 'left' = 'right', singular=False before."""
+    robot = unlimited(models.stanford())
+    result = _assert_flagged_and_exact(robot, np.array([0.5, 0, 0.3, 0.4, 1, 0.2]), 4)
+    assert "left and right arms coincide" in result.reason
+
+
+def test_stanford_double_singularity_honours_q_near():
+    """Issue 19: q2 = 0 and q5 = 0 at once: 8 'solutions' equal in pairs, q_near ignored."""
+    robot = unlimited(models.stanford())
+    q = np.array([0.8606, 0, -2.8841, -3.0377, 0, 2.5934])
+    result = _assert_flagged_and_exact(robot, q, 2)
+    assert "the wrist is singular" in result.reason
+    assert abs(result.nearest(q)[3] - q[3]) < 1e-12  # θ4 from q_near
+
+
+@pytest.mark.parametrize("name", ["irb140", "kr5", "puma560", "articulated"])
+def test_stretched_elbow_with_shoulder_offset_is_flagged(name):
+    """Issue 19: IRB 140 / KR 5 at the stretched elbow: elbow-up = elbow-down unflagged before."""
+    from dhkin.ik.singular_sets import move_onto
+
+    robot = unlimited(models.get(name))
+    q, _ = move_onto(robot, "elbow", np.array([[0.3, 0.5, -np.pi / 2, 0.4, 0.9, 0.2]]))
+    result = _assert_flagged_and_exact(robot, q[0])
+    assert "stretched or folded" in result.reason
+    if name == "irb140":
+        q = np.array([0.3, 0.5, -np.pi / 2, 0.4, 0.9, 0.2])  # the issue's configuration
+        assert np.linalg.matrix_rank(robot.jacobian(q)) == 5
+        _assert_flagged_and_exact(robot, q)
+
+
+@pytest.mark.parametrize("d5", [9e-10, 9e-8])
+def test_wrist_offset_within_tolerance_gives_exact_solutions(d5):
+    """Issue 19: d5 below the structure tolerance: solutions exact on the true arm (1.8e-9
+    and 1.8e-7 pose errors were accepted before)."""
+    rows = [(0, np.pi / 2, 0.5, 0), (0.4, 0, 0, 0), (0, np.pi / 2, 0, 0),
+            (0, -np.pi / 2, 0.4, 0), (0, np.pi / 2, d5, 0), (0, 0, 0.1, 0)]
+    robot = Robot.from_table(rows)
+    q = np.array([0.3, 0.5, -0.4, 0.4, 0.9, 0.2])
+    T = robot.fk(q)
+    result = robot.ik(T)
+    assert len(result) == 8
+    assert np.max(np.abs(robot.fk(result.q) - T)) < 1e-12
+    assert joint_gap(robot, result.q, q).min() < 1e-9
+
+
+def test_degenerate_six_joint_table_gives_an_answer_not_a_linalg_error():
+    """Issue 19: six coincident axes raised numpy's LinAlgError from the general 6R."""
+    robot = Robot.from_table([(0, 0, 0, 0)] * 6)
+    result = robot.ik(np.eye(4))
+    assert len(result) == 1
+    assert result.singular
+    assert np.max(np.abs(robot.fk(result.q[0]) - np.eye(4))) < 1e-9
+    assert result.method.startswith("numeric")
