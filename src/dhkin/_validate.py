@@ -72,6 +72,22 @@ def as_float_array(value: Any, name: str) -> FloatArray:
     return array
 
 
+def as_near_values(q_near: Any, n: int, count: int) -> FloatArray | None:
+    """``q_near`` for ``count`` poses: (n,) or (1, n) broadcast to (count, n), or
+    (count, n); None stays None. A :class:`DHKinError` names any other shape."""
+    if q_near is None:
+        return None
+    near = as_joint_values(q_near, n, name="q_near")
+    if near.ndim == 1 or near.shape == (1, n):
+        return np.broadcast_to(near.reshape(n), (count, n))
+    if near.shape != (count, n):
+        raise DHKinError(
+            f"`q_near` must have shape ({n},) or ({count}, {n}) for {count} poses, "
+            f"got {near.shape}."
+        )
+    return near
+
+
 def as_tolerance(value: Any, name: str = "tol", *, positive: bool = False) -> float:
     """A tolerance: a finite number >= 0 (> 0 if ``positive``), or a :class:`DHKinError`
     naming ``name``."""

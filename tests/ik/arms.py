@@ -134,6 +134,17 @@ def as_modified(robot: Robot) -> Robot:
                             base=robot.base, tool=last @ robot.tool)
 
 
+CLOSED_FORM_ARMS = {
+    "elbow": elbow_arm,
+    "stanford": shoulder_arm,
+    "shoulder-revolute": lambda rng: shoulder_arm(rng, prismatic=False),
+    "ur": ur_arm,
+    "scara": scara_arm,
+    "pieper": pieper_arm,
+}
+"""A builder of random arms for each closed-form family."""
+
+
 def random_q(
     robot: Robot, rng: np.random.Generator, size: int | tuple[int, ...] = ()
 ) -> np.ndarray:

@@ -13,26 +13,15 @@ from hypothesis import strategies as st
 
 from dhkin import models
 from tests.ik.arms import (
+    CLOSED_FORM_ARMS,
     as_modified,
-    elbow_arm,
     joint_gap,
-    pieper_arm,
     random_q,
-    scara_arm,
-    shoulder_arm,
     unlimited,
-    ur_arm,
 )
 
 ATOL = 1e-10
-FAMILIES = {
-    "elbow": elbow_arm,
-    "stanford": shoulder_arm,
-    "shoulder-revolute": lambda rng: shoulder_arm(rng, prismatic=False),
-    "ur": ur_arm,
-    "scara": scara_arm,
-    "pieper": pieper_arm,
-}
+FAMILIES = CLOSED_FORM_ARMS
 
 
 def _pose_gap(robot, q, T):

@@ -19,24 +19,9 @@ from hypothesis import strategies as st
 from dhkin import DHKinError, models
 from dhkin.ik.assemble import pose_error
 from dhkin.ik.singular_sets import SETS, move_onto, sets_of
-from tests.ik.arms import (
-    as_modified,
-    elbow_arm,
-    joint_gap,
-    random_q,
-    scara_arm,
-    shoulder_arm,
-    unlimited,
-    ur_arm,
-)
+from tests.ik.arms import CLOSED_FORM_ARMS, as_modified, joint_gap, random_q, unlimited
 
-RANDOM_ARMS = {
-    "elbow": elbow_arm,
-    "stanford": shoulder_arm,
-    "shoulder-revolute": lambda rng: shoulder_arm(rng, prismatic=False),
-    "ur": ur_arm,
-    "scara": scara_arm,
-}
+RANDOM_ARMS = CLOSED_FORM_ARMS
 BUILT_IN = ("puma560", "irb140", "kr5", "articulated", "stanford", "spherical_arm",
             "cylindrical_wrist", "ur3", "ur5", "ur10", "scara", "cobra600", "planar_elbow")
 EPSILONS = (1e-7, 1e-10, 1e-13, 0.0)

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values, as_pose_array, as_transform, check_translation
+from dhkin._validate import as_near_values, as_pose_array, as_transform, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
 from dhkin.tolerances import POSE_TOL
@@ -324,13 +324,7 @@ def _closed_form_as_is(
     single = T.ndim == 2
     poses = T[None] if single else T
     N = poses.shape[0]
-    near = None
-    if q_near is not None:
-        near = as_joint_values(q_near, robot.n, name="q_near")
-        if near.ndim > 2 or (near.ndim == 2 and near.shape[0] not in (1, N)):
-            raise DHKinError(
-                f"`q_near` must have shape ({robot.n},) or ({N}, {robot.n}), got {near.shape}.")
-        near = np.broadcast_to(near.reshape(-1, robot.n), (N, robot.n))
+    near = as_near_values(q_near, robot.n, N)
     method = f"closed-form: {plan.description}"
     fast = _compiled(robot, plan)
     if fast is not None and single:

@@ -67,7 +67,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin._validate import as_joint_values, as_transform
+from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik import general6r
 from dhkin.ik.assemble import pose_error
@@ -387,12 +387,7 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
     single = T.ndim == 2
     poses = T[None] if single else T
     N = poses.shape[0]
-    near = None
-    if q_near is not None:
-        near = as_joint_values(q_near, 6, name="q_near")
-        if near.ndim > 2 or (near.ndim == 2 and near.shape[0] not in (1, N)):
-            raise DHKinError(f"`q_near` must have shape (6,) or ({N}, 6), got {near.shape}.")
-        near = np.broadcast_to(near.reshape(-1, 6), (N, 6))
+    near = as_near_values(q_near, 6, N)
     cand, valid, codes, delicate = _raw(setup, poses, near)
     x, error, certified, missed = _carry(robot, setup, poses, cand, valid, delicate)
     handed = np.flatnonzero(~certified)

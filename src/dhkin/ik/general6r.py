@@ -58,7 +58,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values, as_transform
+from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError
 from dhkin.ik import _raghavan_roth as rr
 from dhkin.ik import _rr_kernels
@@ -176,12 +176,7 @@ def solve(
     single = T.ndim == 2
     poses = T[None] if single else T
     N = poses.shape[0]
-    near = None
-    if q_near is not None:
-        near = as_joint_values(q_near, 6, name="q_near")
-        if near.ndim > 2 or (near.ndim == 2 and near.shape[0] not in (1, N)):
-            raise DHKinError(f"`q_near` must have shape (6,) or ({N}, 6), got {near.shape}.")
-        near = np.broadcast_to(near.reshape(-1, 6), (N, 6))
+    near = as_near_values(q_near, 6, N)
     if N == 0:  # an empty batch, as the closed forms give (issue 19)
         empty = np.zeros((0, 0), dtype=bool)
         return IKBatchResult(

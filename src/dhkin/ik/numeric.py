@@ -314,19 +314,11 @@ def _count(value: Any, name: str) -> int:
 
 
 def _as_near(q_near: Any, n: int, count: int) -> FloatArray | None:
-    if q_near is None:
-        return None
-    from dhkin._validate import as_joint_values
+    """``q_near`` as a fresh (count, n) array the iteration may write into, or None."""
+    from dhkin._validate import as_near_values
 
-    near = as_joint_values(q_near, n, name="q_near")
-    if near.ndim == 1 or near.shape == (1, n):
-        return np.broadcast_to(near.reshape(n), (count, n)).copy()
-    if near.shape != (count, n):
-        raise DHKinError(
-            f"`q_near` must have shape ({n},) or ({count}, {n}) for {count} poses, "
-            f"got {near.shape}."
-        )
-    return near.copy()
+    near = as_near_values(q_near, n, count)
+    return None if near is None else near.copy()
 
 
 def _bounds(robot: Robot, limits: bool) -> tuple[FloatArray, FloatArray]:

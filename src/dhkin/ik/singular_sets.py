@@ -60,7 +60,8 @@ def sets_of(robot: Robot) -> tuple[str, ...]:
         names.append("wrist")
     if _elbow_joints(plan) is not None:
         names.append("elbow")
-    if plan.family != "planar" and plan.chain.kinds[:2] == "RR":
+    if plan.chain.kinds[:2] == "RR" and (plan.family == "three-parallel" or (
+            plan.family == "spherical-wrist" and plan.position in ("elbow", "shoulder"))):
         names.append("shoulder")
     return tuple(names)
 
