@@ -139,8 +139,8 @@ def load(path: str | os.PathLike[str]) -> Robot:
         If ``path`` is not a path, the file cannot be read (missing, a directory,
         no permission), is not valid TOML/JSON or does not describe a robot; the
         message names the file, the joint (1..n) and the field, and says what was
-        expected. An angle beyond what radians allow (|α|, a revolute offset or a
-        prismatic θ beyond 2π, a revolute limit beyond ±4π) is refused with a hint
+        expected. An angle beyond what radians allow (a twist, a revolute offset or a
+        prismatic θ beyond ±2π, a revolute limit beyond ±4π) is refused with a hint
         to add ``angle_unit = "deg"``.
 
     Warns

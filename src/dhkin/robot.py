@@ -153,7 +153,7 @@ class Robot:
         ------
         RobotDefinitionError
             Naming the joint and the field at fault; also for an angle beyond what
-            radians allow (|α|, a revolute offset or a prismatic θ beyond 2π, a revolute
+            radians allow (a twist, a revolute offset or a prismatic θ beyond ±2π, a revolute
             limit beyond ±4π): a table in degrees needs ``degrees=True``.
 
         Warns
