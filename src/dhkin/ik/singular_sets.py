@@ -140,6 +140,7 @@ def move_onto(robot: Robot, which: str, q: npt.ArrayLike,
         assert found is not None
         before, joint, point = found
         centre = plan.shoulder if before < 0 else chain.points[before]
+        assert centre is not None  # a shoulder arm has its shoulder point
 
         def reach(trial: FloatArray) -> FloatArray:
             moved = _carry(chain, [joint], trial, point)
