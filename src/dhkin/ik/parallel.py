@@ -28,7 +28,13 @@ from dhkin.ik.position import (
     stretched_note,
 )
 from dhkin.ik.structure import Plan
-from dhkin.ik.subproblems import rotate, rotation_at_distance, rotation_in_plane, rotation_to
+from dhkin.ik.subproblems import (
+    MARGIN_NOISE,
+    rotate,
+    rotation_at_distance,
+    rotation_in_plane,
+    rotation_to,
+)
 
 __all__ = ["planar", "three_parallel"]
 
@@ -80,8 +86,19 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     target6 = np.broadcast_to(h2_in_G[:, :, None, :], source.shape)
     off_axis = _norm(source - (source @ h6)[..., None] * h6)
     free6 = off_axis < FREE_TOL
-    theta6 = np.where(free6, _free_theta6(chain, plan.point, G, pt, theta1, theta5, q_ref),
-                      -rotation_to(h6, source, target6))
+    theta6 = -rotation_to(h6, source, target6)
+    # nearly aligned (s5 below NEAR_SINGULAR): θ6 is known only to rounding / s5, so it is
+    # moved, where needed, to the nearest value at which the elbow reaches; aligned
+    # (below FREE_TOL): θ6 is free and taken from q_ref
+    near6 = off_axis < NEAR_SINGULAR
+    if np.any(near6):
+        reference = np.where(free6, q_ref[:, None, None, 5], theta6)
+        moved = _free_theta6(chain, plan.point, G, pt, theta1, theta5, reference)
+        # a computed θ6 is moved only within its own uncertainty (rounding / s5): a
+        # larger move would make a solution of a branch that does not reach the pose
+        within = np.abs(np.angle(np.exp(1j * (moved - theta6)))) \
+            <= MARGIN_NOISE / np.maximum(off_axis, 1e-300)
+        theta6 = np.where(free6 | (near6 & within), moved, theta6)
     R6 = axis_rotation(h6, theta6)
     R14 = np.swapaxes(R1, -1, -2)[:, :, None] @ R_G[:, None, None] @ np.swapaxes(R6, -1, -2) \
         @ np.swapaxes(R5, -1, -2)
@@ -175,13 +192,14 @@ def _accurate_theta5(roots: object, h2: FloatArray, h5: FloatArray, h6: FloatArr
 
 
 def _free_theta6(chain: object, w: FloatArray, G: FloatArray, pt: FloatArray, theta1: FloatArray,
-                 theta5: FloatArray, q_ref: FloatArray) -> FloatArray:
+                 theta5: FloatArray, reference: FloatArray) -> FloatArray:
     r"""θ6 at s5 = 0, where axis 6 joins axes 2–4 and θ6 trades against θ2 + θ3 + θ4.
 
-    The point that the elbow must reach, :math:`z(	heta_6) = x - A\,\mathrm{rot}(h_6,-	heta_6)\,b`
+    The point that the elbow must reach, :math:`z(\theta_6) = x - A\,\mathrm{rot}(h_6,-\theta_6)\,b`
     (:math:`A = R_1^T R_G`, :math:`b = R_5^T (w - p_4)`), runs on a circle as θ6 turns.
-    θ6 is its value in ``q_ref`` where the elbow reaches that point; otherwise the
-    nearest θ6 that brings the point to the edge of the elbow's reach (subproblem 3).
+    θ6 is ``reference`` (its value in ``q_ref``, or the value computed from a nearly
+    aligned axis 6) where the elbow reaches that point; otherwise the nearest θ6 that
+    brings the point to the edge of the elbow's reach (subproblem 3).
     """
     axes, points = chain.axes, chain.points  # type: ignore[attr-defined]
     h1, h3, h5, h6 = axes[0], axes[2], axes[4], axes[5]
@@ -193,7 +211,6 @@ def _free_theta6(chain: object, w: FloatArray, G: FloatArray, pt: FloatArray, th
     target = np.einsum("nbcji,nbcj->nbci", A, np.broadcast_to((x - p2)[:, :, None, :], b.shape))
     reach = rotation_at_distance(h3, p4 - p3, p2 - p3, 0.0)
     low, high = float(np.max(reach.low)), float(np.min(reach.high))
-    reference = np.broadcast_to(q_ref[:, None, None, 5], theta5.shape)
     distance = _norm(rotate(h6, -reference, b) - target)
     inside = (distance >= low) & (distance <= high)
     edge = np.clip(distance, low + 1e-9 * (high - low), high - 1e-9 * (high - low))
