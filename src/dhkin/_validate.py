@@ -8,6 +8,7 @@ code trusts what these return.
 from __future__ import annotations
 
 import math
+import operator
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -313,3 +314,76 @@ def _describe(value: Any) -> str:
     if len(text) > 60:
         text = text[:57] + "..."
     return f"{text} ({type(value).__name__})"
+
+
+def as_joint_path(
+    path: Any,
+    n: int | None = None,
+    breaks: Any = None,
+    singular: Any = None,
+    name: str = "path",
+) -> tuple[FloatArray, list[tuple[int, str]], npt.NDArray[np.bool_]]:
+    """A joint path ``(q, breaks, singular)`` from a path result or an ``(N, n)`` array.
+
+    ``path`` is read duck-typed: an object with a ``q`` attribute (such as the result
+    of ``robot.ik_path``) gives ``q`` and, where it has them, ``breaks`` and
+    ``singular``; anything else is the ``(N, n)`` array itself. The keywords, when
+    given, take the place of the result's fields. A row of NaN is a waypoint
+    without a solution; a row with some NaN, or an inf, is refused.
+
+    Returns
+    -------
+    q : (N, n) ndarray
+    breaks : list of (int, str)
+        ``(waypoint, reason)``, waypoints in 0..N-1, in increasing order.
+    singular : (N,) bool ndarray
+    """
+    if hasattr(path, "q"):
+        breaks = getattr(path, "breaks", None) if breaks is None else breaks
+        singular = getattr(path, "singular", None) if singular is None else singular
+        path = path.q
+    q = as_float_array(path, name)
+    width = "n" if n is None else str(n)
+    if q.ndim != 2 or q.shape[0] < 1 or q.shape[1] < 1 or (n is not None and q.shape[1] != n):
+        joints = "" if n is None else f" for a {n}-joint robot"
+        raise DHKinError(
+            f"`{name}` must be a joint path of shape (N, {width}){joints}, got {q.shape}."
+        )
+    missing = np.isnan(q)
+    partial = missing.any(axis=1) & ~missing.all(axis=1)
+    if partial.any():
+        row = int(np.argmax(partial))
+        joint = int(np.argmax(missing[row])) + 1
+        raise DHKinError(
+            f"`{name}` row {row}: joint {joint} is NaN but others are not; a waypoint "
+            "without a solution is a row of NaN."
+        )
+    if np.isinf(q).any():
+        row, joint = (int(i) for i in np.argwhere(np.isinf(q))[0])
+        raise DHKinError(f"`{name}` row {row}: joint {joint + 1} must be finite, got {q[row, joint]}.")
+    count = len(q)
+    mask = np.zeros(count, dtype=bool)
+    if singular is not None:
+        raw = np.asarray(singular)
+        if raw.shape != (count,) or not (raw.dtype == bool or np.isin(raw, (0, 1)).all()):
+            raise DHKinError(
+                f"`singular` must be {count} booleans, one per waypoint, got "
+                f"{raw.dtype} of shape {raw.shape}."
+            )
+        mask = raw.astype(bool)
+    pairs: list[tuple[int, str]] = []
+    for k, entry in enumerate([] if breaks is None else breaks):
+        try:
+            waypoint, reason = entry
+            index = operator.index(waypoint)
+        except (TypeError, ValueError):
+            raise DHKinError(
+                f"`breaks`[{k}] must be a pair (waypoint, reason), got {_describe(entry)}."
+            ) from None
+        if not 0 <= index < count:
+            raise DHKinError(
+                f"`breaks`[{k}]: waypoint {index} is not among the path's 0..{count - 1}."
+            )
+        pairs.append((index, str(reason)))
+    pairs.sort(key=lambda pair: pair[0])
+    return q, pairs, mask
