@@ -21,7 +21,14 @@ from numpy.testing import assert_allclose
 import dhkin
 from dhkin import DHKinError, Robot
 from dhkin.ik.result import IKResult
-from dhkin.plotting import link_points, plot, plot_solutions, plot_workspace
+from dhkin.plotting import (
+    link_points,
+    plot,
+    plot_path,
+    plot_reachability,
+    plot_solutions,
+    plot_workspace,
+)
 from dhkin.transforms import rot_x, rot_z, translation
 from dhkin.viewer import characteristic_length, joint_ranges
 
@@ -362,6 +369,206 @@ def test_solutions_reject_a_batch_of_poses() -> None:
         plot_solutions(robot, np.eye(4), columns=0)
 
 
+# --------------------------------------------------------------------------- paths
+
+
+class _Path:
+    """A hand-made stand-in for robot.ik_path's PathResult (issue 17): only the fields read."""
+
+    def __init__(self, q, breaks, singular, max_step=None, max_step_at=None, total_motion=None):
+        self.q, self.breaks, self.singular = q, breaks, singular
+        self.max_step, self.max_step_at, self.total_motion = max_step, max_step_at, total_motion
+
+
+def _path_parts(robot: Robot, count: int = 30) -> tuple[np.ndarray, np.ndarray]:
+    """A smooth path with waypoints 10..12 unsolved, and singular waypoints 20..21 and 25."""
+    s = np.linspace(0.0, 1.0, count)[:, None]
+    q = np.sin(3.0 * s + np.arange(robot.n)) + s * np.arange(robot.n)
+    q[10:13] = np.nan
+    singular = np.zeros(count, dtype=bool)
+    singular[[20, 21, 25]] = True
+    return q, singular
+
+
+def _patches(ax, prefix: str) -> list:
+    return sorted((p for p in ax.patches if (p.get_gid() or "").startswith(prefix)),
+                  key=lambda p: p.get_gid())
+
+
+def test_path_draws_each_joint_with_gaps_and_no_line_across_a_break() -> None:
+    """Issue 17.6: panel i draws q[:, i]; NaN rows are gaps; the curve is cut at each break."""
+    robot = ROBOTS["model-puma560"]
+    q, singular = _path_parts(robot)
+    breaks = [(10, "leaves the workspace"), (17, "crosses the wrist singularity: θ5 = 0")]
+    panels = plot_path(_Path(q, breaks, singular), robot=robot)
+    assert len(panels) == robot.n
+    for i, panel in enumerate(panels):
+        x, y = _by_gid(panel, f"joint-{i + 1}").get_data()
+        drawn = ~np.isnan(y)
+        assert_allclose(x[drawn], np.flatnonzero(~np.isnan(q[:, i])), atol=0)
+        assert_allclose(y[drawn], q[~np.isnan(q[:, i]), i], atol=0)
+        # a NaN point sits between waypoints 16 and 17, where the second break is
+        cut = np.flatnonzero(np.isnan(y) & np.isnan(x))
+        assert [(x[k - 1], x[k + 1]) for k in cut] == [(9.0, 10.0), (16.0, 17.0)]
+        assert panel.get_ylabel() == f"q{i + 1} (θ{i + 1}) [rad]"
+
+
+def test_path_marks_breaks_singular_and_unsolved_waypoints() -> None:
+    """Breaks are lines between k−1 and k, numbered, their reasons listed; bands cover the runs."""
+    robot = ROBOTS["model-puma560"]
+    q, singular = _path_parts(robot)
+    breaks = [(17, "crosses the wrist singularity: θ5 = 0"), (10, "leaves the workspace")]
+    panels = plot_path(_Path(q, breaks, singular, max_step=0.25, max_step_at=4, total_motion=7.5),
+                       robot=robot)
+    for panel in panels:
+        assert [_by_gid(panel, f"break-{k}").get_xdata()[0] for k in (1, 2)] == [9.5, 16.5]
+        singular_bands = [p.get_x() for p in _patches(panel, "singular-")]
+        assert [(round(x0, 12), round(x0 + p.get_width(), 12)) for x0, p in
+                zip(singular_bands, _patches(panel, "singular-"))] == [(19.5, 21.5), (24.5, 25.5)]
+        (unsolved,) = _patches(panel, "no-solution-")
+        assert (unsolved.get_x(), unsolved.get_x() + unsolved.get_width()) == (9.5, 12.5)
+    assert _by_gid(panels[0], "break-2-label").get_text() == "2"
+    reasons = _by_gid(panels[-1], "break-reasons").get_text().splitlines()
+    assert reasons == ["1: waypoint 10: leaves the workspace",
+                       "2: waypoint 17: crosses the wrist singularity: θ5 = 0"]
+    title = panels[0].get_title()
+    for part in ("30 waypoints", "2 breaks", "3 singular", "largest step 0.25 at waypoint 4",
+                 "total motion 7.5"):
+        assert part in title
+
+
+def test_path_of_a_plain_array_in_one_axes_in_degrees_with_limits() -> None:
+    """An (N, n) array with keywords; one given axes holds every joint; degrees convert revolute
+    joints only; a panel per joint shows the finite limits it has in view."""
+    robot = ROBOTS["stanford-like"]
+    q = np.column_stack([np.linspace(-1, 1, 8)] * 2 + [np.linspace(0.2, 0.7, 8)]
+                        + [np.linspace(0, 2, 8)] * 3)
+    ax = plt.figure().add_subplot()
+    (panel,) = plot_path(q, ax, robot=robot, degrees=True, singular=np.arange(8) == 3, t=np.arange(8) * 0.5)
+    assert panel is ax
+    assert_allclose(_by_gid(ax, "joint-3").get_ydata(), q[:, 2], atol=0)  # prismatic: metres
+    assert_allclose(_by_gid(ax, "joint-1").get_ydata(), np.degrees(q[:, 0]), atol=1e-12)
+    assert_allclose(_by_gid(ax, "joint-1").get_xdata(), np.arange(8) * 0.5, atol=0)
+    assert ax.get_ylabel() == "q [deg, m]"
+    assert [text.get_text() for text in ax.get_legend().get_texts()][:2] == ["q1 (θ1)", "q2 (θ2)"]
+    (band,) = _patches(ax, "singular-")
+    assert (band.get_x(), band.get_x() + band.get_width()) == (1.25, 1.75)
+    panels = plot_path(q, robot=robot)
+    assert [_by_gid(panels[2], f"limit-3-{side}").get_ydata()[0] for side in ("low", "high")] == [0.1, 0.8]
+    assert not any((line.get_gid() or "").startswith("limit") for line in panels[0].lines)
+
+
+def test_path_rejects_bad_input() -> None:
+    """Wrong width, a partly NaN row, a break outside the path, bad singular, t or axes raise."""
+    robot = ROBOTS["planar"]
+    q = np.zeros((5, 2))
+    with pytest.raises(DHKinError, match=r"`path` must be a joint path of shape \(N, 2\)"):
+        plot_path(np.zeros((5, 3)), robot=robot)
+    partly = q.copy()
+    partly[3, 1] = np.nan
+    with pytest.raises(DHKinError, match="row 3: joint 2 is NaN but others are not"):
+        plot_path(partly)
+    with pytest.raises(DHKinError, match=r"`breaks`\[0\]: waypoint 5 is not among"):
+        plot_path(q, breaks=[(5, "far")])
+    with pytest.raises(DHKinError, match=r"`breaks`\[0\] must be a pair"):
+        plot_path(q, breaks=[7])
+    with pytest.raises(DHKinError, match="`singular` must be 5 booleans"):
+        plot_path(q, singular=[True, False])
+    with pytest.raises(DHKinError, match="`t` must be 5 finite, increasing"):
+        plot_path(q, t=[0, 1, 1, 2, 3])
+    with pytest.raises(DHKinError, match="`ax` must be one 2D axes or 2"):
+        plot_path(q, plt.figure().add_subplot(projection="3d"))
+
+
+# --------------------------------------------------------------------------- reachability
+
+
+def _reach_plane() -> tuple[np.ndarray, np.ndarray]:
+    """The planar arm (1 m + 0.8 m) on a grid of its plane: 2 solutions inside the annulus."""
+    x, y = np.meshgrid(np.linspace(-2.0, 2.0, 21), np.linspace(-2.0, 2.0, 17))
+    points = np.stack([x, y, np.full_like(x, 0.0)], axis=-1)
+    radius = np.hypot(x, y)
+    count = np.where((radius > 0.2) & (radius < 1.8), 2, np.where(np.isclose(radius, 1.8), 1, 0))
+    return points, count
+
+
+def test_reachability_of_a_plane_is_a_map_of_the_solution_counts() -> None:
+    """Issue 17.4: a grid in a plane gives cells coloured by count; the title counts reached poses."""
+    points, count = _reach_plane()
+    ax = plot_reachability(points, count)
+    assert ax.name != "3d"
+    mesh = _by_gid(ax, "reachability")
+    assert_allclose(np.asarray(mesh.get_array()).reshape(count.shape), count, atol=0)
+    reached = int((count > 0).sum())
+    assert ax.get_title() == f"reachable: {reached} of {count.size} poses ({100 * reached / count.size:.1f} %)"
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x [m]", "y [m]")
+    colorbar = [a for a in ax.figure.axes if a.get_gid() == "reachability-colorbar"]
+    assert len(colorbar) == 1
+    # each count has its own colour, and 0 is the unreachable grey
+    colors = mesh.cmap(mesh.norm(np.array([0, 1, 2])))
+    assert_allclose(colors[0, :3], plt.matplotlib.colors.to_rgb("0.88"), atol=1e-12)
+    assert len({tuple(c) for c in colors}) == 3
+
+
+def test_reachability_with_a_mask_and_scattered_points_in_a_side_plane() -> None:
+    """A mask decides what is reached; flat points in y = const use x and z; 2D scatter."""
+    rng = np.random.default_rng(12)
+    points = np.column_stack([rng.uniform(-1, 1, 50), np.full(50, 0.3), rng.uniform(0, 2, 50)])
+    count = rng.integers(0, 5, 50)
+    within = (count > 0) & (points[:, 0] > 0)
+    ax = plot_reachability(points, count, reachable=within)
+    dots = _by_gid(ax, "reachability")
+    assert_allclose(dots.get_offsets(), points[:, [0, 2]], atol=0)
+    assert_allclose(dots.get_array(), np.where(within, count, 0), atol=0)
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x [m]", "z [m]")
+
+
+def test_reachability_of_a_box_is_a_3d_scatter() -> None:
+    """Points of a box: reached ones in colour by count, the others as grey dots, in 3D."""
+    grid = np.stack(np.meshgrid(*[np.linspace(-1, 1, 5)] * 3, indexing="ij"), axis=-1)
+    count = np.where(np.linalg.norm(grid, axis=-1) < 1.0, 4, 0)
+    ax = plot_reachability(grid, count)
+    assert ax.name == "3d"
+    inside = count.reshape(-1) > 0
+    reached = _by_gid(ax, "reachability")
+    assert_allclose(np.array(reached._offsets3d).T, grid.reshape(-1, 3)[inside], atol=0)
+    assert_allclose(reached.get_array(), 4, atol=0)
+    far = _by_gid(ax, "unreachable")
+    assert len(np.array(far._offsets3d).T) == (~inside).sum()
+
+
+def test_reachability_of_a_real_arm_from_its_ik_counts() -> None:
+    """With robot.ik(Ts).count of a PUMA 560 plane, reached cells are the poses with solutions."""
+    robot = ROBOTS["model-puma560"]
+    home_pose = robot.fk(np.zeros(robot.n))
+    x, z = np.meshgrid(np.linspace(-1.0, 1.0, 9), np.linspace(-1.0, 1.0, 7))
+    Ts = np.broadcast_to(home_pose, (*x.shape, 4, 4)).copy()
+    Ts[..., 0, 3], Ts[..., 2, 3] = x, z
+    count = robot.ik(Ts.reshape(-1, 4, 4)).count.reshape(x.shape)
+    assert 0 < (count > 0).sum() < count.size
+    ax = plot_reachability(Ts[..., :3, 3], count)
+    shown = np.asarray(_by_gid(ax, "reachability").get_array()).reshape(x.shape)
+    assert_allclose(shown, count, atol=0)
+
+
+def test_reachability_rejects_bad_input() -> None:
+    """Bad shapes, counts, masks that contradict counts, and a 2D axes for a box raise."""
+    points, count = _reach_plane()
+    with pytest.raises(DHKinError, match=r"`points` must have shape \(\.\.\., 3\)"):
+        plot_reachability(points[..., :2], count)
+    with pytest.raises(DHKinError, match="`count` must have the shape of the points"):
+        plot_reachability(points, count[:3])
+    with pytest.raises(DHKinError, match="whole numbers >= 0"):
+        plot_reachability(points, count - 1)
+    with pytest.raises(DHKinError, match="`reachable` must be booleans"):
+        plot_reachability(points, count, reachable=count)
+    with pytest.raises(DHKinError, match="`reachable` is true where `count` is 0"):
+        plot_reachability(points, count, reachable=np.ones(count.shape, dtype=bool))
+    box = np.random.default_rng(1).uniform(size=(10, 3))
+    with pytest.raises(DHKinError, match="do not lie in a coordinate plane"):
+        plot_reachability(box, np.ones(10), plt.figure().add_subplot())
+
+
 # --------------------------------------------------------------------------- packaging
 
 
@@ -370,6 +577,8 @@ def test_figures_are_reached_lazily_and_import_dhkin_stays_light() -> None:
     assert dhkin.plot is plot
     assert dhkin.plot_workspace is plot_workspace
     assert dhkin.plot_solutions is plot_solutions
+    assert dhkin.plot_path is plot_path
+    assert dhkin.plot_reachability is plot_reachability
     code = "import sys, dhkin; dhkin.viewer; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     assert out.stdout.strip() == "False"

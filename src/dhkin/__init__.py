@@ -50,6 +50,8 @@ __all__ = [
     "load",
     "models",
     "plot",
+    "plot_path",
+    "plot_reachability",
     "plot_solutions",
     "plot_workspace",
     "save",
@@ -71,6 +73,8 @@ _FUNCTIONS = {
     "plot": ("dhkin.plotting", "plot"),
     "plot_workspace": ("dhkin.plotting", "plot_workspace"),
     "plot_solutions": ("dhkin.plotting", "plot_solutions"),
+    "plot_path": ("dhkin.plotting", "plot_path"),
+    "plot_reachability": ("dhkin.plotting", "plot_reachability"),
 }
 
 

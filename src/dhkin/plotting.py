@@ -725,7 +725,7 @@ def plot_path(
     factor = np.where(revolute & degrees, 180.0 / np.pi, 1.0)
     shown = q * factor
     # no line across a break: a NaN point before each break's waypoint
-    cut = np.unique([waypoint for waypoint, _ in pairs if waypoint > 0])
+    cut = np.unique(np.array([w for w, _ in pairs if w > 0], dtype=np.intp))
     line_x, line_q = np.insert(x, cut, np.nan), np.insert(shown, cut, np.nan, axis=0)
     panels = _path_axes(ax, n)
     single = len(panels) == 1 and n > 1
@@ -855,7 +855,7 @@ def plot_reachability(
     >>> count = np.where(np.hypot(x, y) <= 1.8, 2, 0)
     >>> ax = plot_reachability(points, count)
     >>> ax.get_title()
-    'reachable: 13 of 25 poses (52.0 %)'
+    'reachable: 9 of 25 poses (36.0 %)'
     >>> plt.close(ax.figure)
     """
     positions = as_float_array(points, "points")
