@@ -398,3 +398,194 @@ def test_browser_orbit_zoom_and_bad_set_joints(browser, tmp_path: Path) -> None:
         browser.execute_script("window.dhkin.setJoints([1, 2]);")
     with pytest.raises(JavascriptException, match="joint 3 must be a finite number"):
         browser.execute_script("window.dhkin.setJoints([0, 0, NaN, 0, 0, 0]);")
+
+
+# --------------------------------------------------------------------------- joint paths (issue 17.6)
+
+
+class _Path:
+    """A hand-made stand-in for robot.ik_path's PathResult: only the fields the page reads."""
+
+    def __init__(self, q: np.ndarray, breaks: list, singular: np.ndarray) -> None:
+        self.q, self.breaks, self.singular = q, breaks, singular
+
+
+def _joint_path(robot: Robot, count: int = 11) -> np.ndarray:
+    """A smooth path inside the slider ranges, waypoint by waypoint."""
+    ranges = joint_ranges(robot)
+    s = np.linspace(0.1, 0.9, count)[:, None]
+    return ranges[0] + (ranges[1] - ranges[0]) * (0.5 + 0.4 * np.sin(2.0 * np.pi * s + np.arange(robot.n)))
+
+
+def _gappy_path(robot: Robot) -> _Path:
+    """Waypoints 4..5 without a solution, a break at 4 (leaving) and 8 (a jump), 2 singular."""
+    q = _joint_path(robot)
+    q[4:6] = np.nan
+    q[8:] += 0.5
+    singular = np.zeros(len(q), dtype=bool)
+    singular[2] = True
+    return _Path(q, [(8, "crosses the wrist singularity: θ5 = 0"), (4, "leaves the workspace")], singular)
+
+
+def test_page_embeds_a_joint_path_and_widens_the_sliders() -> None:
+    """The path's rows (null where unsolved), sorted breaks, flags and duration are in the JSON;
+    q starts at its first solved waypoint; slider ranges include every waypoint."""
+    robot = ROBOTS["planar"]
+    q = np.array([[np.nan, np.nan], [0.1, 4.5], [0.2, -5.0], [0.3, 0.4]])
+    page = to_html(robot, joint_path=q, breaks=[(3, "jump"), (1, "enters")],
+                   singular=[False, False, True, False], duration=2.5)
+    model = _embedded_model(page)
+    assert model["path"] == {
+        "q": [None, [0.1, 4.5], [0.2, -5.0], [0.3, 0.4]],
+        "breaks": [[1, "enters"], [3, "jump"]],
+        "singular": [False, False, True, False],
+        "duration": 2.5,
+    }
+    assert model["q"] == [0.1, 4.5]
+    assert model["ranges"][1] == [-5.0, 4.5]
+    assert _embedded_model(to_html(robot))["path"] is None
+    result = _gappy_path(robot)
+    assert _embedded_model(to_html(robot, joint_path=result))["path"]["breaks"][0] == [
+        4, "leaves the workspace"]
+
+
+def test_joint_path_bad_input_raises() -> None:
+    """A path of the wrong width, with no solved waypoint, a bad duration, or options
+    without a path raise a DHKinError naming the argument."""
+    robot = ROBOTS["planar"]
+    with pytest.raises(DHKinError, match=r"`joint_path` must be a joint path of shape \(N, 2\)"):
+        to_html(robot, joint_path=np.zeros((3, 3)))
+    with pytest.raises(DHKinError, match="no waypoint with a solution"):
+        to_html(robot, joint_path=np.full((3, 2), np.nan))
+    with pytest.raises(DHKinError, match="`duration` must be a finite number > 0"):
+        to_html(robot, joint_path=np.zeros((3, 2)), duration=0)
+    with pytest.raises(DHKinError, match="describe a `joint_path`"):
+        to_html(robot, breaks=[(1, "x")])
+
+
+def _path_state(driver) -> dict:
+    return driver.execute_script(
+        "const time = document.getElementById('dhkin-path-time');"
+        "const readout = document.getElementById('dhkin-path-readout');"
+        "const status = document.getElementById('dhkin-path-status');"
+        "return {time: Number(time.getAttribute('data-value')), max: Number(time.max),"
+        " waypoint: Number(readout.getAttribute('data-waypoint')), state: status.getAttribute('data-state'),"
+        " status: status.textContent, button: document.getElementById('dhkin-play').textContent,"
+        " hidden: document.getElementById('dhkin-path').hidden, q: window.dhkin.getJoints()};"
+    )
+
+
+def _seek(driver, time: float) -> dict:
+    """Move the page's time slider as a user does (an input event), then read the state."""
+    driver.execute_script(
+        "const el = document.getElementById('dhkin-path-time'); el.value = String(arguments[0]);"
+        " el.dispatchEvent(new Event('input'));", time)
+    return _path_state(driver)
+
+
+def test_browser_time_slider_moves_the_arm_along_the_path(browser, tmp_path: Path) -> None:
+    """Keyboard steps on the time slider give q interpolated between waypoints, and the
+    displayed pose is fk of it; the path section starts at waypoint 0."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    robot = ROBOTS["stanford"]
+    q = _joint_path(robot)
+    path = write_html(robot, tmp_path / "arm.html", joint_path=q, duration=2.0)
+    browser.get(path.as_uri())
+    browser.get_log("browser")
+    state = _path_state(browser)
+    assert (state["hidden"], state["time"], state["max"], state["button"]) == (False, 0.0, 2.0, "Play")
+    assert_allclose(state["q"], q[0], atol=0)
+    browser.find_element(By.ID, "dhkin-path-time").send_keys(Keys.ARROW_RIGHT * 150)
+    state = _path_state(browser)
+    s = state["time"] / 2.0 * (len(q) - 1)
+    assert 0 < s < len(q) - 1 and s != round(s)
+    expected = np.array([np.interp(s, np.arange(len(q)), q[:, j]) for j in range(robot.n)])
+    assert_allclose(state["q"], expected, atol=1e-12)
+    assert state["waypoint"] == round(s)
+    assert_allclose(_displayed(browser)["pose"], robot.fk(expected), atol=TOL)
+    assert _console_errors(browser) == []
+
+
+def test_browser_path_states_breaks_gaps_and_singular_waypoints(browser, tmp_path: Path) -> None:
+    """At an unsolved waypoint the arm stays at the last solved one; across a break it jumps
+    (no interpolation); the status names the break's reason and the singular waypoint."""
+    robot = ROBOTS["stanford"]
+    result = _gappy_path(robot)
+    q = result.q
+    _open_path = write_html(robot, tmp_path / "arm.html", joint_path=result, duration=10.0)
+    browser.get(_open_path.as_uri())
+    browser.get_log("browser")
+    per_waypoint = 10.0 / (len(q) - 1)
+    state = _seek(browser, 2 * per_waypoint)
+    assert (state["waypoint"], state["state"]) == (2, "singular")
+    assert_allclose(state["q"], q[2], atol=1e-12)
+    state = _seek(browser, 4 * per_waypoint)
+    assert (state["state"], state["waypoint"]) == ("break", 4)
+    assert "leaves the workspace" in state["status"] and "no solution" in state["status"]
+    assert_allclose(state["q"], q[3], atol=0)  # held at waypoint 3, the last solved one
+    state = _seek(browser, 5.2 * per_waypoint)
+    assert state["state"] == "no-solution"
+    assert_allclose(state["q"], q[3], atol=0)
+    state = _seek(browser, 7.6 * per_waypoint)  # between 7 and 8, across the second break
+    assert_allclose(state["q"], q[7], atol=0)
+    assert (state["waypoint"], state["state"]) == (8, "break")
+    assert "θ5 = 0" in state["status"]
+    state = _seek(browser, 6.5 * per_waypoint)  # between two solved waypoints: halfway
+    assert_allclose(state["q"], (q[6] + q[7]) / 2, atol=1e-12)
+    assert _console_errors(browser) == []
+
+
+def test_browser_play_and_pause(browser, tmp_path: Path) -> None:
+    """play() advances the time and the arm with it; pause() stops it; played to the end the
+    arm is at the last waypoint and the button offers Play again."""
+    import time
+
+    robot = ROBOTS["planar"]
+    q = _joint_path(robot, count=21)
+    _open(browser, robot, tmp_path)
+    # no path: the path section is hidden and empty
+    assert browser.execute_script(
+        "const box = document.getElementById('dhkin-path'); return [box.hidden, box.children.length];"
+    ) == [True, 0]
+    browser.execute_script("window.dhkin.setPath(arguments[0], {duration: 30});", q.tolist())
+    browser.execute_script("window.dhkin.play();")
+    assert _path_state(browser)["button"] == "Pause"
+    time.sleep(0.6)
+    browser.execute_script("window.dhkin.pause();")
+    paused = _path_state(browser)
+    assert paused["button"] == "Play"
+    assert 0.2 < paused["time"] < 5.0
+    s = paused["time"] / 30.0 * (len(q) - 1)
+    assert_allclose(paused["q"], [np.interp(s, np.arange(len(q)), q[:, j]) for j in range(2)],
+                    atol=1e-12)
+    time.sleep(0.3)
+    assert _path_state(browser)["time"] == paused["time"]
+    browser.execute_script("window.dhkin.setPath(arguments[0], {duration: 0.3});", q.tolist())
+    browser.execute_script("window.dhkin.play();")
+    time.sleep(1.0)
+    done = _path_state(browser)
+    assert (done["time"], done["button"], done["waypoint"]) == (0.3, "Play", len(q) - 1)
+    assert_allclose(done["q"], q[-1], atol=0)
+    assert_allclose(_displayed(browser)["pose"], robot.fk(q[-1]), atol=TOL)
+    assert _console_errors(browser) == []
+
+
+def test_browser_bad_set_path_and_play_without_a_path(browser, tmp_path: Path) -> None:
+    """setPath throws on a row of the wrong length, a partly NaN row, a bad break or
+    duration; play() without a path throws."""
+    from selenium.common.exceptions import JavascriptException
+
+    _open(browser, ROBOTS["planar"], tmp_path)
+    with pytest.raises(JavascriptException, match="no joint path"):
+        browser.execute_script("window.dhkin.play();")
+    for call, message in [
+        ("[[0, 1], [2]]", "waypoint 1: expected 2 joint values or null, got 1"),
+        ("[[0, 1], [NaN, 2]]", "waypoint 1: joint 1 must be a finite number"),
+        ("[[0, 1]], {breaks: [[3, 'x']]}", "break 0: waypoint 3 is not among 0..0"),
+        ("[[0, 1]], {duration: -1}", "duration must be a positive number"),
+        ("[null, [NaN, NaN]]", "no waypoint has a solution"),
+    ]:
+        with pytest.raises(JavascriptException, match=re.escape(message)):
+            browser.execute_script(f"window.dhkin.setPath({call});")

@@ -18,7 +18,13 @@ nearest value; the pose uses the exact one) and throws on a wrong length or NaN;
 Slider ranges (:func:`joint_ranges`): a joint's limits where it has them;
 otherwise [−π, π] for a revolute joint and [0, L] for a prismatic one, where L
 is the robot's :func:`characteristic_length`. A range is widened to include the
-initial ``q``.
+initial ``q`` and the joint path.
+
+A page can play a joint path (``write_html(..., joint_path=robot.ik_path(...))``,
+or ``window.dhkin.setPath(rows, options)`` from JavaScript): a Play/Pause button,
+a time slider, the waypoint shown, the tool's trace in 3D, and at each waypoint
+whether it is singular, has no solution, or is a break and why.
+``window.dhkin.play()`` and ``pause()`` drive it.
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values
+from dhkin._validate import as_joint_path, as_joint_values, as_tolerance
 from dhkin.errors import DHKinError
 from dhkin.joints import Convention
 from dhkin.robot import Robot
@@ -46,6 +52,9 @@ SLIDER_STEPS = 2000
 
 FIT_SAMPLES = 256
 """Random configurations whose frames the initial camera view keeps in sight."""
+
+PATH_SECONDS = 5.0
+"""How long the page takes to play a joint path by default [s]."""
 
 
 def characteristic_length(robot: Robot) -> float:
@@ -106,10 +115,12 @@ def home(robot: Robot) -> FloatArray:
     return np.clip(np.zeros(robot.n), robot.qlim[0], robot.qlim[1])
 
 
-def _model(robot: Robot, q: FloatArray) -> dict[str, object]:
+def _model(robot: Robot, q: FloatArray, path: FloatArray | None = None) -> dict[str, object]:
     """The JSON the page reads: the table, frames, ranges and the view's size."""
     ranges = joint_ranges(robot)
-    ranges = np.stack([np.minimum(ranges[0], q), np.maximum(ranges[1], q)])
+    shown = q[None, :] if path is None else np.concatenate([q[None, :], path])
+    ranges = np.stack([np.minimum(ranges[0], np.nanmin(shown, axis=0)),
+                       np.maximum(ranges[1], np.nanmax(shown, axis=0))])
     rng = np.random.default_rng(0)
     samples = rng.uniform(ranges[0], ranges[1], size=(FIT_SAMPLES, robot.n))
     frames = robot.fk_all(np.concatenate([q[None, :], samples]))
@@ -152,7 +163,33 @@ def _slider(robot: Robot, i: int, low: float, high: float, value: float) -> str:
     )
 
 
-def to_html(robot: Robot, q: npt.ArrayLike | None = None, *, title: str | None = None) -> str:
+def _path_model(
+    robot: Robot, joint_path: object, breaks: object, singular: object, duration: float | None
+) -> dict[str, object]:
+    """The joint path as the page reads it: rows (null without a solution), breaks, flags."""
+    q, pairs, flags = as_joint_path(joint_path, robot.n, breaks, singular, name="joint_path")
+    solved = ~np.isnan(q[:, 0])
+    if not solved.any():
+        raise DHKinError(f"`joint_path` has no waypoint with a solution (all {len(q)} rows are NaN).")
+    seconds = PATH_SECONDS if duration is None else as_tolerance(duration, "duration", positive=True)
+    return {
+        "q": [row.tolist() if ok else None for row, ok in zip(q, solved)],
+        "breaks": [[waypoint, reason] for waypoint, reason in pairs],
+        "singular": flags.tolist(),
+        "duration": seconds,
+    }
+
+
+def to_html(
+    robot: Robot,
+    q: npt.ArrayLike | None = None,
+    *,
+    title: str | None = None,
+    joint_path: object = None,
+    breaks: object = None,
+    singular: object = None,
+    duration: float | None = None,
+) -> str:
     """The viewer page of ``robot`` as one HTML string (see :func:`write_html`).
 
     Examples
@@ -163,13 +200,24 @@ def to_html(robot: Robot, q: npt.ArrayLike | None = None, *, title: str | None =
     """
     if not isinstance(robot, Robot):
         raise TypeError(f"`robot` must be a dhkin.Robot, got {type(robot).__name__}.")
-    q0 = home(robot) if q is None else as_joint_values(q, robot.n)
+    path = None
+    if joint_path is not None:
+        path = _path_model(robot, joint_path, breaks, singular, duration)
+    elif breaks is not None or singular is not None or duration is not None:
+        raise DHKinError("`breaks`, `singular` and `duration` describe a `joint_path`; none was given.")
+    rows = None if path is None else np.array(
+        [np.full(robot.n, np.nan) if row is None else row for row in path["q"]])  # type: ignore[attr-defined]
+    if q is None and rows is not None:
+        q0 = rows[int(np.argmax(~np.isnan(rows[:, 0])))]
+    else:
+        q0 = home(robot) if q is None else as_joint_values(q, robot.n)
     if q0.shape != (robot.n,):
         raise DHKinError(
             f"`q` must be one configuration of shape ({robot.n},), got {q0.shape}."
         )
     q0 = np.array(q0, dtype=float)
-    model = _model(robot, q0)
+    model = _model(robot, q0, rows)
+    model["path"] = path
     ranges = np.asarray(model["ranges"])
     sliders = "\n".join(
         _slider(robot, i, float(low), float(high), float(value))
@@ -203,6 +251,10 @@ def write_html(
     q: npt.ArrayLike | None = None,
     *,
     title: str | None = None,
+    joint_path: object = None,
+    breaks: object = None,
+    singular: object = None,
+    duration: float | None = None,
 ) -> Path:
     """Write the interactive viewer of ``robot`` to ``path``: one self-contained HTML file.
 
@@ -210,6 +262,11 @@ def write_html(
     frames 0..n and the tool frame (n, s, a); one slider per joint within
     :func:`joint_ranges`; the tool pose ``robot.fk(q)`` (3.5) as a 4×4 matrix,
     a position [m] and ZYZ angles [rad and deg]. Drag to orbit, scroll to zoom.
+    With ``joint_path`` it also plays that path: Play/Pause, a time slider, the
+    tool's trace, and the state of each waypoint (singular, no solution, a break
+    and its reason). Between two solved waypoints the joints move linearly; a
+    break at waypoint k lies between k − 1 and k, and the page jumps there
+    instead; where a waypoint has no solution the arm stays at the last solved one.
 
     Parameters
     ----------
@@ -221,6 +278,17 @@ def write_html(
         The initial configuration [rad or m]; :func:`home` by default.
     title : str, optional
         The page's title; the robot's name by default.
+    joint_path : PathResult or (N, n) array_like, optional
+        A joint path to play: the result of ``robot.ik_path`` (its ``q``,
+        ``breaks`` and ``singular`` are read) or the ``(N, n)`` joint values,
+        a row of NaN where a waypoint has no solution. ``q`` defaults to its
+        first solved waypoint.
+    breaks : sequence of (int, str), optional
+        ``(waypoint, reason)`` of each break; takes the place of the result's.
+    singular : (N,) array_like of bool, optional
+        Which waypoints are singular; takes the place of the result's.
+    duration : float, optional
+        How long playing the whole path takes [s]; :data:`PATH_SECONDS` by default.
 
     Returns
     -------
@@ -230,7 +298,9 @@ def write_html(
     Raises
     ------
     DHKinError
-        If ``q`` has the wrong length or a non-finite entry.
+        If ``q`` has the wrong length or a non-finite entry, or the joint path is
+        not ``(N, n)``, has a row partly NaN or none solved, a break outside it,
+        or a bad ``singular`` or ``duration``.
 
     Examples
     --------
@@ -241,7 +311,8 @@ def write_html(
     ...     "window.dhkin" in page.read_text(encoding="utf-8")
     True
     """
-    page = to_html(robot, q, title=title)
+    page = to_html(robot, q, title=title, joint_path=joint_path, breaks=breaks,
+                   singular=singular, duration=duration)
     target = Path(path)
     target.write_text(page, encoding="utf-8")
     return target

@@ -5,7 +5,7 @@
  * serial arm needs, and it draws without WebGL. Reads the robot from the JSON of
  * the element #dhkin-model, the kinematics from kinematics.js, and defines
  * `window.dhkin` = { setJoints(q), getJoints(), getPose(), getFrames(), home(),
- * resetView() } for users and tests. Mouse: drag to orbit, shift-drag or
+ * resetView(), setPath(rows, options), play(), pause() } for users and tests. Mouse: drag to orbit, shift-drag or
  * right-drag to pan, wheel to zoom, double-click to reset the view.
  */
 (function () {
@@ -29,7 +29,7 @@
   var COLORS = {
     x: "#d62728", y: "#2ca02c", z: "#1f77b4",
     link: "#4d4d4d", revolute: [230, 159, 0], prismatic: [86, 180, 233],
-    grid: "#d9d9d9", tool: "#9467bd",
+    grid: "#d9d9d9", tool: "#9467bd", trace: "#17becf",
   };
 
   // ------------------------------------------------------------------ camera
@@ -168,6 +168,14 @@
     if (model.hasTool || !showFrames.checked) {
       items = items.concat(triad(tool, 0.25 * scale, labels ? ["n", "s", "a"] : null, 3));
     }
+    if (path) {
+      // the tool's trace along the path, not joined across a break or a waypoint without a solution
+      for (var k = 1; k < path.rows.length; k++) {
+        if (path.tips[k - 1] && path.tips[k] && !path.breakAt[k]) {
+          items.push({ type: "line", points: [path.tips[k - 1], path.tips[k]], color: COLORS.trace, width: 2 });
+        }
+      }
+    }
     return items;
   }
 
@@ -278,6 +286,198 @@
     draw();
   }
 
+  // ------------------------------------------------------------------ joint path
+
+  /* A joint path played in time: rows[k] is waypoint k's q (null: no solution); a break at
+   * waypoint k lies between k - 1 and k. Between two solved waypoints with no break the joints
+   * move linearly; elsewhere the arm stays at the last solved waypoint (the first, before it). */
+  var path = null;
+  var playing = false;
+  var lastFrame = null;
+  var controls = null;
+
+  function pathControls() {
+    var box = document.getElementById("dhkin-path");
+    if (!box) {
+      var panel = document.getElementById("dhkin-panel");
+      if (!panel) {
+        return null;
+      }
+      box = document.createElement("div");
+      box.id = "dhkin-path";
+      panel.appendChild(box);
+    }
+    if (!box.firstChild) {
+      var element = function (tag, attributes, parent) {
+        var made = document.createElement(tag);
+        Object.keys(attributes).forEach(function (key) { made.setAttribute(key, attributes[key]); });
+        parent.appendChild(made);
+        return made;
+      };
+      element("h2", {}, box).textContent = "Path";
+      var row = element("div", { class: "dhkin-controls" }, box);
+      var button = element("button", { id: "dhkin-play", type: "button" }, row);
+      button.textContent = "Play";
+      element("output", { id: "dhkin-path-readout" }, row);
+      var slider = element("input", { id: "dhkin-path-time", min: "0", max: "1", step: "0.001", value: "0",
+        "aria-label": "time along the path [s]" }, box);
+      slider.type = "range";
+      element("p", { id: "dhkin-path-status", "data-state": "" }, box);
+      button.addEventListener("click", function () {
+        if (playing) { pause(); } else { play(); }
+      });
+      slider.addEventListener("input", function () {
+        pause();
+        seek(parseFloat(slider.value));
+      });
+    }
+    box.hidden = false;
+    return {
+      button: document.getElementById("dhkin-play"),
+      time: document.getElementById("dhkin-path-time"),
+      readout: document.getElementById("dhkin-path-readout"),
+      status: document.getElementById("dhkin-path-status"),
+    };
+  }
+
+  function setPath(rows, options) {
+    options = options || {};
+    if (!Array.isArray(rows) || rows.length < 1) {
+      throw new Error("dhkin.setPath: expected an array of waypoints (each " + n + " joint values or null), got " + rows + ".");
+    }
+    var count = rows.length;
+    var clean = rows.map(function (row, k) {
+      if (row === null || row === undefined) {
+        return null;
+      }
+      if (row.length !== n) {
+        throw new Error("dhkin.setPath: waypoint " + k + ": expected " + n + " joint values or null, got " + row.length + ".");
+      }
+      var values = Array.prototype.map.call(row, Number);
+      var missing = values.filter(function (v) { return isNaN(v); }).length;
+      if (missing === n) {
+        return null;
+      }
+      for (var i = 0; i < n; i++) {
+        if (!isFinite(values[i])) {
+          throw new Error("dhkin.setPath: waypoint " + k + ": joint " + (i + 1) + " must be a finite number, got " + row[i] + ".");
+        }
+      }
+      return values;
+    });
+    var duration = options.duration === undefined ? 5 : Number(options.duration);
+    if (!(duration > 0 && isFinite(duration))) {
+      throw new Error("dhkin.setPath: duration must be a positive number of seconds, got " + options.duration + ".");
+    }
+    var breakAt = [], reasons = [];
+    (options.breaks || []).forEach(function (entry, j) {
+      var k = entry[0];
+      if (!(Number.isInteger(k) && k >= 0 && k < count)) {
+        throw new Error("dhkin.setPath: break " + j + ": waypoint " + k + " is not among 0.." + (count - 1) + ".");
+      }
+      breakAt[k] = true;
+      reasons[k] = (reasons[k] ? reasons[k] + "; " : "") + String(entry[1]);
+    });
+    var singular = options.singular || [];
+    if (singular.length && singular.length !== count) {
+      throw new Error("dhkin.setPath: singular must have one flag per waypoint (" + count + "), got " + singular.length + ".");
+    }
+    var held = [], last = -1, k;
+    for (k = 0; k < count; k++) {
+      if (clean[k]) { last = k; }
+      held[k] = last;
+    }
+    if (last < 0) {
+      throw new Error("dhkin.setPath: no waypoint has a solution.");
+    }
+    for (k = 0; k < count && held[k] < 0; k++) {
+      held[k] = held.find(function (h) { return h >= 0; }); // before the first solved waypoint
+    }
+    pause();
+    path = {
+      rows: clean, duration: duration, breakAt: breakAt, reasons: reasons, held: held,
+      singular: singular.map(Boolean), time: 0,
+      tips: clean.map(function (row) { return row ? origin(K.fk(model, row)) : null; }),
+    };
+    controls = pathControls();
+    if (controls) {
+      controls.time.max = String(duration);
+      controls.time.step = String(duration / Math.max(1000, 4 * count));
+    }
+    seek(0);
+  }
+
+  /* The configuration at fractional waypoint s. */
+  function configurationAt(s) {
+    var rows = path.rows, last = rows.length - 1;
+    var i = Math.min(Math.floor(s), last), f = s - i;
+    if (f > 0 && i < last && rows[i] && rows[i + 1] && !path.breakAt[i + 1]) {
+      return rows[i].map(function (v, j) { return v + f * (rows[i + 1][j] - v); });
+    }
+    return rows[path.held[i]].slice();
+  }
+
+  function seek(time) {
+    if (!path) {
+      throw new Error("dhkin: no joint path (call dhkin.setPath first).");
+    }
+    time = Math.max(0, Math.min(path.duration, Number(time) || 0));
+    path.time = time;
+    var last = path.rows.length - 1;
+    var s = last * time / path.duration;
+    var values = configurationAt(s);
+    for (var i = 0; i < n; i++) {
+      q[i] = values[i];
+      sliders[i].value = String(values[i]);
+    }
+    update();
+    var k = Math.round(s);
+    var notes = [], state = "";
+    if (path.singular[k]) { notes.push("singular"); state = "singular"; }
+    if (!path.rows[k]) { notes.push("no solution (showing waypoint " + path.held[k] + ")"); state = "no-solution"; }
+    if (path.breakAt[k]) { notes.push("break: " + path.reasons[k]); state = "break"; }
+    if (controls) {
+      controls.time.value = String(time);
+      controls.time.setAttribute("data-value", String(time));
+      controls.readout.textContent = "waypoint " + k + " of " + last + ", t = " + time.toFixed(2) + " s / " + path.duration.toFixed(2) + " s";
+      controls.readout.setAttribute("data-waypoint", String(k));
+      controls.status.textContent = notes.length ? "waypoint " + k + ": " + notes.join("; ") : "";
+      controls.status.setAttribute("data-state", state);
+    }
+  }
+
+  function frame(now) {
+    if (!playing) {
+      return;
+    }
+    var time = lastFrame === null ? path.time : path.time + (now - lastFrame) / 1000;
+    lastFrame = now;
+    seek(time);
+    if (path.time >= path.duration) {
+      pause();
+      return;
+    }
+    window.requestAnimationFrame(frame);
+  }
+
+  function play() {
+    if (!path) {
+      throw new Error("dhkin.play: no joint path (call dhkin.setPath first).");
+    }
+    if (path.time >= path.duration) {
+      seek(0);
+    }
+    playing = true;
+    lastFrame = null;
+    if (controls) { controls.button.textContent = "Pause"; }
+    window.requestAnimationFrame(frame);
+  }
+
+  function pause() {
+    playing = false;
+    if (controls) { controls.button.textContent = "Play"; }
+  }
+
   // ------------------------------------------------------------------ public API
 
   function setJoints(values) {
@@ -303,12 +503,16 @@
     getFrames: function () { return K.forward(model, q).frames; },
     home: function () { setJoints(model.q); },
     resetView: resetView,
+    setPath: setPath,
+    play: play,
+    pause: pause,
   };
 
   // ------------------------------------------------------------------ events
 
   sliders.forEach(function (slider, i) {
     slider.addEventListener("input", function () {
+      pause();
       q[i] = parseFloat(slider.value);
       update();
     });
@@ -351,4 +555,8 @@
 
   resetView();
   setJoints(q);
+  if (model.path) {
+    setPath(model.path.q, model.path);
+    setJoints(model.q); // an explicit initial q wins over the path's first waypoint
+  }
 })();
