@@ -386,6 +386,33 @@ def test_plot_and_view_write_their_files(
     assert "window.dhkin" in page.read_text(encoding="utf-8")
 
 
+def test_view_path_embeds_a_joint_path_from_npy_or_csv(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """Issue 17.6: view --path FILE puts the joint path (NaN rows: no solution) in the page;
+    --deg reads its revolute columns in degrees; a bad row is a one-line error."""
+    import re
+
+    q = np.array([[0.1, 0.2], [np.nan, np.nan], [0.3, -0.4]])
+    np.save(tmp_path / "q.npy", q)
+    (tmp_path / "q.csv").write_text("q1,q2\n10,20\nnan,nan\n30,-40\n", encoding="utf-8")
+    for name, extra, expected in [("q.npy", (), q), ("q.csv", ("--deg",), np.radians(q * 100))]:
+        page = tmp_path / f"{name}.html"
+        code, out, err = run(capsys, "view", "planar_elbow", "--path", tmp_path / name, *extra,
+                             "-o", page)
+        assert (code, err) == (0, ""), err
+        match = re.search(r'<script id="dhkin-model" type="application/json">(.*?)</script>',
+                          page.read_text(encoding="utf-8"), re.S)
+        assert match is not None
+        rows = json.loads(match.group(1))["path"]["q"]
+        assert rows[1] is None
+        assert_allclose([rows[0], rows[2]], expected[[0, 2]], atol=1e-12)
+    (tmp_path / "bad.csv").write_text("1,2\n3\n", encoding="utf-8")
+    code, _, err = run(capsys, "view", "planar_elbow", "--path", tmp_path / "bad.csv")
+    assert code == 1
+    assert "row 1" in err and "1 values, expected 2" in err and len(err.strip().splitlines()) == 1
+
+
 def test_plot_workspace_saves_a_picture(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:

@@ -471,16 +471,42 @@ def _figure_of(drawn: Any) -> Any:
 @robot_argument
 @click.option("-o", "--output", metavar="FILE.html", help="The page (default: ROBOT.html).")
 @click.option("--q", "q_text", metavar="Q1 Q2 ...", help="The initial configuration.")
+@click.option("--path", "path_file", metavar="FILE",
+              help="A joint path to play (.npy, .npz, .csv or .parquet; one row of n joint "
+                   "values per waypoint, NaN where none), such as `dhkin path --out`.")
 @deg_option
 def view(robot: str, constants: tuple[str, ...], output: str | None, q_text: str | None,
-         degrees: bool) -> int:
+         path_file: str | None, degrees: bool) -> int:
     """Write an interactive 3D page of ROBOT (works offline)."""
     arm = parse.load_robot(robot, constants)
     q = parse.joint_values(arm, q_text, "--q", degrees) if q_text is not None else None
+    joint_path = None if path_file is None else _joint_path_file(arm, path_file, degrees)
     target = output or f"{Path(arm.name or Path(robot).stem or 'robot').name}.html"
-    written = parse.library("dhkin.viewer", "write_html")(arm, target, q=q)
+    written = parse.library("dhkin.viewer", "write_html")(arm, target, q=q, joint_path=joint_path)
     click.echo(f"wrote {written}")
     return 0
+
+
+def _joint_path_file(arm: Robot, path_file: str, degrees: bool) -> np.ndarray:
+    """The (N, n) joint path in ``path_file``, through the batch readers (``--deg``: revolute
+    columns in degrees)."""
+    from dhkin.batch_io import open_reader
+
+    reader = open_reader(path_file, arm.n)
+    try:
+        chunks = list(reader.chunks(max(reader.rows, 1)))
+    finally:
+        reader.close()
+    for chunk in chunks:
+        if chunk.problems:
+            row, problem = next(iter(chunk.problems.items()))
+            raise DHKinError(f"{path_file}: --path row {row}: {problem}.")
+    if not chunks:
+        raise DHKinError(f"{path_file}: --path holds no waypoints.")
+    rows = np.concatenate([chunk.values for chunk in chunks])
+    if degrees:
+        rows = np.where([kind == "R" for kind in arm.kinds], np.radians(rows), rows)
+    return rows
 
 
 @cli.command()
