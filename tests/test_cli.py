@@ -398,7 +398,7 @@ def test_view_path_embeds_a_joint_path_from_npy_or_csv(
     (tmp_path / "q.csv").write_text("q1,q2\n10,20\nnan,nan\n30,-40\n", encoding="utf-8")
     for name, extra, expected in [("q.npy", (), q), ("q.csv", ("--deg",), np.radians(q * 100))]:
         page = tmp_path / f"{name}.html"
-        code, out, err = run(capsys, "view", "planar_elbow", "--path", tmp_path / name, *extra,
+        code, _, err = run(capsys, "view", "planar_elbow", "--path", tmp_path / name, *extra,
                              "-o", page)
         assert (code, err) == (0, ""), err
         match = re.search(r'<script id="dhkin-model" type="application/json">(.*?)</script>',
@@ -410,7 +410,9 @@ def test_view_path_embeds_a_joint_path_from_npy_or_csv(
     (tmp_path / "bad.csv").write_text("1,2\n3\n", encoding="utf-8")
     code, _, err = run(capsys, "view", "planar_elbow", "--path", tmp_path / "bad.csv")
     assert code == 1
-    assert "row 1" in err and "1 values, expected 2" in err and len(err.strip().splitlines()) == 1
+    assert "row 1" in err
+    assert "1 values, expected 2" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_plot_workspace_saves_a_picture(

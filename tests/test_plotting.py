@@ -444,7 +444,8 @@ def test_path_of_a_plain_array_in_one_axes_in_degrees_with_limits() -> None:
     q = np.column_stack([np.linspace(-1, 1, 8)] * 2 + [np.linspace(0.2, 0.7, 8)]
                         + [np.linspace(0, 2, 8)] * 3)
     ax = plt.figure().add_subplot()
-    (panel,) = plot_path(q, ax, robot=robot, degrees=True, singular=np.arange(8) == 3, t=np.arange(8) * 0.5)
+    (panel,) = plot_path(q, ax, robot=robot, degrees=True, singular=np.arange(8) == 3,
+                         t=np.arange(8) * 0.5)
     assert panel is ax
     assert_allclose(_by_gid(ax, "joint-3").get_ydata(), q[:, 2], atol=0)  # prismatic: metres
     assert_allclose(_by_gid(ax, "joint-1").get_ydata(), np.degrees(q[:, 0]), atol=1e-12)
@@ -454,7 +455,8 @@ def test_path_of_a_plain_array_in_one_axes_in_degrees_with_limits() -> None:
     (band,) = _patches(ax, "singular-")
     assert (band.get_x(), band.get_x() + band.get_width()) == (1.25, 1.75)
     panels = plot_path(q, robot=robot)
-    assert [_by_gid(panels[2], f"limit-3-{side}").get_ydata()[0] for side in ("low", "high")] == [0.1, 0.8]
+    limits = [_by_gid(panels[2], f"limit-3-{side}").get_ydata()[0] for side in ("low", "high")]
+    assert limits == [0.1, 0.8]
     assert not any((line.get_gid() or "").startswith("limit") for line in panels[0].lines)
 
 
@@ -493,14 +495,15 @@ def _reach_plane() -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_reachability_of_a_plane_is_a_map_of_the_solution_counts() -> None:
-    """Issue 17.4: a grid in a plane gives cells coloured by count; the title counts reached poses."""
+    """Issue 17.4: a grid in a plane gives cells coloured by count; the title counts the reached."""
     points, count = _reach_plane()
     ax = plot_reachability(points, count)
     assert ax.name != "3d"
     mesh = _by_gid(ax, "reachability")
     assert_allclose(np.asarray(mesh.get_array()).reshape(count.shape), count, atol=0)
     reached = int((count > 0).sum())
-    assert ax.get_title() == f"reachable: {reached} of {count.size} poses ({100 * reached / count.size:.1f} %)"
+    share = 100 * reached / count.size
+    assert ax.get_title() == f"reachable: {reached} of {count.size} poses ({share:.1f} %)"
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("x [m]", "y [m]")
     colorbar = [a for a in ax.figure.axes if a.get_gid() == "reachability-colorbar"]
     assert len(colorbar) == 1

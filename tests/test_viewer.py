@@ -400,7 +400,7 @@ def test_browser_orbit_zoom_and_bad_set_joints(browser, tmp_path: Path) -> None:
         browser.execute_script("window.dhkin.setJoints([0, 0, NaN, 0, 0, 0]);")
 
 
-# --------------------------------------------------------------------------- joint paths (issue 17.6)
+# --------------------------------------------------------------------------- joint paths (17.6)
 
 
 class _Path:
@@ -414,7 +414,8 @@ def _joint_path(robot: Robot, count: int = 11) -> np.ndarray:
     """A smooth path inside the slider ranges, waypoint by waypoint."""
     ranges = joint_ranges(robot)
     s = np.linspace(0.1, 0.9, count)[:, None]
-    return ranges[0] + (ranges[1] - ranges[0]) * (0.5 + 0.4 * np.sin(2.0 * np.pi * s + np.arange(robot.n)))
+    wave = 0.5 + 0.4 * np.sin(2.0 * np.pi * s + np.arange(robot.n))
+    return ranges[0] + (ranges[1] - ranges[0]) * wave
 
 
 def _gappy_path(robot: Robot) -> _Path:
@@ -424,7 +425,8 @@ def _gappy_path(robot: Robot) -> _Path:
     q[8:] += 0.5
     singular = np.zeros(len(q), dtype=bool)
     singular[2] = True
-    return _Path(q, [(8, "crosses the wrist singularity: θ5 = 0"), (4, "leaves the workspace")], singular)
+    breaks = [(8, "crosses the wrist singularity: θ5 = 0"), (4, "leaves the workspace")]
+    return _Path(q, breaks, singular)
 
 
 def test_page_embeds_a_joint_path_and_widens_the_sliders() -> None:
@@ -469,7 +471,8 @@ def _path_state(driver) -> dict:
         "const readout = document.getElementById('dhkin-path-readout');"
         "const status = document.getElementById('dhkin-path-status');"
         "return {time: Number(time.getAttribute('data-value')), max: Number(time.max),"
-        " waypoint: Number(readout.getAttribute('data-waypoint')), state: status.getAttribute('data-state'),"
+        " waypoint: Number(readout.getAttribute('data-waypoint')),"
+        " state: status.getAttribute('data-state'),"
         " status: status.textContent, button: document.getElementById('dhkin-play').textContent,"
         " hidden: document.getElementById('dhkin-path').hidden, q: window.dhkin.getJoints()};"
     )
@@ -495,12 +498,14 @@ def test_browser_time_slider_moves_the_arm_along_the_path(browser, tmp_path: Pat
     browser.get(path.as_uri())
     browser.get_log("browser")
     state = _path_state(browser)
-    assert (state["hidden"], state["time"], state["max"], state["button"]) == (False, 0.0, 2.0, "Play")
+    assert (state["hidden"], state["time"], state["max"]) == (False, 0.0, 2.0)
+    assert state["button"] == "Play"
     assert_allclose(state["q"], q[0], atol=0)
     browser.find_element(By.ID, "dhkin-path-time").send_keys(Keys.ARROW_RIGHT * 150)
     state = _path_state(browser)
     s = state["time"] / 2.0 * (len(q) - 1)
-    assert 0 < s < len(q) - 1 and s != round(s)
+    assert 0 < s < len(q) - 1
+    assert s != round(s)
     expected = np.array([np.interp(s, np.arange(len(q)), q[:, j]) for j in range(robot.n)])
     assert_allclose(state["q"], expected, atol=1e-12)
     assert state["waypoint"] == round(s)
@@ -523,10 +528,12 @@ def test_browser_path_states_breaks_gaps_and_singular_waypoints(browser, tmp_pat
     assert_allclose(state["q"], q[2], atol=1e-12)
     state = _seek(browser, 4 * per_waypoint)
     assert (state["state"], state["waypoint"]) == ("break", 4)
-    assert "leaves the workspace" in state["status"] and "no solution" in state["status"]
+    assert "leaves the workspace" in state["status"]
+    assert "no solution" in state["status"]
     assert_allclose(state["q"], q[3], atol=0)  # held at waypoint 3, the last solved one
     state = _seek(browser, 5.2 * per_waypoint)
     assert state["state"] == "no-solution"
+    assert state["status"].endswith("no solution (showing waypoint 3): leaves the workspace")
     assert_allclose(state["q"], q[3], atol=0)
     state = _seek(browser, 7.6 * per_waypoint)  # between 7 and 8, across the second break
     assert_allclose(state["q"], q[7], atol=0)
@@ -547,7 +554,8 @@ def test_browser_play_and_pause(browser, tmp_path: Path) -> None:
     _open(browser, robot, tmp_path)
     # no path: the path section is hidden and empty
     assert browser.execute_script(
-        "const box = document.getElementById('dhkin-path'); return [box.hidden, box.children.length];"
+        "const box = document.getElementById('dhkin-path');"
+        " return [box.hidden, box.children.length];"
     ) == [True, 0]
     browser.execute_script("window.dhkin.setPath(arguments[0], {duration: 30});", q.tolist())
     browser.execute_script("window.dhkin.play();")

@@ -360,7 +360,9 @@ def as_joint_path(
         )
     if np.isinf(q).any():
         row, joint = (int(i) for i in np.argwhere(np.isinf(q))[0])
-        raise DHKinError(f"`{name}` row {row}: joint {joint + 1} must be finite, got {q[row, joint]}.")
+        raise DHKinError(
+            f"`{name}` row {row}: joint {joint + 1} must be finite, got {q[row, joint]}."
+        )
     count = len(q)
     mask = np.zeros(count, dtype=bool)
     if singular is not None:

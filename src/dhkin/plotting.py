@@ -719,7 +719,8 @@ def plot_path(
                 f"got shape {x.shape}."
             )
     gap = np.diff(x)
-    half = np.concatenate([[gap[0] if count > 1 else 1.0], gap, [gap[-1] if count > 1 else 1.0]]) / 2
+    end_gaps = (gap[0], gap[-1]) if count > 1 else (1.0, 1.0)
+    half = np.concatenate([[end_gaps[0]], gap, [end_gaps[1]]]) / 2
     left, right = x - half[:-1], x + half[1:]  # the band of each waypoint
     revolute = np.array([True] * n if robot is None else [kind == "R" for kind in robot.kinds])
     factor = np.where(revolute & degrees, 180.0 / np.pi, 1.0)
@@ -756,8 +757,9 @@ def plot_path(
         for kind, flags, color in (("singular", mask, SINGULAR_COLOR),
                                    ("no-solution", missing, NO_SOLUTION_COLOR)):
             for k, (start, stop) in enumerate(_runs(flags), start=1):
+                legend = kind.replace("-", " ") if first and k == 1 else None
                 band = panel.axvspan(left[start], right[stop], color=color, alpha=0.25,
-                                     linewidth=0, label=kind.replace("-", " ") if first and k == 1 else None)
+                                     linewidth=0, label=legend)
                 band.set_gid(f"{kind}-{k}")
         for k, (waypoint, _) in enumerate(pairs, start=1):
             mark = panel.axvline(left[waypoint], color=BREAK_COLOR, linestyle="--", linewidth=1.2,
@@ -789,7 +791,8 @@ def plot_path(
             parts.append(f"{int(mask.sum())} singular")
         largest, at = getattr(path, "max_step", None), getattr(path, "max_step_at", None)
         if largest is not None and np.isfinite(largest):
-            parts.append(f"largest step {largest:.3g}" + (f" at waypoint {at}" if at is not None else ""))
+            where = "" if at is None else f" at waypoint {at}"
+            parts.append(f"largest step {largest:.3g}{where}")
         motion = getattr(path, "total_motion", None)
         if motion is not None and np.isfinite(motion):
             parts.append(f"total motion {motion:.3g}")
@@ -866,9 +869,11 @@ def plot_reachability(
     counts = as_float_array(count, "count")
     if counts.shape != positions.shape[:-1]:
         raise DHKinError(
-            f"`count` must have the shape of the points, {positions.shape[:-1]}, got {counts.shape}."
+            f"`count` must have the shape of the points, {positions.shape[:-1]}, "
+            f"got {counts.shape}."
         )
-    if not (np.isfinite(counts).all() and (counts >= 0).all() and (counts == np.round(counts)).all()):
+    whole = np.isfinite(counts) & (counts >= 0) & (counts == np.round(counts))
+    if not whole.all():
         raise DHKinError("`count` must hold whole numbers >= 0 (solutions per pose).")
     if reachable is None:
         mask = counts > 0

@@ -170,8 +170,11 @@ def _path_model(
     q, pairs, flags = as_joint_path(joint_path, robot.n, breaks, singular, name="joint_path")
     solved = ~np.isnan(q[:, 0])
     if not solved.any():
-        raise DHKinError(f"`joint_path` has no waypoint with a solution (all {len(q)} rows are NaN).")
-    seconds = PATH_SECONDS if duration is None else as_tolerance(duration, "duration", positive=True)
+        raise DHKinError(
+            f"`joint_path` has no waypoint with a solution (all {len(q)} rows are NaN)."
+        )
+    seconds = (PATH_SECONDS if duration is None
+               else as_tolerance(duration, "duration", positive=True))
     return {
         "q": [row.tolist() if ok else None for row, ok in zip(q, solved)],
         "breaks": [[waypoint, reason] for waypoint, reason in pairs],
@@ -204,7 +207,9 @@ def to_html(
     if joint_path is not None:
         path = _path_model(robot, joint_path, breaks, singular, duration)
     elif breaks is not None or singular is not None or duration is not None:
-        raise DHKinError("`breaks`, `singular` and `duration` describe a `joint_path`; none was given.")
+        raise DHKinError(
+            "`breaks`, `singular` and `duration` describe a `joint_path`; none was given."
+        )
     rows = None if path is None else np.array(
         [np.full(robot.n, np.nan) if row is None else row for row in path["q"]])  # type: ignore[attr-defined]
     if q is None and rows is not None:

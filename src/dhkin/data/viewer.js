@@ -382,10 +382,12 @@
     if (singular.length && singular.length !== count) {
       throw new Error("dhkin.setPath: singular must have one flag per waypoint (" + count + "), got " + singular.length + ".");
     }
-    var held = [], last = -1, k;
+    var held = [], cause = [], last = -1, k;
     for (k = 0; k < count; k++) {
       if (clean[k]) { last = k; }
       held[k] = last;
+      // an unsolved waypoint is explained by the break that began its run of unsolved ones
+      cause[k] = clean[k] ? undefined : (breakAt[k] ? reasons[k] : (k > 0 ? cause[k - 1] : undefined));
     }
     if (last < 0) {
       throw new Error("dhkin.setPath: no waypoint has a solution.");
@@ -395,7 +397,7 @@
     }
     pause();
     path = {
-      rows: clean, duration: duration, breakAt: breakAt, reasons: reasons, held: held,
+      rows: clean, duration: duration, breakAt: breakAt, reasons: reasons, held: held, cause: cause,
       singular: singular.map(Boolean), time: 0,
       tips: clean.map(function (row) { return row ? origin(K.fk(model, row)) : null; }),
     };
@@ -434,7 +436,11 @@
     var k = Math.round(s);
     var notes = [], state = "";
     if (path.singular[k]) { notes.push("singular"); state = "singular"; }
-    if (!path.rows[k]) { notes.push("no solution (showing waypoint " + path.held[k] + ")"); state = "no-solution"; }
+    if (!path.rows[k]) {
+      var why = path.cause[k] !== undefined && !path.breakAt[k] ? ": " + path.cause[k] : "";
+      notes.push("no solution (showing waypoint " + path.held[k] + ")" + why);
+      state = "no-solution";
+    }
     if (path.breakAt[k]) { notes.push("break: " + path.reasons[k]); state = "break"; }
     if (controls) {
       controls.time.value = String(time);
