@@ -624,8 +624,8 @@ def _path_axes(ax: Any, n: int) -> list[Axes]:
     """One panel per joint in a new figure, the given axes, or the given n axes."""
     if ax is None:
         figure = plt.figure(figsize=(7.5, 1.0 + 1.25 * n), layout="constrained")
-        panels = figure.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
-        return list(panels)
+        grid = figure.subplots(n, 1, sharex=True, squeeze=False)
+        return list(grid[:, 0])
     panels = list(ax) if isinstance(ax, (list, tuple, np.ndarray)) else [ax]
     if len(panels) not in (1, n) or any(
         not isinstance(panel, Axes) or getattr(panel, "name", None) == "3d" for panel in panels
@@ -766,9 +766,9 @@ def plot_path(
                                  label="break" if first and k == 1 else None)
             mark.set_gid(f"break-{k}")
             if first:
-                where = blended_transform_factory(panel.transData, panel.transAxes)
+                top = blended_transform_factory(panel.transData, panel.transAxes)
                 label = panel.text(left[waypoint], 1.01, str(k), color=BREAK_COLOR, fontsize=8,
-                                   ha="center", va="bottom", transform=where)
+                                   ha="center", va="bottom", transform=top)
                 label.set_gid(f"break-{k}-label")
     if pairs:
         lines = [f"{k}: waypoint {waypoint}: {reason}"
@@ -916,7 +916,7 @@ def plot_reachability(
     norm = BoundaryNorm(np.arange(most + 2) - 0.5, most + 1)
     names = "xyz"
     if three_d:
-        axes3d: Axes3D = ax  # type: ignore[assignment]
+        axes3d: Axes3D = ax
         far = axes3d.scatter(*flat[~flags].T, s=2, color=UNREACHABLE_COLOR, alpha=0.5,
                              depthshade=False)
         far.set_gid("unreachable")
