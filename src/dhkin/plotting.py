@@ -784,7 +784,7 @@ def plot_path(
     if panels[0].get_legend_handles_labels()[0]:
         panels[0].legend(loc="upper right", fontsize=8)
     if title is None:
-        parts = [f"{count} waypoints"]
+        parts = [f"{count} waypoint{'s' if count != 1 else ''}"]
         if pairs:
             parts.append(f"{len(pairs)} break{'s' if len(pairs) != 1 else ''}")
         if mask.any():
