@@ -763,3 +763,16 @@ def test_batch_deg_converts_fk_rows_and_is_refused_for_ik(
     assert (code, out) == (2, "")
     assert_one_line_error(err, "--deg goes with the fk and jacobian jobs")
     assert not (tmp_path / "q.npz").exists()
+
+
+def test_quaternion_with_four_decimals_is_accepted_with_pose_tol(capsys):
+    """A quaternion copied with 4 decimals (norm 0.99996) is refused by default with a hint,
+    and accepted (normalised) under --pose-tol."""
+    args = ("ik", "puma560", "--xyz", "0.5", "0.1", "0.4", "--quat", "0.9553", "0", "-0.2955", "0",
+            "--no-limits")
+    code, _, err = run(capsys, *args)
+    assert code != 0
+    assert "--pose-tol" in err
+    code, out, _ = run(capsys, *args, "--pose-tol", "1e-3")
+    assert code == 0
+    assert "solution(s)" in out

@@ -21,7 +21,7 @@ import numpy.typing as npt
 import dhkin
 from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.robot import Robot
-from dhkin.tolerances import POSE_TOL
+from dhkin.tolerances import POSE_TOL, QUATERNION_TOL
 from dhkin.transforms import (
     check_pose,
     homogeneous,
@@ -343,12 +343,16 @@ def target_pose(robot: Robot, pose: str | None, xyz: str | None, zyz: str | None
     if xyz is not None:
         position = np.array(numbers(xyz, "--xyz", 3))
         name, text = next(iter(orientation.items()), ("--zyz", "0 0 0"))
-        return homogeneous(_rotation(name, text, degrees), position)
+        return homogeneous(_rotation(name, text, degrees, pose_tol), position)
     return robot.fk(joint_values(robot, from_q, "--from-q", degrees))
 
 
-def _rotation(option: str, text: str, degrees: bool) -> np.ndarray:
-    """The rotation of one option of ORIENTATION_OPTIONS; its angles in degrees if asked."""
+def _rotation(option: str, text: str, degrees: bool, pose_tol: float | None = None
+              ) -> np.ndarray:
+    """The rotation of one option of ORIENTATION_OPTIONS; its angles in degrees if asked.
+
+    ``--pose-tol`` also bounds how far a ``--quat`` may be from unit norm (it is
+    normalised), beside the default QUATERNION_TOL."""
     values = np.array(numbers(text, option, 4 if option in ("--quat", "--axis-angle") else 3))
     angles = values[3:] if option == "--axis-angle" else values if option != "--quat" else None
     if angles is not None:
@@ -364,10 +368,13 @@ def _rotation(option: str, text: str, degrees: bool) -> np.ndarray:
         if option == "--rpy":
             return rotation_from_rpy(*values)
         if option == "--quat":
-            return rotation_from_quaternion(values)
+            return rotation_from_quaternion(
+                values, tol=QUATERNION_TOL if pose_tol is None else max(pose_tol, QUATERNION_TOL))
         return rotation_from_axis_angle(values[:3], values[3])
     except DHKinError as error:
-        raise click.BadParameter(str(error), param_hint=option) from None
+        hint = (" Give --pose-tol with a bound at least that large to accept it (it is then "
+                "normalised)." if option == "--quat" else "")
+        raise click.BadParameter(str(error) + hint, param_hint=option) from None
 
 
 def zyz_angles(T: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:

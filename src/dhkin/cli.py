@@ -262,7 +262,8 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
 @click.option("--from-q", "from_q", metavar="Q1 ...", help="The pose that fk gives at these q.")
 @click.option("--pose-tol", "pose_tol", type=click.FloatRange(0.0, 1.0, max_open=True),
               metavar="TOL", help="Accept a --pose whose rotation is orthonormal to within TOL "
-              "(largest entry of abs(RᵀR − I)) and solve for the nearest rotation "
+              "(largest entry of abs(RᵀR − I)) and solve for the nearest rotation, or a "
+              "--quat whose norm is within TOL of 1 "
               f"[default: {POSE_TOL:g}, which covers 6 printed decimals].")
 @click.option("--method", type=click.Choice(["auto", "analytic", "numeric"]), default="auto",
               show_default=True, help="Closed form, numerical, or closed form where it exists.")

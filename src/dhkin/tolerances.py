@@ -48,8 +48,8 @@ Examples
 from __future__ import annotations
 
 __all__ = [
-    "DH_TOL", "EXACT_TOL", "GEOMETRY_TOL", "POSE_TOL", "QUATERNION_TOL", "RIGID_TOL",
-    "SOLUTION_TOL",
+    "DH_TOL", "EXACT_TOL", "GEOMETRY_TOL", "JACOBIAN_SINGULAR_TOL", "POSE_TOL", "QUATERNION_TOL",
+    "RIGID_TOL", "SOLUTION_TOL",
 ]
 
 GEOMETRY_TOL = 1e-6
@@ -72,6 +72,12 @@ SOLUTION_TOL = 1e-10
 """Pose error [m + rad, per metre of the arm's size] that every refined closed-form
 solution of an inexact structure must reach; a pose where one does not is solved by
 the general 6R instead (:mod:`dhkin.ik.general6r`)."""
+
+JACOBIAN_SINGULAR_TOL = 1e-6
+"""Smallest singular value of the geometric Jacobian, relative to its largest, below
+which a solution of the general 6R is reported ``singular`` [dimensionless]. A member
+of a continuum of solutions found by Newton steps lies on it only to about the square
+root of rounding, so its Jacobian's smallest singular value reads ~1e-8..1e-7, not 0."""
 
 RIGID_TOL = 1e-9
 """Orthonormality of a pose's rotation [dimensionless]: ``|RᵀR − I|`` (largest entry)

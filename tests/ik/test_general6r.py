@@ -481,3 +481,15 @@ SIXTEEN = (
               1.799653854385057, 2.433766061740225, -1.6916216798679595]),
 )
 """A 6R arm (a, α, d) [m, rad, m] and a configuration whose pose has 16 real solutions."""
+
+
+def test_jaco_on_a_singular_continuum_is_flagged():
+    """Issue 19 (found by a newcomer): q2 = q3 = 3.14 puts the Jaco on a continuum; its
+    returned members have Jacobians singular only to ~1e-7 (polished onto the curve)."""
+    robot = models.get("jaco")
+    q = np.array([0.0, 3.14, 3.14, 0.0, 0.0, 0.0])
+    assert np.linalg.matrix_rank(robot.jacobian(q)) == 5
+    result = robot.ik(robot.fk(q))
+    assert len(result) >= 1
+    assert result.singular
+    assert "singularity" in result.reason

@@ -500,3 +500,13 @@ def test_degenerate_six_joint_table_gives_an_answer_not_a_linalg_error():
     assert result.singular
     assert np.max(np.abs(robot.fk(result.q[0]) - np.eye(4))) < 1e-9
     assert result.method.startswith("numeric")
+
+
+def test_singular_reason_says_what_the_free_joint_was_set_to():
+    """Without q_near the free joint is set to 0, and the reason says so (not 'q_near')."""
+    robot = models.puma560()
+    q = np.array([0.2, 0.4, -0.3, 0.5, 0.0, -0.2])
+    alone = robot.ik(robot.fk(q))
+    assert alone.singular
+    assert "θ4 set to 0 (no q_near given)" in alone.reason
+    assert "θ4 set to its value in q_near" in robot.ik(robot.fk(q), q_near=q).reason

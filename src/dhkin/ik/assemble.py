@@ -196,22 +196,28 @@ def pack(
             "singularity where two branches meet")))
         singular |= unexplained
     singular &= count > 0
-    reason = _reasons(robot, found, count, singular, valid, solves, inside, error, q, describe)
+    reason = _reasons(robot, found, count, singular, valid, solves, inside, error, q, describe,
+                      q_near is not None)
     return Packed(packed_q, packed_valid, codes, packed_error, packed_inside, singular, reason)
 
 
 def _reasons(
     robot: Robot, found: Candidates, count: npt.NDArray[np.int64], singular: BoolArray,
     valid: BoolArray, solves: BoolArray, inside: BoolArray, error: FloatArray, q: FloatArray,
-    describe: str,
+    describe: str, has_near: bool = True,
 ) -> ReasonTable:
-    """One sentence per pose without solutions or on a singularity, written when read."""
+    """One sentence per pose without solutions or on a singularity, written when read.
+
+    The notes say a free joint is "set to its value in q_near"; without ``q_near`` it
+    was set to 0, and the sentence says so.
+    """
     none = count == 0
 
     def explain(k: int) -> str:
         if none[k]:
             return _why_none(robot, found, k, valid, solves, inside, error, q, describe)
-        return "; ".join(note.text(k) for note in found.singular if note.mask[k])
+        text = "; ".join(note.text(k) for note in found.singular if note.mask[k])
+        return text if has_near else text.replace("its value in q_near", "0 (no q_near given)")
 
     return ReasonTable(none | singular, explain)
 

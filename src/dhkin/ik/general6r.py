@@ -65,6 +65,7 @@ from dhkin.ik import _rr_kernels
 from dhkin.ik.numeric import newton_polish, pose_error
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, joint_distance
 from dhkin.joints import Convention, dh_transform
+from dhkin.tolerances import JACOBIAN_SINGULAR_TOL
 from dhkin.transforms import inverse
 
 if TYPE_CHECKING:
@@ -96,8 +97,9 @@ NEWTON_DAMPING = 1e-14
 """Relative damping of the Newton steps (keeps steps finite at double roots)."""
 CONDITION_LIMIT = 1e9
 """Condition number above which an elimination is ill-posed and the next one is tried."""
-SINGULAR_TOL = 1e-8
-"""Relative smallest singular value of the Jacobian that marks a solution singular."""
+SINGULAR_TOL = JACOBIAN_SINGULAR_TOL
+"""Relative smallest singular value of the Jacobian that marks a solution singular
+(:data:`dhkin.tolerances.JACOBIAN_SINGULAR_TOL`)."""
 CONTINUUM_TOL = 1e-7
 """Relative size of J (q_j − q_i) below which two singular solutions lie on one continuum."""
 PREFER_CONSTANT_LEFT = 100.0
