@@ -510,3 +510,24 @@ def test_singular_reason_says_what_the_free_joint_was_set_to():
     assert alone.singular
     assert "θ4 set to 0 (no q_near given)" in alone.reason
     assert "θ4 set to its value in q_near" in robot.ik(robot.fk(q), q_near=q).reason
+
+
+@pytest.mark.parametrize("numba", [True, False])
+def test_q_near_picks_the_nearest_turn_within_the_limits(numba, monkeypatch):
+    """A newcomer's UR5 with q6 = 4.0 inside its ±2π limits: the nearest solution is q itself,
+    not its copy at q6 − 2π (or another branch that happened to be nearer unwrapped)."""
+    if not numba:
+        monkeypatch.setenv("DHKIN_NUMBA", "0")
+    robot = models.ur5()
+    q = np.array([0.3, -1.0, 1.0, 0.2, 1.0, 4.0])
+    for result in (robot.ik(robot.fk(q), q_near=q), robot.ik(robot.fk(q)[None], q_near=q[None])):
+        nearest = result.q[0] if result.q.ndim == 2 else result.q[0, 0]
+        assert np.allclose(nearest, q, atol=1e-9)
+    far = robot.ik(robot.fk(q))  # without q_near: angles as wrapped, q6 = 4 - 2π among them
+    assert np.any(np.all(np.isclose(far.q, q - [0, 0, 0, 0, 0, 2 * np.pi], atol=1e-9), axis=1))
+
+
+def test_q_near_turns_in_the_general_6r():
+    robot = models.get("jaco")
+    q = np.array([0.3, 2.9, 1.0, 0.4, 1.2, 5.0])  # joint 6 unlimited: 5.0 is its own turn
+    assert np.allclose(robot.ik(robot.fk(q), q_near=q).q[0], q, atol=1e-9)

@@ -256,6 +256,19 @@ def _sp3(k: Any, p: Any, q: Any, d: float) -> tuple[float, float, bool, float]:
     return phi + delta, phi - delta, ok, margin
 
 
+def _nearest_turn(x: float, reference: float, low: float, high: float) -> float:
+    """x moved by whole turns to the value nearest ``reference`` in [low, high], else x
+    (also at a tie: a flipped wrist's angle is π from it); nearest_turns for one angle."""
+    y = x + TWO_PI * round((reference - x) / TWO_PI)
+    if y > high:
+        y -= TWO_PI * math.ceil((y - high) / TWO_PI)
+    if y < low:
+        y += TWO_PI * math.ceil((low - y) / TWO_PI)
+    if y >= low and y <= high and abs(y - reference) < abs(x - reference) - 1e-9:
+        return y
+    return x
+
+
 def _right(h1: Any, h2w: Any, shoulder: Any, wrist: Any) -> bool:
     return _dot(_cross(h2w, _sub(wrist, shoulder)), h1) > 0.0
 
@@ -626,6 +639,8 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                         x += TWO_PI
                     elif x > hi and x - TWO_PI >= lo - LIMIT:
                         x -= TWO_PI
+                    if has_near:
+                        x = _nearest_turn(x, q_ref[j], lo - LIMIT, hi + LIMIT)
                     cand[s, j] = x
             if not ok:
                 valid[s] = False
@@ -731,7 +746,7 @@ def kernel() -> Any:
         return None
     for helper in ("_v", "_sub", "_add", "_scale", "_dot", "_cross", "_rotate", "_rot", "_matmul",
                    "_tmatmul", "_matmult", "_mv", "_tmv", "_m", "_sp1", "_snap", "_sp4", "_sp3",
-                   "_right",
+                   "_nearest_turn", "_right",
                    "_elbow_up", "_wrap", "_zyz", "_wrist", "_candidates", "_pose_ok",
                    "_state_error"):
         globals()[helper] = numba.njit(cache=True)(globals()[helper])

@@ -10,7 +10,9 @@ compaction, so a batch of poses costs array operations, not a Python loop:
    orientation that a 4-joint arm cannot reach, (4.56));
 3. solutions outside the joint limits are dropped (``limits=True``) or flagged;
 4. duplicates (branches that coincide at a singular pose) are merged;
-5. the rest are ordered by distance to ``q_near`` (else by branch) and packed.
+5. the rest are ordered by distance to ``q_near`` (else by branch) and packed; with
+   ``q_near``, each revolute angle is the turn (2π) of itself nearest to ``q_near``
+   within the limits, so that "nearest" means the nearest configuration.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.ik.candidates import Candidates, Note
-from dhkin.ik.result import ReasonTable
+from dhkin.ik.result import ReasonTable, nearest_turns
 from dhkin.robot import Robot
 
 __all__ = ["ACCEPT_TOL", "DUPLICATE_TOL", "NEAR_DUPLICATE_TOL", "Packed", "pack", "pose_error"]
@@ -144,6 +146,9 @@ def pack(
     N, m, _ = found.q.shape
     valid = found.valid & np.all(np.isfinite(found.q), axis=-1)
     q = _wrap_into_limits(robot, np.where(valid[..., None], found.q, 0.0))
+    if q_near is not None:  # each revolute angle as the turn nearest q_near in the limits
+        q = nearest_turns(q, q_near[:, None, :], [kind == "R" for kind in robot.kinds],
+                          *robot.qlim, LIMIT_TOL)
     inside = robot.within_limits(q, tol=LIMIT_TOL)
     error = np.full((N, m), np.inf)
     rows = np.nonzero(valid)

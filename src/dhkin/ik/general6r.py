@@ -63,7 +63,7 @@ from dhkin.errors import DHKinError
 from dhkin.ik import _raghavan_roth as rr
 from dhkin.ik import _rr_kernels
 from dhkin.ik.numeric import newton_polish, pose_error
-from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, joint_distance
+from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, joint_distance, nearest_turns
 from dhkin.joints import Convention, dh_transform
 from dhkin.tolerances import JACOBIAN_SINGULAR_TOL
 from dhkin.transforms import inverse
@@ -359,6 +359,9 @@ def _solve_chunk(robot: Robot, T: FloatArray, near: FloatArray | None, limits: b
         rows, valid = _compact(rows, valid)
         valid = _deduplicate(robot, rows[..., :6], valid, rows[..., 6])
     valid = _merge_continua(robot, rows[..., :6], valid, rows[..., 6], rows[..., 7])
+    if near is not None:  # each revolute angle as the turn nearest q_near in the limits
+        rows[..., :6] = nearest_turns(rows[..., :6], near[:, None, :],
+                                      [kind == "R" for kind in robot.kinds], *robot.qlim)
     ranked = _rr_kernels.rank(rows, valid, robot.qlim, near, limits)
     if ranked is not None:
         q, error, smallest, within, valid, found = ranked

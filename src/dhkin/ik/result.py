@@ -17,7 +17,7 @@ import numpy.typing as npt
 from dhkin._validate import as_float_array, as_joint_values
 from dhkin.errors import DHKinError
 
-__all__ = ["BranchTable", "IKBatchResult", "IKResult", "joint_distance"]
+__all__ = ["BranchTable", "IKBatchResult", "IKResult", "joint_distance", "nearest_turns"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -26,6 +26,31 @@ BoolArray = npt.NDArray[np.bool_]
 def joint_distance(q: FloatArray, q_ref: FloatArray) -> FloatArray:
     """Euclidean distance in joint space between ``q`` (..., n) and ``q_ref`` (..., n)."""
     return np.sqrt(np.sum((q - q_ref) ** 2, axis=-1))
+
+
+def nearest_turns(q: FloatArray, q_ref: FloatArray, revolute: npt.ArrayLike,
+                  lower: npt.ArrayLike, upper: npt.ArrayLike, slack: float = 0.0) -> FloatArray:
+    """``q`` (..., n) with each revolute angle moved by whole turns (2π) to the value
+    nearest ``q_ref`` that lies within [lower - slack, upper + slack]; an angle that no
+    turn brings inside, or none brings nearer (by 1e-9: a tie, as the flipped wrist's
+    angle π from q_ref, keeps it), stays as it is. The same configuration, the copy
+    nearest q_ref.
+
+    >>> nearest_turns(np.array([0.1]), np.array([6.0]), [True], [-7.0], [7.0]).round(4)
+    array([6.3832])
+    >>> nearest_turns(np.array([0.1]), np.array([6.0]), [True], [-3.2], [3.2])
+    array([0.1])
+    """
+    lower = np.asarray(lower, dtype=float) - slack
+    upper = np.asarray(upper, dtype=float) + slack
+    turn = 2.0 * np.pi
+    with np.errstate(invalid="ignore"):
+        y = q + turn * np.round((q_ref - q) / turn)
+        y = np.where(y > upper, y - turn * np.ceil((y - upper) / turn), y)
+        y = np.where(y < lower, y + turn * np.ceil((lower - y) / turn), y)
+    fits = (y >= lower) & (y <= upper) & np.isfinite(y)
+    nearer = np.abs(y - q_ref) < np.abs(q - q_ref) - 1e-9  # a tie (π away) keeps q
+    return np.where(np.asarray(revolute, dtype=bool) & fits & nearer, y, q)
 
 
 def _readonly(array: npt.ArrayLike, dtype: type = float, copy: bool = True) -> npt.NDArray[Any]:
