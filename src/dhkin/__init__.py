@@ -43,6 +43,8 @@ __all__ = [
     "UnitWarning",
     "__version__",
     "batch",
+    "compilation",
+    "compile",
     "dask",
     "frames",
     "from_urdf",
@@ -62,9 +64,11 @@ __all__ = [
 # (no SymPy, matplotlib or URDF parser until they are used). The figures live in
 # `dhkin.plotting`, so that the function `dhkin.plot` is never shadowed by a module.
 _SUBMODULES = {
-    "batch", "dask", "files", "frames", "ik", "models", "symbolic", "transforms", "urdf", "viewer",
+    "batch", "compilation", "dask", "files", "frames", "ik", "models", "symbolic", "transforms",
+    "urdf", "viewer",
 }
 _FUNCTIONS = {
+    "compile": ("dhkin.compilation", "compile"),
     "load": ("dhkin.files", "load"),
     "save": ("dhkin.files", "save"),
     "from_urdf": ("dhkin.urdf", "from_urdf"),

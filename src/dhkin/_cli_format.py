@@ -7,6 +7,7 @@ redirects it, such as pytest's ``capsys``, gets the text); JSON is plain
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import errno
 import io
@@ -14,9 +15,10 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+import click
 import numpy as np
 import numpy.typing as npt
 from rich import box
@@ -241,6 +243,39 @@ def duration(seconds: float) -> str:
         if seconds >= scale:
             return f"{seconds / scale:.3g} {unit}"
     return f"{seconds / 1e-9:.3g} ns"
+
+
+@contextlib.contextmanager
+def steps(total: int, *, enabled: bool) -> Iterator[Callable[[str], None]]:
+    """A progress bar of ``total`` steps on stderr; ``step(text)`` starts the next one.
+
+    Not ``enabled`` (stderr is not a terminal): each step is one line on stderr instead.
+    """
+    if not enabled:
+        count = 0
+
+        def line(text: str) -> None:
+            nonlocal count
+            count += 1
+            click.echo(f"dhkin: [{count}/{total}] {text}", err=True)
+
+        yield line
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TimeElapsedColumn(), console=Console(stderr=True))
+    task = bar.add_task("", total=total)
+    begun = False
+
+    def advance(text: str) -> None:
+        nonlocal begun
+        bar.update(task, description=text, advance=1 if begun else 0)
+        begun = True
+
+    with bar:
+        yield advance
+        bar.update(task, completed=total, description="done")
 
 
 def bench_table(rows: Sequence[dict[str, Any]]) -> Table:

@@ -23,8 +23,15 @@ and for a modified-DH link, first :math:`R_x(\alpha_{i-1}) T_x(a_{i-1})`, then
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import logging
 import os
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -191,7 +198,7 @@ _numba_failed = False
 
 def numba_module() -> Any:
     """The numba module, or None where it is not installed or ``DHKIN_NUMBA=0``."""
-    if os.environ.get("DHKIN_NUMBA", "1") == "0":
+    if os.environ.get("DHKIN_NUMBA", "") == "0":
         return None
     try:
         import numba
@@ -200,8 +207,19 @@ def numba_module() -> Any:
     return numba
 
 
+def fk_kernels(count: int) -> tuple[Any, Any, Any] | None:
+    """The compiled FK kernels for a call of ``count`` configurations, or None: the NumPy
+    path (see :func:`wanted`)."""
+    if compiled is not None:
+        return compiled
+    return numba_kernels() if wanted("fk", count) else None
+
+
 def numba_kernels() -> tuple[Any, Any, Any] | None:
-    """The compiled ``(batch, single, parallel batch)`` kernels, or None without numba."""
+    """The compiled ``(batch, single, parallel batch)`` kernels, or None without numba.
+
+    Compiles (or loads from numba's cache) now, whatever the size rule says: this is
+    what :func:`dhkin.compile` and ``DHKIN_NUMBA=1`` use."""
     global compiled, _numba_failed
     if compiled is not None or _numba_failed:
         return compiled
@@ -209,6 +227,7 @@ def numba_kernels() -> tuple[Any, Any, Any] | None:
     if numba is None:
         _numba_failed = True
         return None
+    announce("fk")
     # The scalar helpers are compiled first and replace their Python versions in
     # this module's namespace, where the drivers look them up when they compile.
     helpers = (
@@ -222,7 +241,177 @@ def numba_kernels() -> tuple[Any, Any, Any] | None:
         numba.njit(cache=True, nogil=True)(_chain_single),
         numba.njit(cache=True, nogil=True, parallel=True)(_chain_batch_parallel),
     )
+    acquired("fk")
     return compiled
+
+
+# --------------------------------------------------------------------------- when to compile
+
+logger = logging.getLogger("dhkin")
+"""dhkin's logger: says (WARNING, shown by Python's default handler) when kernels are
+compiled, which takes seconds once per machine, and (INFO) when they are loaded."""
+
+
+@dataclass(frozen=True)
+class Use:
+    """One family of compiled kernels: what it is, and what compiling it costs and saves.
+
+    The figures are wall times measured on 2 shared cores (``benchmarks/startup.py`` and
+    the notes of :data:`USES`); only their ratios matter for :func:`wanted`.
+    """
+
+    label: str
+    probe: tuple[str, str]
+    """(file under ``dhkin/``, function) of a kernel whose numba cache entry stands for
+    the whole family."""
+    saved_per_call: float
+    """Seconds the compiled path saves per call [s]."""
+    saved_per_pose: float
+    """Seconds it saves per pose (or configuration) of a batch [s]."""
+    load: float
+    """Seconds to load the family from numba's cache once numba runs [s]."""
+    compile: float
+    """Seconds to compile it with an empty cache [s]."""
+
+
+START = 1.8
+"""Seconds to import numba and make its first call (paid once per process) [s]."""
+
+USES = {
+    # FK: NumPy 40-250 µs per call, 0.7 µs per configuration; compiled 5 µs and 0.55 µs
+    "fk": Use("forward kinematics", ("_kernels.py", "_chain_single"), 5e-5, 1.5e-7, 0.1, 8.0),
+    # closed form (PUMA): NumPy 2-8 ms per call, 85-200 µs per pose; compiled 0.1 ms, 10 µs
+    "closed-form": Use("closed-form inverse kinematics", ("ik/_fast.py", "_solve_range"),
+                       2e-3, 1e-4, 0.3, 30.0),
+    # numerical (Panda): NumPy 27 ms per call, 2 ms per target; compiled 0.3-0.5 ms, 50-100 µs
+    "numeric": Use("numerical inverse kinematics", ("ik/numeric.py", "_nb_solve"),
+                   2.5e-2, 1.9e-3, 0.15, 19.0),
+    # general 6R (Jaco): NumPy 5 ms per call, 0.8 ms per pose; compiled 2-3 ms, 0.7 ms
+    "general-6r": Use("general-6R inverse kinematics", ("ik/_rr_kernels.py", "_solve_roots"),
+                      2e-3, 1e-4, 0.4, 30.0),
+}
+"""The kernel families, compiled per use (:func:`dhkin.compile` names them)."""
+
+_saved: dict[str, float] = {}
+_ready: set[str] = set()
+_announced: set[str] = set()
+_listeners: list[Callable[[str], None]] = []
+
+
+def mode() -> str:
+    """``DHKIN_NUMBA``: "numpy" (``0``), "compiled" (``1``) or "auto" (unset: by size)."""
+    value = os.environ.get("DHKIN_NUMBA", "")
+    return "numpy" if value == "0" else "compiled" if value == "1" else "auto"
+
+
+def numba_installed() -> bool:
+    """Whether numba can be imported (found without importing it)."""
+    if "numba" in sys.modules:
+        return True
+    return importlib.util.find_spec("numba") is not None
+
+
+def wanted(use: str, count: int) -> bool:
+    """Whether a call of ``use`` with ``count`` poses should run compiled.
+
+    Unset ``DHKIN_NUMBA``, the rule of ski rental: NumPy runs until the time it has cost
+    beyond the compiled kernels in this process, this call included, reaches what
+    getting the kernels costs — :data:`START` (once per process) plus the family's
+    ``load`` where numba's cache holds it, its ``compile`` where it does not. For one
+    call of ``count`` poses that is a batch of about ``(cost - saved_per_call) /
+    saved_per_pose``; for calls of one pose, about ``cost / saved_per_call`` calls
+    (the table in the performance guide). Kernels once running stay in use for every size.
+    """
+    if use in _ready:
+        return True
+    chosen = mode()
+    if chosen != "auto":
+        return chosen == "compiled" and numba_installed()
+    spec = USES[use]
+    saved = _saved.get(use, 0.0) + spec.saved_per_call + count * spec.saved_per_pose
+    _saved[use] = saved
+    floor = spec.load + (0.0 if "numba" in sys.modules else START)
+    if saved < floor:  # the common case: no file system, no numba
+        return False
+    return numba_installed() and saved >= cost(use)
+
+
+def cost(use: str) -> float:
+    """Seconds getting the kernels of ``use`` is expected to take in this process [s]."""
+    spec = USES[use]
+    start = 0.0 if "numba" in sys.modules else START
+    return start + (spec.load if cached(use) else spec.compile)
+
+
+def acquired(use: str) -> None:
+    """Record that the kernels of ``use`` are made (they run from now on, at every size)."""
+    _ready.add(use)
+
+
+def ready(use: str) -> bool:
+    """Whether the kernels of ``use`` run in this process."""
+    return use in _ready
+
+
+def cached(use: str) -> bool:
+    """Whether numba's cache seems to hold the kernels of ``use`` (an index file of its
+    probe kernel no older than its source). A guess: a wrong one costs time, never answers."""
+    folder, name = USES[use].probe
+    source = Path(__file__).parent / folder
+    try:
+        stamp = source.stat().st_mtime
+    except OSError:
+        return False
+    pattern = f"{source.stem}.{name}-*.py{sys.version_info[0]}{sys.version_info[1]}*.nbi"
+    for directory in _cache_directories(source):
+        try:
+            if any(index.stat().st_mtime >= stamp for index in directory.glob(pattern)):
+                return True
+        except OSError:
+            continue
+    return False
+
+
+def _cache_directories(source: Path) -> list[Path]:
+    """Where numba keeps the cache of functions defined in ``source``: NUMBA_CACHE_DIR,
+    else ``__pycache__`` beside it, else the user's cache (numba's own locators)."""
+    folder = os.path.dirname(os.path.abspath(source))
+    subpath = f"{os.path.basename(folder)}_{hashlib.sha1(folder.encode()).hexdigest()}"
+    custom = os.environ.get("NUMBA_CACHE_DIR")
+    if custom:
+        return [Path(custom) / subpath]
+    user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "numba"
+    return [Path(folder) / "__pycache__", user / subpath]
+
+
+def announce(use: str) -> None:
+    """Say, once per process, that the kernels of ``use`` are being made: a WARNING on
+    :data:`logger` where they will be compiled (seconds, once per machine), INFO where
+    they load from the cache; listeners (a progress bar) get the text either way."""
+    if use in _announced:
+        return
+    _announced.add(use)
+    spec = USES[use]
+    if cached(use):
+        message = f"loading the compiled kernels of {spec.label} (numba cache)"
+        logger.info(message)
+    else:
+        message = (f"compiling the kernels of {spec.label} with numba, about "
+                   f"{spec.compile:.0f} s; this happens once per machine "
+                   "('dhkin compile' does it ahead)")
+        logger.warning(message)
+    for listener in tuple(_listeners):
+        listener(message)
+
+
+@contextmanager
+def listening(listener: Callable[[str], None]) -> Iterator[None]:
+    """Call ``listener(message)`` for each :func:`announce` while the block runs."""
+    _listeners.append(listener)
+    try:
+        yield
+    finally:
+        _listeners.remove(listener)
 
 
 def _link_step(

@@ -20,6 +20,7 @@ plot       a picture of the arm, its workspace or its IK solutions
 view       an interactive HTML page
 bench      timings of forward kinematics
 batch      fk, jacobian or ik over the rows of a file, chunk by chunk
+compile    build the numba kernels into numba's cache, use by use
 =========  ==============================================================
 
 This module only parses arguments and calls the library; the kinematics live in
@@ -37,6 +38,7 @@ from __future__ import annotations
 import difflib
 import inspect
 import json
+import logging
 import math
 import os
 import sys
@@ -79,6 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not args:
         args = ["--help"]
+    _say_compiling()
     try:
         result = cli.main(args=parse.gather_numbers(args), prog_name="dhkin", standalone_mode=False)
     except click.UsageError as error:
@@ -109,6 +112,22 @@ def main(argv: Sequence[str] | None = None) -> int:
                "(set DHKIN_DEBUG=1 to see the traceback, and please report it)")
         return 1
     return result if isinstance(result, int) else 0
+
+
+class _Notes(logging.Handler):
+    """dhkin's notes (compiling kernels: seconds, once per machine) as lines on stderr."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        click.echo(f"dhkin: note: {record.getMessage()}", err=True)
+
+
+def _say_compiling() -> None:
+    """Print the library's WARNING notes on stderr as ``dhkin: note: ...`` (once)."""
+    logger = logging.getLogger("dhkin")
+    if not any(isinstance(handler, _Notes) for handler in logger.handlers):
+        handler = _Notes(logging.WARNING)
+        logger.addHandler(handler)
+        logger.propagate = False
 
 
 def _error(message: str, where: str = "dhkin") -> None:
@@ -581,6 +600,42 @@ def bench(robot: str, constants: tuple[str, ...], count: int, as_json: bool) -> 
     out = fmt.console()
     out.print(f"{arm.name or robot}: forward kinematics ({kernel} kernel), best of 5 runs")
     out.print(fmt.bench_table(rows))
+    return 0
+
+
+@cli.command(name="compile")
+@click.argument("uses", nargs=-1, metavar="[USE]...")
+@click.option("--progress/--no-progress", default=None,
+              help="A progress bar on stderr (default: when stderr is a terminal).")
+@json_option
+def compile_kernels(uses: tuple[str, ...], progress: bool | None, as_json: bool) -> int:
+    """Compile the numba kernels into numba's cache, for Docker images and CI.
+
+    USE is fk, closed-form, numeric or general-6r (default: all four), each compiled on
+    its own; a use already in the cache only loads. Later processes then load them in
+    a fraction of a second instead of compiling.
+    """
+    from dhkin import compilation
+
+    names = list(uses) or list(compilation.USES)
+    for name in names:
+        if name not in compilation.USES:
+            close = difflib.get_close_matches(name, compilation.USES, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise click.BadParameter(f"must be one of {', '.join(compilation.USES)}, "
+                                     f"got {name!r}{hint}", param_hint="USE")
+    show = sys.stderr.isatty() if progress is None else progress
+    with fmt.steps(len(names), enabled=show) as step:
+        try:
+            seconds = compilation.compile(names, on_start=lambda use, label: step(
+                f"compiling {label} ({use})"))
+        except ImportError as error:
+            raise parse.Unavailable(str(error)) from None
+    if as_json:
+        click.echo(fmt.json_text({"compiled": seconds}))
+        return 0
+    for name, took in seconds.items():
+        click.echo(f"{name:12} {fmt.duration(took)}")
     return 0
 
 

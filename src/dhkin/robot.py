@@ -331,9 +331,11 @@ class Robot:
 
     def _evaluate(self, q: Any, all_frames: bool) -> FloatArray:
         chain = self._chain
-        kernels = _kernels.numba_kernels()  # compiles on first use
-        if kernels is None:
+        kernels = _kernels.compiled
+        if kernels is None:  # NumPy, unless the size rule says compiling pays (_kernels.wanted)
             values = as_joint_values(q, self.n)
+            kernels = _kernels.fk_kernels(values.size // self.n if self.n else 1)
+        if kernels is None:
             out = _kernels.chain_numpy(values.reshape(-1, self.n), chain, all_frames)
         else:
             batch, single, parallel = kernels

@@ -25,6 +25,7 @@ def numpy_only(monkeypatch: pytest.MonkeyPatch):
     def run(function, *args, **options):
         with monkeypatch.context() as patch:
             patch.setattr(_rr_kernels, "kernel", without)
+            patch.setattr(_rr_kernels, "running", without)  # what the stages take (issue 15)
             return function(*args, **options)
 
     return run

@@ -138,10 +138,10 @@ def solve(
             if method == "analytic" and not _general_6r_applies(robot):
                 raise
             plan = None
-        if plan is not None:
-            fast = _compiled(robot, plan)
-            if fast is not None and type(T) is np.ndarray and T.dtype == np.float64 \
-                    and T.ndim in (2, 3) and T.shape[-2:] == (4, 4):
+        if plan is not None and type(T) is np.ndarray and T.dtype == np.float64 \
+                and T.ndim in (2, 3) and T.shape[-2:] == (4, 4):
+            fast = _compiled(robot, plan)  # kernels already running: they check T themselves
+            if fast is not None:
                 # the compiled kernel checks rigidity itself; a pose it refuses is
                 # checked, projected and solved again (_closed_form)
                 check_translation(T)
@@ -331,7 +331,7 @@ def _closed_form_as_is(
                 f"`q_near` must have shape ({robot.n},) or ({N}, {robot.n}), got {near.shape}.")
         near = np.broadcast_to(near.reshape(-1, robot.n), (N, robot.n))
     method = f"closed-form: {plan.description}"
-    fast = _compiled(robot, plan)
+    fast = _compiled(robot, plan, N)
     if fast is not None and single:
         from dhkin.ik import _fast
 
@@ -385,16 +385,29 @@ def _run_numpy(robot: Robot, plan: Any, poses: np.ndarray, near: np.ndarray | No
     return pack(robot, found, poses, near, limits, plan.description), found.label_names()
 
 
-def _compiled(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray] | None:
-    """The compiled family and constants of ``robot``, or None (no numba, other family)."""
-    return _prepared(robot, plan.tol)[1]
+def _compiled(robot: Robot, plan: Any, count: int | None = None
+              ) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """The compiled family and constants of ``robot``, or None (no numba, other family, or
+    the NumPy path: a call of ``count`` poses that compiling would not pay back, see
+    :func:`dhkin._kernels.wanted`; ``count`` None: only kernels already running)."""
+    fast = _prepared(robot, plan.tol)[1]
+    if fast is None:
+        return None
+    from dhkin.ik import _fast
+
+    if count is None:
+        return fast if _fast._compiled is not None else None
+    return fast if _fast.kernel_for(count) is not None else None
 
 
 def _compile_plan(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """The compiled family and constants of ``robot`` (NumPy only: nothing is compiled
+    here), or None where no compiled family fits or compiled kernels cannot run."""
+    from dhkin import _kernels
     from dhkin.ik import _fast
 
     code = _fast.family_code(plan)
-    if code is None or _fast.kernel() is None:
+    if code is None or _kernels.mode() == "numpy" or not _kernels.numba_installed():
         return None
     chain = robot._chain  # the robot's compiled DH chain: the kernel checks with robot.fk
     return code, _fast.constants(plan, np.asarray(robot.qlim)), chain.packed

@@ -720,8 +720,17 @@ _compiled: Any = None
 _failed = False
 
 
+def kernel_for(count: int) -> Any:
+    """The compiled solver for a call of ``count`` poses, or None: the NumPy path
+    (:func:`dhkin._kernels.wanted`, use "closed-form")."""
+    if _compiled is not None:
+        return _compiled
+    return kernel() if _kernels.wanted("closed-form", count) else None
+
+
 def kernel() -> Any:
-    """The compiled batch solver, or None where numba is missing or disabled."""
+    """The compiled batch solver, or None where numba is missing or disabled; compiles
+    (or loads from numba's cache) now, whatever the size rule says."""
     global _compiled, _failed
     if _compiled is not None or _failed:
         return _compiled
@@ -729,6 +738,7 @@ def kernel() -> Any:
     if numba is None or _kernels.numba_kernels() is None:  # compiles the FK helpers the check calls
         _failed = True
         return None
+    _kernels.announce("closed-form")
     for helper in ("_v", "_sub", "_add", "_scale", "_dot", "_cross", "_rotate", "_rot", "_matmul",
                    "_tmatmul", "_matmult", "_mv", "_tmv", "_m", "_sp1", "_snap", "_sp4", "_sp3",
                    "_right",
@@ -739,6 +749,7 @@ def kernel() -> Any:
     globals()["prange"] = numba.prange
     _compiled = (numba.njit(cache=True, nogil=True, parallel=True)(_solve_batch),
                  globals()["_solve_range"])
+    _kernels.acquired("closed-form")
     return _compiled
 
 

@@ -40,8 +40,15 @@ _compiled: Any = None
 _failed = False
 
 
+def running() -> Any:
+    """The compiled stages where they already run in this process, else None: the stages
+    below take them only then (:func:`dhkin.ik.general6r.solve` decides when to compile)."""
+    return _compiled
+
+
 def kernel() -> Any:
-    """The compiled stages, or None where numba is missing or disabled."""
+    """The compiled stages, or None where numba is missing or disabled; compiles (or loads
+    from numba's cache) now, with the polish of :func:`dhkin.ik.numeric.newton_polish`."""
     global _compiled, _failed
     if _compiled is not None or _failed:
         return _compiled
@@ -49,12 +56,17 @@ def kernel() -> Any:
     if numba is None:
         _failed = True
         return None
+    _kernels.announce("general-6r")
     for helper in ("_link", "_product", "_inverse", "_fourteen", "_null_vectors",
                    "_back_substitute", "_wrap", "_precedes"):
         globals()[helper] = numba.njit(cache=True)(globals()[helper])
     jit = numba.njit(cache=True, nogil=True)
     _compiled = (jit(_solve_roots), jit(_close_loops), jit(_right_side), jit(_tidy),
                  jit(_rank))
+    _kernels.acquired("general-6r")
+    from dhkin.ik import numeric
+
+    numeric._numba_solver()  # the polish that follows the roots
     return _compiled
 
 
@@ -67,7 +79,7 @@ def tidy(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolArra
     q (revolute joints wrapped, into the limits where a turn brings them there), error and
     σ ratio, with duplicates (closer than ``tol`` in every joint) left to the most accurate:
     general6r's ``_wrap``, ``_compact`` and ``_deduplicate``. None without numba."""
-    compiled = kernel()
+    compiled = running()
     if compiled is None:
         return None
     width = max(int(valid.sum(axis=1).max(initial=0)), 1)
@@ -89,7 +101,7 @@ def rank(rows: FloatArray, valid: BoolArray, qlim: FloatArray, near: FloatArray 
     rounded to 1e-9 (general6r's ``_order``). Returns q, error, σ ratio, within the
     limits, valid (trimmed to the widest pose) and the count before the limits; None
     without numba."""
-    compiled = kernel()
+    compiled = running()
     if compiled is None:
         return None
     N, width = valid.shape
@@ -225,7 +237,7 @@ def right_side(links: FloatArray, prismatic: BoolArray, order: tuple[int, ...],
     r"""The 14 quantities (N, 9, 14) of :math:`A_{j_2}^{-1} A_{j_1}^{-1} A_{j_6}^{-1}` with
     joint :math:`j_1` at ``samples[0, a]`` and :math:`j_2` at ``samples[1, b]`` (row
     3a + b), :math:`j_6` at 0; ``links`` (4, N, 6) the loop links. None without numba."""
-    compiled = kernel()
+    compiled = running()
     if compiled is None:
         return None
     out = np.empty((links.shape[1], 9, 14))
@@ -266,7 +278,7 @@ def loop_links(K: FloatArray, a: FloatArray, alpha: FloatArray, d: FloatArray,
                theta: FloatArray) -> tuple[FloatArray, ...] | None:
     """The loop links (a, α, d, θ), each (N, 6), of ``K = X_6 H^{-1}`` (N, 4, 4) for a
     chain whose constants are ``a, alpha, d, theta`` (6,); None without numba."""
-    compiled = kernel()
+    compiled = running()
     if compiled is None:
         return None
     N = K.shape[0]
@@ -321,7 +333,7 @@ def regular_roots(
     the root, ``links`` (K, 4, 6) that pose's loop links (a, α, d, θ), ``b0`` (K, 14)
     and ``pinv`` (K, 8, 14) its eliminated right side.
     """
-    compiled = kernel()
+    compiled = running()
     if compiled is None:
         return None
     K = value.shape[0]

@@ -61,6 +61,7 @@ import numpy.typing as npt
 from dhkin._validate import as_joint_values, as_transform
 from dhkin.errors import DHKinError
 from dhkin.ik import _raghavan_roth as rr
+from dhkin import _kernels
 from dhkin.ik import _rr_kernels
 from dhkin.ik.numeric import newton_polish, pose_error
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, joint_distance
@@ -179,6 +180,8 @@ def solve(
             method=METHOD, singular=np.zeros(0, dtype=bool), reason=(), error=np.zeros((0, 0)),
             within_limits=empty,
         )
+    if not _rr_kernels.running() and _kernels.wanted("general-6r", N):
+        _rr_kernels.kernel()  # compiles, or loads from numba's cache (_kernels.wanted says when)
     parts = [_solve_chunk(robot, poses[k:k + CHUNK], None if near is None else near[k:k + CHUNK],
                           limits) for k in range(0, N, CHUNK)]
     if len(parts) == 1:

@@ -201,7 +201,7 @@ def solve(
     targets = T.reshape(-1, 4, 4)
     count = targets.shape[0]
     options = _Options.parse(
-        tol, orientation_tol, iterations, restarts, solutions, distinct, seed, kernel
+        tol, orientation_tol, iterations, restarts, solutions, distinct, seed, kernel, count
     )
     near = _as_near(q_near, robot.n, count)
     outcome = _run(robot, targets, near, bool(limits), options)
@@ -267,7 +267,7 @@ class _Options:
     @classmethod
     def parse(
         cls, tol: Any, orientation_tol: Any, iterations: Any, restarts: Any, solutions: Any,
-        distinct: Any, seed: Any, kernel: Any,
+        distinct: Any, seed: Any, kernel: Any, count: int = 1,
     ) -> _Options:
         tol = _positive(tol, "tol")
         orientation_tol = tol if orientation_tol is None else _positive(
@@ -275,8 +275,9 @@ class _Options:
         )
         if kernel not in _KERNELS:
             raise DHKinError(f"`kernel` must be 'auto', 'numpy' or 'numba', got {kernel!r}.")
-        if kernel == "auto":
-            kernel = "numba" if _numba_solver() is not None else "numpy"
+        if kernel == "auto":  # compiled where running, or where the size rule says it pays
+            compiled = _kernels.ready("numeric") or _kernels.wanted("numeric", count)
+            kernel = "numba" if compiled and _numba_solver() is not None else "numpy"
         elif kernel == "numba" and _numba_solver() is None:
             raise DHKinError("`kernel='numba'` needs numba: pip install dhkin[fast].")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
@@ -834,6 +835,7 @@ def _numba_solver() -> Any:
     kernel = polisher = None
     numba = _kernels.numba_module()
     if numba is not None:
+        _kernels.announce("numeric")
         jit = numba.njit(cache=True, nogil=True)
         for helper in (
             "_splitmix", "_nb_chain", "_nb_error", "_nb_cost", "_nb_step", "_nb_attempt_seed",
@@ -844,6 +846,8 @@ def _numba_solver() -> Any:
         polisher = jit(_nb_polish)
     _numba_state["kernel"] = kernel
     _numba_state["polish"] = polisher
+    if kernel is not None:
+        _kernels.acquired("numeric")
     return kernel
 
 
@@ -859,8 +863,11 @@ def newton_polish(
     (position [m] plus orientation [rad]) is at most ``converged``, or, from step
     ``stall_steps`` on, when it is above 1e-3 or did not shrink by ``stall_ratio``.
     Returns the refined rows, their pose errors (inf where not finite) and their
-    Jacobians (K, 6, n) at the last evaluation, or None without numba.
+    Jacobians (K, 6, n) at the last evaluation, or None without numba, and where no
+    compiled kernels run yet in this process (then one more family only costs its load).
     """
+    if not any(map(_kernels.ready, ("numeric", "general-6r", "closed-form"))):
+        return None
     _numba_solver()
     polisher = _numba_state["polish"]
     if polisher is None:
