@@ -75,8 +75,10 @@ def row(label: str, per_pose_us: float, solutions: float, error: float, note: st
 
 
 def bench_dhkin(robot, T, single):
+    if os.environ.get("DHKIN_NUMBA") != "0":
+        dhkin.compile(["closed-form"])  # steady state: the compiled kernels, at every size
     robot.ik(T[0])
-    robot.ik(T[:300])  # compile both kernels
+    robot.ik(T[:300])  # warm up both kernels
     lines = []
     elapsed, results = best_time(lambda: [robot.ik(T[k]) for k in range(single)], single)
     q = np.concatenate([r.q for r in results])

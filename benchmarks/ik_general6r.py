@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -128,6 +129,8 @@ def compare(robot: dhkin.Robot, poses: int, rng: np.random.Generator) -> list[tu
     q = rng.uniform(-np.pi, np.pi, (poses, 6))
     T = robot.fk(q)
     rows = []
+    if os.environ.get("DHKIN_NUMBA") != "0":
+        dhkin.compile(["general-6r"])  # steady state: the compiled stages, at every size
     general6r.solve(robot, T[:2], limits=False)  # warm up: per-robot plan, compiled kernels
     batch, batch_time = timed(lambda: general6r.solve(robot, T, limits=False), repeat=3)
     errors = pose_error(robot, batch.q[batch.valid], np.repeat(T, batch.count, axis=0))

@@ -69,3 +69,136 @@ def test_parallel_batches_give_the_same_numbers_as_serial(monkeypatch):
     monkeypatch.setattr(_kernels, "PARALLEL_MIN", 10**9)
     np.testing.assert_array_equal(parallel_poses, robot.fk(q))
     np.testing.assert_array_equal(parallel_frames, robot.fk_all(q))
+
+
+# ------------------------------------------------------------ when to compile (issue 15)
+
+
+@pytest.fixture
+def fresh_rule(monkeypatch):
+    """The size rule as in a new process: nothing saved, nothing running, numba importable,
+    its cache holding every family; DHKIN_NUMBA unset."""
+    monkeypatch.delenv("DHKIN_NUMBA", raising=False)
+    monkeypatch.setattr(_kernels, "_saved", {})
+    monkeypatch.setattr(_kernels, "_ready", set())
+    monkeypatch.setattr(_kernels, "numba_installed", lambda: True)
+    monkeypatch.setattr(_kernels, "cached", lambda use: True)
+    monkeypatch.setattr(_kernels, "sys", type("S", (), {"modules": {}, "version_info": (3, 11)}))
+
+
+@pytest.mark.parametrize("use", list(_kernels.USES))
+def test_one_pose_runs_on_numpy_and_a_large_batch_compiles(use, fresh_rule):
+    """Unset DHKIN_NUMBA, one pose is NumPy; a batch whose NumPy time beyond the compiled
+    path exceeds START + load compiles (the ski-rental rule of _kernels.wanted)."""
+    spec = _kernels.USES[use]
+    assert not _kernels.wanted(use, 1)
+    cost = _kernels.START + spec.load
+    breakeven = int(np.ceil((cost - spec.saved_per_call) / spec.saved_per_pose))
+    _kernels._saved.clear()
+    assert not _kernels.wanted(use, breakeven // 2)
+    _kernels._saved.clear()
+    assert _kernels.wanted(use, breakeven + 1)
+
+
+def test_hot_loop_of_single_calls_switches_after_paying_back(fresh_rule):
+    """Calls of one pose switch once their saved time adds up to the cost, and not before."""
+    spec = _kernels.USES["closed-form"]
+    calls = (_kernels.START + spec.load) / (spec.saved_per_call + spec.saved_per_pose)
+    answers = [_kernels.wanted("closed-form", 1) for _ in range(int(calls) + 2)]
+    assert not any(answers[: int(calls) - 1])
+    assert answers[-1]
+
+
+def test_cold_cache_needs_a_larger_batch(fresh_rule, monkeypatch):
+    """With numba's cache empty the cost is a compilation: a batch that pays a load does not."""
+    spec = _kernels.USES["closed-form"]
+    warm = int((_kernels.START + spec.load) / spec.saved_per_pose) + 10
+    monkeypatch.setattr(_kernels, "cached", lambda use: False)
+    assert not _kernels.wanted("closed-form", warm)
+    _kernels._saved.clear()
+    assert _kernels.wanted("closed-form", int((_kernels.START + spec.compile)
+                                              / spec.saved_per_pose) + 10)
+
+
+def test_environment_forces_either_path(fresh_rule, monkeypatch):
+    """DHKIN_NUMBA=0: never compiled; DHKIN_NUMBA=1: always (numba installed), at any size;
+    kernels once running serve every size."""
+    monkeypatch.setenv("DHKIN_NUMBA", "0")
+    assert not _kernels.wanted("fk", 10**9)
+    monkeypatch.setenv("DHKIN_NUMBA", "1")
+    assert _kernels.wanted("fk", 1)
+    monkeypatch.setattr(_kernels, "numba_installed", lambda: False)
+    assert not _kernels.wanted("fk", 1)
+    monkeypatch.delenv("DHKIN_NUMBA")
+    _kernels.acquired("numeric")
+    assert _kernels.wanted("numeric", 1) and _kernels.ready("numeric")
+
+
+def test_cache_probe_follows_numba_cache_dir(tmp_path, monkeypatch):
+    """cached() looks where numba keeps NUMBA_CACHE_DIR's entries: empty is cold, an index
+    of the probe kernel newer than its source is warm, an older one is stale."""
+    import hashlib
+    import os
+    from pathlib import Path
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not _kernels.cached("fk")
+    folder = os.path.dirname(os.path.abspath(_kernels.__file__))
+    sub = tmp_path / f"{Path(folder).name}_{hashlib.sha1(folder.encode()).hexdigest()}"
+    sub.mkdir()
+    index = sub / "_kernels._chain_single-999.py{}{}.nbi".format(*__import__("sys").version_info)
+    index.write_bytes(b"")
+    assert _kernels.cached("fk")
+    os.utime(index, (0, 0))
+    assert not _kernels.cached("fk")
+    assert not _kernels.cached("closed-form")
+
+
+def test_compiling_is_announced_once(monkeypatch, caplog):
+    """A compilation (cold cache) is a WARNING on the 'dhkin' logger, said once per use;
+    a load from the cache is INFO; listeners hear both."""
+    import logging
+
+    monkeypatch.setattr(_kernels, "_announced", set())
+    monkeypatch.setattr(_kernels, "cached", lambda use: use == "fk")
+    heard = []
+    with caplog.at_level(logging.INFO, logger="dhkin"), _kernels.listening(heard.append):
+        _kernels.announce("numeric")
+        _kernels.announce("numeric")
+        _kernels.announce("fk")
+    levels = [(record.levelname, record.getMessage()) for record in caplog.records]
+    assert [level for level, _ in levels] == ["WARNING", "INFO"]
+    assert "once per machine" in levels[0][1] and "numerical" in levels[0][1]
+    assert heard == [message for _, message in levels]
+    _kernels.announce("general-6r")
+    assert len(heard) == 2  # the listener left with its block
+
+
+def test_first_calls_of_a_fresh_process_do_not_import_numba():
+    """A new process's first fk and ik of one pose (and a small batch) run on NumPy without
+    importing numba, and give the answers of the compiled path (issue 15)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np, dhkin; r = dhkin.models.puma560(); "
+            "q = np.array([0.1, 0.3, -0.2, 0.4, 0.5, 0.6]); T = r.fk(q); res = r.ik(T); "
+            "r.fk(np.zeros((50, 6))); r.ik(r.fk(np.zeros((20, 6)) + 0.1)); "
+            "print(len(res) > 0, float(np.abs(r.fk(res.q) - T).max()) < 1e-9, "
+            "'numba' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=fresh_environment(), timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "True", "False"]
+
+
+def fresh_environment() -> dict:
+    """The environment of a new process that imports this tree's dhkin, DHKIN_NUMBA unset."""
+    import os
+    from pathlib import Path
+
+    import dhkin
+
+    env = {key: value for key, value in os.environ.items() if key != "DHKIN_NUMBA"}
+    env["PYTHONPATH"] = str(Path(dhkin.__file__).resolve().parents[1])
+    return env

@@ -560,20 +560,32 @@ class _RichProgress:
             transient=False,
         )
         self._task = self._progress.add_task(title, total=total, rate="")
+        self._title = title
         self._started = time.perf_counter()
         self._done = 0
+        self._listening: Any = None
 
     def __enter__(self) -> Callable[[int], None]:
+        from dhkin import _kernels
+
         self._progress.start()
+
+        def compiling(message: str) -> None:  # kernels being made: said in the bar (issue 15)
+            self._progress.update(self._task, description=f"{self._title}: {message}")
+
+        self._listening = _kernels.listening(compiling)
+        self._listening.__enter__()
 
         def advance(rows: int) -> None:
             self._done += rows
             rate = self._done / max(time.perf_counter() - self._started, 1e-9)
-            self._progress.update(self._task, advance=rows, rate=f"{rate:,.0f} rows/s")
+            self._progress.update(self._task, advance=rows, rate=f"{rate:,.0f} rows/s",
+                                  description=self._title)
 
         return advance
 
     def __exit__(self, *exc: object) -> None:
+        self._listening.__exit__(None, None, None)
         self._progress.stop()
 
 

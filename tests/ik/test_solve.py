@@ -242,13 +242,14 @@ def test_prismatic_positioners_with_spherical_wrist(kinds, rows, count):
 def test_check_false_skips_only_the_measurement():
     """check=False returns the same solutions with error NaN (6-joint compiled closed forms)."""
     pytest.importorskip("numba")
+    from dhkin.ik import _fast
+
+    compiled = _fast.kernel() is not None  # running from now on, at every size (issue 15)
     robot = _puma_unlimited()
     T = robot.fk(random_q(robot, np.random.default_rng(12), 300))
     checked, unchecked = robot.ik(T), robot.ik(T, check=False)
     np.testing.assert_allclose(unchecked.q, checked.q, atol=0.0)
-    from dhkin.ik import _fast
-
-    if _fast.kernel() is not None:
+    if compiled:
         assert np.isnan(unchecked.error[unchecked.valid]).all()
     scara = models.scara()
     tilted = scara.fk([0.3, 0.4, 0.1, 0.2]) @ np.diag([1.0, -1.0, -1.0, 1.0])
