@@ -734,3 +734,44 @@ def test_batch_deg_converts_fk_rows_and_is_refused_for_ik(
     assert (code, out) == (2, "")
     assert_one_line_error(err, "--deg goes with the fk and jacobian jobs")
     assert not (tmp_path / "q.npz").exists()
+
+
+def test_light_commands_import_only_what_they_use() -> None:
+    """Issue 15: models, show, fk, ik and jacobian on a built-in robot import no SymPy,
+    matplotlib, Dask, pyarrow or numba (a fresh process, DHKIN_NUMBA unset)."""
+    import os
+    import subprocess
+
+    code = (
+        "import sys\n"
+        "from dhkin.cli import main\n"
+        "for argv in (['models'], ['show', 'puma560'], ['fk', 'puma560', '--q', '0', '0.3', "
+        "'-0.2', '0', '0.5', '0'], ['ik', 'puma560', '--xyz', '0.5', '0.1', '0.4', '--zyz', '0', "
+        "'3.14', '0'], ['jacobian', 'puma560', '--q', '0', '0.3', '-0.2', '0', '0.5', '0']):\n"
+        "    assert main(argv) == 0, argv\n"
+        "heavy = ('numba', 'sympy', 'matplotlib', 'dask', 'pyarrow')\n"
+        "print('IMPORTED', *[name for name in heavy if name in sys.modules])\n"
+    )
+    env = {key: value for key, value in os.environ.items() if key != "DHKIN_NUMBA"}
+    env["PYTHONPATH"] = str(Path(dhkin.__file__).resolve().parents[1])
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                          timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1].split() == ["IMPORTED"]
+
+
+def test_compile_builds_the_named_uses_with_a_step_per_use(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Issue 15: 'dhkin compile fk' builds the FK kernels, saying each step on stderr, and
+    leaves them running; an unknown use is a usage error with a did-you-mean."""
+    pytest.importorskip("numba")
+    from dhkin import _kernels
+
+    assert main(["compile", "fk", "--no-progress", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert list(json.loads(out)["compiled"]) == ["fk"]
+    assert "[1/1] compiling forward kinematics (fk)" in err
+    assert _kernels.ready("fk")
+    assert main(["compile", "closed_form"]) == 2
+    assert "did you mean 'closed-form'" in capsys.readouterr().err

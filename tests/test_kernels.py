@@ -131,7 +131,8 @@ def test_environment_forces_either_path(fresh_rule, monkeypatch):
     assert not _kernels.wanted("fk", 1)
     monkeypatch.delenv("DHKIN_NUMBA")
     _kernels.acquired("numeric")
-    assert _kernels.wanted("numeric", 1) and _kernels.ready("numeric")
+    assert _kernels.wanted("numeric", 1)
+    assert _kernels.ready("numeric")
 
 
 def test_cache_probe_follows_numba_cache_dir(tmp_path, monkeypatch):
@@ -168,7 +169,8 @@ def test_compiling_is_announced_once(monkeypatch, caplog):
         _kernels.announce("fk")
     levels = [(record.levelname, record.getMessage()) for record in caplog.records]
     assert [level for level, _ in levels] == ["WARNING", "INFO"]
-    assert "once per machine" in levels[0][1] and "numerical" in levels[0][1]
+    assert "once per machine" in levels[0][1]
+    assert "numerical" in levels[0][1]
     assert heard == [message for _, message in levels]
     _kernels.announce("general-6r")
     assert len(heard) == 2  # the listener left with its block
@@ -177,7 +179,6 @@ def test_compiling_is_announced_once(monkeypatch, caplog):
 def test_first_calls_of_a_fresh_process_do_not_import_numba():
     """A new process's first fk and ik of one pose (and a small batch) run on NumPy without
     importing numba, and give the answers of the compiled path (issue 15)."""
-    import os
     import subprocess
     import sys
 

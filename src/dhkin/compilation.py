@@ -38,7 +38,7 @@ USES = tuple(_kernels.USES)
 """The kernel families, in the order :func:`compile` builds them."""
 
 
-def compile(  # noqa: A001 - the name of the command it serves
+def compile(
     uses: Iterable[str] | None = None,
     *,
     on_start: Callable[[str, str], None] | None = None,

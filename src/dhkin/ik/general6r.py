@@ -58,10 +58,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from dhkin import _kernels
 from dhkin._validate import as_joint_values, as_transform
 from dhkin.errors import DHKinError
 from dhkin.ik import _raghavan_roth as rr
-from dhkin import _kernels
 from dhkin.ik import _rr_kernels
 from dhkin.ik.numeric import newton_polish, pose_error
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, joint_distance
