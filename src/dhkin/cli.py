@@ -125,9 +125,7 @@ def _say_compiling() -> None:
     """Print the library's WARNING notes on stderr as ``dhkin: note: ...`` (once)."""
     logger = logging.getLogger("dhkin")
     if not any(isinstance(handler, _Notes) for handler in logger.handlers):
-        handler = _Notes(logging.WARNING)
-        logger.addHandler(handler)
-        logger.propagate = False
+        logger.addHandler(_Notes(logging.WARNING))
 
 
 def _error(message: str, where: str = "dhkin") -> None:
