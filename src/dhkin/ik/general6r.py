@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from dhkin import _kernels
 from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError
 from dhkin.ik import _raghavan_roth as rr
@@ -187,6 +188,8 @@ def solve(
             method=METHOD, singular=np.zeros(0, dtype=bool), reason=(), error=np.zeros((0, 0)),
             within_limits=empty,
         )
+    if not _rr_kernels.running() and _kernels.wanted("general-6r", N):
+        _rr_kernels.kernel()  # compiles, or loads from numba's cache (_kernels.wanted says when)
     parts = [_solve_chunk(robot, poses[k:k + CHUNK], None if near is None else near[k:k + CHUNK],
                           limits) for k in range(0, N, CHUNK)]
     if len(parts) == 1:
