@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 import dhkin
-from dhkin import Prismatic, Revolute, Robot, RobotDefinitionError
+from dhkin import Prismatic, Revolute, Robot, RobotDefinitionError, UnitWarning
 from dhkin.files import dumps, load, loads, save
 from dhkin.transforms import homogeneous, rotation_from_zyz
 
@@ -28,6 +28,9 @@ names = st.none() | st.text(max_size=12)
 # ±4π, issue 14) and lengths that add up to less than ARM_LENGTH_WARNING (20 m) for up
 # to 7 joints; prismatic limits are any floats.
 lengths = st.floats(-1.4, 1.4, allow_nan=False)
+# the unit heuristics (UnitWarning: a 21 m slide, a twist of 1.5708°; tested on their own)
+# may fire on random tables, whose round trip is what these properties check
+UNIT_HEURISTICS_OFF = pytest.mark.filterwarnings("ignore::dhkin.errors.UnitWarning")
 revolute_limits = st.floats(-4 * math.pi, 4 * math.pi, allow_nan=False)
 
 
@@ -74,12 +77,14 @@ def joint_file(*fields: str, head: str = "") -> str:
 # ---------------------------------------------------------------------- round trips
 
 
+@UNIT_HEURISTICS_OFF
 @given(robots())
 def test_toml_round_trip_is_bit_identical(robot: Robot) -> None:
     """dumps then loads gives back the same robot, every float bit for bit (TOML)."""
     assert loads(dumps(robot)) == robot
 
 
+@UNIT_HEURISTICS_OFF
 @given(robots())
 def test_json_round_trip_is_bit_identical(robot: Robot) -> None:
     """The JSON form reads back bit for bit too, unbounded limits written as null."""
@@ -88,6 +93,7 @@ def test_json_round_trip_is_bit_identical(robot: Robot) -> None:
     assert loads(text, "json") == robot
 
 
+@UNIT_HEURISTICS_OFF
 @given(robots())
 def test_degree_files_read_back_to_rounding(robot: Robot) -> None:
     """Files written in degrees read back to within rounding of the radian values."""
@@ -574,3 +580,16 @@ def test_random_text_gives_a_robot_or_a_named_error(text: str) -> None:
     """Any text at all, read as TOML and as JSON, gives a robot or a RobotDefinitionError."""
     _loads_or_named_error(text, "toml")
     _loads_or_named_error(text, "json")
+
+
+def test_radians_typed_into_a_degree_file_warn():
+    """A newcomer's slip: angle_unit = "deg" with alpha = 1.5708 (π/2 in radians)."""
+    text = 'angle_unit = "deg"\n[[joint]]\ntype = "revolute"\na = 0.1\nalpha = 1.5708\n'
+    with pytest.warns(UnitWarning, match=r"1\.5708° is π/2 written in radians"):
+        loads(text)
+
+
+def test_a_prismatic_limit_in_millimetres_warns():
+    text = '[[joint]]\ntype = "prismatic"\nqlim = [0, 2000]\n'
+    with pytest.warns(UnitWarning, match="2000 m is longer than any slide"):
+        loads(text)

@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from dhkin import DHKinError, Prismatic, Revolute, Robot, RobotDefinitionError
+from dhkin import DHKinError, Prismatic, Revolute, Robot, RobotDefinitionError, UnitWarning
 from dhkin.joints import Convention
 from dhkin.transforms import homogeneous, inverse, rot_x, rot_z, rotation_from_zyz, trans_x, trans_z
 
@@ -380,3 +380,8 @@ def test_built_in_models_trip_no_unit_check() -> None:
 
     for name in models.names():
         assert models.get(name).n >= 1
+
+
+def test_radian_twist_with_degrees_true_warns():
+    with pytest.warns(UnitWarning, match="π/2 written in radians"):
+        Robot.from_table([(0, 1.5708, 0.3, 0), (0.4, 0, 0, 0)], joints="RR", degrees=True)

@@ -288,10 +288,44 @@ def check_radians(joints: Sequence[Any], where: str, hint: str, file: str | None
                 )
 
 
+RADIAN_LIKE = {"π/6": np.pi / 6, "π/4": np.pi / 4, "π/3": np.pi / 3, "π/2": np.pi / 2,
+               "2π/3": 2 * np.pi / 3, "3π/4": 3 * np.pi / 4, "π": np.pi}
+"""Twists in radians that a table in degrees should not hold: 1.5708° is π/2 typed as
+radians, not a twist of any arm."""
+
+
+def warn_radian_like(joints: Sequence[Any], where: str, hint: str, stacklevel: int) -> None:
+    """Warn (:class:`UnitWarning`) when a table given in degrees holds a twist that reads
+    as a common angle in radians (within 5e-4 of π/2, π, ...: 1.5708 typed for 90°)."""
+    for i, joint in enumerate(joints, start=1):
+        typed = math.degrees(joint.alpha)
+        for name, value in RADIAN_LIKE.items():
+            if abs(abs(typed) - value) <= 5e-4 * value:
+                prefix = f"{where}: " if where else ""
+                warnings.warn(
+                    f"{prefix}joint {i}: `alpha` = {typed:g}° is {name} written in radians, "
+                    f"not a twist of an arm; {hint}",
+                    UnitWarning,
+                    stacklevel=stacklevel + 1,
+                )
+                return
+
+
 def warn_length_scale(joints: Sequence[Any], where: str, hint: str, stacklevel: int) -> None:
     """Warn (:class:`UnitWarning`) when the constant lengths add up past
-    :data:`ARM_LENGTH_WARNING`: every |a| and the |d| of each revolute joint."""
+    :data:`ARM_LENGTH_WARNING` (every |a| and the |d| of each revolute joint), or a
+    prismatic joint's finite limit lies beyond it."""
     total = sum(abs(joint.a) + (abs(joint.d) if joint.kind == "R" else 0.0) for joint in joints)
+    stroke = max((abs(x) for joint in joints if joint.kind == "P" and joint.qlim is not None
+                  for x in joint.qlim if math.isfinite(x)), default=0.0)
+    if stroke > ARM_LENGTH_WARNING:
+        prefix = f"{where}: " if where else ""
+        warnings.warn(
+            f"{prefix}a prismatic joint's limit of {stroke:g} m is longer than any slide "
+            f"(> {ARM_LENGTH_WARNING:g} m); {hint}",
+            UnitWarning,
+            stacklevel=stacklevel + 1,
+        )
     if total > ARM_LENGTH_WARNING:
         prefix = f"{where}: " if where else ""
         warnings.warn(

@@ -83,7 +83,13 @@ from typing import Any, NoReturn
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import MAX_LENGTH, as_transform, check_radians, warn_length_scale
+from dhkin._validate import (
+    MAX_LENGTH,
+    as_transform,
+    check_radians,
+    warn_length_scale,
+    warn_radian_like,
+)
 from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.joints import Convention, Joint, Prismatic, Revolute
 from dhkin.robot import Robot
@@ -389,6 +395,9 @@ class _Reader:
         warn_length_scale(joints, self.source, 'is the file in millimetres? Add '
                           'length_unit = "mm".' if self.per_metre == 1.0 else
                           "check the lengths of the file.", stacklevel=self.stacklevel)
+        if self.degrees:
+            warn_radian_like(joints, self.source, 'angle_unit is "deg": give angles in degrees.',
+                             stacklevel=self.stacklevel)
         try:
             return Robot(tuple(joints), Convention(convention), base, tool, name)
         except RobotDefinitionError as error:

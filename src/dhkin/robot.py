@@ -29,6 +29,7 @@ from dhkin._validate import (
     as_transform,
     check_radians,
     warn_length_scale,
+    warn_radian_like,
 )
 from dhkin.errors import DHKinError, RobotDefinitionError
 from dhkin.joints import Convention, Joint, Prismatic, Revolute, dh_transform, mdh_transform
@@ -206,6 +207,9 @@ class Robot:
         warn_length_scale(
             built, "", "is the table in millimetres? Divide the lengths by 1000.", stacklevel=2
         )
+        if degrees:
+            warn_radian_like(built, "", "with degrees=True, give angles in degrees.",
+                             stacklevel=2)
         return cls(tuple(built), Convention.parse(convention), base, tool, name)  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------ structure
