@@ -52,6 +52,7 @@ __all__ = [
     "plot",
     "plot_solutions",
     "plot_workspace",
+    "playground",
     "save",
     "symbolic",
     "transforms",
@@ -63,6 +64,7 @@ __all__ = [
 # `dhkin.plotting`, so that the function `dhkin.plot` is never shadowed by a module.
 _SUBMODULES = {
     "batch", "dask", "files", "frames", "ik", "models", "symbolic", "transforms", "urdf", "viewer",
+    "playground",
 }
 _FUNCTIONS = {
     "load": ("dhkin.files", "load"),

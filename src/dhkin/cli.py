@@ -18,6 +18,7 @@ symbolic   T_n^0 in the seed's c1, s12 notation (``--latex``, ``--entry r13``)
 urdf       import a URDF chain as a DH robot (``--out robot.toml``)
 plot       a picture of the arm, its workspace or its IK solutions
 view       an interactive HTML page
+serve      the DH playground: a local page with the table live and every IK solution
 bench      timings of forward kinematics
 batch      fk, jacobian or ik over the rows of a file, chunk by chunk
 =========  ==============================================================
@@ -480,6 +481,25 @@ def view(robot: str, constants: tuple[str, ...], output: str | None, q_text: str
     target = output or f"{Path(arm.name or Path(robot).stem or 'robot').name}.html"
     written = parse.library("dhkin.viewer", "write_html")(arm, target, q=q)
     click.echo(f"wrote {written}")
+    return 0
+
+
+@cli.command()
+@click.argument("robot", metavar="[ROBOT]", default="articulated")
+@click.option("--set", "constants", multiple=True, metavar="NAME=VALUE",
+              help="Change a link constant of a built-in model (for example --set a2=0.5).")
+@click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True,
+              help="The TCP port on 127.0.0.1 (0: a free one).")
+@click.option("--no-browser", is_flag=True, help="Do not open the page in a browser.")
+def serve(robot: str, constants: tuple[str, ...], port: int, no_browser: bool) -> int:
+    """Serve the DH playground for ROBOT (default: articulated) on 127.0.0.1 until Ctrl-C."""
+    arm = parse.load_robot(robot, constants)
+    playground = parse.optional("dhkin.playground")
+    try:
+        playground.serve(arm, port, open_browser=not no_browser,
+                         echo=lambda line: click.echo(line, err=False))
+    except OSError as error:
+        raise DHKinError(f"cannot listen on 127.0.0.1:{port}: {error.strerror or error}") from None
     return 0
 
 

@@ -152,6 +152,14 @@ def _slider(robot: Robot, i: int, low: float, high: float, value: float) -> str:
     )
 
 
+def _pose_rows() -> str:
+    """The cells of the 4×4 pose table, ``<td data-row="r" data-col="c">``."""
+    return "\n".join(
+        "<tr>" + "".join(f'<td data-row="{r}" data-col="{c}"></td>' for c in range(4)) + "</tr>"
+        for r in range(4)
+    )
+
+
 def to_html(robot: Robot, q: npt.ArrayLike | None = None, *, title: str | None = None) -> str:
     """The viewer page of ``robot`` as one HTML string (see :func:`write_html`).
 
@@ -175,10 +183,7 @@ def to_html(robot: Robot, q: npt.ArrayLike | None = None, *, title: str | None =
         _slider(robot, i, float(low), float(high), float(value))
         for i, ((low, high), value) in enumerate(zip(ranges, q0), start=1)
     )
-    pose_rows = "\n".join(
-        "<tr>" + "".join(f'<td data-row="{r}" data-col="{c}"></td>' for c in range(4)) + "</tr>"
-        for r in range(4)
-    )
+    pose_rows = _pose_rows()
     name = title if title is not None else (robot.name or "robot")
     convention = "standard" if robot.convention is Convention.STANDARD else "modified"
     info = f"{robot.n} joints ({robot.kinds}), {convention} DH"

@@ -5,7 +5,8 @@
  * serial arm needs, and it draws without WebGL. Reads the robot from the JSON of
  * the element #dhkin-model, the kinematics from kinematics.js, and defines
  * `window.dhkin` = { setJoints(q), getJoints(), getPose(), getFrames(), home(),
- * resetView() } for users and tests. Mouse: drag to orbit, shift-drag or
+ * resetView() } for users and tests, and for the playground (dhkin serve)
+ * setModel(model, q), project(p), redraw() and an optional overlay(result) hook. Mouse: drag to orbit, shift-drag or
  * right-drag to pan, wheel to zoom, double-click to reset the view.
  */
 (function () {
@@ -19,10 +20,22 @@
   var context = canvas.getContext("2d");
   var sliders = [];
   var readouts = [];
-  for (var i = 0; i < n; i++) {
-    sliders.push(document.querySelector('input[data-joint="' + (i + 1) + '"]'));
-    readouts.push(document.querySelector('output[data-joint="' + (i + 1) + '"]'));
+  /* The sliders and readouts of joints 1..n in the page, each slider moving its joint. */
+  function bindJoints() {
+    sliders = [];
+    readouts = [];
+    for (var i = 0; i < n; i++) {
+      sliders.push(document.querySelector('input[data-joint="' + (i + 1) + '"]'));
+      readouts.push(document.querySelector('output[data-joint="' + (i + 1) + '"]'));
+    }
+    sliders.forEach(function (slider, i) {
+      slider.addEventListener("input", function () {
+        q[i] = parseFloat(slider.value);
+        update();
+      });
+    });
   }
+  bindJoints();
   var showFrames = document.getElementById("dhkin-show-frames");
   var showLabels = document.getElementById("dhkin-show-labels");
 
@@ -168,6 +181,10 @@
     if (model.hasTool || !showFrames.checked) {
       items = items.concat(triad(tool, 0.25 * scale, labels ? ["n", "s", "a"] : null, 3));
     }
+    if (typeof window.dhkin.overlay === "function") {
+      // more to draw (the playground's target, ghosts, DH parameters): the same item types
+      items = items.concat(window.dhkin.overlay(result, { labels: labels, frames: showFrames.checked }));
+    }
     return items;
   }
 
@@ -303,16 +320,26 @@
     getFrames: function () { return K.forward(model, q).frames; },
     home: function () { setJoints(model.q); },
     resetView: resetView,
+    /* A new robot (the JSON of #dhkin-model) and joints, its sliders already in the page. */
+    setModel: function (next, values) {
+      Object.keys(model).forEach(function (key) { delete model[key]; });
+      Object.assign(model, K.prepare(next));
+      n = model.table.length;
+      q = (values || model.q).slice();
+      bindJoints();
+      setJoints(q);
+    },
+    /* The canvas point, in CSS pixels, where world point p is drawn (null behind the eye). */
+    project: function (p) {
+      var point = projector()(p);
+      var ratio = canvas.width / Math.max(1, canvas.clientWidth);
+      return point && [point[0] / ratio, point[1] / ratio, point[2]];
+    },
+    redraw: draw,
   };
 
   // ------------------------------------------------------------------ events
 
-  sliders.forEach(function (slider, i) {
-    slider.addEventListener("input", function () {
-      q[i] = parseFloat(slider.value);
-      update();
-    });
-  });
   showFrames.addEventListener("change", draw);
   showLabels.addEventListener("change", draw);
   document.getElementById("dhkin-home").addEventListener("click", function () { window.dhkin.home(); });
