@@ -38,11 +38,14 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
+import signal
 import sys
 import threading
 import warnings
 import webbrowser
 from collections.abc import Callable, Mapping
+from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -479,11 +482,12 @@ class _Refusal(Exception):
         self.status = status
 
 
-_ROUTES: dict[str, Callable[[Mapping[str, Any]], Any]] = {
-    "/api/solve": lambda d: solve(d.get("robot"), d.get("target"), d.get("q")),
-    "/api/derivation": lambda d: derivation(d.get("robot"), d.get("constants", "symbols")),
-    "/api/export": lambda d: export(d.get("robot"), d.get("format", "toml")),
-    "/api/preset": lambda d: preset(d.get("name")),
+_ROUTES: dict[str, Callable[[Playground, Mapping[str, Any]], Any]] = {
+    "/api/solve": lambda server, d: solve(d.get("robot"), d.get("target"), d.get("q")),
+    "/api/derivation": lambda server, d: server.derivation(d.get("robot"),
+                                                           d.get("constants", "symbols")),
+    "/api/export": lambda server, d: export(d.get("robot"), d.get("format", "toml")),
+    "/api/preset": lambda server, d: preset(d.get("name")),
 }
 
 
@@ -491,6 +495,7 @@ class _Handler(BaseHTTPRequestHandler):
     server: Playground
     server_version = "dhkin-playground"
     sys_version = ""
+    protocol_version = "HTTP/1.1"  # keep-alive: the page's requests reuse one connection
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002
         if self.server.verbose:
@@ -558,15 +563,17 @@ class _Handler(BaseHTTPRequestHandler):
         if route is None:
             raise _Refusal(HTTPStatus.NOT_FOUND, f"no such endpoint: {path[:200]!r}.")
         data = self._read_json()
-        return _json_bytes(route(data)), "application/json"
+        return _json_bytes(route(self.server, data)), "application/json"
 
     def _read_json(self) -> Mapping[str, Any]:
         length_text = self.headers.get("Content-Length")
         if length_text is None:
+            self.close_connection = True
             raise _Refusal(HTTPStatus.LENGTH_REQUIRED, "a request body needs a Content-Length.")
         try:
             length = int(length_text)
         except ValueError:
+            self.close_connection = True
             raise _Refusal(HTTPStatus.BAD_REQUEST,
                            f"Content-Length must be a number, got {length_text!r}.") from None
         if length < 0 or length > MAX_BODY:
@@ -629,10 +636,43 @@ class Playground(ThreadingHTTPServer):
     daemon_threads = True
     allow_reuse_address = False
 
-    def __init__(self, robot: Robot, port: int = 0, *, verbose: bool = False) -> None:
+    def __init__(self, robot: Robot, port: int = 0, *, verbose: bool = False,
+                 derivation_process: bool = True) -> None:
         self.robot = robot
         self.verbose = verbose
+        self._use_process = derivation_process
+        self._pool: ProcessPoolExecutor | None = None
+        self._pool_lock = threading.Lock()
         super().__init__((HOST, port), _Handler)
+
+    def derivation(self, spec: Any, constants: Any) -> dict[str, Any]:
+        """:func:`derivation`, in a worker process: SymPy takes seconds for six joints and
+        would hold the interpreter's lock that the redraws of the arm need meanwhile."""
+        if not self._use_process:
+            return derivation(spec, constants)
+        with self._pool_lock:
+            if self._pool is None:
+                self._pool = ProcessPoolExecutor(
+                    max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                    initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN),
+                )
+            pool = self._pool
+        return pool.submit(derivation, spec, constants).result()
+
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        """A connection the browser dropped is no error; anything else is one line on stderr."""
+        error = sys.exc_info()[1]
+        if isinstance(error, (BrokenPipeError, ConnectionResetError)):
+            return
+        sys.stderr.write(f"dhkin serve: {type(error).__name__}: {error}\n")
+
+    def server_close(self) -> None:
+        """Close the socket and stop the derivation's worker process."""
+        super().server_close()
+        with self._pool_lock:
+            if self._pool is not None:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
 
     @property
     def url(self) -> str:
@@ -664,7 +704,8 @@ def _script_safe(text: str) -> str:
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
-def make_server(robot: Robot, port: int = 0, *, verbose: bool = False) -> Playground:
+def make_server(robot: Robot, port: int = 0, *, verbose: bool = False,
+                derivation_process: bool = True) -> Playground:
     """The playground server for ``robot`` on 127.0.0.1, not yet serving.
 
     Parameters
@@ -673,6 +714,12 @@ def make_server(robot: Robot, port: int = 0, *, verbose: bool = False) -> Playgr
         The arm the page starts with.
     port : int
         The TCP port; 0 picks a free one (``server.url`` says which).
+    verbose : bool
+        Log each request on stderr.
+    derivation_process : bool
+        Derive the symbolic matrices in a worker process (started on the first
+        request), so that SymPy never slows the page's redraws; false: in the
+        server's own threads.
 
     Examples
     --------
@@ -685,7 +732,7 @@ def make_server(robot: Robot, port: int = 0, *, verbose: bool = False) -> Playgr
         raise TypeError(f"`robot` must be a dhkin.Robot, got {type(robot).__name__}.")
     if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
         raise DHKinError(f"`port` must be an integer in 0..65535, got {port!r}.")
-    return Playground(robot, port, verbose=verbose)
+    return Playground(robot, port, verbose=verbose, derivation_process=derivation_process)
 
 
 def serve(robot: Robot, port: int = 0, *, open_browser: bool = True,

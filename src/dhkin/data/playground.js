@@ -6,8 +6,8 @@
  * /api/solve checks the table with Robot.from_table and answers the viewer's model
  * and robot.ik's solutions for the target; /api/derivation, /api/export and
  * /api/preset the rest. Adds to window.dhkin: setTable(rows, kinds, convention),
- * setTarget(pose16), getTarget(), getSolutions(), choose(k), idle() and
- * lastTiming(); the first two return a Promise that settles once the page shows
+ * setTarget(pose16), getTarget(), getSolutions(), getStatus(), choose(k), idle(),
+ * busy() and lastTiming(); the first two return a Promise that settles once the page shows
  * the answer (the arm, its frames and the solution list redrawn).
  */
 (function () {
@@ -29,6 +29,7 @@
     extra: {},            // names, base, tool, name: carried through, not edited
     target: null,         // 16 numbers, row-major, world frame [m]
     answer: null,         // the last /api/solve answer's "ik"
+    lastOutcome: { ok: true },
     chosen: -1,
     appliedKey: null,
     timing: null,
@@ -236,7 +237,7 @@
     });
   }
 
-  var inflight = false, dirty = false, waiters = [];
+  var inflight = false, dirty = false, waiters = [], idlers = [];
 
   /* Ask /api/solve for the current table and target; requests never overlap and the
    * latest state always gets an answer. Settles with {ok, error?}. */
@@ -249,7 +250,13 @@
   }
 
   function pump() {
-    if (inflight || !dirty) {
+    if (inflight) {
+      return;
+    }
+    if (!dirty) {
+      var waiting = idlers;
+      idlers = [];
+      waiting.forEach(function (resolve) { resolve(state.lastOutcome); });
       return;
     }
     dirty = false;
@@ -266,7 +273,9 @@
       q: state.resetJoints && !sameRobot ? null : api.getJoints(),
     };
     var outcome;
+    var answered = started;
     post("/api/solve", body).then(function (answer) {
+      answered = performance.now();
       apply(answer, key);
       outcome = { ok: true };
     }, function (error) {
@@ -278,8 +287,10 @@
         outcome = { ok: false, error: String(error) };
       }
     }).then(function () {
-      state.timing = performance.now() - started;
+      var now = performance.now();
+      state.timing = { total: now - started, request: answered - started, draw: now - answered };
       inflight = false;
+      state.lastOutcome = outcome;
       batch.forEach(function (resolve) { resolve(outcome); });
       pump();
     });
@@ -298,20 +309,24 @@
       state.resetJoints = false;
       state.resetView = false;
     }
+    var drawn = false;
     if (answer.ik) {
       state.answer = answer.ik;
-      follow();
+      drawn = follow();
     }
     renderSolutions();
-    api.redraw();
+    if (!drawn) {
+      api.redraw();
+    }
   }
 
-  /* Show the solution nearest to the joints on display (the arm follows the target). */
+  /* Show the solution nearest to the joints on display (the arm follows the target);
+   * true if that redrew the page. */
   function follow() {
     var solutions = state.answer.solutions;
     if (solutions.length === 0) {
       state.chosen = -1;
-      return;
+      return false;
     }
     var q = api.getJoints(), best = 0, bestDistance = Infinity;
     solutions.forEach(function (solution, k) {
@@ -326,6 +341,7 @@
     });
     state.chosen = best;
     api.setJoints(solutions[best].q);
+    return true;
   }
 
   // ------------------------------------------------------------------ solutions
@@ -585,11 +601,15 @@
 
   // ------------------------------------------------------------------ derivation
 
+  /* The derivation (SymPy, seconds for six joints) waits until the edits pause, so that it
+   * never competes with the redraw of the arm and its solutions. */
+  var DERIVATION_DELAY = 700;
   var derivationTimer = null, derivationCount = 0;
 
   function scheduleDerivation() {
+    state.deriving = true;
     clearTimeout(derivationTimer);
-    derivationTimer = setTimeout(loadDerivation, 250);
+    derivationTimer = setTimeout(loadDerivation, DERIVATION_DELAY);
   }
 
   function tex(source, element) {
@@ -602,6 +622,7 @@
 
   function loadDerivation() {
     var ticket = ++derivationCount;
+    state.deriving = true;
     $("pg-derivation-status").textContent = "deriving…";
     post("/api/derivation", { robot: spec(), constants: $("pg-constants").value }).then(function (out) {
       if (ticket !== derivationCount) {
@@ -633,9 +654,11 @@
         steps.appendChild(li);
       });
       $("pg-derivation-status").textContent = "";
+      state.deriving = false;
     }, function (error) {
       if (ticket === derivationCount) {
         $("pg-derivation-status").textContent = error && error.error ? error.error : String(error);
+        state.deriving = false;
       }
     });
   }
@@ -706,7 +729,6 @@
       throw new Error("dhkin.setTarget: expected 16 finite numbers (a 4x4 pose, row-major), got " + JSON.stringify(pose) + ".");
     }
     state.target = Array.prototype.map.call(pose, Number);
-    api.redraw();
     return requestSolve();
   };
   api.getTarget = function () { return state.target ? state.target.slice() : null; };
@@ -717,8 +739,16 @@
   };
   api.getStatus = function () { return $("pg-ik-status").textContent; };
   api.choose = choose;
-  api.idle = function () { return inflight || dirty ? requestSolve() : Promise.resolve({ ok: true }); };
+  /* A promise of the last answer's outcome, once no request is waiting or in flight. */
+  api.idle = function () {
+    return new Promise(function (resolve) {
+      idlers.push(resolve);
+      pump();
+    });
+  };
   api.lastTiming = function () { return state.timing; };
+  /* What the page is still waiting for: an IK answer, the derivation. */
+  api.busy = function () { return { solving: inflight || dirty, deriving: Boolean(state.deriving) }; };
 
   // ------------------------------------------------------------------ controls
 
