@@ -424,6 +424,7 @@ def test_cli_serve_prints_its_address_and_stops_cleanly_on_ctrl_c() -> None:
 @pytest.fixture()
 def page(browser, server):  # noqa: F811
     """The playground open in headless Chromium, its first answer shown."""
+    browser.set_window_size(1600, 950)
     browser.get(server.url)
     browser.set_script_timeout(60)
     _settle(browser)

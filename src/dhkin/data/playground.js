@@ -156,11 +156,15 @@
       });
       remove.appendChild(button);
       tr.appendChild(remove);
+      body.appendChild(tr);
+      var below = document.createElement("tr");
+      below.className = "pg-message-row";
       var message = document.createElement("td");
       message.className = "pg-message";
+      message.colSpan = 9;
       message.setAttribute("data-message", String(i));
-      tr.appendChild(message);
-      body.appendChild(tr);
+      below.appendChild(message);
+      body.appendChild(below);
     });
     var modified = state.convention === "modified";
     $("pg-head-a").textContent = modified ? "a(i−1)" : "a";
@@ -622,6 +626,15 @@
 
   function loadDerivation() {
     var ticket = ++derivationCount;
+    if (inflight || dirty) {
+      derivationTimer = setTimeout(loadDerivation, DERIVATION_DELAY); // after the table's check
+      return;
+    }
+    if (!state.lastOutcome.ok) {
+      $("pg-derivation-status").textContent = "(the table has an error: the derivation waits)";
+      state.deriving = false;
+      return;
+    }
     state.deriving = true;
     $("pg-derivation-status").textContent = "deriving…";
     post("/api/derivation", { robot: spec(), constants: $("pg-constants").value }).then(function (out) {
