@@ -734,3 +734,36 @@ def test_batch_deg_converts_fk_rows_and_is_refused_for_ik(
     assert (code, out) == (2, "")
     assert_one_line_error(err, "--deg goes with the fk and jacobian jobs")
     assert not (tmp_path / "q.npz").exists()
+
+
+def test_serve_refuses_bad_arguments_in_one_line(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 22: `dhkin serve` with an unknown robot or a bad port exits 2 with one line;
+    a busy port exits 1 saying so; a good call serves ROBOT on the port asked for."""
+    code, out, err = run(capsys, "serve", "pumaa560", "--no-browser")
+    assert (code, out) == (2, "")
+    assert_one_line_error(err, "did you mean 'puma560'")
+    code, out, err = run(capsys, "serve", "puma560", "--port", 70000, "--no-browser")
+    assert (code, out) == (2, "")
+    assert_one_line_error(err, "70000")
+    served = {}
+
+    def fake_serve(robot, port, *, open_browser, echo):
+        served.update(name=robot.name, port=port, open_browser=open_browser)
+
+    from dhkin import playground
+
+    monkeypatch.setattr(playground, "serve", fake_serve)
+    code, _, err = run(capsys, "serve", "stanford", "--port", 8123, "--no-browser")
+    assert (code, err) == (0, "")
+    assert served == {"name": dhkin.models.get("stanford").name, "port": 8123,
+                      "open_browser": False}
+
+    def busy(robot, port, *, open_browser, echo):
+        raise OSError(98, "Address already in use")
+
+    monkeypatch.setattr(playground, "serve", busy)
+    code, _, err = run(capsys, "serve", "stanford", "--port", 8123, "--no-browser")
+    assert code == 1
+    assert_one_line_error(err, "cannot listen on 127.0.0.1:8123: Address already in use")

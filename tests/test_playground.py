@@ -127,10 +127,12 @@ def test_spec_round_trips_every_model(name: str) -> None:
     """spec_from_robot and robot_from_spec round-trip a model: table, kinds, limits, base, tool."""
     robot = models.get(name)
     back = robot_from_spec(json.loads(json.dumps(spec_from_robot(robot))))
-    assert back.kinds == robot.kinds and back.convention == robot.convention
+    assert back.kinds == robot.kinds
+    assert back.convention == robot.convention
     assert np.array_equal(back.table, robot.table)
     assert np.array_equal(back.qlim, robot.qlim)
-    assert np.array_equal(back.base, robot.base) and np.array_equal(back.tool, robot.tool)
+    assert np.array_equal(back.base, robot.base)
+    assert np.array_equal(back.tool, robot.tool)
     assert preset(name) == spec_from_robot(robot)
 
 
@@ -158,7 +160,8 @@ def test_solve_lists_every_solution_of_robot_ik(name: str) -> None:
         expected = robot.ik(T, q_near=q_near, limits=False)
         assert len(listed["solutions"]) == len(expected) > 0
         assert_allclose([s["q"] for s in listed["solutions"]], expected.q, atol=0)
-        assert [s["branch"] for s in listed["solutions"]] == ["/".join(b) for b in expected.branches]
+        branches = ["/".join(b) for b in expected.branches]
+        assert [s["branch"] for s in listed["solutions"]] == branches
         assert [s["withinLimits"] for s in listed["solutions"]] == expected.within_limits.tolist()
         assert_allclose([s["error"] for s in listed["solutions"]], expected.error, atol=0)
         assert listed["method"] == expected.method
@@ -181,7 +184,8 @@ def test_unreachable_singular_and_redundant_targets_say_why() -> None:
     panda = models.get("panda")
     q = np.full(7, 0.3)
     redundant = solve(spec_from_robot(panda), _pose(panda, q), q.tolist())["ik"]
-    assert "self-motion" in redundant["note"] and len(redundant["solutions"]) == 1
+    assert "self-motion" in redundant["note"]
+    assert len(redundant["solutions"]) == 1
     assert solve(spec, _pose(robot, zero))["ik"]["note"] == ""
 
 
@@ -213,7 +217,8 @@ def test_derivation_is_symbolic_in_the_seeds_notation_and_explain() -> None:
                         for i in range(1, 7)]
     assert out["T"] == symbolic.to_latex(symbolic.T(robot, 0, 6, "symbols"))
     assert out["steps"] == [f"frame {s.frame}: {s}" for s in frames.explain(robot)]
-    assert "c_{1}" in out["A"][0] and "d_{3}" in out["A"][2]
+    assert "c_{1}" in out["A"][0]
+    assert "d_{3}" in out["A"][2]
     numeric = derivation(spec_from_robot(robot), "numeric")
     assert numeric["A"][0] == symbolic.to_latex(symbolic.A(robot, 1), matrix=True)
     with pytest.raises(DHKinError, match="`constants`"):
@@ -292,22 +297,26 @@ def test_server_listens_on_loopback_only(server) -> None:
         probe.close()
     if address is None or address.startswith("127."):
         pytest.skip("this machine has no address besides loopback to try")
-    with pytest.raises(OSError):
+    with pytest.raises(ConnectionRefusedError):
         socket.create_connection((address, server.server_address[1]), timeout=2).close()
 
 
 def test_server_serves_the_page_and_the_vendored_katex(server) -> None:
     """GET / is the page with the viewer and playground scripts; KaTeX is served from dhkin."""
     status, headers, page = _request(server, "GET", "/")
-    assert status == 200 and headers["Content-Type"].startswith("text/html")
+    assert status == 200
+    assert headers["Content-Type"].startswith("text/html")
     text = page.decode()
     for name in ("setTable", "setTarget", "getSolutions", "setJoints", "dhkinKinematics"):
         assert name in text
-    assert "https://" not in text and "http://" not in text.replace("http://www.w3.org", "")
+    assert "https://" not in text
+    assert "http://" not in text.replace("http://www.w3.org", "")
     status, _, katex = _request(server, "GET", "/katex.min.js")
-    assert status == 200 and b"katex" in katex[:400]
+    assert status == 200
+    assert b"katex" in katex[:400]
     status, _, licence = _request(server, "GET", "/katex-LICENSE.txt")
-    assert status == 200 and b"MIT License" in licence
+    assert status == 200
+    assert b"MIT License" in licence
 
 
 @pytest.mark.parametrize("path", [
@@ -320,7 +329,8 @@ def test_server_refuses_path_traversal(server, path: str) -> None:
     assert status == 404
     assert headers["Content-Type"] == "application/json"
     assert "no such page" in json.loads(raw)["error"]
-    assert b"root:" not in raw and b"import" not in raw
+    assert b"root:" not in raw
+    assert b"import" not in raw
 
 
 def test_server_answers_bad_requests_with_4xx_and_a_message(server) -> None:
@@ -341,22 +351,25 @@ def test_server_answers_bad_requests_with_4xx_and_a_message(server) -> None:
          "not accepted"),
     ]
     for (method, path, body, headers), expected, words in cases:
-        status, reply_headers, raw = _request(server, method, path, body, headers)
+        status, _reply_headers, raw = _request(server, method, path, body, headers)
         assert status == expected, (method, path, raw)
         message = json.loads(raw)["error"]
-        assert words in message and "Traceback" not in message
+        assert words in message
+        assert "Traceback" not in message
     connection = http.client.HTTPConnection(HOST, port, timeout=30)
     connection.putrequest("POST", "/api/solve")
     connection.endheaders()
     response = connection.getresponse()
-    assert response.status == 411 and "Content-Length" in json.loads(response.read())["error"]
+    assert response.status == 411
+    assert "Content-Length" in json.loads(response.read())["error"]
     connection.close()
     status, answer = _post(server, "/api/solve", {"robot": {"rows": [[1, "abc", 0, 0]]}})
     assert status == 422
     assert answer == {"error": "joint 1: `alpha` must be a number, got 'abc' (str).",
                       "joint": 1, "field": "alpha"}
     status, answer = _post(server, "/api/solve", {"robot": None})
-    assert status == 422 and "must be an object" in answer["error"]
+    assert status == 422
+    assert "must be an object" in answer["error"]
 
 
 def test_server_api_matches_the_functions(server) -> None:
@@ -369,11 +382,14 @@ def test_server_api_matches_the_functions(server) -> None:
     assert status == 200
     assert answer["ik"] == solve(spec, target)["ik"]
     status, answer = _post(server, "/api/export", {"robot": spec, "format": "json"})
-    assert status == 200 and answer == export(spec, "json")
+    assert status == 200
+    assert answer == export(spec, "json")
     status, answer = _post(server, "/api/preset", {"name": "stanford"})
-    assert status == 200 and answer["kinds"] == "RRPRRR"
+    assert status == 200
+    assert answer["kinds"] == "RRPRRR"
     status, _, raw = _request(server, "GET", "/api/presets")
-    assert status == 200 and json.loads(raw) == presets()
+    assert status == 200
+    assert json.loads(raw) == presets()
 
 
 def test_make_server_checks_its_arguments() -> None:
@@ -399,7 +415,8 @@ def test_cli_serve_prints_its_address_and_stops_cleanly_on_ctrl_c() -> None:
         connection = http.client.HTTPConnection(HOST, port, timeout=60)
         connection.request("GET", "/")
         response = connection.getresponse()
-        assert response.status == 200 and b"setTable" in response.read()
+        assert response.status == 200
+        assert b"setTable" in response.read()
         spec = spec_from_robot(models.get("planar_elbow"))
         connection.request("POST", "/api/derivation", json.dumps({"robot": spec}),
                            {"Content-Type": "application/json"})
@@ -415,13 +432,14 @@ def test_cli_serve_prints_its_address_and_stops_cleanly_on_ctrl_c() -> None:
             process.communicate()
     assert process.returncode == 0
     assert "stopped" in out
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert "Traceback" not in err
+    assert "KeyboardInterrupt" not in err
 
 
 # --------------------------------------------------------------------------- the page in Chromium
 
 
-@pytest.fixture()
+@pytest.fixture
 def page(browser, server):  # noqa: F811
     """The playground open in headless Chromium, its first answer shown."""
     browser.set_window_size(1600, 950)
@@ -518,7 +536,8 @@ def test_browser_editing_a_cell_redraws_the_frames_of_fk_all(page) -> None:
     assert_allclose(_frames_of(page, 6), edited.fk_all(q), atol=TOL)
     median = statistics.median(timings)
     print(f"\nplayground cell edit -> redraw with IK, 6 joints: median {median:.1f} ms, "
-          f"max {max(timings):.1f} ms over {len(timings)} edits, target {REDRAW_TARGET_MS:.0f} ms (request "
+          f"max {max(timings):.1f} ms over {len(timings)} edits, "
+          f"target {REDRAW_TARGET_MS:.0f} ms (request "
           f"{statistics.median(p['request'] for p in parts):.1f} ms, redraw "
           f"{statistics.median(p['draw'] for p in parts):.1f} ms)")
     assert median < REDRAW_GUARD_MS
@@ -561,7 +580,8 @@ def test_browser_listed_solutions_equal_robot_ik(page, name: str) -> None:
                     atol=0)
     median = statistics.median(timings)
     print(f"\nplayground setTarget -> solutions listed and drawn, {name} ({robot.n} joints): "
-          f"median {median:.1f} ms, max {max(timings):.1f} ms over {len(timings)} targets, target {REDRAW_TARGET_MS:.0f} ms "
+          f"median {median:.1f} ms, max {max(timings):.1f} ms over {len(timings)} targets, "
+          f"target {REDRAW_TARGET_MS:.0f} ms "
           f"(request {statistics.median(p['request'] for p in parts):.1f} ms, redraw "
           f"{statistics.median(p['draw'] for p in parts):.1f} ms)")
     if robot.n == 6:
@@ -622,7 +642,8 @@ def test_browser_units_presets_and_redundant_arms(page) -> None:
     q = np.array(page.execute_script("return window.dhkin.getJoints();"))
     assert_allclose(_frames_of(page, 7), panda.fk_all(q), atol=TOL)
     status = page.execute_script("return window.dhkin.getStatus();")
-    assert "self-motion" in status and "not in dhkin yet" in status
+    assert "self-motion" in status
+    assert "not in dhkin yet" in status
     assert len(page.execute_script("return window.dhkin.getSolutions();")) == 1
     assert _console_errors(page) == []
 

@@ -110,7 +110,7 @@ request ever names a file."""
 
 def _field(spec: Mapping[str, Any], key: str, kind: type | tuple[type, ...], default: Any) -> Any:
     value = spec.get(key, default)
-    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
         raise DHKinError(f"`{key}` must be {_kind_name(kind)}, got {value!r}.")
     return value
 
@@ -196,7 +196,7 @@ def robot_from_spec(spec: Any) -> Robot:
         table.append((_scaled(a, metres), alpha, _scaled(d, metres), theta))
     limits = _limits(spec.get("qlim"), kinds, metres)
     names = spec.get("names")
-    if not (names is None or isinstance(names, list) and len(names) == len(rows)):
+    if not (names is None or (isinstance(names, list) and len(names) == len(rows))):
         names = None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the unit warning is checked by the page's units
@@ -365,7 +365,7 @@ def _solutions(robot: Robot, target: Any, q_near: FloatArray) -> dict[str, Any]:
     solutions = [
         {
             "q": found.q[k].tolist(),
-            "branch": "/".join(found.branches[k]) if found.branches[k] else "",
+            "branch": "/".join(map(str, found.branches[k])),
             "error": float(found.error[k]),
             "withinLimits": bool(found.within_limits[k]),
         }
@@ -497,20 +497,20 @@ class _Handler(BaseHTTPRequestHandler):
     sys_version = ""
     protocol_version = "HTTP/1.1"  # keep-alive: the page's requests reuse one connection
 
-    def log_message(self, format: str, *args: Any) -> None:  # noqa: A002
+    def log_message(self, format: str, *args: Any) -> None:
         if self.server.verbose:
             sys.stderr.write(f"dhkin serve: {format % args}\n")
 
-    def do_GET(self) -> None:  # noqa: N802
+    def do_GET(self) -> None:
         self._answer(self._get)
 
-    def do_POST(self) -> None:  # noqa: N802
+    def do_POST(self) -> None:
         self._answer(self._post)
 
-    def do_PUT(self) -> None:  # noqa: N802
+    def do_PUT(self) -> None:
         self._refuse_method()
 
-    do_DELETE = do_PATCH = do_PUT  # noqa: N815
+    do_DELETE = do_PATCH = do_PUT
 
     def _refuse_method(self) -> None:
         self._send_json(HTTPStatus.METHOD_NOT_ALLOWED,
@@ -584,7 +584,8 @@ class _Handler(BaseHTTPRequestHandler):
         try:
             data = json.loads(raw.decode("utf-8"), parse_constant=_no_constant)
         except (UnicodeDecodeError, json.JSONDecodeError, ValueError) as error:
-            raise _Refusal(HTTPStatus.BAD_REQUEST, f"the request body is not JSON: {error}") from None
+            raise _Refusal(HTTPStatus.BAD_REQUEST,
+                           f"the request body is not JSON: {error}") from None
         if not isinstance(data, dict):
             raise _Refusal(HTTPStatus.BAD_REQUEST,
                            f"the request body must be a JSON object, got {type(data).__name__}.")
