@@ -714,3 +714,24 @@ def test_browser_derivation_is_rendered_by_katex(page) -> None:
     assert steps == out["steps"]
     _screenshot(page, "playground-derivation")
     assert _console_errors(page) == []
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_browser_set_table_draws_fk_all_in_both_conventions(page, convention: str) -> None:
+    """setTable(rows, kinds, convention) with skew axes, offsets and a prismatic joint: for
+    random q every frame drawn is that table's fk_all to 1e-9."""
+    rows = [[0.2, 0.7, 0.1, 0.3], [0.3, -1.1, 0.2, 0.5], [0.1, 0.4, 0.25, -0.2],
+            [0.15, np.pi / 2, 0.0, 0.1]]
+    robot = Robot.from_table(rows, "RPRR", convention)
+    answer = _call(page, "return window.dhkin.setTable(arguments[0], 'RPRR', arguments[1]);",
+                   rows, convention)
+    assert answer["value"]["ok"], answer
+    assert page.execute_script("return window.dhkin.model.convention;") == convention
+    q = np.random.default_rng(21).uniform(-1.0, 1.0, size=(5, 4))
+    drawn = page.execute_script(
+        "return arguments[0].map((q) => { window.dhkin.setJoints(q);"
+        " return window.dhkin.getFrames(); });", q.tolist())
+    assert_allclose(np.array(drawn).reshape(5, 5, 4, 4), robot.fk_all(q), atol=TOL)
+    head = page.execute_script("return document.getElementById('pg-head-a').textContent;")
+    assert head == ("a(i−1)" if convention == "modified" else "a")
+    assert _console_errors(page) == []

@@ -300,39 +300,37 @@
     });
   }
 
+  /* Show an answer with one redraw: the new model where the table changed, the joints of
+   * the solution nearest to those the request was made from (the arm follows the target). */
   function apply(answer, key) {
     clearMessages();
+    var q = null;
+    if (answer.ik) {
+      state.answer = answer.ik;
+      state.chosen = nearest(answer.ik.solutions, answer.model.q);
+      q = state.chosen >= 0 ? answer.ik.solutions[state.chosen].q : null;
+    }
     if (key !== state.appliedKey) {
       $("dhkin-joints").innerHTML = answer.sliders;
       var resize = !state.appliedKey || answer.model.table.length !== api.model.table.length || state.resetView;
-      api.setModel(answer.model, answer.model.q);
+      api.setModel(answer.model, q || answer.model.q);
       if (resize) {
         api.resetView();
       }
       state.appliedKey = key;
       state.resetJoints = false;
       state.resetView = false;
-    }
-    var drawn = false;
-    if (answer.ik) {
-      state.answer = answer.ik;
-      drawn = follow();
-    }
-    renderSolutions();
-    if (!drawn) {
+    } else if (q) {
+      api.setJoints(q);
+    } else {
       api.redraw();
     }
+    renderSolutions();
   }
 
-  /* Show the solution nearest to the joints on display (the arm follows the target);
-   * true if that redrew the page. */
-  function follow() {
-    var solutions = state.answer.solutions;
-    if (solutions.length === 0) {
-      state.chosen = -1;
-      return false;
-    }
-    var q = api.getJoints(), best = 0, bestDistance = Infinity;
+  /* The index of the solution nearest to q (-1 if there is none). */
+  function nearest(solutions, q) {
+    var best = -1, bestDistance = Infinity;
     solutions.forEach(function (solution, k) {
       var distance = 0;
       for (var i = 0; i < q.length; i++) {
@@ -343,9 +341,7 @@
         bestDistance = distance;
       }
     });
-    state.chosen = best;
-    api.setJoints(solutions[best].q);
-    return true;
+    return best;
   }
 
   // ------------------------------------------------------------------ solutions
