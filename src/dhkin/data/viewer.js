@@ -6,8 +6,9 @@
  * the element #dhkin-model, the kinematics from kinematics.js, and defines
  * `window.dhkin` = { setJoints(q), getJoints(), getPose(), getFrames(), home(),
  * resetView() } for users and tests, and for the playground (dhkin serve)
- * setModel(model, q), project(p), redraw() and an optional overlay(result) hook. Mouse: drag to orbit, shift-drag or
- * right-drag to pan, wheel to zoom, double-click to reset the view.
+ * setModel(model, q), project(p), redraw() and an optional overlay(result) hook.
+ * Mouse: drag to orbit, shift-drag or right-drag to pan, wheel to zoom,
+ * double-click to reset the view.
  */
 (function () {
   "use strict";
