@@ -120,6 +120,8 @@ def test_malformed_tables_raise_named_errors() -> None:
     assert raised.value.field == "qlim"
     with pytest.raises(DHKinError, match="must be an object"):
         robot_from_spec([1, 2])
+    with pytest.raises(RobotDefinitionError, match="one joint name"):
+        robot_from_spec({"rows": [[1, 0, 0, 0]], "names": ["a", "b"]})
 
 
 @pytest.mark.parametrize("name", ["puma560", "stanford", "scara", "panda", "cylindrical"])
@@ -734,4 +736,44 @@ def test_browser_set_table_draws_fk_all_in_both_conventions(page, convention: st
     assert_allclose(np.array(drawn).reshape(5, 5, 4, 4), robot.fk_all(q), atol=TOL)
     head = page.execute_script("return document.getElementById('pg-head-a').textContent;")
     assert head == ("a(i−1)" if convention == "modified" else "a")
+    assert _console_errors(page) == []
+
+
+def test_browser_rows_are_added_and_removed_and_exports_download(page) -> None:
+    """'add row' appends a zero revolute row, '−' removes one (frames stay fk_all); the export
+    buttons download export()'s file of the table on the page."""
+    from selenium.webdriver.common.by import By
+
+    robot = models.get("puma560")
+    page.find_element(By.ID, "pg-add-row").click()
+    _settle(page)
+    grown = Robot.from_table(np.vstack([robot.table, np.zeros(4)]), robot.kinds + "R",
+                             qlim=[*robot.qlim.T, None])
+    assert page.execute_script("return window.dhkin.model.table.length;") == 7
+    q = np.array(page.execute_script("return window.dhkin.getJoints();"))
+    assert_allclose(_frames_of(page, 7), grown.fk_all(q), atol=TOL)
+    page.find_element(By.CSS_SELECTOR, '#pg-table button[data-remove="0"]').click()
+    _settle(page)
+    shrunk = Robot.from_table(grown.table[1:], grown.kinds[1:], qlim=grown.qlim.T[1:])
+    q = np.array(page.execute_script("return window.dhkin.getJoints();"))
+    assert_allclose(_frames_of(page, 6), shrunk.fk_all(q), atol=TOL)
+    page.execute_script(  # record what would be saved, instead of saving it
+        "window.pgDownloads = []; const blobs = {}; const create = URL.createObjectURL;"
+        "URL.createObjectURL = (blob) => { const url = create(blob); blobs[url] = blob;"
+        " return url; };"
+        "HTMLAnchorElement.prototype.click = function () { const name = this.download;"
+        " blobs[this.href].text().then((text) => window.pgDownloads.push([name, text])); };")
+    names = [*(joint.name for joint in robot.joints[1:]), None]  # names follow their rows
+    spec = spec_from_robot(shrunk) | {"name": robot.name, "names": names}
+    for format in ("toml", "urdf"):
+        page.find_element(By.CSS_SELECTOR, f'button[data-export="{format}"]').click()
+    for _ in range(200):
+        downloads = page.execute_script("return window.pgDownloads;")
+        if len(downloads) == 2:
+            break
+        time.sleep(0.05)
+    by_name = dict(downloads)
+    assert sorted(by_name) == ["puma560.toml", "puma560.urdf"]
+    assert_allclose(files.loads(by_name["puma560.toml"]).table, shrunk.table, atol=1e-12)
+    assert by_name["puma560.urdf"] == export(spec, "urdf")["text"]
     assert _console_errors(page) == []

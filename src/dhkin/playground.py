@@ -158,7 +158,7 @@ def robot_from_spec(spec: Any) -> Robot:
         ``angleUnit``: ``"rad"`` or ``"deg"`` and ``lengthUnit``: ``"m"`` or ``"mm"``,
         the units of the rows and limits; ``qlim``: per joint ``[low, high]`` with
         ``null`` for an open side, or ``null``; optional ``base`` and ``tool`` (16
-        numbers, row-major, metres), ``names`` and ``name``.
+        numbers, row-major, metres), ``names`` (one per row, or null) and ``name``.
 
     Raises
     ------
@@ -196,8 +196,13 @@ def robot_from_spec(spec: Any) -> Robot:
         table.append((_scaled(a, metres), alpha, _scaled(d, metres), theta))
     limits = _limits(spec.get("qlim"), kinds, metres)
     names = spec.get("names")
-    if not (names is None or (isinstance(names, list) and len(names) == len(rows))):
-        names = None
+    if names is not None and not (
+        isinstance(names, list) and len(names) == len(rows)
+        and all(name is None or isinstance(name, str) for name in names)
+    ):
+        raise RobotDefinitionError(
+            f"`names` must give one joint name (or null) per row, got {names!r}.", field="names"
+        )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the unit warning is checked by the page's units
         return Robot.from_table(

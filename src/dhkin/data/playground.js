@@ -22,11 +22,11 @@
   var FIELDS = ["a", "alpha", "d", "theta", "low", "high"];
 
   var state = {
-    cells: [],            // one {kind, a, alpha, d, theta, low, high} of strings per row
+    cells: [],            // one {kind, name, a, alpha, d, theta, low, high} per row (text)
     convention: "standard",
     angleUnit: "rad",
     lengthUnit: "m",
-    extra: {},            // names, base, tool, name: carried through, not edited
+    extra: {},            // base, tool, name: carried through, not edited
     target: null,         // 16 numbers, row-major, world frame [m]
     answer: null,         // the last /api/solve answer's "ik"
     lastOutcome: { ok: true },
@@ -60,7 +60,7 @@
     return spec.rows.map(function (row, i) {
       var kind = spec.kinds.charAt(i);
       var limit = spec.qlim ? spec.qlim[i] : null;
-      var cell = { kind: kind };
+      var cell = { kind: kind, name: spec.names ? spec.names[i] || null : null };
       ["a", "alpha", "d", "theta"].forEach(function (field, k) {
         cell[field] = cellText(row[k], field, kind, round);
       });
@@ -97,7 +97,7 @@
       angleUnit: state.angleUnit,
       lengthUnit: state.lengthUnit,
       qlim: cells.map(function (c) { return c.low.trim() === "" && c.high.trim() === "" ? null : [c.low, c.high]; }),
-      names: state.extra.names && state.extra.names.length === cells.length ? state.extra.names : null,
+      names: cells.map(function (c) { return c.name || null; }),
       base: state.extra.base || null,
       tool: state.extra.tool || null,
       name: state.extra.name || "",
@@ -698,7 +698,7 @@
     state.cells = cellsFromSpec(table, state.angleUnit !== "rad" || state.lengthUnit !== "m");
     state.convention = table.convention;
     $("pg-convention").value = table.convention;
-    state.extra = { names: table.names, base: table.base, tool: table.tool, name: table.name };
+    state.extra = { base: table.base, tool: table.tool, name: table.name };
     if (retarget || table.rows.length !== n) {
       state.resetJoints = true;
       state.target = poseOf(table, homeOf(table));
@@ -793,7 +793,7 @@
     });
   });
   $("pg-add-row").addEventListener("click", function () {
-    state.cells.push({ kind: "R", a: "0", alpha: "0", d: "0", theta: "0", low: "", high: "" });
+    state.cells.push({ kind: "R", name: null, a: "0", alpha: "0", d: "0", theta: "0", low: "", high: "" });
     renderTable();
     edited(true);
   });
@@ -817,7 +817,7 @@
   state.cells = cellsFromSpec(start.spec, false);
   state.convention = start.spec.convention;
   $("pg-convention").value = state.convention;
-  state.extra = { names: start.spec.names, base: start.spec.base, tool: start.spec.tool, name: start.spec.name };
+  state.extra = { base: start.spec.base, tool: start.spec.tool, name: start.spec.name };
   state.appliedKey = JSON.stringify(spec());
   state.target = api.getPose();
   renderTable();
