@@ -51,6 +51,7 @@ __all__ = [
     "ik",
     "load",
     "models",
+    "playground",
     "plot",
     "plot_path",
     "plot_reachability",
@@ -66,8 +67,8 @@ __all__ = [
 # (no SymPy, matplotlib or URDF parser until they are used). The figures live in
 # `dhkin.plotting`, so that the function `dhkin.plot` is never shadowed by a module.
 _SUBMODULES = {
-    "batch", "compilation", "dask", "files", "frames", "ik", "models", "symbolic", "transforms",
-    "urdf", "viewer",
+    "batch", "compilation", "dask", "files", "frames", "ik", "models", "playground", "symbolic",
+    "transforms", "urdf", "viewer",
 }
 _FUNCTIONS = {
     "compile": ("dhkin.compilation", "compile"),
