@@ -36,6 +36,7 @@ __all__ = [
     "InvalidPoseError",
     "NoClosedFormError",
     "NotDHError",
+    "PathResult",
     "Prismatic",
     "Revolute",
     "Robot",
@@ -49,6 +50,7 @@ __all__ = [
     "ik",
     "load",
     "models",
+    "path",
     "plot",
     "plot_solutions",
     "plot_workspace",
@@ -62,9 +64,11 @@ __all__ = [
 # (no SymPy, matplotlib or URDF parser until they are used). The figures live in
 # `dhkin.plotting`, so that the function `dhkin.plot` is never shadowed by a module.
 _SUBMODULES = {
-    "batch", "dask", "files", "frames", "ik", "models", "symbolic", "transforms", "urdf", "viewer",
+    "batch", "dask", "files", "frames", "ik", "models", "path", "symbolic", "transforms",
+    "urdf", "viewer",
 }
 _FUNCTIONS = {
+    "PathResult": ("dhkin.ik.path", "PathResult"),
     "load": ("dhkin.files", "load"),
     "save": ("dhkin.files", "save"),
     "from_urdf": ("dhkin.urdf", "from_urdf"),

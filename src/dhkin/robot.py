@@ -37,6 +37,8 @@ from dhkin.transforms import inverse
 if TYPE_CHECKING:
     import os
 
+    from dhkin.ik.path import PathResult
+    from dhkin.ik.reach import Reachability
     from dhkin.ik.result import IKBatchResult, IKResult
     from dhkin.manipulability import SingularityReport
 
@@ -405,6 +407,33 @@ class Robot:
 
         return solve(self, T, q_near=q_near, limits=limits, method=method, pose_tol=pose_tol,
                      **options)
+
+    def ik_path(
+        self,
+        poses: npt.ArrayLike,
+        q_start: npt.ArrayLike | None = None,
+        max_step: float | None = None,
+        weights: npt.ArrayLike | None = None,
+        **options: Any,
+    ) -> PathResult:
+        """The joint path through ``poses`` (N, 4, 4) of least joint motion, over every IK
+        solution of every waypoint, with its breaks; see :func:`dhkin.ik.path.solve`.
+
+        ``q_start``: where the arm starts (None: free); ``max_step``: the largest step
+        that is not a break (weighted L∞, :data:`dhkin.ik.path.DEFAULT_MAX_STEP`);
+        ``weights``: per joint. Options: ``norm``, ``branch``, ``limits``, ``method``.
+        """
+        from dhkin.ik.path import solve
+
+        return solve(self, poses, q_start, max_step, weights, **options)
+
+    def reachable(self, T: npt.ArrayLike, **options: Any) -> Reachability:
+        """Which poses ``T`` (..., 4, 4) the arm reaches: ``np.asarray(result)`` is the
+        (...) bool mask, ``result.reason`` says why not; see :func:`dhkin.ik.reach.reachable`.
+        """
+        from dhkin.ik.reach import reachable
+
+        return reachable(self, T, **options)
 
     def to_urdf(self, path: str | os.PathLike[str] | None = None) -> str:
         """This robot as URDF text, also written to ``path`` if given (dhkin.urdf.to_urdf)."""
