@@ -441,7 +441,7 @@ def _codes(result: IKBatchResult) -> tuple[npt.NDArray[np.int64], list[tuple[str
     table = result.branches
     if isinstance(table, BranchTable):
         count = 1 << len(table.names)
-        return (np.asarray(table.codes, dtype=np.int64),
+        return (np.array(table.codes, dtype=np.int64),
                 [table.labels(code) for code in range(count)], True)
     N, m = result.valid.shape
     codes = np.zeros((N, m), dtype=np.int64)
@@ -474,16 +474,16 @@ def choose(robot: Robot, poses: FloatArray, result: IKBatchResult,
     turning, bounded = _joint_classes(robot, checked.limits)
     codes, labels, structural = _codes(result)
     usable = result.valid.copy()
+    Q = _tune_singular(robot, poses, result, codes, usable, turning, checked)
     if checked.branch:
         usable &= _branch_mask(codes, labels, checked.branch)
     reached = usable.any(axis=1)
     rows = np.flatnonzero(reached)
     choice = np.zeros(N, dtype=np.int64)
     if rows.size:
-        choice[rows] = _viterbi(result.q, usable, rows, turning, checked)
+        choice[rows] = _viterbi(Q, usable, rows, turning, checked)
     q = np.full((N, n), np.nan)
-    q[rows] = result.q[rows, choice[rows]]
-    q = _settle_singular(robot, poses, result, q, rows, usable, codes, choice, turning, checked)
+    q[rows] = Q[rows, choice[rows]]
     limit_breaks: dict[int, str] = {}
     if rows.size:
         q[rows] = _unwrap(robot, q[rows], rows, turning, bounded, checked, limit_breaks)
@@ -569,33 +569,57 @@ def _least_path(first: FloatArray, cost: FloatArray) -> npt.NDArray[np.int64]:
     return states[:steps + 1]
 
 
-def _settle_singular(robot: Robot, poses: FloatArray, result: IKBatchResult, q: FloatArray,
-                     rows: npt.NDArray[np.intp], usable: BoolArray,
-                     codes: npt.NDArray[np.int64], choice: npt.NDArray[np.int64],
-                     turning: BoolArray, checked: Options) -> FloatArray:
-    """At singular waypoints (a continuum of solutions) the free joint is set from the
-    waypoint before (or after) on the path, instead of from zero."""
-    singular = np.flatnonzero(result.singular & usable.any(axis=1))
-    if not singular.size or checked.branch:
-        return q
-    position = np.searchsorted(rows, singular)
-    neighbour = rows[np.where(position > 0, position - 1, np.minimum(position + 1,
-                                                                     rows.size - 1))]
-    reference = q[neighbour]
-    if checked.q_start is not None:
-        reference[position == 0] = checked.q_start
-    again = robot.ik(poses[singular], q_near=reference, limits=checked.limits,
-                     method="analytic")
+def _tune_singular(robot: Robot, poses: FloatArray, result: IKBatchResult,
+                   codes: npt.NDArray[np.int64], valid: BoolArray, turning: BoolArray,
+                   checked: Options) -> FloatArray:
+    """The solutions (N, m, n) with those of singular waypoints (a continuum each) tuned
+    to the waypoint before: the solution of each branch is the one of that continuum
+    nearest to the same branch's solution there (to ``q_start`` at the first waypoint),
+    so that the path can pass through the singularity without a jump. ``codes`` and
+    ``valid`` are updated in place."""
+    Q = np.array(result.q)
+    _, m, n = Q.shape
+    singular = np.flatnonzero(np.asarray(result.singular) & valid.any(axis=1))
+    if not singular.size or not m:
+        return Q
+    first = singular == 0
+    if first.any() and checked.q_start is None:
+        singular, first = singular[~first], first[~first]
+        if not singular.size:
+            return Q
+    before = np.where(first, 0, singular - 1)
+    reference = np.where(first[:, None, None], np.broadcast_to(
+        checked.q_start if checked.q_start is not None else np.zeros(n), (singular.size, m, n)),
+        Q[before])
+    known = np.where(first[:, None], True, result.valid[before])
+    again = robot.ik(np.repeat(poses[singular], m, axis=0),
+                     q_near=np.where(known[..., None], reference, 0.0).reshape(-1, n),
+                     limits=checked.limits, method="analytic")
     assert isinstance(again, IKBatchResult)
     if again.q.shape[1] == 0:
-        return q
-    diff = _difference(reference[:, None, :], again.q, turning)
-    size = np.where(again.valid, step_sizes(diff, checked.weights, checked.norm), np.inf)
-    best = size.argmin(axis=1)
-    fine = again.valid.any(axis=1)
-    q = q.copy()
-    q[singular[fine]] = again.q[np.arange(singular.size), best][fine]
-    return q
+        return Q
+    tuned = again.q.reshape(singular.size, m, -1, n)
+    tuned_codes = np.asarray(again.branches.codes if isinstance(again.branches, BranchTable)
+                             else np.zeros(again.valid.shape, dtype=np.int64)
+                             ).reshape(singular.size, m, -1)
+    tuned_valid = again.valid.reshape(singular.size, m, -1)
+    wanted = np.where(first[:, None], codes[singular], codes[before])  # (S, m): branch of i
+    # for predecessor i: the tuned solution of its branch, else the nearest tuned one
+    distance = step_sizes(_difference(reference[:, :, None, :], tuned, turning),
+                          checked.weights, checked.norm)
+    distance = np.where(tuned_valid, distance, np.inf)
+    same = tuned_valid & (tuned_codes == wanted[:, :, None])
+    pick = np.where(same.any(axis=2), same.argmax(axis=2), distance.argmin(axis=2))
+    picked = np.take_along_axis(tuned, pick[:, :, None, None], axis=2)[:, :, 0]
+    picked_code = np.take_along_axis(tuned_codes, pick[:, :, None], axis=2)[:, :, 0]
+    fine = known & np.take_along_axis(tuned_valid, pick[:, :, None], axis=2)[:, :, 0]
+    # column i of the singular waypoint: the solution that continues from solution i
+    # before it (or, where that one is missing, the solution that was there)
+    rows_s, rows_i = np.nonzero(fine)
+    Q[singular[rows_s], rows_i] = picked[rows_s, rows_i]
+    codes[singular[rows_s], rows_i] = picked_code[rows_s, rows_i]
+    valid[singular[rows_s], rows_i] = True
+    return Q
 
 
 def _unwrap(robot: Robot, q: FloatArray, rows: npt.NDArray[np.intp], turning: BoolArray,
@@ -687,8 +711,8 @@ def _finish(robot: Robot, q: FloatArray, rows: npt.NDArray[np.intp],
                 crossings.append((k, text))
     for k in np.flatnonzero(step > checked.max_step).tolist():
         before = _previous(rows, k) if k > rows[0] else -1
-        breaks[k] = _step_reason(k, before, q, step, checked, branches, result, structural,
-                                 limit_breaks.get(k))
+        breaks[k] = _step_reason(robot, k, before, q, step, checked, branches, result,
+                                 structural, limit_breaks.get(k))
     for k, text in limit_breaks.items():
         breaks.setdefault(k, text)
     if rows.size and np.isfinite(step).any():
@@ -734,7 +758,8 @@ def _gap_breaks(result: IKBatchResult, usable: BoolArray, rows: npt.NDArray[np.i
         breaks[begin] = f"leaves the workspace ({where} have no solution): {why}{back}"
 
 
-def _step_reason(k: int, before: int, q: FloatArray, step: FloatArray, checked: Options,
+def _step_reason(robot: Robot, k: int, before: int, q: FloatArray, step: FloatArray,
+                 checked: Options,
                  branches: tuple[tuple[str, ...], ...], result: IKBatchResult,
                  structural: bool, limit: str | None) -> str:
     """Why the step arriving at waypoint k exceeds the limit, in numbers."""
@@ -755,6 +780,22 @@ def _step_reason(k: int, before: int, q: FloatArray, step: FloatArray, checked: 
     if singular:
         return f"{text}; the pose of waypoint {singular[0]} is singular: " \
                f"{result.reason[singular[0]]}"
-    if before < 0:
-        return f"{text}; no solution of waypoint 0 is within the limit of q_start"
-    return f"{text}; no solution of waypoint {k} is within the limit of waypoint {before}'s"
+    ends = np.stack([origin, q[k]])
+    sigma = np.asarray(robot.singularity(ends).smallest_singular_value, dtype=float)
+    near = f"smallest singular value of J {sigma[0]:.3g} before the step and {sigma[1]:.3g} " \
+        "after it"
+    source = "q_start" if before < 0 else f"waypoint {before}"
+    if _nearest_step(origin, result, k, checked) <= checked.max_step:
+        return (f"{text}; the path of fewest breaks changes branch here (the solution that "
+                f"continues from {source} would break later, for more motion; {near})")
+    return f"{text}; no solution of waypoint {k} is within the limit of {source} ({near})"
+
+
+def _nearest_step(origin: FloatArray, result: IKBatchResult, k: int, checked: Options) -> float:
+    """The smallest step from ``origin`` to a solution of waypoint k (modulo 2π)."""
+    solutions = result.q[k][result.valid[k]]
+    if not solutions.size:
+        return math.inf
+    turning = np.ones(origin.shape[0], dtype=bool)
+    return float(step_sizes(_difference(origin, solutions, turning), checked.weights,
+                            checked.norm).min())
