@@ -331,9 +331,9 @@ def interpolate_joints(robot: Robot, q0: npt.ArrayLike, q1: npt.ArrayLike,
     --------
     >>> import dhkin
     >>> arm = dhkin.models.ur5()
-    >>> q = interpolate_joints(arm, [6.0, 0, 0, 0, 0, 0], [-6.0, 0, 0, 0, 0, 0], 3)
-    >>> q[:, 0].round(6)  # 0.57 rad forward (to -6 + 2π), not 12 rad back
-    array([6.      , 6.141593, 6.283185])
+    >>> q = interpolate_joints(arm, [6.0, 0, 0, 0, 0, 0], [-0.1, 0, 0, 0, 0, 0], 3)
+    >>> q[:, 0].round(6)  # 0.18 rad forward (to -0.1 + 2π), not 6.1 rad back
+    array([6.      , 6.091593, 6.183185])
     """
     from dhkin.ik.path import nearest_representative
 

@@ -30,7 +30,7 @@ from dhkin.ik.path import (
     nearest_representative,
     step_sizes,
 )
-from dhkin.tolerances import SOLUTION_TOL
+from dhkin.tolerances import EXACT_TOL
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -48,7 +48,7 @@ def solve(robot: Robot, poses: FloatArray, checked: Options,
     """The joint path through ``poses`` by continuation (see the module's text).
 
     ``numeric_options`` go to :func:`dhkin.ik.numeric.solve` (``tol`` defaults to
-    :data:`dhkin.tolerances.SOLUTION_TOL` here, so that every waypoint reproduces its
+    :data:`dhkin.tolerances.EXACT_TOL` here, so that every waypoint reproduces its
     pose to 1e-10).
     """
     from dhkin.ik import check_options, numeric
@@ -59,7 +59,7 @@ def solve(robot: Robot, poses: FloatArray, checked: Options,
     if checked.branch:
         raise DHKinError("`branch` needs branch labels, which the numerical solver does not "
                          "give; leave it out for this arm (or method).")
-    numeric_options = {"tol": SOLUTION_TOL} | numeric_options
+    numeric_options = {"tol": EXACT_TOL} | numeric_options
     numeric_options.pop("q_near", None)
     restarts = int(numeric_options.pop("restarts", numeric.DEFAULT_RESTARTS))
     N, n = poses.shape[0], robot.n

@@ -246,8 +246,10 @@ def nearest_representative(q: npt.ArrayLike, x: npt.ArrayLike, lower: npt.ArrayL
     2π) the nearest value to ``x`` regardless of the limits; where the limits are
     infinite, ``x + wrap(q - x)``. Everything broadcasts.
 
-    >>> float(nearest_representative(0.1, 6.0, -2 * np.pi, 2 * np.pi)) - 2 * np.pi
-    0.09999999999999964
+    >>> round(float(nearest_representative(-0.1, 6.0, -2 * np.pi, 2 * np.pi)), 12)
+    6.18318530718
+    >>> round(float(nearest_representative(0.1, 6.0, -2 * np.pi, 2 * np.pi)), 12)  # 6.38 is out
+    0.1
     """
     q, x, lower, upper = np.broadcast_arrays(*(np.asarray(v, dtype=float)
                                                for v in (q, x, lower, upper)))

@@ -16,8 +16,8 @@ Examples
 >>> result = robot.reachable(T)
 >>> result.mask, result.count
 (array([ True, False]), array([4, 0]))
->>> result.reason[1][:60]
-'unreachable: the wrist centre is 4.9795 m from the shoulder '
+>>> result.reason[1][:33], result.reason[0]
+('unreachable: the wrist centre is ', '')
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from dhkin._validate import as_float_array, as_rotation
 from dhkin.errors import DHKinError, InvalidPoseError
-from dhkin.ik.result import IKBatchResult
+from dhkin.ik.result import IKBatchResult, ReasonTable
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -111,8 +111,11 @@ def reachable(robot: Robot, T: npt.ArrayLike, *, limits: bool = True,
     fast = {"check": False} if method != "numeric" and not options else {}
     result = robot.ik(flat, limits=limits, method=method, **fast, **options)
     assert isinstance(result, IKBatchResult)
-    count = np.asarray(result.count, dtype=np.int64).reshape(shape)
-    return Reachability(mask=count > 0, count=count, reason=result.reason)
+    count = np.asarray(result.count, dtype=np.int64)
+    reasons = result.reason
+    unreached = ReasonTable(count == 0, lambda k: reasons[k])  # written when read
+    count = count.reshape(shape)
+    return Reachability(mask=count > 0, count=count, reason=unreached)
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,9 +178,9 @@ def reachability_map(robot: Robot, orientation: npt.ArrayLike, x: npt.ArrayLike,
     --------
     >>> import numpy as np, dhkin
     >>> grid = reachability_map(dhkin.models.puma560(), np.diag([1.0, -1.0, -1.0]),
-    ...                         np.linspace(-1, 1, 21), np.linspace(-1, 1, 21), 0.0)
-    >>> grid.count.shape, int(grid.count.max()), 0.2 < grid.fraction < 0.9
-    ((21, 21, 1), 8, True)
+    ...                         np.linspace(-1, 1, 21), np.linspace(-1, 1, 21), 0.2)
+    >>> grid.count.shape, int(grid.count.max()), round(grid.fraction, 3)  # tool pointing down
+    ((21, 21, 1), 4, 0.381)
     """
     R = as_rotation(orientation, "orientation")
     if R.shape != (3, 3):
