@@ -115,7 +115,7 @@ def reachable(robot: Robot, T: npt.ArrayLike, *, limits: bool = True,
     reasons = result.reason
     unreached = ReasonTable(count == 0, lambda k: reasons[k])  # written when read
     count = count.reshape(shape)
-    return Reachability(mask=count > 0, count=count, reason=unreached)
+    return Reachability(mask=np.asarray(count > 0), count=count, reason=unreached)
 
 
 @dataclass(frozen=True, eq=False)
