@@ -734,3 +734,49 @@ def test_batch_deg_converts_fk_rows_and_is_refused_for_ik(
     assert (code, out) == (2, "")
     assert_one_line_error(err, "--deg goes with the fk and jacobian jobs")
     assert not (tmp_path / "q.npz").exists()
+
+
+def test_path_writes_the_joint_path_of_a_pose_file(capsys: pytest.CaptureFixture[str],
+                                                   tmp_path: Path) -> None:
+    """dhkin path ROBOT poses.npy --out q.csv writes one row per waypoint whose q gives its
+    pose; a continuous path exits 0 with a summary and nothing on stderr (issue 17.5)."""
+    robot = dhkin.models.puma560()
+    qa = np.array([0.0, 0.2, -0.3, 0.4, 0.6, 0.1])
+    poses = dhkin.path.line(robot.fk(qa), robot.fk(qa + 0.2), 30)
+    np.save(tmp_path / "poses.npy", poses)
+    code, out, err = run(capsys, "path", "puma560", tmp_path / "poses.npy", "--out",
+                         tmp_path / "q.csv", "--q", *qa)
+    assert (code, err) == (0, "")
+    assert "30 waypoints" in out
+    assert "0 break(s)" in out
+    rows = np.loadtxt(tmp_path / "q.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] == 30
+    assert_allclose(robot.fk(rows[:, -7:-1]), poses, atol=1e-10)
+
+
+def test_path_line_reports_each_break_on_stderr(capsys: pytest.CaptureFixture[str]) -> None:
+    """--line X Y Z A B C X Y Z A B C --steps N: a line running out of reach exits 1 with
+    one stderr line per break, and --json carries the breaks and the path."""
+    args = ["path", "puma560", "--line", 0.5, 0.1, 0.3, 0, 180, 0, 2.5, 0.1, 0.3, 0, 180, 0,
+            "--deg", "--steps", 20]
+    code, out, err = run(capsys, *args)
+    assert code == 1
+    lines = err.splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("dhkin path: break at waypoint ")
+    assert "leaves the workspace" in lines[0]
+    code, out, err = run(capsys, *args, "--json")
+    record = json.loads(out)
+    assert code == 1
+    assert record["waypoints"] == 21
+    assert len(record["breaks"]) == 1
+    first = record["breaks"][0]["waypoint"]
+    assert all(value is None for value in record["q"][first])
+    assert record["q"][0][0] is not None
+
+
+def test_path_needs_poses_or_a_line(capsys: pytest.CaptureFixture[str]) -> None:
+    """Neither (or both) of POSES and --line is a usage error, exit 2."""
+    code, _, err = run(capsys, "path", "puma560")
+    assert code == 2
+    assert_one_line_error(err, "POSES", "--line")

@@ -100,7 +100,7 @@ def test_read_takes_poses_from_npy_and_csv(tmp_path) -> None:
     skew = poses.copy()
     skew[2, 0, 0] += 0.1
     np.save(tmp_path / "skew.npy", skew)
-    with pytest.raises(InvalidPoseError, match="skew.npy"):
+    with pytest.raises(InvalidPoseError, match=r"skew\.npy"):
         read(tmp_path / "skew.npy")
 
 

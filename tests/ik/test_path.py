@@ -63,16 +63,22 @@ def test_a_reachable_line_is_continuous_and_reproduces_every_pose() -> None:
     assert path.max_step_at == int(np.nanargmax(path.step))
     assert path.total_motion == pytest.approx(np.nansum(path.step))
     assert path.max_step < 0.01
-    assert len(path.branches) == 200 and all(len(b) == 3 for b in path.branches)
+    assert len(path.branches) == 200
+    assert all(len(b) == 3 for b in path.branches)
 
 
 def test_shapes_one_waypoint_and_many() -> None:
     """(1, 4, 4) gives a (1, n) path with no step; (N, 4, 4) gives (N, n) and N labels."""
     one = PUMA.ik_path(PUMA.fk(np.zeros((1, 6))) @ trans_x(0.0))
-    assert one.q.shape == (1, 6) and one.step.shape == (1,) and one.singular.shape == (1,)
-    assert one.max_step == 0.0 and one.max_step_at == -1
+    assert one.q.shape == (1, 6)
+    assert one.step.shape == (1,)
+    assert one.singular.shape == (1,)
+    assert one.max_step == 0.0
+    assert one.max_step_at == -1
     many = PUMA.ik_path(_line(PUMA, np.full(6, 0.3), np.full(6, 0.4), 7))
-    assert many.q.shape == (7, 6) and len(many.branches) == 7 and len(many) == 7
+    assert many.q.shape == (7, 6)
+    assert len(many.branches) == 7
+    assert len(many) == 7
 
 
 def test_bad_input_is_a_named_error() -> None:
@@ -104,8 +110,8 @@ def _through_wrist_singularity(offset: float = 0.0, n: int = 101):
     middle = PUMA.fk(q_middle)
     shift = np.array([0.0, 0.08, 0.05])
     start, end = middle.copy(), middle.copy()
-    start[:3, 3] += -shift + [offset, 0, 0]
-    end[:3, 3] += shift + [offset, 0, 0]
+    start[:3, 3] += -shift + np.array([offset, 0, 0])
+    end[:3, 3] += shift + np.array([offset, 0, 0])
     return dhkin.path.line(start, end, n), PUMA.ik(start).nearest(q_middle)
 
 
@@ -133,7 +139,8 @@ def test_a_required_branch_through_the_wrist_singularity_breaks_with_its_reason(
     assert len(path.breaks) == 1
     k, reason = path.breaks[0]
     assert 49 <= k <= 52
-    assert "limit 0.5" in reason and ("wrist" in reason or "singular" in reason)
+    assert "limit 0.5" in reason
+    assert ("wrist" in reason or "singular" in reason)
     assert all("no-flip" in labels for labels in path.branches)
     before, after = path.q[:k], path.q[k:]
     assert _steps(before).max() <= DEFAULT_MAX_STEP
@@ -164,7 +171,8 @@ def test_the_optimum_does_not_flip_where_the_nearest_solution_does() -> None:
     greedy = _greedy(PUMA.ik(poses), qa)
     greedy_steps = _steps(np.vstack([qa, greedy]))
     assert greedy_steps.max() > 2.0
-    assert path.breaks == [] and path.max_step < 0.01
+    assert path.breaks == []
+    assert path.max_step < 0.01
     assert path.total_motion < greedy_steps.sum() / 5
     assert path.q[-1, 5] == pytest.approx(3.3, abs=1e-9)  # beyond π, not -2.98
     assert np.abs(_steps(path.q)).max() < 0.01  # no 2π flip in the unwrapped values
@@ -203,11 +211,14 @@ def test_a_line_leaving_the_workspace_breaks_with_the_reason() -> None:
     path = PUMA.ik_path(poses, q_start=qa)
     reached = path.reached
     first = int(np.argmin(reached))
-    assert 0 < first < 50 and not reached[first:].any()
+    assert 0 < first < 50
+    assert not reached[first:].any()
     assert path.breaks[0][0] == first
     assert "leaves the workspace" in path.breaks[0][1]
-    assert "unreachable" in path.breaks[0][1] and " m" in path.breaks[0][1]
-    assert np.isnan(path.q[first:]).all() and path.branches[first] == ()
+    assert "unreachable" in path.breaks[0][1]
+    assert " m" in path.breaks[0][1]
+    assert np.isnan(path.q[first:]).all()
+    assert path.branches[first] == ()
     assert _steps(path.q[:first]).max() <= DEFAULT_MAX_STEP
     _reproduces(PUMA, path, poses)
 
@@ -217,7 +228,7 @@ def test_a_ur5_path_near_its_2pi_ends_stays_inside_without_flips() -> None:
     ends, the path stays there (no 2π jump to the other representative); moving on past
     them, a joint has to unwind, and the break says which joint and which limit."""
     qa = np.array([6.1, -1.0, 1.2, -0.5, 1.4, -6.0])
-    inward = qa + [-0.3, 0.1, 0.1, 0.1, 0.1, 0.2]
+    inward = qa + np.array([-0.3, 0.1, 0.1, 0.1, 0.1, 0.2])
     poses = _line(UR5, qa, inward, 100)
     path = UR5.ik_path(poses, q_start=qa)
     assert path.breaks == []
@@ -225,7 +236,7 @@ def test_a_ur5_path_near_its_2pi_ends_stays_inside_without_flips() -> None:
     assert _steps(path.q).max() < 0.01
     assert UR5.within_limits(path.q).all()
     _reproduces(UR5, path, poses)
-    outward = qa + [0.4, 0.1, 0.1, 0.1, 0.1, -0.4]
+    outward = qa + np.array([0.4, 0.1, 0.1, 0.1, 0.1, -0.4])
     poses = _line(UR5, qa, outward, 100)
     path = UR5.ik_path(poses, q_start=qa)
     assert UR5.within_limits(path.q).all()
@@ -245,7 +256,8 @@ def test_a_free_start_and_an_arc() -> None:
     T = UR5.fk(q)
     poses = dhkin.path.arc(T, T[:3, 3] + [0.0, 0.1, 0.0], [0, 0, 1], math.pi, 300)
     path = UR5.ik_path(poses)
-    assert path.breaks == [] and path.max_step < 0.1
+    assert path.breaks == []
+    assert path.max_step < 0.1
     _reproduces(UR5, path, poses)
 
 

@@ -29,7 +29,8 @@ def test_reachable_is_the_ik_count_over_leading_axes(shape: tuple[int, ...]) -> 
     T = _poses(shape)
     result = PUMA.reachable(T)
     assert isinstance(result, Reachability)
-    assert result.mask.shape == shape and result.count.shape == shape
+    assert result.mask.shape == shape
+    assert result.count.shape == shape
     counts = PUMA.ik(T.reshape(-1, 4, 4)).count.reshape(shape)
     assert_array_equal(result.count, counts)
     assert_array_equal(np.asarray(result), counts > 0)
@@ -44,7 +45,8 @@ def test_every_unreachable_pose_has_a_reason_and_reached_ones_none() -> None:
         if result.mask[k]:
             assert result.reason[k] == ""
         else:
-            assert result.reason[k].startswith("unreachable") and " m " in result.reason[k]
+            assert result.reason[k].startswith("unreachable")
+            assert " m " in result.reason[k]
 
 
 def test_reachable_refuses_what_is_not_a_pose() -> None:
@@ -59,7 +61,8 @@ def test_a_reachability_map_counts_the_solutions_of_every_grid_point() -> None:
     R = np.diag([1.0, -1.0, -1.0])
     x = np.linspace(-0.9, 0.9, 7)
     grid = reachability_map(PUMA, R, x, x, 0.2)
-    assert grid.count.shape == (7, 7, 1) and grid.points.shape == (7, 7, 1, 3)
+    assert grid.count.shape == (7, 7, 1)
+    assert grid.points.shape == (7, 7, 1, 3)
     T = np.broadcast_to(np.eye(4), (49, 4, 4)).copy()
     T[:, :3, :3] = R
     T[:, :3, 3] = grid.points.reshape(-1, 3)
