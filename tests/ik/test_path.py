@@ -238,15 +238,19 @@ def test_a_ur5_path_near_its_2pi_ends_stays_inside_without_flips() -> None:
     _reproduces(UR5, path, poses)
     outward = qa + np.array([0.4, 0.1, 0.1, 0.1, 0.1, -0.4])
     poses = _line(UR5, qa, outward, 100)
-    path = UR5.ik_path(poses, q_start=qa)
-    assert UR5.within_limits(path.q).all()
-    reasons = dict(path.breaks)
-    assert len(reasons) == 2
-    assert any("joint 1 reaches its upper limit 6.28319" in text for text in reasons.values())
-    assert any("joint 6 reaches its lower limit -6.28319" in text for text in reasons.values())
+    free = UR5.ik_path(poses, q_start=qa)  # fewest breaks: it may change branch instead
+    assert UR5.within_limits(free.q).all()
+    assert 1 <= len(free.breaks) <= 2
+    on_branch = UR5.ik_path(poses, q_start=qa, branch=path.branches[0])
+    reasons = dict(on_branch.breaks)
+    assert 1 <= len(reasons) <= 2  # both joints unwind, at one waypoint or at two
+    text = " ".join(reasons.values())
+    assert "joint 1 reaches its upper limit 6.28319" in text
+    assert "joint 6 reaches its lower limit -6.28319" in text
     for k in reasons:
-        assert path.step[k] == pytest.approx(2 * math.pi, abs=0.05)
-    _reproduces(UR5, path, poses)
+        assert on_branch.step[k] == pytest.approx(2 * math.pi, abs=0.05)
+    assert UR5.within_limits(on_branch.q).all()
+    _reproduces(UR5, on_branch, poses)
 
 
 def test_a_free_start_and_an_arc() -> None:

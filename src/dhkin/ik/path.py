@@ -69,6 +69,10 @@ the ~π jump of a branch flip."""
 CHUNK = 4096
 """Waypoints solved per IK call (and per progress report)."""
 
+MAX_STATES = 64
+"""At most this many states per waypoint (solutions times values inside the limits of
+the joints that must be kept from unwinding) in the dynamic programme."""
+
 PAIRS = 4096
 """Pairs of transition matrices multiplied per array operation (bounds the memory)."""
 
@@ -481,14 +485,27 @@ def choose(robot: Robot, poses: FloatArray, result: IKBatchResult,
         usable &= _branch_mask(codes, labels, checked.branch)
     reached = usable.any(axis=1)
     rows = np.flatnonzero(reached)
-    choice = np.zeros(N, dtype=np.int64)
-    if rows.size:
-        choice[rows] = _viterbi(Q, usable, rows, turning, checked)
-    q = np.full((N, n), np.nan)
-    q[rows] = Q[rows, choice[rows]]
-    limit_breaks: dict[int, str] = {}
-    if rows.size:
-        q[rows] = _unwrap(robot, q[rows], rows, turning, bounded, checked, limit_breaks)
+    low, high = robot.qlim
+    expanded = np.zeros(n, dtype=bool)
+    while True:
+        # joints that had to unwind at a limit get one state per value inside their limits
+        joints = np.flatnonzero(expanded)
+        Qx, usable_x, codes_x = _expand(Q, usable, codes, joints, low, high)
+        choice = np.zeros(N, dtype=np.int64)
+        if rows.size:
+            choice[rows] = _viterbi(Qx, usable_x, rows, turning & ~expanded, checked)
+        q = np.full((N, n), np.nan)
+        q[rows] = Qx[rows, choice[rows]]
+        limit_breaks: dict[int, str] = {}
+        unwound = np.zeros(n, dtype=bool)
+        if rows.size:
+            q[rows] = _unwrap(robot, q[rows], rows, turning & ~expanded, bounded & ~expanded,
+                              checked, limit_breaks, unwound)
+        more = expanded | unwound
+        if not unwound.any() or usable.shape[1] << int(more.sum()) > MAX_STATES:
+            break
+        expanded = more
+    codes = codes_x
     chosen = codes[np.arange(N), choice]
     branches = tuple([labels[c] if ok else () for c, ok in zip(chosen.tolist(),
                                                                 reached.tolist())])
@@ -624,11 +641,35 @@ def _tune_singular(robot: Robot, poses: FloatArray, result: IKBatchResult,
     return Q
 
 
+def _expand(Q: FloatArray, usable: BoolArray, codes: npt.NDArray[np.int64],
+            joints: npt.NDArray[np.intp], low: FloatArray, high: FloatArray,
+            ) -> tuple[FloatArray, BoolArray, npt.NDArray[np.int64]]:
+    """Each solution repeated once per combination of the values of ``joints`` inside
+    their limits (the two lowest 2π-equivalents of each): (N, m·2^J, n) states."""
+    if not joints.size:
+        return Q, usable, codes
+    N, m, n = Q.shape
+    combinations = 1 << joints.size
+    out = np.repeat(Q[:, :, None, :], combinations, axis=2)
+    ok = np.repeat(usable[:, :, None], combinations, axis=2)
+    for bit, joint in enumerate(joints.tolist()):
+        turn = (np.arange(combinations) >> bit) & 1
+        lowest = low[joint] + np.mod(Q[:, :, joint] - low[joint], TWO_PI)
+        value = lowest[:, :, None] + TWO_PI * turn
+        out[:, :, :, joint] = value
+        with np.errstate(invalid="ignore"):
+            ok &= value <= high[joint] + 1e-9
+    return (out.reshape(N, m * combinations, n), ok.reshape(N, m * combinations),
+            np.repeat(codes, combinations, axis=1))
+
+
 def _unwrap(robot: Robot, q: FloatArray, rows: npt.NDArray[np.intp], turning: BoolArray,
-            bounded: BoolArray, checked: Options, limit_breaks: dict[int, str]) -> FloatArray:
+            bounded: BoolArray, checked: Options, limit_breaks: dict[int, str],
+            unwound: BoolArray) -> FloatArray:
     """The chosen solutions (T, n) made continuous: joints that turn are unwrapped from
     ``q_start`` (or the first solution) and shifted by 2π into their limits; where one
-    cannot stay inside them the path breaks (recorded in ``limit_breaks``)."""
+    cannot stay inside them the path breaks (recorded in ``limit_breaks``, and the joint
+    marked in ``unwound``)."""
     q = q.copy()
     low, high = robot.qlim
     for joint in np.flatnonzero(turning):
@@ -642,8 +683,12 @@ def _unwrap(robot: Robot, q: FloatArray, rows: npt.NDArray[np.intp], turning: Bo
                 - values[0]
             q[:, joint] = values
             continue
-        q[:, joint] = _fit(values, float(low[joint]), float(high[joint]), anchor, joint, rows,
-                           checked.q_start is not None, limit_breaks)
+        before = len(limit_breaks)
+        fitted = _fit(values, float(low[joint]), float(high[joint]), anchor, joint, rows,
+                      checked.q_start is not None, limit_breaks)
+        unwound[joint] = bool(np.any(np.abs(np.diff(fitted - values)) > 1.0)) or \
+            len(limit_breaks) > before
+        q[:, joint] = fitted
     return q
 
 
@@ -776,6 +821,15 @@ def _step_reason(robot: Robot, k: int, before: int, q: FloatArray, step: FloatAr
             f"{'from q_start' if before < 0 else f'from waypoint {before}'}: {moves}")
     if limit is not None:
         return f"{text}; {limit}"
+    turns = np.round(diff / TWO_PI)
+    unwinding = [j for j in big.tolist() if turns[j] != 0 and robot.kinds[j] == "R"
+                 and abs(diff[j] - TWO_PI * turns[j]) * checked.weights[j] <= checked.max_step]
+    if unwinding:
+        low, high = robot.qlim
+        parts = [f"joint {j + 1} reaches its {'upper' if turns[j] < 0 else 'lower'} limit "
+                 f"{(high[j] if turns[j] < 0 else low[j]):.6g} rad (it is at {origin[j]:.6g}) "
+                 f"and unwinds by {TWO_PI * turns[j]:+.4g} here" for j in unwinding]
+        return f"{text}; " + "; ".join(parts)
     if before >= 0 and structural and branches[before] != branches[k]:
         return f"{text}; {_crossing(branches[before], branches[k])}"
     singular = [j for j in (before, k) if j >= 0 and result.singular[j]]
