@@ -157,7 +157,7 @@ class PathResult:
     @property
     def reached(self) -> BoolArray:
         """(N,) bool: the waypoints that have a solution."""
-        return ~np.isnan(self.q).any(axis=1)
+        return np.asarray(~np.isnan(self.q).any(axis=1))
 
     @property
     def continuous(self) -> bool:
@@ -276,8 +276,8 @@ def _joint_classes(robot: Robot, limits: bool) -> tuple[BoolArray, BoolArray]:
     low, high = robot.qlim
     finite = np.isfinite(low) & np.isfinite(high)
     narrow = finite & (high - low < TWO_PI) & limits
-    turning = revolute & ~narrow
-    return turning, turning & finite & limits
+    turning: BoolArray = revolute & ~narrow
+    return turning, np.asarray(turning & finite & limits)
 
 
 def step_sizes(diff: FloatArray, weights: FloatArray, norm: StepNorm) -> FloatArray:
@@ -429,11 +429,9 @@ def _concatenate(parts: list[IKBatchResult]) -> IKBatchResult:
     valid = np.concatenate([pad(part.valid, False) for part in parts])
     reasons = [reason for part in parts for reason in part.reason]
     if all(isinstance(part.branches, BranchTable) for part in parts):
-        tables = [part.branches for part in parts]
-        assert all(isinstance(t, BranchTable) for t in tables)
+        tables = [part.branches for part in parts if isinstance(part.branches, BranchTable)]
         branches: Sequence[Any] = BranchTable(
-            np.concatenate([pad(t.codes, 0) for t in tables]),  # type: ignore[union-attr]
-            valid, tables[0].names)  # type: ignore[union-attr]
+            np.concatenate([pad(t.codes, 0) for t in tables]), valid, tables[0].names)
     else:
         branches = [b for part in parts for b in part.branches]
     return IKBatchResult(q=q, valid=valid, branches=branches, method=parts[0].method,
@@ -507,8 +505,8 @@ def choose(robot: Robot, poses: FloatArray, result: IKBatchResult,
         expanded = more
     codes = codes_x
     chosen = codes[np.arange(N), choice]
-    branches = tuple([labels[c] if ok else () for c, ok in zip(chosen.tolist(),
-                                                                reached.tolist())])
+    flags: list[bool] = np.asarray(reached, dtype=bool).tolist()
+    branches = tuple([labels[c] if ok else () for c, ok in zip(chosen.tolist(), flags)])
     return _finish(robot, q, rows, branches, chosen, structural, result, usable, limit_breaks,
                    checked, f"{result.method}; path: least motion over every solution")
 
@@ -684,7 +682,7 @@ def _unwrap(robot: Robot, q: FloatArray, rows: npt.NDArray[np.intp], turning: Bo
             q[:, joint] = values
             continue
         before = len(limit_breaks)
-        fitted = _fit(values, float(low[joint]), float(high[joint]), anchor, joint, rows,
+        fitted = _fit(values, float(low[joint]), float(high[joint]), anchor, int(joint), rows,
                       checked.q_start is not None, limit_breaks)
         unwound[joint] = bool(np.any(np.abs(np.diff(fitted - values)) > 1.0)) or \
             len(limit_breaks) > before
