@@ -20,7 +20,7 @@ as the values are returned (a 2π wrap counts as the jump a controller would mak
 in rad; "flips" counts steps over 0.5 rad; total motion is the sum of the L∞ steps.
 For scale, EAIK's per-pose PUMA call (``benchmarks/ik.py``) is timed in the same run:
 the target of issue 17 is 1,000 waypoints in 20 ms where that call takes 3.8 µs.
-Times are the best of three runs.
+Times are the best of three runs (one run for rtb and ssik, which take seconds).
 
 Usage: ``python benchmarks/paths.py [--waypoints 1000]``
 """
@@ -52,9 +52,9 @@ CONFIGURATIONS = {
 wrap or flip."""
 
 
-def best_time(run):
+def best_time(run, repeat: int = REPEAT):
     best, result = float("inf"), None
-    for _ in range(REPEAT):
+    for _ in range(repeat):
         start = time.perf_counter()
         result = run()
         best = min(best, time.perf_counter() - start)
@@ -125,7 +125,7 @@ def bench_rtb(robot, poses, q_start):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        seconds, (q, failed) = best_time(follow)
+        seconds, (q, failed) = best_time(follow, 1)
     error = np.abs(robot.fk(q[~np.isnan(q).any(axis=1)]) - poses[~np.isnan(q).any(axis=1)]).max()
     return row("rtb ikine_LM seeded from previous", seconds, len(poses), measures(q, q_start),
                f"{failed} failure(s), worst |fk - T| {error:.1e}")
@@ -149,11 +149,11 @@ def bench_ssik(robot, poses, q_start):
         return np.array(q)
 
     arm.solve(poses[0], q_seed=q_start, max_solutions=1)
-    seconds, q = best_time(track)
+    seconds, q = best_time(track, 1)
     lines = [row("ssik solve(q_seed=previous, 1 solution)", seconds, len(poses),
                  measures(q, q_start))]
     try:
-        seconds, tracked = best_time(lambda: arm.solve_path(poses, q0=q_start))
+        seconds, tracked = best_time(lambda: arm.solve_path(poses, q0=q_start), 1)
         q = np.asarray(tracked.q, dtype=float).reshape(-1, len(poses), robot.n)[0]
         lines.append(row("ssik solve_path(q0)", seconds, len(poses), measures(q, q_start),
                          f"stopped at {tracked.stopped_at}"))

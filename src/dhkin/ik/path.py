@@ -526,22 +526,47 @@ def _viterbi(Q: FloatArray, usable: BoolArray, rows: npt.NDArray[np.intp], turni
         size = step_sizes(_difference(checked.q_start, sub[0], turning), checked.weights,
                           checked.norm)
         first = np.where(ok[0], size, np.inf)
-    cost = np.zeros((T - 1, m, m))
+    cost = np.empty((T - 1, m, m))
     largest = 0.0
+    # joints first, so that the norm over the joints is an operation on whole (m, m)
+    # blocks rather than a reduction over a short trailing axis
+    by_joint = np.ascontiguousarray(np.where(ok[..., None], sub, np.nan).transpose(2, 0, 1))
     for start in range(0, T - 1, CHUNK):
         stop = min(start + CHUNK, T - 1)
-        diff = _difference(sub[start:stop, :, None, :], sub[start + 1:stop + 1, None, :, :],
-                           turning)
-        size = step_sizes(diff, checked.weights, checked.norm)
+        size = _pair_sizes(by_joint[:, start:stop + 1], turning, checked)
         largest = max(largest, float(np.fmax.reduce(size, axis=None, initial=0.0)))
-        pair = ok[start:stop, :, None] & ok[start + 1:stop + 1, None, :]
-        cost[start:stop] = np.where(pair, size, np.inf)
+        np.copyto(cost[start:stop], size)
+    np.nan_to_num(cost, copy=False, nan=np.inf)  # pairs with a missing solution
     big = largest * T + float(np.fmax.reduce(first[np.isfinite(first)], initial=0.0)) + 1.0
     # a break costs more than any motion: fewest breaks first, then least motion
     cost += big * ((cost > checked.max_step) & adjacent[:, None, None])
     if checked.q_start is not None:
         first = first + big * (first > checked.max_step)
     return _least_path(first, cost)
+
+
+def _pair_sizes(by_joint: FloatArray, turning: BoolArray, checked: Options) -> FloatArray:
+    """The step sizes (T - 1, m, m) between every solution of consecutive waypoints, from
+    solutions laid out joint first (n, T, m); NaN where one is missing."""
+    total: FloatArray | None = None
+    for joint in range(by_joint.shape[0]):
+        values = by_joint[joint]
+        diff = values[1:, None, :] - values[:-1, :, None]
+        if turning[joint]:
+            diff -= TWO_PI * np.round(diff / TWO_PI)
+        np.abs(diff, out=diff)
+        if checked.weights[joint] != 1.0:
+            diff *= checked.weights[joint]
+        if total is None:
+            total = diff if checked.norm is not StepNorm.EUCLIDEAN else diff * diff
+        elif checked.norm is StepNorm.MAX:
+            np.maximum(total, diff, out=total)
+        elif checked.norm is StepNorm.SUM:
+            total += diff
+        else:
+            total += diff * diff
+    assert total is not None
+    return np.sqrt(total) if checked.norm is StepNorm.EUCLIDEAN else total
 
 
 def _least_path(first: FloatArray, cost: FloatArray) -> npt.NDArray[np.int64]:
