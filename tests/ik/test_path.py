@@ -223,6 +223,17 @@ def test_a_line_leaving_the_workspace_breaks_with_the_reason() -> None:
     _reproduces(PUMA, path, poses)
 
 
+def test_a_path_with_no_reachable_waypoint_is_all_nan_with_one_break() -> None:
+    """Every waypoint out of reach: NaN rows, no step, one break naming the run."""
+    far = trans_x(3.0) @ PUMA.fk(np.full(6, 0.3))
+    path = PUMA.ik_path(np.stack([far, far, far]))
+    assert np.isnan(path.q).all()
+    assert path.max_step_at == -1
+    assert path.total_motion == 0.0
+    assert [k for k, _ in path.breaks] == [0]
+    assert "waypoints 0..2 have no solution" in path.breaks[0][1]
+
+
 def test_a_ur5_path_near_its_2pi_ends_stays_inside_without_flips() -> None:
     """A UR5 starting at θ1 = 6.1 and θ6 = -6.0 rad (limits ±2π): moving back from the
     ends, the path stays there (no 2π jump to the other representative); moving on past

@@ -504,7 +504,7 @@ def choose(robot: Robot, poses: FloatArray, result: IKBatchResult,
             break
         expanded = more
     codes = codes_x
-    chosen = codes[np.arange(N), choice]
+    chosen = codes[np.arange(N), choice] if codes.shape[1] else np.zeros(N, dtype=np.int64)
     flags: list[bool] = np.asarray(reached, dtype=bool).tolist()
     branches = tuple([labels[c] if ok else () for c, ok in zip(chosen.tolist(), flags)])
     return _finish(robot, q, rows, branches, chosen, structural, result, usable, limit_breaks,
@@ -818,14 +818,15 @@ def _gap_breaks(result: IKBatchResult, usable: BoolArray, rows: npt.NDArray[np.i
         return
     edges = np.flatnonzero(np.diff(np.concatenate([[False], missing, [False]]).astype(np.int8)))
     for begin, end in zip(edges[::2].tolist(), edges[1::2].tolist()):
-        where = f"waypoint {begin}" if end - begin == 1 else f"waypoints {begin}..{end - 1}"
+        where = f"waypoint {begin} has" if end - begin == 1 else \
+            f"waypoints {begin}..{end - 1} have"
         if result.valid[begin].any():
             why = (f"none of its {int(result.valid[begin].sum())} solution(s) is in the "
                    f"branch {'/'.join(checked.branch)}")
         else:
             why = result.reason[begin] or "no solution"
         back = f"; the path resumes at waypoint {end}" if end < usable.shape[0] else ""
-        breaks[begin] = f"leaves the workspace ({where} have no solution): {why}{back}"
+        breaks[begin] = f"leaves the workspace ({where} no solution): {why}{back}"
 
 
 def _step_reason(robot: Robot, k: int, before: int, q: FloatArray, step: FloatArray,

@@ -75,6 +75,9 @@ class Reachability:
     def __getitem__(self, index: Any) -> Any:
         return self.mask[index]
 
+    def __invert__(self) -> npt.NDArray[np.bool_]:
+        return ~self.mask
+
     def __bool__(self) -> bool:
         return bool(self.mask.all())
 
