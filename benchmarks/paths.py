@@ -154,7 +154,8 @@ def bench_ssik(robot, poses, q_start):
                  measures(q, q_start))]
     try:
         seconds, tracked = best_time(lambda: arm.solve_path(poses, q0=q_start), 1)
-        q = np.asarray(tracked.q, dtype=float).reshape(-1, len(poses), robot.n)[0]
+        label = next(iter(tracked.tracks))  # the track through q0
+        q = np.asarray(tracked.q(label), dtype=float)[:len(poses)]
         lines.append(row("ssik solve_path(q0)", seconds, len(poses), measures(q, q_start),
                          f"stopped at {tracked.stopped_at}"))
     except Exception as error:  # an arm without a chart, or an API change
