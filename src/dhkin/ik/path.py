@@ -668,7 +668,8 @@ def _expand(Q: FloatArray, usable: BoolArray, codes: npt.NDArray[np.int64],
             joints: npt.NDArray[np.intp], low: FloatArray, high: FloatArray,
             ) -> tuple[FloatArray, BoolArray, npt.NDArray[np.int64]]:
     """Each solution repeated once per combination of the values of ``joints`` inside
-    their limits (the two lowest 2π-equivalents of each): (N, m·2^J, n) states."""
+    their limits (the two lowest 2π-equivalents of each): up to (N, m·2^J, n) states,
+    packed to the largest number inside the limits at one waypoint."""
     if not joints.size:
         return Q, usable, codes
     N, m, n = Q.shape
@@ -682,8 +683,12 @@ def _expand(Q: FloatArray, usable: BoolArray, codes: npt.NDArray[np.int64],
         out[:, :, :, joint] = value
         with np.errstate(invalid="ignore"):
             ok &= value <= high[joint] + 1e-9
-    return (out.reshape(N, m * combinations, n), ok.reshape(N, m * combinations),
-            np.repeat(codes, combinations, axis=1))
+    out, ok = out.reshape(N, m * combinations, n), ok.reshape(N, m * combinations)
+    # packed: the states inside the limits first, as many columns as the most of them
+    order = np.argsort(~ok, axis=1, kind="stable")[:, :max(int(ok.sum(axis=1).max()), 1)]
+    return (np.take_along_axis(out, order[:, :, None], axis=1),
+            np.take_along_axis(ok, order, axis=1),
+            np.take_along_axis(np.repeat(codes, combinations, axis=1), order, axis=1))
 
 
 def _unwrap(robot: Robot, q: FloatArray, rows: npt.NDArray[np.intp], turning: BoolArray,
