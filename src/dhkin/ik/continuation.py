@@ -52,7 +52,7 @@ def solve(robot: Robot, poses: FloatArray, checked: Options,
     pose to 1e-10).
     """
     from dhkin.ik import check_options, numeric
-    from dhkin.ik.path import _finish
+    from dhkin.ik._path_breaks import finish
     from dhkin.ik.result import IKBatchResult, IKResult
 
     check_options(numeric_options)
@@ -122,9 +122,9 @@ def solve(robot: Robot, poses: FloatArray, checked: Options,
     summary = IKBatchResult(q=q[:, None, :], valid=valid, method=numeric.METHOD,
                             singular=singular, reason=tuple(reasons))
     branches = tuple(() for _ in range(N))
-    return _finish(robot, q, rows, branches, np.zeros(N, dtype=np.int64), False, summary,
-                   valid, {}, checked,
-                   f"{numeric.METHOD}; path: continuation from the previous waypoint")
+    return finish(robot, q, rows, branches, np.zeros(N, dtype=np.int64), False, summary,
+                  valid, {}, checked,
+                  f"{numeric.METHOD}; path: continuation from the previous waypoint")
 
 
 def _size(diff: FloatArray, checked: Options) -> float:
