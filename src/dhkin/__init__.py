@@ -36,6 +36,7 @@ __all__ = [
     "InvalidPoseError",
     "NoClosedFormError",
     "NotDHError",
+    "PathResult",
     "Prismatic",
     "Revolute",
     "Robot",
@@ -51,6 +52,7 @@ __all__ = [
     "ik",
     "load",
     "models",
+    "path",
     "playground",
     "plot",
     "plot_path",
@@ -67,11 +69,12 @@ __all__ = [
 # (no SymPy, matplotlib or URDF parser until they are used). The figures live in
 # `dhkin.plotting`, so that the function `dhkin.plot` is never shadowed by a module.
 _SUBMODULES = {
-    "batch", "compilation", "dask", "files", "frames", "ik", "models", "playground", "symbolic",
-    "transforms", "urdf", "viewer",
+    "batch", "compilation", "dask", "files", "frames", "ik", "models", "path", "playground",
+    "symbolic", "transforms", "urdf", "viewer",
 }
 _FUNCTIONS = {
     "compile": ("dhkin.compilation", "compile"),
+    "PathResult": ("dhkin.ik.path", "PathResult"),
     "load": ("dhkin.files", "load"),
     "save": ("dhkin.files", "save"),
     "from_urdf": ("dhkin.urdf", "from_urdf"),
