@@ -69,3 +69,13 @@ def test_a_reachability_map_counts_the_solutions_of_every_grid_point() -> None:
     assert_array_equal(grid.count.reshape(-1), PUMA.ik(T).count)
     assert 0 < grid.fraction < 1
     assert_array_equal(grid.mask, grid.count > 0)
+
+
+def test_one_pose_reads_as_a_truth_value():
+    """DESIGN.md: reachable(T) is a (...) bool; for one pose, `if robot.reachable(T):`."""
+    robot = dhkin.models.puma560()
+    T = robot.fk(np.zeros(6))
+    assert robot.reachable(T)
+    far = T.copy()
+    far[0, 3] = 5.0
+    assert not robot.reachable(far)
