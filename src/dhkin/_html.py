@@ -62,7 +62,7 @@ def ik_plan(robot: Robot) -> str:
     """Which solver ``robot.ik`` uses and why (:func:`dhkin.ik.plan`), as a ``<pre>`` block.
 
     >>> from dhkin import models
-    >>> "closed-form" in ik_plan(models.puma560())
+    >>> "solver: closed form" in ik_plan(models.puma560())
     True
     """
     from dhkin.ik import plan

@@ -51,6 +51,7 @@ import itertools
 import operator
 import os
 import tempfile
+import tokenize
 import zipfile
 from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -126,7 +127,7 @@ def _read_npy_header(stream: Any, path: Path) -> tuple[tuple[int, ...], np.dtype
             else np.lib.format.read_array_header_2_0
         )
         shape, fortran, dtype = read_header(stream)
-    except ValueError as error:
+    except (ValueError, SyntaxError, TypeError, tokenize.TokenError) as error:  # a Python header
         raise DHKinError(f"{path}: not a .npy array: {error}") from None
     if fortran or dtype.hasobject or dtype.kind not in "iuf":
         raise DHKinError(

@@ -72,9 +72,6 @@ class Reachability:
     def __len__(self) -> int:
         return len(self.mask)
 
-    def __bool__(self) -> bool:  # one pose: `if robot.reachable(T):` (as numpy: one element)
-        return bool(self.mask)
-
     def __getitem__(self, index: Any) -> Any:
         return self.mask[index]
 
