@@ -64,7 +64,7 @@ def same(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def batched(robot: dhkin.Robot, T: np.ndarray) -> tuple[float, object]:
-    robot.ik(T[:4])  # compile / cache
+    robot.ik(T[:600])  # compile / cache, the parallel batch kernel (> 256 poses) included
     start = time.perf_counter()
     result = robot.ik(T)
     return (time.perf_counter() - start) / len(T) * 1e6, result

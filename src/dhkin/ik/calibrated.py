@@ -27,13 +27,17 @@ closed form of the same arm. This module solves it as follows.
    :data:`STEP_LIMIT` from its nominal start and is not near-singular
    (:data:`SINGULAR_FACTOR`), no two converged to the same solution, the nominal pose
    is not singular, and no branch missing at the nominal arm comes
-   within :data:`MARGIN_FACTOR` × the perturbation's margin of the pose. The margin is
-   a bound on :math:`|T_{true}(q) - T_{nominal}(q)|` (position [m] + angle [rad]) over
-   all q: :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|`, the sum
-   over the snapped lengths ℓ and angles α. Near such a branch boundary the nominal
-   arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm / 1 mrad: 5
-   of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
-   certificate goes to the general 6R, batched on the subset: nothing is missed.
+   within :data:`MARGIN_FACTOR` × the perturbation ε of the pose. ε is how far the
+   true arm's pose is from the nominal arm's at the same q (position [m] + angle
+   [rad]), measured once per robot on sampled configurations (:func:`_perturbation`,
+   with a safety factor, and never above the worst-case bound
+   :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|` over the snapped
+   lengths ℓ and angles α, which it undercuts by 1.3–3×). Near a branch boundary the
+   nominal arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm /
+   1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
+   certificate goes to the general 6R, batched on the subset: nothing is missed. The
+   checks are compiled where numba is installed (a Cholesky test of
+   :math:`J^TJ - b^2 I` instead of an SVD, and the duplicate test).
 
 The result's ``method`` says what happened; labels are the nominal arm's branch
 labels (``"root k of m"`` for the poses of the general 6R).
@@ -91,19 +95,26 @@ ANGLE_BOUND = 2e-2
 LENGTH_BOUND = 2e-2
 """Largest length, as a fraction of the arm's size (its largest DH length), snapped to 0
 (20 mm on a 1 m arm: covers calibrations to 2 mm with room)."""
-MARGIN_FACTOR = 3.0
-"""A missing nominal branch closer to the pose than this × the perturbation's margin
-(position [m] + angle [rad]) sends the pose to the general 6R."""
+MARGIN_FACTOR = 10.0
+"""A missing nominal branch closer to the pose than this × the perturbation ε
+(position [m] + angle [rad], :func:`_perturbation`) sends the pose to the general 6R.
+Chosen from measurement: where the general 6R found a pair that the nominal arm misses,
+the miss was up to 5.6 ε (UR5, UR10, PUMA 560, KR 16, IRB 140 perturbed by σ 0.5 mm /
+1 mrad, 3 calibrations of each, 2,500 poses each)."""
 STEP_LIMIT = 0.1
 """Largest move [rad or m, any joint] of a solution from its nominal start; a larger one
 means an ill-conditioned (near-singular) solution, and the pose goes to the general 6R."""
-SINGULAR_FACTOR = 4.0
-"""A solution whose Jacobian's smallest singular value is below this × the perturbation's
-margin is near-singular within the margin (near s5 = 0, a stretched elbow): there the
-true arm can have more solutions than the nominal one, and the pose goes to the general
-6R. Chosen from measurement: the poses where the general 6R found more solutions than the
-nominal closed form carried had ratios up to 2.1 (UR10, PUMA, KR 5, IRB 140 perturbed by
-0.5 mm / 1 mrad, 24,000 poses)."""
+SINGULAR_FACTOR = 1.5
+"""A solution whose Jacobian's smallest singular value is below this × the perturbation
+ε is near-singular within it (a stretched elbow and a shoulder boundary at once, s5 near
+0): there the true arm can have more solutions than the nominal one without a nominal
+branch missing nearby, and the pose goes to the general 6R. Chosen from measurement:
+those poses had ratios up to 0.74 (the calibrations of :data:`MARGIN_FACTOR`; only the
+PUMA 560 and the IRB 140 had any)."""
+PERTURBATION_SAMPLES = 1024
+"""Configurations sampled to measure the perturbation (:func:`_perturbation`)."""
+PERTURBATION_SAFETY = 1.5
+"""Factor on the largest sampled perturbation, for the configurations between samples."""
 SEPARATION = 1e-6
 """Solutions of one pose closer than this in every joint converged to the same one."""
 
@@ -126,13 +137,16 @@ class _Setup(NamedTuple):
     nominal: Nominal
     plan: Plan
     margin: float
-    """Bound on the pose difference of the true and the nominal arm [m + rad]."""
+    """The pose difference of the true and the nominal arm at the same q [m + rad]:
+    :func:`_perturbation`."""
     size: float
     """The size [m] of the true arm's tolerances (:func:`dhkin.ik.general6r` ``_size``)."""
     compiled: tuple[int, FloatArray] | None
     """The nominal arm's compiled family code and constants, or None (NumPy path)."""
     names: tuple[tuple[str, str], ...]
     """The branch label pairs of the nominal arm's family, in bit order."""
+    revolute: BoolArray
+    """Which joints are revolute (compared modulo 2π)."""
 
 
 def applies(robot: Robot) -> bool:
@@ -222,9 +236,8 @@ def _build(robot: Robot) -> _Setup | None:
             chosen, candidate, plan = trial, arm, found
     names = _describe(robot, chosen)
     description = f"{_family(plan)}, snapped: {names}"
-    reach = float(np.sum(np.abs(table[:, [0, 2]])) + np.linalg.norm(robot.tool[:3, 3]))
-    margin = sum(abs(d) for _, c, d in chosen if c in (0, 2)) + (1.0 + reach) * sum(
-        abs(d) for _, c, d in chosen if c in (1, 3))
+    bound = _worst_case(robot, table, chosen)
+    margin = _perturbation(robot, candidate, bound)
     compiled = _compile(candidate, plan)
     if compiled is not None:
         from dhkin.ik import _LABELS
@@ -233,8 +246,42 @@ def _build(robot: Robot) -> _Setup | None:
     else:
         labels = _numpy_names(candidate, plan)
     size_of_tolerances = general6r._plan(robot).size
+    revolute = np.array([kind == "R" for kind in robot.kinds])
     return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, compiled,
-                  labels)
+                  labels, revolute)
+
+
+def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]
+                ) -> float:
+    r"""A bound on :math:`|T_{true}(q) - T_{nominal}(q)|` [m + rad] over all q.
+
+    :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|`, the sums over
+    the snapped lengths ℓ and angles α; reach is the sum of the DH lengths and the tool's.
+    """
+    reach = float(np.sum(np.abs(table[:, [0, 2]])) + np.linalg.norm(robot.tool[:3, 3]))
+    return sum(abs(d) for _, c, d in snaps if c in (0, 2)) + (1.0 + reach) * sum(
+        abs(d) for _, c, d in snaps if c in (1, 3))
+
+
+def _perturbation(robot: Robot, arm: Robot, bound: float) -> float:
+    """How far the true arm's pose is from the nominal arm's at the same q [m + rad].
+
+    The largest :func:`~dhkin.ik.assemble.pose_error` over :data:`PERTURBATION_SAMPLES`
+    configurations (uniform in the limits, revolute joints over a turn where unlimited,
+    prismatic ones over ±the arm's size), times :data:`PERTURBATION_SAFETY`, and never
+    above the worst-case ``bound`` (:func:`_worst_case`), which it undercuts by 2–3× on
+    the arms measured: the errors of a calibration add up at no configuration.
+    """
+    rng = np.random.default_rng(0)
+    low, high = (np.asarray(limit, dtype=float) for limit in robot.qlim)
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    size = float(np.max(np.abs(np.asarray(robot.table)[:, [0, 2]])))
+    default = np.where(revolute, np.pi, size)
+    low = np.where(np.isfinite(low), low, -default)
+    high = np.where(np.isfinite(high), high, default)
+    q = low + (high - low) * rng.random((PERTURBATION_SAMPLES, robot.n))
+    sampled = float(np.max(pose_error(robot.fk(q), arm.fk(q))))
+    return min(bound, PERTURBATION_SAFETY * sampled)
 
 
 def _family(plan: Plan) -> str:
@@ -467,21 +514,15 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
         moved, error, jacobians = general6r._polish_numpy(robot, target, start.copy(), size)
     step = np.max(np.abs(moved - start), axis=-1)
     good = (error < general6r.ACCEPT_TOL * size) & (step <= STEP_LIMIT)
-    if np.any(good):  # near-singular solutions: the true arm may have more there
-        smallest = np.linalg.svd(jacobians[good], compute_uv=False)[:, -1]
-        good[good] = smallest >= SINGULAR_FACTOR * setup.margin
+    # near-singular solutions: the true arm may have more there
+    good[good] = _well_conditioned(jacobians[good], SINGULAR_FACTOR * setup.margin)
     certified = ~delicate & (np.bincount(pose_index[~good], minlength=N) == 0)
     x = np.full_like(cand, np.nan)
     x[pose_index, slot] = moved
     errors = np.full(valid.shape, np.inf)
     errors[pose_index, slot] = error
     # two rows of one pose that converged to one solution
-    revolute = np.array([kind == "R" for kind in robot.kinds])
-    gap = x[:, :, None, :] - x[:, None, :, :]
-    gap = np.where(revolute, np.abs(np.angle(np.exp(1j * gap))), np.abs(gap))
-    same = np.all(gap < SEPARATION, axis=-1) & valid[:, :, None] & valid[:, None, :]
-    same &= ~np.eye(m, dtype=bool)
-    certified &= ~np.any(same, axis=(1, 2))
+    certified &= ~_converged_together(x, valid, setup.revolute)
     # the branches that do not exist at the nominal arm: how closely they miss the pose
     missed = np.full(N, np.inf)
     absent = ~valid & finite
@@ -492,6 +533,109 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
         np.minimum.at(missed, pose_absent, miss)
     certified &= missed > MARGIN_FACTOR * setup.margin
     return x, errors, certified, missed
+
+
+def _well_conditioned(J: FloatArray, bound: float) -> BoolArray:
+    """Whether the smallest singular value of each J (K, 6, 6) is at least ``bound``.
+
+    σ_min(J) ≥ b exactly when JᵀJ − b²I is positive semidefinite: a Cholesky
+    factorization per matrix (compiled where numba is installed), not an SVD.
+    """
+    if J.shape[0] == 0:
+        return np.ones(0, dtype=bool)
+    checks = _check_kernels()
+    if checks is not None:
+        out = np.empty(J.shape[0], dtype=np.bool_)
+        checks[0](np.ascontiguousarray(J), bound * bound, out)
+        return out
+    return np.linalg.svd(J, compute_uv=False)[:, -1] >= bound
+
+
+def _converged_together(x: FloatArray, valid: BoolArray, revolute: BoolArray) -> BoolArray:
+    """Poses (N,) with two valid rows of ``x`` (N, m, 6) within :data:`SEPARATION` in every
+    joint (revolute joints modulo 2π): two nominal solutions carried onto one."""
+    checks = _check_kernels()
+    if checks is not None:
+        out = np.empty(x.shape[0], dtype=np.bool_)
+        checks[1](np.ascontiguousarray(x), np.ascontiguousarray(valid), revolute, SEPARATION,
+                  out)
+        return out
+    m = x.shape[1]
+    gap = x[:, :, None, :] - x[:, None, :, :]
+    gap = np.where(revolute, np.abs(gap - 2.0 * np.pi * np.round(gap / (2.0 * np.pi))),
+                   np.abs(gap))
+    same = np.all(gap < SEPARATION, axis=-1) & valid[:, :, None] & valid[:, None, :]
+    same &= ~np.eye(m, dtype=bool)
+    return np.asarray(np.any(same, axis=(1, 2)))
+
+
+def _psd_range(J: Any, bound_sq: float, out: Any) -> None:  # pragma: no cover - numba
+    """out[k]: JᵀJ − bound_sq·I of J[k] is positive semidefinite (Cholesky, in place)."""
+    n = J.shape[2]
+    A = np.empty((n, n))
+    for k in range(J.shape[0]):
+        for i in range(n):
+            for j in range(i + 1):
+                total = 0.0
+                for r in range(J.shape[1]):
+                    total += J[k, r, i] * J[k, r, j]
+                A[i, j] = total
+            A[i, i] -= bound_sq
+        ok = True
+        for j in range(n):
+            diagonal = A[j, j]
+            for p in range(j):
+                diagonal -= A[j, p] * A[j, p]
+            if not diagonal > 0.0:
+                ok = False
+                break
+            A[j, j] = np.sqrt(diagonal)
+            for i in range(j + 1, n):
+                total = A[i, j]
+                for p in range(j):
+                    total -= A[i, p] * A[j, p]
+                A[i, j] = total / A[j, j]
+        out[k] = ok
+
+
+def _together_range(x: Any, valid: Any, revolute: Any, separation: float,
+                    out: Any) -> None:  # pragma: no cover - numba
+    """out[n]: two valid rows of x[n] closer than ``separation`` in every joint."""
+    N, m, n = x.shape
+    two_pi = 2.0 * np.pi
+    for k in range(N):
+        found = False
+        for a in range(m):
+            if not valid[k, a] or found:
+                continue
+            for b in range(a + 1, m):
+                if not valid[k, b]:
+                    continue
+                close = True
+                for j in range(n):
+                    d = x[k, a, j] - x[k, b, j]
+                    if revolute[j]:
+                        d -= two_pi * np.round(d / two_pi)
+                    if not abs(d) < separation:
+                        close = False
+                        break
+                if close:
+                    found = True
+                    break
+        out[k] = found
+
+
+def _check_kernels() -> Any:
+    """The compiled certificate checks (Cholesky test, duplicate test), or None."""
+    if "checks" in _raw_state:
+        return _raw_state["checks"]
+    numba = _kernels.numba_module() if _raw_kernel() is not None else None
+    compiled = None
+    if numba is not None:
+        compiled = (numba.njit(cache=True, nogil=True)(_psd_range),
+                    numba.njit(cache=True, nogil=True)(_together_range))
+    _raw_state["checks"] = compiled
+    return compiled
 
 
 def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
