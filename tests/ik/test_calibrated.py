@@ -220,3 +220,52 @@ def test_wrist_near_s5_zero_is_handed_on() -> None:
     for k in range(len(T)):
         assert same_sets(result[k].q, general[k].q)
         assert gap(result[k].q, q[k:k + 1]).min() < SAME_TOL
+
+
+def test_perturbation_is_measured_and_bounded_by_the_worst_case() -> None:
+    """ε (issue 14): at least the pose difference of the two arms at random q and at
+    most the worst-case sum of the snapped constants."""
+    rng = np.random.default_rng(7)
+    robot = perturb(arm("ur10"), rng, 5e-4, 1e-3)
+    setup = calibrated._setup(robot)
+    assert setup is not None
+    nominal_arm = setup.nominal.robot
+    q = rng.uniform(-np.pi, np.pi, (500, 6))
+    found = np.abs(robot.fk(q) - nominal_arm.fk(q))[..., :3, 3].max()
+    assert found <= setup.margin
+    table = np.asarray(robot.table)
+    snaps = [(i, c, float(table[i, c] - nominal_arm.table[i, c]))
+             for i in range(6) for c in range(4) if table[i, c] != nominal_arm.table[i, c]]
+    worst = calibrated._worst_case(robot, table, snaps)
+    assert setup.margin <= worst
+
+
+def test_conditioning_check_agrees_with_the_svd() -> None:
+    """σmin(J) ≥ b by Cholesky of JᵀJ − b²I: the same verdict as the SVD, both sides."""
+    rng = np.random.default_rng(8)
+    J = rng.normal(size=(400, 6, 6))
+    J[:100, :, 0] = J[:100, :, 1] * (1.0 + 1e-3 * rng.normal(size=(100, 6)))  # near rank 5
+    smallest = np.linalg.svd(J, compute_uv=False)[:, -1]
+    bound = float(np.median(smallest))
+    expected = smallest >= bound
+    np.testing.assert_array_equal(calibrated._well_conditioned(J, bound), expected)
+    assert 0 < expected.sum() < len(J)
+    assert calibrated._well_conditioned(J[:0], bound).shape == (0,)
+
+
+def test_duplicate_check_wraps_revolute_joints() -> None:
+    """Two rows 2π apart in a revolute joint are one solution; in a prismatic one, not;
+    rows that are not valid never count."""
+    x = np.zeros((4, 3, 6))
+    x[:, 1] = 0.5
+    x[0, 2] = x[0, 0]
+    x[0, 2, 2] += 2.0 * np.pi       # pose 0: rows 0 and 2 the same modulo 2π
+    x[1, 2] = x[1, 0]
+    x[1, 2, 5] += 2.0 * np.pi       # pose 1: joint 6 prismatic: different
+    x[2, 2] = x[2, 0] + 1e-9        # pose 2: the same, but row 2 is not valid
+    x[3, 2] = x[3, 0] + 1e-3        # pose 3: different
+    valid = np.ones((4, 3), dtype=bool)
+    valid[2, 2] = False
+    revolute = np.array([True] * 5 + [False])
+    found = calibrated._converged_together(x, valid, revolute)
+    np.testing.assert_array_equal(found, [True, False, False, False])

@@ -528,11 +528,21 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
     absent = ~valid & finite
     if np.any(absent):
         pose_absent, slot_absent = np.nonzero(absent)
-        clamped = cand[pose_absent, slot_absent]
-        miss = pose_error(setup.nominal.robot.fk(clamped), T[pose_absent])
+        miss = _miss(setup.nominal.robot, T[pose_absent], cand[pose_absent, slot_absent])
         np.minimum.at(missed, pose_absent, miss)
     certified &= missed > MARGIN_FACTOR * setup.margin
     return x, errors, certified, missed
+
+
+def _miss(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
+    """Pose error [m + rad] of ``arm`` at each row of ``q`` (K, 6) against ``T`` (K, 4, 4):
+    the compiled evaluation of :func:`~dhkin.ik.numeric.newton_polish` (no step), else
+    :func:`~dhkin.ik.assemble.pose_error` of the forward kinematics."""
+    measured = newton_polish(arm, T, q, steps=0, converged=0.0, stall_steps=0,
+                             stall_ratio=1.0, damping=general6r.NEWTON_DAMPING)
+    if measured is not None:
+        return measured[1]
+    return pose_error(arm.fk(q), T)
 
 
 def _well_conditioned(J: FloatArray, bound: float) -> BoolArray:
@@ -653,12 +663,12 @@ def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
         key = np.where(keep, np.arange(m, dtype=float), np.inf)
     width = int(keep.sum(axis=1).max(initial=0))
     order = np.argsort(key, axis=1, kind="stable")[:, :width]
-    keep = np.take_along_axis(keep, order, axis=1)
-    q = np.take_along_axis(q, order[..., None], axis=1)
+    rows = np.arange(order.shape[0])[:, None]
+    keep = keep[rows, order]
+    q = q[rows, order]
     q[~keep] = np.nan
-    error = np.where(keep, np.take_along_axis(error, order, axis=1), np.nan)
-    inside = np.take_along_axis(within, order, axis=1) & keep
-    return q, error, inside, keep, np.take_along_axis(codes, order, axis=1)
+    error = np.where(keep, error[rows, order], np.nan)
+    return q, error, within[rows, order] & keep, keep, codes[rows, order]
 
 
 def _widen(array: npt.NDArray[Any], width: int, fill: Any) -> npt.NDArray[Any]:
