@@ -497,7 +497,7 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
     ``missed`` is how far the closest missing branch of the nominal arm misses the pose
     (inf where none is missing).
     """
-    N, m, _ = cand.shape
+    N = cand.shape[0]
     finite = np.all(np.isfinite(cand), axis=-1)
     valid &= finite
     pose_index, slot = np.nonzero(valid)
