@@ -147,6 +147,8 @@ class _Setup(NamedTuple):
     """The branch label pairs of the nominal arm's family, in bit order."""
     revolute: BoolArray
     """Which joints are revolute (compared modulo 2π)."""
+    by_code: tuple[tuple[str, ...], ...]
+    """The label tuple of every bit code of ``names``."""
 
 
 def applies(robot: Robot) -> bool:
@@ -247,8 +249,10 @@ def _build(robot: Robot) -> _Setup | None:
         labels = _numpy_names(candidate, plan)
     size_of_tolerances = general6r._plan(robot).size
     revolute = np.array([kind == "R" for kind in robot.kinds])
+    by_code = tuple(tuple(pair[(code >> bit) & 1] for bit, pair in enumerate(labels))
+                    for code in range(1 << len(labels)))
     return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, compiled,
-                  labels, revolute)
+                  labels, revolute, by_code)
 
 
 def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]
@@ -455,7 +459,7 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
     count = keep.sum(axis=1)
     if single:
         m = int(count[0])
-        labels = BranchTable(codes[:1, :m], keep[:1, :m], setup.names)[0]
+        labels = tuple(map(setup.by_code.__getitem__, codes[0, :m].tolist()))
         return IKResult(q=q[0, :m], branches=labels, method=method,
                         reason=_reason(valid[0], count[0], missed[0]), error=error[0, :m],
                         within_limits=within[0, :m], owned=True)
@@ -655,7 +659,8 @@ def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
     q (N, w, 6), error (N, w), within limits (N, w), valid (N, w), codes (N, w)."""
     _N, m, _ = x.shape
     q = general6r._wrap(robot, np.where(valid[..., None], x, 0.0))
-    within = valid & robot.within_limits(q)
+    low, high = robot.qlim
+    within = valid & np.all((q >= low) & (q <= high), axis=-1)
     keep = within if limits else valid
     if near is not None:
         key = np.where(keep, joint_distance(q, near[:, None, :]), np.inf)
