@@ -32,7 +32,7 @@ closed form of the same arm. This module solves it as follows.
    [rad]), measured once per robot on sampled configurations (:func:`_perturbation`,
    with a safety factor, and never above the worst-case bound
    :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|` over the snapped
-   lengths ℓ and angles α, which it undercuts by 1.3–3×). Near a branch boundary the
+   lengths ℓ and angles α, which it undercuts by 1.3–1.8×). Near a branch boundary the
    nominal arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm /
    1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
    certificate goes to the general 6R, batched on the subset: nothing is missed. The
@@ -271,18 +271,19 @@ def _perturbation(robot: Robot, arm: Robot, bound: float) -> float:
     """How far the true arm's pose is from the nominal arm's at the same q [m + rad].
 
     The largest :func:`~dhkin.ik.assemble.pose_error` over :data:`PERTURBATION_SAMPLES`
-    configurations (uniform in the limits, revolute joints over a turn where unlimited,
-    prismatic ones over ±the arm's size), times :data:`PERTURBATION_SAFETY`, and never
-    above the worst-case ``bound`` (:func:`_worst_case`), which it undercuts by 2–3× on
-    the arms measured: the errors of a calibration add up at no configuration.
+    configurations (revolute joints uniform over a turn, whatever their limits: the
+    solutions outside them are certified too; prismatic ones in their limits, or over
+    ±the arm's size), times :data:`PERTURBATION_SAFETY`, and never
+    above the worst-case ``bound`` (:func:`_worst_case`), which it undercuts by 1.3–1.8×
+    on the arms measured (UR10, PUMA 560, KR 16 at σ 0.5 mm / 1 mrad): the errors of a
+    calibration do not all add up at any one configuration.
     """
     rng = np.random.default_rng(0)
     low, high = (np.asarray(limit, dtype=float) for limit in robot.qlim)
     revolute = np.array([kind == "R" for kind in robot.kinds])
     size = float(np.max(np.abs(np.asarray(robot.table)[:, [0, 2]])))
-    default = np.where(revolute, np.pi, size)
-    low = np.where(np.isfinite(low), low, -default)
-    high = np.where(np.isfinite(high), high, default)
+    low = np.where(revolute, -np.pi, np.where(np.isfinite(low), low, -size))
+    high = np.where(revolute, np.pi, np.where(np.isfinite(high), high, size))
     q = low + (high - low) * rng.random((PERTURBATION_SAMPLES, robot.n))
     sampled = float(np.max(pose_error(robot.fk(q), arm.fk(q))))
     return min(bound, PERTURBATION_SAFETY * sampled)
