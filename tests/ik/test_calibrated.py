@@ -269,3 +269,31 @@ def test_duplicate_check_wraps_revolute_joints() -> None:
     revolute = np.array([True] * 5 + [False])
     found = calibrated._converged_together(x, valid, revolute)
     np.testing.assert_array_equal(found, [True, False, False, False])
+
+
+@pytest.mark.parametrize("with_near", [False, True])
+@pytest.mark.parametrize("limits", [False, True])
+def test_compiled_tidy_equals_the_numpy_one(monkeypatch: pytest.MonkeyPatch, with_near: bool,
+                                            limits: bool) -> None:
+    """Wrapping into the limits, dropping and ordering: the compiled pass (where numba is
+    installed) gives the NumPy pass's solutions, order, errors, flags and codes."""
+    rng = np.random.default_rng(9)
+    robot = perturb(models.puma560(), rng, 5e-4, 1e-3)  # limits: the ±2π shifts matter
+    setup = calibrated._setup(robot)
+    assert setup is not None
+    x = rng.uniform(-7.0, 7.0, (50, 8, 6))
+    error = rng.uniform(0.0, 1e-12, (50, 8))
+    valid = rng.random((50, 8)) < 0.7
+    codes = rng.integers(0, 8, (50, 8))
+    near = rng.uniform(-np.pi, np.pi, (50, 6)) if with_near else None
+    first = calibrated._tidy(robot, setup, x, error, valid, codes, near, limits)
+    monkeypatch.setitem(calibrated._raw_state, "checks", None)  # the NumPy pass
+    second = calibrated._tidy(robot, setup, x, error, valid, codes, near, limits)
+    q, err, inside, keep, code = first
+    np.testing.assert_array_equal(keep, second[3])
+    np.testing.assert_array_equal(q, second[0])
+    np.testing.assert_array_equal(err, second[1])
+    np.testing.assert_array_equal(inside, second[2])
+    np.testing.assert_array_equal(code[keep], second[4][keep])
+    assert keep.sum() > 0
+    assert not limits or inside[keep].all()

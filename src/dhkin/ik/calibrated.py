@@ -119,6 +119,8 @@ SEPARATION = 1e-6
 """Solutions of one pose closer than this in every joint converged to the same one."""
 
 HALF_PI = 0.5 * np.pi
+_NO_NEAR = np.zeros((1, 6))
+"""The compiled tidy's ``near`` when there is none (read only with ``has_near``)."""
 
 
 class Nominal(NamedTuple):
@@ -149,6 +151,8 @@ class _Setup(NamedTuple):
     """Which joints are revolute (compared modulo 2π)."""
     by_code: tuple[tuple[str, ...], ...]
     """The label tuple of every bit code of ``names``."""
+    limits: tuple[FloatArray, FloatArray, bool]
+    """The true arm's lower and upper joint limits (n,) and whether any is finite."""
 
 
 def applies(robot: Robot) -> bool:
@@ -251,8 +255,10 @@ def _build(robot: Robot) -> _Setup | None:
     revolute = np.array([kind == "R" for kind in robot.kinds])
     by_code = tuple(tuple(pair[(code >> bit) & 1] for bit, pair in enumerate(labels))
                     for code in range(1 << len(labels)))
+    low, high = (np.ascontiguousarray(limit, dtype=float) for limit in robot.qlim)
+    limited = bool(np.any(np.isfinite(low) | np.isfinite(high)))
     return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, compiled,
-                  labels, revolute, by_code)
+                  labels, revolute, by_code, (low, high, limited))
 
 
 def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]
@@ -455,8 +461,8 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
         return dataclasses.replace(
             result, method=f"{general6r.METHOD} (calibrated arm near a branch boundary of its "
                            f"nominal arm: {setup.nominal.description})")
-    q, error, within, keep, codes = _tidy(robot, x, error, valid & certified[:, None], codes,
-                                          near, limits)
+    q, error, within, keep, codes = _tidy(robot, setup, x, error, valid & certified[:, None],
+                                          codes, near, limits)
     count = keep.sum(axis=1)
     if single:
         m = int(count[0])
@@ -533,8 +539,10 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
     absent = ~valid & finite
     if np.any(absent):
         pose_absent, slot_absent = np.nonzero(absent)
-        miss = _miss(setup.nominal.robot, T[pose_absent], cand[pose_absent, slot_absent])
-        np.minimum.at(missed, pose_absent, miss)
+        miss = np.full(absent.shape, np.inf)
+        miss[pose_absent, slot_absent] = _miss(setup.nominal.robot, T[pose_absent],
+                                               cand[pose_absent, slot_absent])
+        missed = miss.min(axis=1)
     certified &= missed > MARGIN_FACTOR * setup.margin
     return x, errors, certified, missed
 
@@ -640,25 +648,105 @@ def _together_range(x: Any, valid: Any, revolute: Any, separation: float,
         out[k] = found
 
 
+def _tidy_range(x: Any, error: Any, valid: Any, codes: Any, near: Any, has_near: bool,
+                limits: bool, revolute: Any, low: Any, high: Any, limited: bool, out_q: Any,
+                out_error: Any, out_inside: Any, out_keep: Any, out_codes: Any,
+                count: Any) -> None:  # pragma: no cover - numba
+    """:func:`_tidy`, pose after pose: general6r._wrap, the limits, a stable sort by key."""
+    N, m, n = x.shape
+    two_pi = 2.0 * np.pi
+    q = np.empty((m, n))
+    key = np.empty(m)
+    inside = np.empty(m, dtype=np.bool_)
+    for k in range(N):
+        for s in range(m):
+            ins = True
+            for j in range(n):
+                value = x[k, s, j] if valid[k, s] else 0.0
+                if revolute[j]:
+                    wrapped = np.pi - (np.pi - value) % two_pi
+                    best = wrapped
+                    if limited:
+                        for turn in (0.0, two_pi, -two_pi):
+                            shifted = wrapped + turn
+                            if low[j] <= shifted <= high[j]:
+                                best = shifted
+                                break
+                    value = best
+                q[s, j] = value
+                if not (low[j] <= value <= high[j]):
+                    ins = False
+            inside[s] = valid[k, s] and ins
+            kept = inside[s] if limits else valid[k, s]
+            if not kept:
+                key[s] = np.inf
+            elif has_near:
+                total = 0.0
+                for j in range(n):
+                    total += (q[s, j] - near[k, j]) ** 2
+                key[s] = np.sqrt(total)
+            else:
+                key[s] = s
+        used = 0
+        for _ in range(m):
+            chosen = -1
+            for s in range(m):  # the smallest key, the first of equal ones (stable)
+                if key[s] < np.inf and (chosen < 0 or key[s] < key[chosen]):
+                    chosen = s
+            if chosen < 0:
+                break
+            for j in range(n):
+                out_q[k, used, j] = q[chosen, j]
+            out_error[k, used] = error[k, chosen]
+            out_inside[k, used] = inside[chosen]
+            out_keep[k, used] = True
+            out_codes[k, used] = codes[k, chosen]
+            key[chosen] = np.inf
+            used += 1
+        count[k] = used
+        for s in range(used, m):
+            for j in range(n):
+                out_q[k, s, j] = np.nan
+            out_error[k, s] = np.nan
+            out_inside[k, s] = False
+            out_keep[k, s] = False
+            out_codes[k, s] = codes[k, s]
+
+
 def _check_kernels() -> Any:
-    """The compiled certificate checks (Cholesky test, duplicate test), or None."""
+    """The compiled certificate checks (Cholesky test, duplicate test) and :func:`_tidy`,
+    or None."""
     if "checks" in _raw_state:
         return _raw_state["checks"]
     numba = _kernels.numba_module() if _raw_kernel() is not None else None
     compiled = None
     if numba is not None:
         compiled = (numba.njit(cache=True, nogil=True)(_psd_range),
-                    numba.njit(cache=True, nogil=True)(_together_range))
+                    numba.njit(cache=True, nogil=True)(_together_range),
+                    numba.njit(cache=True, nogil=True)(_tidy_range))
     _raw_state["checks"] = compiled
     return compiled
 
 
-def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
+def _tidy(robot: Robot, setup: _Setup, x: FloatArray, error: FloatArray, valid: BoolArray,
           codes: npt.NDArray[np.int64], near: FloatArray | None, limits: bool) -> tuple[
         FloatArray, FloatArray, BoolArray, BoolArray, npt.NDArray[np.int64]]:
     """Wrap into the limits, drop (``limits``) and order (by ``near``, else by branch):
     q (N, w, 6), error (N, w), within limits (N, w), valid (N, w), codes (N, w)."""
-    _N, m, _ = x.shape
+    N, m, n = x.shape
+    checks = _check_kernels()
+    if checks is not None:  # the same, compiled: one pass per pose
+        low, high, limited = setup.limits
+        out_q, out_error = np.empty((N, m, n)), np.empty((N, m))
+        out_inside, out_keep = np.empty((N, m), dtype=np.bool_), np.empty((N, m), dtype=np.bool_)
+        out_codes = np.empty((N, m), dtype=np.int64)
+        count = np.empty(N, dtype=np.int64)
+        checks[2](x, error, valid, codes, _NO_NEAR if near is None else np.ascontiguousarray(near),
+                  near is not None, limits, setup.revolute, low, high, limited, out_q, out_error,
+                  out_inside, out_keep, out_codes, count)
+        width = int(count.max(initial=0))
+        return (out_q[:, :width], out_error[:, :width], out_inside[:, :width],
+                out_keep[:, :width], out_codes[:, :width])
     q = general6r._wrap(robot, np.where(valid[..., None], x, 0.0))
     low, high = robot.qlim
     within = valid & np.all((q >= low) & (q <= high), axis=-1)
