@@ -37,7 +37,8 @@ closed form of the same arm. This module solves it as follows.
    1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
    certificate goes to the general 6R, batched on the subset: nothing is missed. The
    checks are compiled where numba is installed (a Cholesky test of
-   :math:`J^TJ - b^2 I` instead of an SVD, and the duplicate test).
+   :math:`J^TJ - b^2 I` instead of an SVD, and the duplicate test), and so is the
+   wrapping into the limits and ordering of the solutions.
 
 The result's ``method`` says what happened; labels are the nominal arm's branch
 labels (``"root k of m"`` for the poses of the general 6R).
