@@ -27,13 +27,18 @@ closed form of the same arm. This module solves it as follows.
    :data:`STEP_LIMIT` from its nominal start and is not near-singular
    (:data:`SINGULAR_FACTOR`), no two converged to the same solution, the nominal pose
    is not singular, and no branch missing at the nominal arm comes
-   within :data:`MARGIN_FACTOR` × the perturbation's margin of the pose. The margin is
-   a bound on :math:`|T_{true}(q) - T_{nominal}(q)|` (position [m] + angle [rad]) over
-   all q: :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|`, the sum
-   over the snapped lengths ℓ and angles α. Near such a branch boundary the nominal
-   arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm / 1 mrad: 5
-   of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
-   certificate goes to the general 6R, batched on the subset: nothing is missed.
+   within :data:`MARGIN_FACTOR` × the perturbation ε of the pose. ε is how far the
+   true arm's pose is from the nominal arm's at the same q (position [m] + angle
+   [rad]), measured once per robot on sampled configurations (:func:`_perturbation`,
+   with a safety factor, and never above the worst-case bound
+   :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|` over the snapped
+   lengths ℓ and angles α, which it undercuts by 1.3–1.8×). Near a branch boundary the
+   nominal arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm /
+   1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
+   certificate goes to the general 6R, batched on the subset: nothing is missed. The
+   checks are compiled where numba is installed (a Cholesky test of
+   :math:`J^TJ - b^2 I` instead of an SVD, and the duplicate test), and so is the
+   wrapping into the limits and ordering of the solutions.
 
 The result's ``method`` says what happened; labels are the nominal arm's branch
 labels (``"root k of m"`` for the poses of the general 6R).
@@ -91,23 +96,32 @@ ANGLE_BOUND = 2e-2
 LENGTH_BOUND = 2e-2
 """Largest length, as a fraction of the arm's size (its largest DH length), snapped to 0
 (20 mm on a 1 m arm: covers calibrations to 2 mm with room)."""
-MARGIN_FACTOR = 3.0
-"""A missing nominal branch closer to the pose than this × the perturbation's margin
-(position [m] + angle [rad]) sends the pose to the general 6R."""
+MARGIN_FACTOR = 10.0
+"""A missing nominal branch closer to the pose than this × the perturbation ε
+(position [m] + angle [rad], :func:`_perturbation`) sends the pose to the general 6R.
+Chosen from measurement: where the general 6R found a pair that the nominal arm misses,
+the miss was up to 5.6 ε (UR5, UR10, PUMA 560, KR 16, IRB 140 perturbed by σ 0.5 mm /
+1 mrad, 3 calibrations of each, 2,500 poses each)."""
 STEP_LIMIT = 0.1
 """Largest move [rad or m, any joint] of a solution from its nominal start; a larger one
 means an ill-conditioned (near-singular) solution, and the pose goes to the general 6R."""
-SINGULAR_FACTOR = 4.0
-"""A solution whose Jacobian's smallest singular value is below this × the perturbation's
-margin is near-singular within the margin (near s5 = 0, a stretched elbow): there the
-true arm can have more solutions than the nominal one, and the pose goes to the general
-6R. Chosen from measurement: the poses where the general 6R found more solutions than the
-nominal closed form carried had ratios up to 2.1 (UR10, PUMA, KR 5, IRB 140 perturbed by
-0.5 mm / 1 mrad, 24,000 poses)."""
+SINGULAR_FACTOR = 1.5
+"""A solution whose Jacobian's smallest singular value is below this × the perturbation
+ε is near-singular within it (a stretched elbow and a shoulder boundary at once, s5 near
+0): there the true arm can have more solutions than the nominal one without a nominal
+branch missing nearby, and the pose goes to the general 6R. Chosen from measurement:
+those poses had ratios up to 0.74 (the calibrations of :data:`MARGIN_FACTOR`; only the
+PUMA 560 and the IRB 140 had any)."""
+PERTURBATION_SAMPLES = 1024
+"""Configurations sampled to measure the perturbation (:func:`_perturbation`)."""
+PERTURBATION_SAFETY = 1.5
+"""Factor on the largest sampled perturbation, for the configurations between samples."""
 SEPARATION = 1e-6
 """Solutions of one pose closer than this in every joint converged to the same one."""
 
 HALF_PI = 0.5 * np.pi
+_NO_NEAR = np.zeros((1, 6))
+"""The compiled tidy's ``near`` when there is none (read only with ``has_near``)."""
 
 
 class Nominal(NamedTuple):
@@ -126,13 +140,20 @@ class _Setup(NamedTuple):
     nominal: Nominal
     plan: Plan
     margin: float
-    """Bound on the pose difference of the true and the nominal arm [m + rad]."""
+    """The pose difference of the true and the nominal arm at the same q [m + rad]:
+    :func:`_perturbation`."""
     size: float
     """The size [m] of the true arm's tolerances (:func:`dhkin.ik.general6r` ``_size``)."""
     compiled: tuple[int, FloatArray] | None
     """The nominal arm's compiled family code and constants, or None (NumPy path)."""
     names: tuple[tuple[str, str], ...]
     """The branch label pairs of the nominal arm's family, in bit order."""
+    revolute: BoolArray
+    """Which joints are revolute (compared modulo 2π)."""
+    by_code: tuple[tuple[str, ...], ...]
+    """The label tuple of every bit code of ``names``."""
+    limits: tuple[FloatArray, FloatArray, bool]
+    """The true arm's lower and upper joint limits (n,) and whether any is finite."""
 
 
 def applies(robot: Robot) -> bool:
@@ -222,9 +243,8 @@ def _build(robot: Robot) -> _Setup | None:
             chosen, candidate, plan = trial, arm, found
     names = _describe(robot, chosen)
     description = f"{_family(plan)}, snapped: {names}"
-    reach = float(np.sum(np.abs(table[:, [0, 2]])) + np.linalg.norm(robot.tool[:3, 3]))
-    margin = sum(abs(d) for _, c, d in chosen if c in (0, 2)) + (1.0 + reach) * sum(
-        abs(d) for _, c, d in chosen if c in (1, 3))
+    bound = _worst_case(robot, table, chosen)
+    margin = _perturbation(robot, candidate, bound)
     compiled = _compile(candidate, plan)
     if compiled is not None:
         from dhkin.ik import _LABELS
@@ -233,8 +253,47 @@ def _build(robot: Robot) -> _Setup | None:
     else:
         labels = _numpy_names(candidate, plan)
     size_of_tolerances = general6r._plan(robot).size
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    by_code = tuple(tuple(pair[(code >> bit) & 1] for bit, pair in enumerate(labels))
+                    for code in range(1 << len(labels)))
+    low, high = (np.ascontiguousarray(limit, dtype=float) for limit in robot.qlim)
+    limited = bool(np.any(np.isfinite(low) | np.isfinite(high)))
     return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, compiled,
-                  labels)
+                  labels, revolute, by_code, (low, high, limited))
+
+
+def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]
+                ) -> float:
+    r"""A bound on :math:`|T_{true}(q) - T_{nominal}(q)|` [m + rad] over all q.
+
+    :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|`, the sums over
+    the snapped lengths ℓ and angles α; reach is the sum of the DH lengths and the tool's.
+    """
+    reach = float(np.sum(np.abs(table[:, [0, 2]])) + np.linalg.norm(robot.tool[:3, 3]))
+    return sum(abs(d) for _, c, d in snaps if c in (0, 2)) + (1.0 + reach) * sum(
+        abs(d) for _, c, d in snaps if c in (1, 3))
+
+
+def _perturbation(robot: Robot, arm: Robot, bound: float) -> float:
+    """How far the true arm's pose is from the nominal arm's at the same q [m + rad].
+
+    The largest :func:`~dhkin.ik.assemble.pose_error` over :data:`PERTURBATION_SAMPLES`
+    configurations (revolute joints uniform over a turn, whatever their limits: the
+    solutions outside them are certified too; prismatic ones in their limits, or over
+    ±the arm's size), times :data:`PERTURBATION_SAFETY`, and never
+    above the worst-case ``bound`` (:func:`_worst_case`), which it undercuts by 1.3–1.8×
+    on the arms measured (UR10, PUMA 560, KR 16 at σ 0.5 mm / 1 mrad): the errors of a
+    calibration do not all add up at any one configuration.
+    """
+    rng = np.random.default_rng(0)
+    low, high = (np.asarray(limit, dtype=float) for limit in robot.qlim)
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    size = float(np.max(np.abs(np.asarray(robot.table)[:, [0, 2]])))
+    low = np.where(revolute, -np.pi, np.where(np.isfinite(low), low, -size))
+    high = np.where(revolute, np.pi, np.where(np.isfinite(high), high, size))
+    q = low + (high - low) * rng.random((PERTURBATION_SAMPLES, robot.n))
+    sampled = float(np.max(pose_error(robot.fk(q), arm.fk(q))))
+    return min(bound, PERTURBATION_SAFETY * sampled)
 
 
 def _family(plan: Plan) -> str:
@@ -398,12 +457,12 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
         return dataclasses.replace(
             result, method=f"{general6r.METHOD} (calibrated arm near a branch boundary of its "
                            f"nominal arm: {setup.nominal.description})")
-    q, error, within, keep, codes = _tidy(robot, x, error, valid & certified[:, None], codes,
-                                          near, limits)
+    q, error, within, keep, codes = _tidy(robot, setup, x, error, valid & certified[:, None],
+                                          codes, near, limits)
     count = keep.sum(axis=1)
     if single:
         m = int(count[0])
-        labels = BranchTable(codes[:1, :m], keep[:1, :m], setup.names)[0]
+        labels = tuple(map(setup.by_code.__getitem__, codes[0, :m].tolist()))
         return IKResult(q=q[0, :m], branches=labels, method=method,
                         reason=_reason(valid[0], count[0], missed[0]), error=error[0, :m],
                         within_limits=within[0, :m], owned=True)
@@ -445,7 +504,7 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
     ``missed`` is how far the closest missing branch of the nominal arm misses the pose
     (inf where none is missing).
     """
-    N, m, _ = cand.shape
+    N = cand.shape[0]
     finite = np.all(np.isfinite(cand), axis=-1)
     valid &= finite
     pose_index, slot = np.nonzero(valid)
@@ -462,41 +521,231 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
         moved, error, jacobians = general6r._polish_numpy(robot, target, start.copy(), size)
     step = np.max(np.abs(moved - start), axis=-1)
     good = (error < general6r.ACCEPT_TOL * size) & (step <= STEP_LIMIT)
-    if np.any(good):  # near-singular solutions: the true arm may have more there
-        smallest = np.linalg.svd(jacobians[good], compute_uv=False)[:, -1]
-        good[good] = smallest >= SINGULAR_FACTOR * setup.margin
+    # near-singular solutions: the true arm may have more there
+    good[good] = _well_conditioned(jacobians[good], SINGULAR_FACTOR * setup.margin)
     certified = ~delicate & (np.bincount(pose_index[~good], minlength=N) == 0)
     x = np.full_like(cand, np.nan)
     x[pose_index, slot] = moved
     errors = np.full(valid.shape, np.inf)
     errors[pose_index, slot] = error
     # two rows of one pose that converged to one solution
-    revolute = np.array([kind == "R" for kind in robot.kinds])
-    gap = x[:, :, None, :] - x[:, None, :, :]
-    gap = np.where(revolute, np.abs(np.angle(np.exp(1j * gap))), np.abs(gap))
-    same = np.all(gap < SEPARATION, axis=-1) & valid[:, :, None] & valid[:, None, :]
-    same &= ~np.eye(m, dtype=bool)
-    certified &= ~np.any(same, axis=(1, 2))
+    certified &= ~_converged_together(x, valid, setup.revolute)
     # the branches that do not exist at the nominal arm: how closely they miss the pose
     missed = np.full(N, np.inf)
     absent = ~valid & finite
     if np.any(absent):
         pose_absent, slot_absent = np.nonzero(absent)
-        clamped = cand[pose_absent, slot_absent]
-        miss = pose_error(setup.nominal.robot.fk(clamped), T[pose_absent])
-        np.minimum.at(missed, pose_absent, miss)
+        miss = np.full(absent.shape, np.inf)
+        miss[pose_absent, slot_absent] = _miss(setup.nominal.robot, T[pose_absent],
+                                               cand[pose_absent, slot_absent])
+        missed = miss.min(axis=1)
     certified &= missed > MARGIN_FACTOR * setup.margin
     return x, errors, certified, missed
 
 
-def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
+def _miss(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
+    """Pose error [m + rad] of ``arm`` at each row of ``q`` (K, 6) against ``T`` (K, 4, 4):
+    the compiled evaluation of :func:`~dhkin.ik.numeric.newton_polish` (no step), else
+    :func:`~dhkin.ik.assemble.pose_error` of the forward kinematics."""
+    measured = newton_polish(arm, T, q, steps=0, converged=0.0, stall_steps=0,
+                             stall_ratio=1.0, damping=general6r.NEWTON_DAMPING)
+    if measured is not None:
+        return measured[1]
+    return pose_error(arm.fk(q), T)
+
+
+def _well_conditioned(J: FloatArray, bound: float) -> BoolArray:
+    """Whether the smallest singular value of each J (K, 6, 6) is at least ``bound``.
+
+    σ_min(J) ≥ b exactly when JᵀJ − b²I is positive semidefinite: a Cholesky
+    factorization per matrix (compiled where numba is installed), not an SVD.
+    """
+    if J.shape[0] == 0:
+        return np.ones(0, dtype=bool)
+    checks = _check_kernels()
+    if checks is not None:
+        out = np.empty(J.shape[0], dtype=np.bool_)
+        checks[0](np.ascontiguousarray(J), bound * bound, out)
+        return out
+    return np.linalg.svd(J, compute_uv=False)[:, -1] >= bound
+
+
+def _converged_together(x: FloatArray, valid: BoolArray, revolute: BoolArray) -> BoolArray:
+    """Poses (N,) with two valid rows of ``x`` (N, m, 6) within :data:`SEPARATION` in every
+    joint (revolute joints modulo 2π): two nominal solutions carried onto one."""
+    checks = _check_kernels()
+    if checks is not None:
+        out = np.empty(x.shape[0], dtype=np.bool_)
+        checks[1](np.ascontiguousarray(x), np.ascontiguousarray(valid), revolute, SEPARATION,
+                  out)
+        return out
+    m = x.shape[1]
+    gap = x[:, :, None, :] - x[:, None, :, :]
+    gap = np.where(revolute, np.abs(gap - 2.0 * np.pi * np.round(gap / (2.0 * np.pi))),
+                   np.abs(gap))
+    same = np.all(gap < SEPARATION, axis=-1) & valid[:, :, None] & valid[:, None, :]
+    same &= ~np.eye(m, dtype=bool)
+    return np.asarray(np.any(same, axis=(1, 2)))
+
+
+def _psd_range(J: Any, bound_sq: float, out: Any) -> None:  # pragma: no cover - numba
+    """out[k]: JᵀJ − bound_sq·I of J[k] is positive semidefinite (Cholesky, in place)."""
+    n = J.shape[2]
+    A = np.empty((n, n))
+    for k in range(J.shape[0]):
+        for i in range(n):
+            for j in range(i + 1):
+                total = 0.0
+                for r in range(J.shape[1]):
+                    total += J[k, r, i] * J[k, r, j]
+                A[i, j] = total
+            A[i, i] -= bound_sq
+        ok = True
+        for j in range(n):
+            diagonal = A[j, j]
+            for p in range(j):
+                diagonal -= A[j, p] * A[j, p]
+            if not diagonal > 0.0:
+                ok = False
+                break
+            A[j, j] = np.sqrt(diagonal)
+            for i in range(j + 1, n):
+                total = A[i, j]
+                for p in range(j):
+                    total -= A[i, p] * A[j, p]
+                A[i, j] = total / A[j, j]
+        out[k] = ok
+
+
+def _together_range(x: Any, valid: Any, revolute: Any, separation: float,
+                    out: Any) -> None:  # pragma: no cover - numba
+    """out[n]: two valid rows of x[n] closer than ``separation`` in every joint."""
+    N, m, n = x.shape
+    two_pi = 2.0 * np.pi
+    for k in range(N):
+        found = False
+        for a in range(m):
+            if not valid[k, a] or found:
+                continue
+            for b in range(a + 1, m):
+                if not valid[k, b]:
+                    continue
+                close = True
+                for j in range(n):
+                    d = x[k, a, j] - x[k, b, j]
+                    if revolute[j]:
+                        d -= two_pi * np.round(d / two_pi)
+                    if not abs(d) < separation:
+                        close = False
+                        break
+                if close:
+                    found = True
+                    break
+        out[k] = found
+
+
+def _tidy_range(x: Any, error: Any, valid: Any, codes: Any, near: Any, has_near: bool,
+                limits: bool, revolute: Any, low: Any, high: Any, limited: bool, out_q: Any,
+                out_error: Any, out_inside: Any, out_keep: Any, out_codes: Any,
+                count: Any) -> None:  # pragma: no cover - numba
+    """:func:`_tidy`, pose after pose: general6r._wrap, the limits, a stable sort by key."""
+    N, m, n = x.shape
+    two_pi = 2.0 * np.pi
+    q = np.empty((m, n))
+    key = np.empty(m)
+    inside = np.empty(m, dtype=np.bool_)
+    for k in range(N):
+        for s in range(m):
+            ins = True
+            for j in range(n):
+                value = x[k, s, j] if valid[k, s] else 0.0
+                if revolute[j]:
+                    wrapped = np.pi - (np.pi - value) % two_pi
+                    best = wrapped
+                    if limited:
+                        for turn in (0.0, two_pi, -two_pi):
+                            shifted = wrapped + turn
+                            if low[j] <= shifted <= high[j]:
+                                best = shifted
+                                break
+                    value = best
+                q[s, j] = value
+                if not (low[j] <= value <= high[j]):
+                    ins = False
+            inside[s] = valid[k, s] and ins
+            kept = inside[s] if limits else valid[k, s]
+            if not kept:
+                key[s] = np.inf
+            elif has_near:
+                total = 0.0
+                for j in range(n):
+                    total += (q[s, j] - near[k, j]) ** 2
+                key[s] = np.sqrt(total)
+            else:
+                key[s] = s
+        used = 0
+        for _ in range(m):
+            chosen = -1
+            for s in range(m):  # the smallest key, the first of equal ones (stable)
+                if key[s] < np.inf and (chosen < 0 or key[s] < key[chosen]):
+                    chosen = s
+            if chosen < 0:
+                break
+            for j in range(n):
+                out_q[k, used, j] = q[chosen, j]
+            out_error[k, used] = error[k, chosen]
+            out_inside[k, used] = inside[chosen]
+            out_keep[k, used] = True
+            out_codes[k, used] = codes[k, chosen]
+            key[chosen] = np.inf
+            used += 1
+        count[k] = used
+        for s in range(used, m):
+            for j in range(n):
+                out_q[k, s, j] = np.nan
+            out_error[k, s] = np.nan
+            out_inside[k, s] = False
+            out_keep[k, s] = False
+            out_codes[k, s] = codes[k, s]
+
+
+def _check_kernels() -> Any:
+    """The compiled certificate checks (Cholesky test, duplicate test) and :func:`_tidy`,
+    or None."""
+    if "checks" in _raw_state:
+        return _raw_state["checks"]
+    numba = _kernels.numba_module() if _raw_kernel() is not None else None
+    compiled = None
+    if numba is not None:
+        compiled = (numba.njit(cache=True, nogil=True)(_psd_range),
+                    numba.njit(cache=True, nogil=True)(_together_range),
+                    numba.njit(cache=True, nogil=True)(_tidy_range))
+    _raw_state["checks"] = compiled
+    return compiled
+
+
+def _tidy(robot: Robot, setup: _Setup, x: FloatArray, error: FloatArray, valid: BoolArray,
           codes: npt.NDArray[np.int64], near: FloatArray | None, limits: bool) -> tuple[
         FloatArray, FloatArray, BoolArray, BoolArray, npt.NDArray[np.int64]]:
     """Wrap into the limits, drop (``limits``) and order (by ``near``, else by branch):
     q (N, w, 6), error (N, w), within limits (N, w), valid (N, w), codes (N, w)."""
-    _N, m, _ = x.shape
+    N, m, n = x.shape
+    checks = _check_kernels()
+    if checks is not None:  # the same, compiled: one pass per pose
+        low, high, limited = setup.limits
+        out_q, out_error = np.empty((N, m, n)), np.empty((N, m))
+        out_inside, out_keep = np.empty((N, m), dtype=np.bool_), np.empty((N, m), dtype=np.bool_)
+        out_codes = np.empty((N, m), dtype=np.int64)
+        count = np.empty(N, dtype=np.int64)
+        checks[2](x, error, valid, codes, _NO_NEAR if near is None else np.ascontiguousarray(near),
+                  near is not None, limits, setup.revolute, low, high, limited, out_q, out_error,
+                  out_inside, out_keep, out_codes, count)
+        width = int(count.max(initial=0))
+        return (out_q[:, :width], out_error[:, :width], out_inside[:, :width],
+                out_keep[:, :width], out_codes[:, :width])
     q = general6r._wrap(robot, np.where(valid[..., None], x, 0.0))
-    within = valid & robot.within_limits(q)
+    low, high = robot.qlim
+    within = valid & np.all((q >= low) & (q <= high), axis=-1)
     keep = within if limits else valid
     if near is not None:
         key = np.where(keep, joint_distance(q, near[:, None, :]), np.inf)
@@ -504,12 +753,12 @@ def _tidy(robot: Robot, x: FloatArray, error: FloatArray, valid: BoolArray,
         key = np.where(keep, np.arange(m, dtype=float), np.inf)
     width = int(keep.sum(axis=1).max(initial=0))
     order = np.argsort(key, axis=1, kind="stable")[:, :width]
-    keep = np.take_along_axis(keep, order, axis=1)
-    q = np.take_along_axis(q, order[..., None], axis=1)
+    rows = np.arange(order.shape[0])[:, None]
+    keep = keep[rows, order]
+    q = q[rows, order]
     q[~keep] = np.nan
-    error = np.where(keep, np.take_along_axis(error, order, axis=1), np.nan)
-    inside = np.take_along_axis(within, order, axis=1) & keep
-    return q, error, inside, keep, np.take_along_axis(codes, order, axis=1)
+    error = np.where(keep, error[rows, order], np.nan)
+    return q, error, within[rows, order] & keep, keep, codes[rows, order]
 
 
 def _widen(array: npt.NDArray[Any], width: int, fill: Any) -> npt.NDArray[Any]:
