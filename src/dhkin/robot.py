@@ -392,11 +392,13 @@ class Robot:
         method: str = "auto",
         *,
         pose_tol: float | None = None,
+        fixed: dict[int, Any] | None = None,
         **options: Any,
     ) -> IKResult | IKBatchResult:
         """Every joint solution of ``fk(q) = T`` (4.2); see :func:`dhkin.ik.solve`.
 
-        ``pose_tol`` accepts a rotation orthonormal to within it [largest entry of
+        ``fixed={k: value}`` holds joint k (1..n) at ``value`` and returns every
+        solution of the other joints (:mod:`dhkin.ik.locked`). ``pose_tol`` accepts a rotation orthonormal to within it [largest entry of
         ``|RᵀR − I|``; default :data:`dhkin.tolerances.POSE_TOL`, 1e-5, which covers
         6 printed decimals] and projects it onto the nearest rotation first;
         ``result.pose_defect`` says by how much it was off.
@@ -404,7 +406,7 @@ class Robot:
         from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
 
         return solve(self, T, q_near=q_near, limits=limits, method=method, pose_tol=pose_tol,
-                     **options)
+                     fixed=fixed, **options)
 
     def to_urdf(self, path: str | os.PathLike[str] | None = None) -> str:
         """This robot as URDF text, also written to ``path`` if given (dhkin.urdf.to_urdf)."""

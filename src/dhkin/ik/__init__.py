@@ -60,6 +60,7 @@ def solve(
     check: bool = True,
     pose_tol: float | None = None,
     structure_tol: float | None = None,
+    fixed: dict[int, Any] | None = None,
     **options: Any,
 ) -> IKResult | IKBatchResult:
     """Every solution of ``robot.fk(q) = T`` (4.2).
@@ -96,6 +97,13 @@ def solve(
         on the exact arm to :data:`dhkin.tolerances.SOLUTION_TOL`
         (:mod:`dhkin.ik.refine`); :func:`plan` says what was tolerated. The decision
         is cached per robot and tolerance.
+    fixed : dict of {int: float or (N,) array_like}, optional
+        Joints held at given values, numbered 1..n: ``{7: 0.3}``. The others get every
+        solution of the chain that remains, solved as any robot is (for a 7-joint arm
+        with one joint locked, a 6-joint chain: its closed form or the general 6R); the
+        solutions are full (m, n) configurations with the locked values in place
+        (:mod:`dhkin.ik.locked`). An (N,) array of values locks one value per pose, or
+        solves one pose for each value.
     pose_tol : float, optional
         Largest entry of ``|RᵀR − I|`` [dimensionless] of a target rotation that is
         accepted and projected onto the nearest rotation (polar decomposition,
@@ -131,6 +139,15 @@ def solve(
     structure = _structure_tol(structure_tol)
     if options:
         check_options(options)
+    if fixed is not None:  # issue 18: locked joints folded into the chain
+        from dhkin.ik import locked
+
+        T, defect = _rigid(T, tol)
+        check_translation(T)
+        if T.ndim not in (2, 3):
+            raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
+        return _with_defect(locked.solve(robot, T, fixed, q_near, limits, method, check, tol,
+                                         structure_tol, options), defect)
     if method != "numeric" and not options:
         try:
             plan = closed_form(robot, structure)

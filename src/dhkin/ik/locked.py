@@ -1,0 +1,430 @@
+r"""Inverse kinematics with joints locked (issue 18): fold them into the chain, solve, unfold.
+
+A locked joint k held at :math:`q_k = v` has a constant link transform
+:math:`A_k(v)` (3.10, or Craig's for modified DH). With it the forward kinematics of
+the arm (3.3)
+
+.. math:: T(q) = \text{base}\, A_1(q_1) \cdots A_n(q_n)\, \text{tool}
+
+is that of a chain with one joint fewer. :func:`fold` builds that chain:
+
+- locked joints at the start (1, 2, ...) go into a constant on the left,
+  :math:`L = \text{base}\, A_1(v_1) \cdots`, and locked joints at the end (n, n − 1, ...)
+  into one on the right, :math:`R = \cdots A_n(v_n)\, \text{tool}`; the chain between
+  keeps its DH rows unchanged, so its structure (and its compiled closed form) is
+  found once per robot, and any batch of locked values is a batch of target poses
+  :math:`L^{-1} T R^{-1}`;
+- a locked joint between free ones changes the distances and twists between its
+  neighbours' axes, which a DH row cannot absorb: the free axes at the locked value
+  are read off :meth:`~dhkin.Robot.fk_all` and given to :func:`dhkin.frames.assign`,
+  which lays the DH frames of an equivalent chain on them (§3.2.3), with ``base`` and
+  ``tool`` absorbing the rest. Its ``fk`` equals the arm's with the joint locked
+  (checked by forward kinematics when it is built); it is kept per locked value.
+
+The free chain goes through :func:`dhkin.ik.solve` like any robot: structure
+detection and its closed form, a calibrated arm's, the general 6R, or the numerical
+solver, whichever that picks. Every solution comes back as a full (m, n)
+configuration with the locked values in their columns.
+
+Examples
+--------
+>>> from dhkin import models
+>>> panda = models.panda()
+>>> q = np.array([0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.3])
+>>> result = panda.ik(panda.fk(q), fixed={7: 0.3}, q_near=q)
+>>> bool(np.allclose(result.q[0], q)), bool(np.all(result.q[:, 6] == 0.3))
+(True, True)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import weakref
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from dhkin._validate import as_float_array, as_near_values
+from dhkin.errors import DHKinError
+from dhkin.ik.assemble import LIMIT_TOL
+from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
+
+if TYPE_CHECKING:
+    from dhkin.robot import Robot
+
+__all__ = ["Folded", "as_fixed", "fold", "solve"]
+
+FloatArray = npt.NDArray[np.float64]
+
+FOLD_TOL = 1e-12
+"""Tolerance handed to :func:`dhkin.frames.assign` for an interior fold [rad, m]: far
+below the structure tolerance, so the folded chain is the locked arm to rounding and
+the structure detection of :func:`dhkin.ik.solve` (with its own tolerance and
+refinement) decides what it is."""
+
+FOLD_CHECK = 1e-9
+"""Largest difference [m, and entries of the rotation] allowed between the folded
+chain's ``fk`` and the arm's with the joints locked, at the configurations checked."""
+
+CACHE_SIZE = 64
+"""Folded chains kept per robot for interior locked values (least recently used first out)."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Folded:
+    """An arm with joints locked, as a free chain between two constants.
+
+    ``robot.fk(q) == left @ chain.fk(q[free]) @ right`` for every q whose locked
+    entries hold their values; ``left`` and ``right`` are (4, 4), or (N, 4, 4) for
+    N locked values at the ends of the chain.
+    """
+
+    chain: Robot
+    free: tuple[int, ...]
+    """0-based indices, in ``robot``'s q, of the chain's joints."""
+    left: FloatArray
+    right: FloatArray
+
+
+def as_fixed(robot: Robot, fixed: Any) -> dict[int, FloatArray]:
+    """``fixed`` checked: {joint number 1..n: value (finite, a number or an (N,) array)}.
+
+    Raises
+    ------
+    DHKinError
+        Not a mapping, a joint number out of range, a value that is not finite or of
+        another shape, or no joint left free.
+    """
+    if not isinstance(fixed, Mapping):
+        raise DHKinError(f"`fixed` must be a dict {{joint: value}} with joints 1..{robot.n}, "
+                         f"got {type(fixed).__name__}.")
+    if not fixed:
+        raise DHKinError("`fixed` is empty: name at least one joint to lock, as {7: 0.3}.")
+    out: dict[int, FloatArray] = {}
+    for k, value in fixed.items():
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= robot.n:
+            raise DHKinError(f"`fixed`: joint numbers run 1..{robot.n} for a {robot.n}-joint "
+                             f"robot, got {k!r}.")
+        v = as_float_array(value, f"fixed[{int(k)}]")
+        if v.ndim > 1:
+            raise DHKinError(f"`fixed[{int(k)}]` must be a number or an (N,) array, "
+                             f"got shape {v.shape}.")
+        if not np.isfinite(v).all():
+            raise DHKinError(f"`fixed[{int(k)}]` (joint {int(k)}) must be finite, got {value!r}.")
+        out[int(k)] = v
+    if len(out) >= robot.n:
+        raise DHKinError(f"`fixed` locks all {robot.n} joints; leave at least one free.")
+    return dict(sorted(out.items()))
+
+
+def fold(robot: Robot, fixed: Mapping[int, npt.ArrayLike]) -> Folded:
+    """The free chain of ``robot`` with the joints of ``fixed`` locked (see the module).
+
+    ``fixed`` as :func:`as_fixed` returns it. Values of joints at the ends may be (N,)
+    arrays; values of interior joints must be numbers (:func:`solve` groups them).
+
+    Examples
+    --------
+    >>> from dhkin import models
+    >>> panda = models.panda()
+    >>> folded = fold(panda, {4: np.array(-1.5)})
+    >>> q = np.array([0.1, 0.2, 0.3, -1.5, 0.5, 0.6, 0.7])
+    >>> T = folded.left @ folded.chain.fk(q[list(folded.free)]) @ folded.right
+    >>> bool(np.allclose(T, panda.fk(q), atol=1e-12))
+    True
+    """
+    n = robot.n
+    locked = {k: np.asarray(v, dtype=float) for k, v in fixed.items()}
+    first = 1
+    while first in locked:
+        first += 1
+    last = n
+    while last in locked:
+        last -= 1
+    left = robot.base
+    for k in range(1, first):
+        left = left @ robot._link(k, locked[k])
+    right = robot.tool
+    for k in range(n, last, -1):
+        right = robot._link(k, locked[k]) @ right
+    interior = {k: float(v) for k, v in locked.items() if first < k < last}
+    free = tuple(k - 1 for k in range(first, last + 1) if k not in interior)
+    chain = _middle(robot, first, last, interior)
+    return Folded(chain, free, np.asarray(left), np.asarray(right))
+
+
+_CHAINS: dict[tuple[int, int, int], tuple[Any, OrderedDict[tuple[tuple[int, float], ...], Any]]] = {}
+
+
+def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]) -> Robot:
+    """Joints ``first``..``last`` of ``robot`` (1-based) as a robot with identity base and
+    tool, with the ``interior`` joints locked; cached by robot identity and locked values."""
+    key = (id(robot), first, last)
+    entry = _CHAINS.get(key)
+    if entry is None or entry[0]() is not robot:
+        entry = (weakref.ref(robot), OrderedDict())
+        _CHAINS[key] = entry
+        weakref.finalize(robot, _CHAINS.pop, key, None)
+    chains = entry[1]
+    values = tuple(interior.items())
+    chain = chains.get(values)
+    if chain is not None:
+        chains.move_to_end(values)
+        return chain  # type: ignore[no-any-return]
+    from dhkin.robot import Robot as RobotClass
+
+    middle = RobotClass(robot.joints[first - 1:last], robot.convention,
+                        name=f"{robot.name or 'robot'} joints {first}-{last}")
+    if interior:
+        middle = _assigned(robot, middle, first, interior)
+    chains[values] = middle
+    if len(chains) > CACHE_SIZE:
+        chains.popitem(last=False)
+    return middle
+
+
+def _assigned(robot: Robot, middle: Robot, first: int, interior: dict[int, float]) -> Robot:
+    """``middle`` (joints ``first``.. of ``robot``) with its ``interior`` joints locked, as
+    the DH chain that :func:`dhkin.frames.assign` lays on its free axes."""
+    from dhkin.frames import assign
+
+    q0 = np.zeros(middle.n)
+    for k, v in interior.items():
+        q0[k - first] = v
+    frames = middle.fk_all(q0)
+    free = [i for i in range(middle.n) if i + first not in interior]
+    # joint i's axis is z_{i-1} (standard DH) or z_i (Craig's), in frames 0..n of fk_all
+    axis = [frames[i] if middle.convention == "standard" else frames[i + 1] for i in free]
+    joints = [middle.joints[i] for i in free]
+    qlim = [None if not np.isfinite(middle.qlim[:, i]).any() else
+            tuple(float(x) for x in middle.qlim[:, i]) for i in free]
+    chain = assign(np.array([F[:3, 3] for F in axis]), np.array([F[:3, 2] for F in axis]),
+                   "".join(middle.kinds[i] for i in free), tool=middle.fk(q0),
+                   convention=middle.convention, tol=FOLD_TOL, qlim=qlim,
+                   names=[joint.name for joint in joints],
+                   name=f"{robot.name or 'robot'} with joint(s) "
+                        f"{', '.join(f'{k} = {v:g}' for k, v in interior.items())} locked")
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-np.pi, np.pi, (4, middle.n))
+    q[:, [k - first for k in interior]] = [v for v in interior.values()]
+    gap = np.abs(chain.fk(q[:, free]) - middle.fk(q)).max()
+    if not gap <= FOLD_CHECK:  # pragma: no cover - assign is exact to rounding
+        raise DHKinError(f"folding joint(s) {', '.join(map(str, interior))} of "
+                         f"{robot.name or 'the robot'} failed: the chain is off by {gap:.2g}.")
+    return chain
+
+
+def solve(
+    robot: Robot,
+    T: FloatArray,
+    fixed: Any,
+    q_near: Any,
+    limits: bool,
+    method: str,
+    check: bool,
+    pose_tol: float | None,
+    structure_tol: float | None,
+    options: dict[str, Any],
+) -> IKResult | IKBatchResult:
+    """Every solution of ``robot.fk(q) = T`` with the joints of ``fixed`` held.
+
+    ``T`` (4, 4) or (N, 4, 4) is checked and rigid (:func:`dhkin.ik.solve` projected
+    it). ``fixed[k]`` is a number or an (N,) array (one locked value per pose; a single
+    pose is then solved for each value). Other arguments as :func:`dhkin.ik.solve`.
+    The locked revolute values are wrapped as the solver wraps the others; with
+    ``limits``, a value outside its joint's limits leaves no solution, and says so.
+    """
+    from dhkin.ik import solve as solve_chain
+
+    locked = as_fixed(robot, fixed)
+    sizes = {v.shape[0] for v in locked.values() if v.ndim == 1}
+    if len(sizes) > 1:
+        raise DHKinError(f"`fixed`: the arrays of locked values differ in length "
+                         f"({', '.join(map(str, sorted(sizes)))}).")
+    single = T.ndim == 2 and not sizes
+    N = T.shape[0] if T.ndim == 3 else (sizes.pop() if sizes else 1)
+    if T.ndim == 3 and sizes and sizes != {N}:
+        raise DHKinError(f"`fixed`: {sizes.pop()} locked values for {N} poses; give one per "
+                         f"pose or a single number.")
+    poses = np.broadcast_to(T, (N, 4, 4)) if T.ndim == 2 else T
+    values = {k: np.broadcast_to(v, (N,)) for k, v in locked.items()}
+    near = as_near_values(q_near, robot.n, N)
+    columns = np.array([k - 1 for k in locked])
+    wrapped = _wrap(robot, columns, np.stack(list(values.values()), axis=-1))  # (N, K)
+    outside = _outside(robot, columns, wrapped) if limits else np.zeros(N, dtype=bool)
+    first, last = 1, robot.n
+    while first in locked:
+        first += 1
+    while last in locked:
+        last -= 1
+    interior = [k for k in locked if first < k < last]
+    groups: list[np.ndarray]
+    if interior:
+        keys = np.stack([values[k] for k in interior], axis=-1)
+        _, inverse = np.unique(keys, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        groups = [np.flatnonzero(inverse == g) for g in range(int(inverse.max()) + 1)]
+    else:
+        groups = [np.arange(N)]
+    parts = []
+    for rows in groups:  # one group per distinct interior value (each a distinct chain)
+        part = fold(robot, {k: v[rows[0]] if k in interior else v[rows]
+                            for k, v in values.items()})
+        target = _solve_frame(part, poses[rows])
+        chain_near = None if near is None else near[rows][:, list(part.free)]
+        if single:
+            target = target[0]
+            chain_near = None if chain_near is None else chain_near[0]
+        result = solve_chain(part.chain, target, q_near=chain_near, limits=limits,
+                             method=method, check=check, pose_tol=pose_tol,
+                             structure_tol=structure_tol, **options)
+        parts.append((rows, part, result))
+    described = _describe(locked, single)
+    if single:
+        rows, part, result = parts[0]
+        assert isinstance(result, IKResult)
+        return _unfold_one(robot, part, result, columns, wrapped[0], bool(outside[0]),
+                           described)
+    return _unfold_batch(robot, parts, columns, wrapped, outside, N, described)
+
+
+def _solve_frame(part: Folded, poses: FloatArray) -> FloatArray:
+    """The targets of the free chain: :math:`L^{-1} T R^{-1}` (rigid inverses)."""
+    target = _inverse(part.left) @ poses @ _inverse(part.right)
+    return target
+
+
+def _inverse(T: FloatArray) -> FloatArray:
+    """Inverse of rigid transforms (..., 4, 4)."""
+    R = np.swapaxes(T[..., :3, :3], -1, -2)
+    out = np.zeros(T.shape)
+    out[..., :3, :3] = R
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R, T[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
+    """The locked values (N, K) of joints ``columns``, wrapped as the solver wraps angles
+    (revolute ones into the limits where possible, else into (-π, π])."""
+    from dhkin.ik.assemble import _wrap_into_limits
+
+    full = np.zeros(values.shape[:-1] + (robot.n,))
+    full[..., columns] = values
+    wrapped = _wrap_into_limits(robot, full)[..., columns]
+    lower, upper = robot.qlim[:, columns]
+    keep = (values > -np.pi) & (values <= np.pi) & (values >= lower) & (values <= upper)
+    return np.where(keep, values, wrapped)  # as given where already wrapped: exact
+
+
+def _outside(robot: Robot, columns: np.ndarray, values: FloatArray) -> np.ndarray:
+    """(N,) whether some locked value lies outside its joint's limits."""
+    lower, upper = robot.qlim[:, columns]
+    return np.any((values < lower - LIMIT_TOL) | (values > upper + LIMIT_TOL), axis=-1)
+
+
+def _describe(locked: dict[int, FloatArray], single: bool) -> str:
+    if single:
+        held = ", ".join(f"q{k} = {float(v):.6g}" for k, v in locked.items())
+    else:
+        held = ", ".join(f"q{k}" for k in locked)
+    return f"locked {held}"
+
+
+def _why_outside(robot: Robot, columns: np.ndarray, values: FloatArray) -> str:
+    lower, upper = robot.qlim[:, columns]
+    for c, v, lo, hi in zip(columns, values, lower, upper):
+        if not lo - LIMIT_TOL <= v <= hi + LIMIT_TOL:
+            return (f"joint {c + 1} is locked at {v:.6g}, outside its limits "
+                    f"[{lo:.6g}, {hi:.6g}]; pass limits=False to solve anyway.")
+    return ""  # pragma: no cover
+
+
+def _renumbered(reason: str, part: Folded) -> str:
+    """The chain's reason, with a note of how its joints are numbered in the arm's q."""
+    if not reason or part.free == tuple(range(len(part.free))):
+        return reason
+    mapping = ", ".join(f"{i + 1}→{k + 1}" for i, k in enumerate(part.free) if i != k)
+    return f"{reason} (joints of the free chain → of the arm: {mapping})"
+
+
+def _unfold_one(robot: Robot, part: Folded, result: IKResult, columns: np.ndarray,
+                values: FloatArray, outside: bool, described: str) -> IKResult:
+    method = f"{described}; {result.method}"
+    if outside:
+        return IKResult(q=np.zeros((0, robot.n)), method=method,
+                        reason=_why_outside(robot, columns, values))
+    q = np.empty((len(result), robot.n))
+    q[:, list(part.free)] = result.q
+    q[:, columns] = values
+    return IKResult(q=q, branches=result.branches, method=method, singular=result.singular,
+                    reason=_renumbered(result.reason, part), error=result.error,
+                    within_limits=result.within_limits, pose_defect=result.pose_defect)
+
+
+def _unfold_batch(robot: Robot, parts: list[tuple[np.ndarray, Folded, Any]],
+                  columns: np.ndarray, values: FloatArray, outside: np.ndarray, N: int,
+                  described: str) -> IKBatchResult:
+    width = max(result.q.shape[1] for _, _, result in parts)
+    q = np.full((N, width, robot.n), np.nan)
+    valid = np.zeros((N, width), dtype=bool)
+    codes = np.zeros((N, width), dtype=np.int64)
+    error = np.full((N, width), np.nan)
+    inside = np.zeros((N, width), dtype=bool)
+    singular = np.zeros(N, dtype=bool)
+    defect = np.zeros(N)
+    due = np.zeros(N, dtype=bool)
+    where = np.zeros((N, 2), dtype=np.int64)
+    methods: list[str] = []
+    for g, (rows, part, result) in enumerate(parts):
+        m = result.q.shape[1]
+        block = np.full((rows.size, m, robot.n), np.nan)
+        block[:, :, list(part.free)] = result.q
+        block[:, :, columns] = np.where(result.valid[:, :, None], values[rows][:, None, :],
+                                        np.nan)
+        q[rows, :m] = block
+        valid[rows, :m] = result.valid
+        error[rows, :m] = result.error
+        inside[rows, :m] = result.within_limits
+        singular[rows] = result.singular
+        defect[rows] = result.pose_defect
+        due[rows] = _due(result.reason)
+        where[rows, 0], where[rows, 1] = g, np.arange(rows.size)
+        if result.method not in methods:
+            methods.append(result.method)
+    if outside.any():
+        q[outside] = np.nan
+        valid[outside] = False
+        error[outside] = np.nan
+        inside[outside] = False
+        singular[outside] = False
+        due |= outside
+
+    def explain(k: int) -> str:
+        if outside[k]:
+            return _why_outside(robot, columns, values[k])
+        rows, part, result = parts[int(where[k, 0])]
+        return _renumbered(result.reason[int(where[k, 1])], part)
+
+    tables = [result.branches for _, _, result in parts]
+    branches: Any
+    if len(parts) == 1 and isinstance(tables[0], BranchTable):
+        codes[:, :tables[0].codes.shape[1]] = tables[0].codes
+        branches = BranchTable(codes, valid, tables[0].names)
+    else:
+        branches = tuple(() if outside[k] else tables[int(where[k, 0])][int(where[k, 1])]
+                         for k in range(N))
+    return IKBatchResult(
+        q=q, valid=valid, branches=branches, method=f"{described}; {' / '.join(methods)}",
+        singular=singular, reason=ReasonTable(due, explain),  # type: ignore[arg-type]
+        error=error, within_limits=inside, pose_defect=defect, owned=True)
+
+
+def _due(reasons: Sequence[str]) -> np.ndarray:
+    """(N,) which poses of a batch result have a reason (read lazily where they can be)."""
+    if isinstance(reasons, ReasonTable):
+        return reasons.due
+    return np.array([bool(reason) for reason in reasons], dtype=bool)
