@@ -20,11 +20,11 @@ SEED_MODELS = (
     "spherical_arm", "spherical_wrist", "stanford",
 )
 REAL_ARMS = (
-    "cobra600", "iiwa14", "irb140", "jaco", "kr5", "panda", "puma560", "stanford_arm",
+    "cobra600", "gen3", "iiwa14", "irb140", "jaco", "kr5", "panda", "puma560", "stanford_arm",
     "ur10", "ur3", "ur5",
 )
 # Joints documented as turning without limit (0-based): UR3's wrist 3, Jaco's 1, 4, 5, 6.
-CONTINUOUS = {"ur3": (5,), "jaco": (0, 3, 4, 5)}
+CONTINUOUS = {"ur3": (5,), "jaco": (0, 3, 4, 5), "gen3": (0, 2, 4, 6)}
 
 
 def pose(R, p):
@@ -287,6 +287,20 @@ class TestRealArmPoses:
         q = np.array([0.0, np.pi / 2, 0, 0, 0, 0, 0])
         expected = pose(rot_y(np.pi / 2)[:3, :3], [0.42 + 0.40 + 0.126, 0, 0.36])
         assert_allclose(models.iiwa14().fk(q), expected, atol=1e-12)
+
+    def test_gen3_stands_straight_up(self):
+        """Gen3 at zero (issue 18): upright, flange 0.2848 + 0.4208 + 0.3143 + 0.1674 m up
+        and 0.0118 + 0.0128 m towards -y0 (the offsets of joints 2 and 4), R = I."""
+        expected = pose(np.eye(3), [0.0, -(0.0118 + 0.0128), 0.2848 + 0.4208 + 0.3143 + 0.1674])
+        assert_allclose(models.gen3().fk(np.zeros(7)), expected, atol=1e-12)
+
+    def test_gen3_matches_its_published_closed_form(self):
+        """Gen3's flange position equals the closed-form fk of the user guide's table as
+        printed term by term in libKinovaGen3 (O. Tokatli), at q2 = π/2 (issue 18):
+        the arm tips over to +x0 by d3 + d5 + d7 at height d1, shifted by d2 + d4."""
+        q = np.array([0.0, np.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0])
+        position = models.gen3().fk(q)[:3, 3]
+        assert_allclose(position, [0.4208 + 0.3143 + 0.1674, -0.0246, 0.2848], atol=1e-12)
 
     def test_cobra600_zero_and_quill(self):
         """Cobra at zero: links along x0 (0.600 m) at 0.387 m, tool down; the quill lowers it."""

@@ -860,6 +860,46 @@ def iiwa14() -> Robot:
     return _arm(_IIWA14, "iiwa14", joint_names=tuple(f"A{i}" for i in range(1, 8)))
 
 
+_GEN3: tuple[LimitedRow, ...] = (
+    #  a     alpha   d                   theta  qlim [deg]
+    (0.0,   90.0,  -(0.1564 + 0.1284),   0.0,  None),
+    (0.0,   90.0,  -(0.0054 + 0.0064), 180.0,  (-2.41 / _DEG, 2.41 / _DEG)),
+    (0.0,   90.0,  -(0.2104 + 0.2104), 180.0,  None),
+    (0.0,   90.0,  -(0.0064 + 0.0064), 180.0,  (-2.66 / _DEG, 2.66 / _DEG)),
+    (0.0,   90.0,  -(0.2084 + 0.1059), 180.0,  None),
+    (0.0,   90.0,   0.0,               180.0,  (-2.23 / _DEG, 2.23 / _DEG)),
+    (0.0,  180.0,  -(0.1059 + 0.0615), 180.0,  None),
+)
+
+
+@_model()
+def gen3() -> Robot:
+    r"""Kinova Gen3 (7 DOF, no vision module, no gripper), standard DH, 7 joints.
+
+    The classic DH table of Kinova's *Kinova Gen3 Ultra lightweight robot User
+    Guide* (section "Denavit-Hartenberg parameters", 7-DOF arm): a base frame
+    turned by :math:`\alpha = \pi` (``base = Rot_x(π)``), then seven rows with
+    :math:`\alpha_i = \pi/2` (π for the last), :math:`a_i = 0`, the lengths
+    :math:`d_1 = -(0.1564 + 0.1284)`, :math:`d_2 = -(0.0054 + 0.0064)`,
+    :math:`d_3 = -(0.2104 + 0.2104)`, :math:`d_4 = -(0.0064 + 0.0064)`,
+    :math:`d_5 = -(0.2084 + 0.1059)`, :math:`d_6 = 0`, :math:`d_7 = -(0.1059 + 0.0615)`
+    [m] and :math:`\theta_i = q_i + \pi` for joints 2–7, so q are Kinova's actuator
+    angles and ``fk`` is the interface-module (flange) frame. Joints 1, 3, 5 and 7
+    turn without limit; joints 2, 4 and 6 are limited to ±2.41, ±2.66 and ±2.23 rad,
+    the ranges of Kinova's ``ros_kortex`` description (``kortex_description``,
+    ``gen3`` 7-DOF). At zero the arm stands straight up with the flange at
+    1.1873 m; the 0.0118 m and 0.0128 m offsets of joints 2 and 4 keep the shoulder
+    and wrist from being exactly spherical.
+
+    Examples
+    --------
+    >>> gen3().fk(np.zeros(7))[:3, 3].round(6)
+    array([ 0.    , -0.0246,  1.1873])
+    """
+    return _arm(_GEN3, "gen3", base=rot_x(math.pi),
+                joint_names=tuple(f"joint_{i}" for i in range(1, 8)))
+
+
 # Kinova, "DH Parameters of Jaco", v1.0.8 (2013): lengths [m] and the 60° wrist.
 _JACO_D1, _JACO_D2, _JACO_D3 = 0.2755, 0.4100, 0.2073
 _JACO_D4, _JACO_D5, _JACO_D6, _JACO_E2 = 0.0743, 0.0743, 0.1687, 0.0098
