@@ -50,7 +50,7 @@ import numpy.typing as npt
 from dhkin._validate import as_float_array, as_near_values
 from dhkin.errors import DHKinError
 from dhkin.ik.assemble import LIMIT_TOL
-from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
+from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -371,7 +371,6 @@ def _unfold_batch(robot: Robot, parts: list[tuple[np.ndarray, Folded, Any]],
     width = max(result.q.shape[1] for _, _, result in parts)
     q = np.full((N, width, robot.n), np.nan)
     valid = np.zeros((N, width), dtype=bool)
-    codes = np.zeros((N, width), dtype=np.int64)
     error = np.full((N, width), np.nan)
     inside = np.zeros((N, width), dtype=bool)
     singular = np.zeros(N, dtype=bool)
@@ -411,9 +410,8 @@ def _unfold_batch(robot: Robot, parts: list[tuple[np.ndarray, Folded, Any]],
 
     tables = [result.branches for _, _, result in parts]
     branches: Any
-    if len(parts) == 1 and isinstance(tables[0], BranchTable):
-        codes[:, :tables[0].codes.shape[1]] = tables[0].codes
-        branches = BranchTable(codes, valid, tables[0].names)
+    if len(parts) == 1 and not outside.any():
+        branches = tables[0]  # the chain's own labels (a lazy BranchTable where it has one)
     else:
         branches = tuple(() if outside[k] else tables[int(where[k, 0])][int(where[k, 1])]
                          for k in range(N))

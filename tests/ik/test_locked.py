@@ -1,0 +1,195 @@
+"""Tests of dhkin.ik.locked: robot.ik(T, fixed={k: v}) for arms with more than six joints
+(issue 18, items 1 and 5)."""
+
+import numpy as np
+import pytest
+
+from dhkin import DHKinError, Prismatic, Revolute, Robot, models
+from dhkin.ik import IKBatchResult, IKResult
+from dhkin.ik.locked import fold
+from dhkin.transforms import rot_x, rot_z, trans_x, trans_z
+from tests.ik.arms import joint_gap, random_q
+
+ATOL = 1e-10
+
+# (arm, joint to lock): every joint of the Panda and the Gen3; the iiwa's but its elbow,
+# whose locking leaves the arm-angle self-motion (tested below)
+CASES = ([("panda", k) for k in range(1, 8)] + [("gen3", k) for k in range(1, 8)]
+         + [("iiwa14", k) for k in (1, 2, 3, 5, 6, 7)])
+
+
+@pytest.mark.parametrize(("name", "k"), CASES)
+def test_locking_joint_k_at_q_k_returns_q(name, k):
+    """For random q, locking joint k at q_k gives q among the solutions, every solution
+    reproduces the pose to 1e-10 and holds q_k in column k (issue 18, item 5)."""
+    robot = models.get(name)
+    rng = np.random.default_rng(100 + k)
+    for q in random_q(robot, rng, 2):
+        T = robot.fk(q)
+        result = robot.ik(T, fixed={k: q[k - 1]}, q_near=q)
+        assert isinstance(result, IKResult)
+        assert result.q.shape[1] == 7
+        assert len(result) >= 1
+        assert joint_gap(robot, result.q[0], q) < 1e-8  # nearest to q_near first: q itself
+        np.testing.assert_allclose(robot.fk(result.q), np.broadcast_to(T, (len(result), 4, 4)),
+                                   atol=ATOL)
+        assert np.all(result.q[:, k - 1] == q[k - 1])
+        assert result.method.startswith(f"locked q{k} = ")
+
+
+def test_iiwa_elbow_locked_keeps_the_self_motion():
+    """The iiwa's elbow (joint 4) locked leaves a spherical shoulder and wrist, still
+    redundant: the answer reproduces the pose with q4 in place (issue 18)."""
+    robot = models.iiwa14()
+    q = np.array([0.3, 0.5, -0.4, 1.2, 0.2, -0.6, 0.1])
+    result = robot.ik(robot.fk(q), fixed={4: q[3]}, q_near=q)
+    assert len(result) >= 1
+    np.testing.assert_allclose(robot.fk(result.q[0]), robot.fk(q), atol=1e-9)
+    assert result.q[0, 3] == q[3]
+
+
+@pytest.mark.parametrize("k", [2, 4, 7])
+def test_folded_chain_reproduces_the_locked_arm(k):
+    """fold(): left @ chain.fk(q_free) @ right equals robot.fk(q) with q_k held, for
+    interior and end joints of both conventions (issue 18, item 1)."""
+    rng = np.random.default_rng(k)
+    for robot in (models.panda(), models.iiwa14()):
+        q = random_q(robot, rng, 5)
+        q[:, k - 1] = 0.7
+        folded = fold(robot, {k: np.array(0.7)})
+        T = folded.left @ folded.chain.fk(q[:, list(folded.free)]) @ folded.right
+        np.testing.assert_allclose(T, robot.fk(q), atol=1e-12)
+        assert folded.chain.n == 6
+
+
+def test_batch_of_poses_equals_single_calls():
+    """(N, 4, 4) poses with one locked value give a batch whose pose i is the single result."""
+    robot = models.panda()
+    rng = np.random.default_rng(3)
+    q = random_q(robot, rng, 4)
+    q[:, 6] = 0.3
+    T = robot.fk(q)
+    batch = robot.ik(T, fixed={7: 0.3}, q_near=q)
+    assert isinstance(batch, IKBatchResult)
+    assert batch.q.shape[0] == 4 and batch.q.shape[2] == 7
+    for i in range(4):
+        one = robot.ik(T[i], fixed={7: 0.3}, q_near=q[i])
+        assert batch.count[i] == len(one)
+        np.testing.assert_allclose(batch[i].q, one.q, atol=1e-12)
+        assert batch[i].branches == one.branches
+        assert joint_gap(robot, batch[i].q[0], q[i]) < 1e-8
+
+
+@pytest.mark.parametrize("k", [1, 3, 7])
+def test_batch_over_locked_values(k):
+    """One locked value per pose ((N,) array): pose i solved with its own value, ends
+    of the chain and interior joints alike (issue 18, item 1)."""
+    robot = models.gen3()
+    rng = np.random.default_rng(30 + k)
+    q = random_q(robot, rng, 3)
+    T = robot.fk(q)
+    batch = robot.ik(T, fixed={k: q[:, k - 1]}, q_near=q)
+    assert isinstance(batch, IKBatchResult)
+    for i in range(3):
+        solutions = batch[i].q
+        assert np.all(solutions[:, k - 1] == q[i, k - 1])
+        assert joint_gap(robot, solutions[0], q[i]) < 1e-8
+        np.testing.assert_allclose(robot.fk(solutions),
+                                   np.broadcast_to(T[i], (len(solutions), 4, 4)), atol=ATOL)
+
+
+def test_one_pose_for_several_locked_values():
+    """A single pose with an (N,) array of values gives N results, one per value."""
+    robot = models.panda()
+    q = np.array([0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.3])
+    values = np.array([0.3, 0.5, -0.2])
+    batch = robot.ik(robot.fk(q), fixed={7: values})
+    assert len(batch) == 3
+    for i, value in enumerate(values):
+        one = robot.ik(robot.fk(q), fixed={7: value})
+        np.testing.assert_allclose(batch[i].q, one.q, atol=1e-12)
+    assert joint_gap(robot, batch[0].nearest(q), q) < 1e-8
+
+
+def _with_slide_base_and_tool(convention):
+    """A 7-joint arm with a prismatic joint 3, a base and a tool, in ``convention``."""
+    joints = (Revolute(d=0.3, alpha=np.pi / 2), Revolute(a=0.4), Prismatic(alpha=np.pi / 2),
+              Revolute(d=0.1, alpha=-np.pi / 2, a=0.05), Revolute(alpha=np.pi / 2, d=0.2),
+              Revolute(alpha=-np.pi / 2, a=0.03), Revolute(d=0.12, alpha=0.4))
+    base = trans_x(0.2) @ rot_z(0.3)
+    tool = trans_z(0.05) @ rot_x(0.2)
+    return Robot(joints, convention=convention, base=base, tool=tool)
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+@pytest.mark.parametrize("k", [1, 3, 5, 7])
+def test_prismatic_joints_base_and_tool_in_both_conventions(convention, k):
+    """Locking a revolute or the prismatic joint of an arm with base and tool, in either
+    convention, returns the configuration among its solutions (issue 18, item 1)."""
+    robot = _with_slide_base_and_tool(convention)
+    q = np.array([0.3, -0.6, 0.25, 0.8, -0.4, 0.9, 0.2])
+    T = robot.fk(q)
+    result = robot.ik(T, fixed={k: q[k - 1]}, q_near=q)
+    assert len(result) >= 1
+    assert joint_gap(robot, result.q[0], q) < 1e-7
+    np.testing.assert_allclose(robot.fk(result.q), np.broadcast_to(T, (len(result), 4, 4)),
+                               atol=1e-9)
+
+
+def test_two_locked_joints_leave_a_five_joint_chain():
+    """Locking two joints of a 7-joint arm solves the 5-joint chain that remains: q is
+    among the solutions."""
+    robot = models.gen3()
+    q = np.array([0.2, 0.4, -0.3, 1.1, 0.5, -0.7, 0.3])
+    result = robot.ik(robot.fk(q), fixed={1: q[0], 7: q[6]}, q_near=q)
+    assert joint_gap(robot, result.q[0], q) < 1e-8
+    assert np.all(result.q[:, [0, 6]] == q[[0, 6]])
+
+
+def test_locked_value_outside_its_limits_leaves_no_solution():
+    """With limits, joint 4 of the Panda locked at +0.5 (its range is -3.07..-0.07)
+    gives an empty result whose reason names the joint and its limits; without
+    limits the arm is solved."""
+    robot = models.panda()
+    T = robot.fk(np.array([0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.3]))
+    result = robot.ik(T, fixed={4: 0.5})
+    assert len(result) == 0
+    assert "joint 4 is locked at 0.5, outside its limits" in result.reason
+    batch = robot.ik(np.stack([T, T]), fixed={4: np.array([0.5, -2.0])})
+    assert batch.count[0] == 0 and batch.count[1] >= 1
+    assert "joint 4" in batch.reason[0] and batch.reason[1] == ""
+
+
+def test_locked_angle_is_wrapped_as_the_others():
+    """A locked revolute value beyond (-π, π] comes back wrapped, as every solved angle does."""
+    robot = models.gen3()  # joint 7 turns without limit
+    q = np.array([0.2, 0.4, -0.3, 1.1, 0.5, -0.7, 0.3])
+    result = robot.ik(robot.fk(q), fixed={7: q[6] + 2 * np.pi}, q_near=q)
+    np.testing.assert_allclose(result.q[:, 6], q[6], atol=1e-12)
+    assert joint_gap(robot, result.q[0], q) < 1e-8
+
+
+@pytest.mark.parametrize(("fixed", "match"), [
+    ([7, 0.3], "must be a dict"),
+    ({}, "is empty"),
+    ({8: 0.3}, "joint numbers run 1..7"),
+    ({True: 0.3}, "joint numbers run 1..7"),
+    ({7: float("nan")}, r"fixed\[7\].*must be finite"),
+    ({7: "a"}, r"fixed\[7\]"),
+    ({7: np.zeros((2, 2))}, r"number or an \(N,\) array"),
+    ({k: 0.1 for k in range(1, 8)}, "leave at least one free"),
+    ({1: np.zeros(2), 7: np.zeros(3)}, "differ in length"),
+])
+def test_bad_fixed_is_refused_naming_it(fixed, match):
+    """A malformed `fixed` raises DHKinError naming `fixed` and what is wrong."""
+    robot = models.panda()
+    with pytest.raises(DHKinError, match=match):
+        robot.ik(robot.fk(np.zeros(7)), fixed=fixed)
+
+
+def test_locked_values_must_match_the_poses():
+    """Three locked values for two poses: refused, saying so."""
+    robot = models.panda()
+    T = np.stack([robot.fk(np.zeros(7))] * 2)
+    with pytest.raises(DHKinError, match="3 locked values for 2 poses"):
+        robot.ik(T, fixed={7: np.zeros(3)})
