@@ -734,3 +734,41 @@ def test_batch_deg_converts_fk_rows_and_is_refused_for_ik(
     assert (code, out) == (2, "")
     assert_one_line_error(err, "--deg goes with the fk and jacobian jobs")
     assert not (tmp_path / "q.npz").exists()
+
+
+PANDA_Q = ("0.1", "-0.4", "0.2", "-2.0", "0.3", "1.6", "0.3")
+
+
+def test_ik_fixed_locks_a_joint_of_a_seven_joint_arm(capsys) -> None:
+    """`dhkin ik panda ... --fixed 7=0.3` (issue 18, item 6): every solution holds q7 = 0.3,
+    reaches the pose, and one of them is the q the pose came from."""
+    data = run_json(capsys, "ik", "panda", "--from-q", *PANDA_Q, "--fixed", "7=0.3")
+    robot = dhkin.models.panda()
+    q = np.array([float(x) for x in PANDA_Q])
+    solutions = np.array([s["q"] for s in data["solutions"]])
+    assert data["fixed"] == {"7": 0.3}
+    assert data["method"].startswith("locked q7 = 0.3")
+    assert_allclose(solutions[:, 6], 0.3, atol=0)
+    assert_allclose(robot.fk(solutions), np.broadcast_to(robot.fk(q), (len(solutions), 4, 4)),
+                    atol=1e-10)
+    assert np.min(np.max(np.abs(solutions - q), axis=1)) < 1e-8
+
+
+def test_ik_fixed_in_degrees(capsys) -> None:
+    """With --deg the locked value is in degrees, like the other joint values."""
+    q_deg = [f"{np.rad2deg(float(x)):.12f}" for x in PANDA_Q]
+    data = run_json(capsys, "ik", "panda", "--deg", "--from-q", *q_deg,
+                    "--fixed", f"7={q_deg[6]}")
+    assert_allclose([s["q"][6] for s in data["solutions"]], 0.3, atol=1e-12)
+
+
+@pytest.mark.parametrize(("spec", "message"), [
+    ("7", "expects K=V"), ("x=0.3", "expects K=V"), ("9=0.3", "not a joint of this 7-joint"),
+    ("7=nan", "must be finite"),
+])
+def test_ik_bad_fixed_is_a_usage_error(capsys, spec, message) -> None:
+    """A malformed --fixed exits 2 with one line naming --fixed and what is wrong."""
+    code, out, err = run(capsys, "ik", "panda", "--from-q", *PANDA_Q, "--fixed", spec)
+    assert code == 2
+    assert "--fixed" in err and message in err
+    assert "Traceback" not in err

@@ -251,6 +251,38 @@ def joint_values(robot: Robot, text: str | None, option: str, degrees: bool) -> 
     return q
 
 
+def fixed_joints(robot: Robot, specs: Sequence[str], degrees: bool) -> dict[int, float] | None:
+    """The joints of ``--fixed K=V`` (repeatable) as ``{K: V}`` for ``robot.ik(fixed=...)``;
+    V in radians (or degrees with ``--deg``, for revolute joints) or metres; None if none.
+
+    Examples
+    --------
+    >>> from dhkin import models
+    >>> fixed_joints(models.panda(), ["7=0.3"], False)
+    {7: 0.3}
+    """
+    if not specs:
+        return None
+    out: dict[int, float] = {}
+    for spec in specs:
+        joint, equals, value = spec.partition("=")
+        if not equals or not joint.strip().isdigit() or not _is_number(value):
+            raise click.BadParameter(f"expects K=V (joint number = value), got {spec!r}.",
+                                     param_hint="--fixed")
+        k = int(joint)
+        if not 1 <= k <= robot.n:
+            raise click.BadParameter(f"joint {k} is not a joint of this {robot.n}-joint robot "
+                                     f"(1..{robot.n}).", param_hint="--fixed")
+        if k in out:
+            raise click.BadParameter(f"joint {k} is given twice.", param_hint="--fixed")
+        v = float(value)
+        if not np.isfinite(v):
+            raise click.BadParameter(f"joint {k}: the value must be finite, got {value!r}.",
+                                     param_hint="--fixed")
+        out[k] = float(np.deg2rad(v)) if degrees and robot.kinds[k - 1] == "R" else v
+    return out
+
+
 def _check_joint_values(robot: Robot, q: np.ndarray, option: str, degrees: bool,
                         named: bool = False) -> None:
     """Warn, one line per joint, where ``q`` [rad, m] is outside the limits or looks like
