@@ -81,7 +81,9 @@ def solve(
         general 6R for any 6-joint chain (:mod:`dhkin.ik.general6r`), else
         :class:`~dhkin.NoClosedFormError` naming the missing structure;
         ``"numeric"``: :func:`dhkin.ik.numeric.solve`; ``"auto"``: as
-        ``"analytic"``, with the numerical solver instead of the error.
+        ``"analytic"``, with the numerical solver instead of the error; for a 7-joint
+        arm given ``q_near``, the solution nearest to it over the whole self-motion
+        (:mod:`dhkin.ik.redundant`), never farther than the numerical solver's.
     check : bool
         Verify every closed-form solution by forward kinematics and report its
         pose error (the default). ``False`` skips the check in the compiled
@@ -148,6 +150,16 @@ def solve(
             raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
         return _with_defect(locked.solve(robot, T, fixed, q_near, limits, method, check, tol,
                                          structure_tol, options), defect)
+    if method == "auto" and not options and q_near is not None and robot.n == 7:
+        from dhkin.ik import redundant  # issue 18: the nearest over the whole self-motion
+
+        if redundant.applies(robot):
+            T, defect = _rigid(T, tol)
+            check_translation(T)
+            if T.ndim not in (2, 3):
+                raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
+            near = as_near_values(q_near, robot.n, 1 if T.ndim == 2 else T.shape[0])
+            return _with_defect(redundant.nearest(robot, T, near, limits), defect)
     if method != "numeric" and not options:
         try:
             plan = closed_form(robot, structure)

@@ -1,0 +1,303 @@
+r"""The solution nearest to ``q_near`` over the whole self-motion of a 7-joint arm (issue 18).
+
+A 7-joint arm reaches a pose along a one-parameter family of configurations, the
+self-motion. With one end joint k (1 or 7) locked at a value v the arm is a 6-joint
+chain with finitely many solutions (:mod:`dhkin.ik.locked`), so the self-motion is a
+set of branch curves :math:`q_b(v)`. :func:`nearest` minimises
+:math:`\lVert q_b(v) - q_{near}\rVert` over every branch and v:
+
+1. a coarse grid of v over joint k's range, every solution at each value, in one
+   batch (locked values at the end of the chain batch as poses);
+2. the best grid points of each pose as candidates; each is linked to its branch at
+   the neighbouring grid values (the solution nearest to it in joint space) and the
+   minimum of the squared distance along the branch is located by the vertex of
+   the parabola through the three values (one step of Brent's parabolic
+   interpolation), solved there, and followed on its branch;
+3. polished on the self-motion itself: a step along the null space of the Jacobian
+   (the tangent of the curve) towards ``q_near``, projected back onto the pose by
+   Newton steps :math:`\Delta q = J^{+} e`, kept only while it brings the
+   configuration nearer with the pose reproduced;
+4. compared with the numerical solver's answer from the same ``q_near``
+   (:func:`dhkin.ik.numeric.solve`), which is returned instead wherever it is nearer,
+   so the result is never farther than that.
+
+The result has one solution per pose; its ``method`` says which joint was swept and,
+for one pose, the value and branch chosen.
+"""
+
+from __future__ import annotations
+
+import functools
+import weakref
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from dhkin.errors import NoClosedFormError
+from dhkin.ik.assemble import LIMIT_TOL, _rotation_vector, pose_error
+from dhkin.ik.result import IKBatchResult, IKResult, joint_distance
+
+if TYPE_CHECKING:
+    from dhkin.robot import Robot
+
+__all__ = ["GRID", "applies", "nearest", "sweep_joint"]
+
+FloatArray = npt.NDArray[np.float64]
+
+GRID = 24
+"""Values of the swept joint in the coarse grid."""
+
+CANDIDATES = 4
+"""Grid solutions per pose refined on their branch."""
+
+POLISH_STEPS = 8
+"""Steps along the self-motion in the polish."""
+
+POLISH_TOL = 1e-10
+"""Largest pose error [m + rad] of a polished configuration."""
+
+MAX_STEP = 0.3
+"""Largest joint-space step [rad] along the self-motion per polish step."""
+
+
+def applies(robot: Robot) -> bool:
+    """Whether :func:`nearest` handles ``robot``: 7 joints, an end joint whose locking
+    leaves a 6-joint chain with every solution in closed form (or the general 6R)."""
+    return robot.n == 7 and sweep_joint(robot) is not None
+
+
+_SWEEP: dict[int, tuple[Any, int | None]] = {}
+
+
+def sweep_joint(robot: Robot) -> int | None:
+    """The end joint (1 or n) to sweep: the one whose locking leaves a structured closed
+    form (compiled first), else one that leaves the general 6R; None if neither."""
+    entry = _SWEEP.get(id(robot))
+    if entry is not None and entry[0]() is robot:
+        return entry[1]  # type: ignore[no-any-return]
+    chosen = _choose(robot)
+    _SWEEP[id(robot)] = (weakref.ref(robot), chosen)
+    weakref.finalize(robot, _SWEEP.pop, id(robot), None)
+    return chosen
+
+
+def _choose(robot: Robot) -> int | None:
+    from dhkin.ik import _compiled, closed_form, general6r
+    from dhkin.ik.locked import fold
+
+    best, score = None, -1
+    for k in (robot.n, 1):
+        chain = fold(robot, {k: np.array(0.0)}).chain
+        try:
+            plan = closed_form(chain)
+            value = 3 if _compiled(chain, plan) is not None else 2
+        except NoClosedFormError:
+            value = 1 if general6r.applies(chain) else -1
+        if value > score:
+            best, score = k, value
+    return best if score > 0 else None
+
+
+@functools.cache
+def _revolute(kinds: str) -> np.ndarray:
+    return np.array([kind == "R" for kind in kinds])
+
+
+def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
+            ) -> IKResult | IKBatchResult:
+    """The configuration nearest to ``q_near`` (Euclidean in joint space) among all that
+    reach ``T`` (4, 4) or (N, 4, 4), checked and rigid; ``q_near`` (n,) or (N, n)."""
+    from dhkin.ik import numeric
+    from dhkin.ik import solve as solve_locked
+
+    single = T.ndim == 2
+    poses = T[None] if single else T
+    N, n = poses.shape[0], robot.n
+    near = np.broadcast_to(np.asarray(q_near, dtype=float).reshape(-1, n), (N, n))
+    k = sweep_joint(robot)
+    assert k is not None
+    values = _grid(robot, k, limits)
+    G = values.size
+    # 1. every solution at every grid value, one batch of N * G locked poses
+    grid = solve_locked(robot, np.repeat(poses, G, axis=0), q_near=np.repeat(near, G, axis=0),
+                        limits=limits, fixed={k: np.tile(values, N)})
+    assert isinstance(grid, IKBatchResult)
+    m = grid.q.shape[1]
+    Q = grid.q.reshape(N, G, m, n)
+    distance = np.where(grid.valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]),
+                        np.inf)
+    # 2. the best grid solutions, followed along their branch to the parabola's vertex
+    if m == 0:  # no value of the grid reaches any pose: the numerical solver alone
+        K = 1
+        pick = np.zeros(N, dtype=np.int64)
+        best = np.full((N, n), np.nan)
+        best_distance = np.full(N, np.inf)
+        refined = grid
+    else:
+        best, best_distance, pick, K, refined = _refine(robot, poses, near, Q, distance, values,
+                                                        k, limits, solve_locked)
+    # 4. never farther than the numerical solver from the same q_near
+    answer = numeric.solve(robot, poses, q_near=near, limits=limits)
+    assert isinstance(answer, IKBatchResult)
+    q_numeric = answer.q[:, 0] if answer.q.shape[1] else np.full((N, n), np.nan)
+    numeric_distance = np.where(answer.count > 0, joint_distance(q_numeric, near), np.inf)
+    use_numeric = numeric_distance < best_distance
+    q = np.where(use_numeric[:, None], q_numeric, best)
+    ok = np.isfinite(np.minimum(best_distance, numeric_distance))
+    error = np.where(ok, pose_error(robot.fk(np.where(ok[:, None], q, 0.0)), poses), np.nan)
+    inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
+    branch = _Branches(refined, np.arange(N) * K + pick, use_numeric, ok)
+    described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
+    if single:
+        if not ok[0]:
+            return IKResult(q=np.zeros((0, n)), method=described,
+                            reason=answer[0].reason or "no configuration reaches the pose "
+                            f"at any of {G} values of q{k}.")
+        if use_numeric[0]:
+            method = f"{described}; the numerical solver's answer was nearer"
+        else:
+            method = (f"{described}: q{k} = {q[0, k - 1]:.6g} on branch "
+                      f"{'/'.join(branch[0][0]) or '-'}")
+        return IKResult(q=q[:1], branches=branch[0], method=method, error=error[:1],
+                        within_limits=inside[:1])
+    return IKBatchResult(q=np.where(ok[:, None], q, np.nan)[:, None], valid=ok[:, None],
+                         branches=branch, method=described, error=error[:, None],
+                         within_limits=inside[:, None])
+
+
+def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
+            distance: FloatArray, values: FloatArray, k: int, limits: bool,
+            solve_locked: Any) -> tuple[FloatArray, FloatArray, np.ndarray, int, IKBatchResult]:
+    """Steps 2 and 3 of the module: the best grid candidates refined on their branch and
+    polished; (best q (N, n), its distance (N,), candidate picked, K, the refined batch)."""
+    N, G, m, n = Q.shape
+    K = min(CANDIDATES, G * m)
+    flat = distance.reshape(N, G * m)
+    order = np.argsort(flat, axis=1)[:, :K]  # (N, K)
+    found = np.take_along_axis(flat, order, axis=1) < np.inf
+    j, s = np.divmod(order, m)
+    rows = np.arange(N)[:, None]
+    q0 = np.where(found[..., None], Q[rows, j, s], near[:, None])  # (N, K, n)
+    periodic = _periodic(robot, k, limits)
+    v_star = _vertex(Q, distance, values, j, q0, periodic)
+    M = N * K
+    refined = solve_locked(robot, np.repeat(poses, K, axis=0), q_near=q0.reshape(M, n),
+                           limits=limits, fixed={k: np.where(found, v_star, values[j])
+                                                 .reshape(M)})
+    assert isinstance(refined, IKBatchResult)
+    # the refined solution of each candidate on its branch: the one nearest the candidate
+    # (solutions are ordered by distance to the q_near given, the candidate)
+    q1 = np.where((refined.count > 0)[:, None], refined.q[:, 0] if refined.q.shape[1] else
+                  np.nan, np.nan).reshape(N, K, n)
+    q1 = np.where(np.isfinite(q1).all(axis=-1, keepdims=True)
+                  & (joint_distance(q1, near[:, None]) < joint_distance(q0, near[:, None]))
+                  [..., None], q1, q0)
+    # 3. polish on the self-motion
+    polished = _polish(robot, q1.reshape(M, n), np.repeat(poses, K, axis=0),
+                       np.repeat(near, K, axis=0), limits).reshape(N, K, n)
+    d = np.where(found, joint_distance(polished, near[:, None]), np.inf)
+    pick = np.argmin(d, axis=1)
+    best = polished[np.arange(N), pick]
+    best_distance = d[np.arange(N), pick]
+    return best, best_distance, pick, K, refined
+
+
+def _grid(robot: Robot, k: int, limits: bool) -> FloatArray:
+    """GRID values of joint k over its range (its limits, or one turn)."""
+    lower, upper = robot.qlim[:, k - 1]
+    revolute = robot.kinds[k - 1] == "R"
+    if not limits or not (np.isfinite(lower) and np.isfinite(upper)):
+        lower, upper = (-np.pi, np.pi) if revolute else (0.0, 1.0)
+    if _periodic(robot, k, limits):
+        return lower + (upper - lower) * np.arange(GRID) / GRID  # type: ignore[no-any-return]
+    return np.linspace(lower, upper, GRID)
+
+
+def _periodic(robot: Robot, k: int, limits: bool) -> bool:
+    lower, upper = robot.qlim[:, k - 1]
+    return robot.kinds[k - 1] == "R" and (not limits or not upper - lower < 2 * np.pi)
+
+
+def _vertex(Q: FloatArray, distance: FloatArray, values: FloatArray, j: np.ndarray,
+            q0: FloatArray, periodic: bool) -> FloatArray:
+    """For each candidate (grid index j, configuration q0) the value of the swept joint at
+    the vertex of the parabola through the squared distances at j − 1, j, j + 1 along its
+    branch (the neighbours' solutions nearest q0), clipped between them."""
+    N, G = Q.shape[:2]
+    rows = np.arange(N)[:, None]
+    step = values[1] - values[0]
+    sides = []
+    for shift in (-1, 1):
+        jj = (j + shift) % G if periodic else np.clip(j + shift, 0, G - 1)
+        neighbour = Q[rows, jj]  # (N, K, m, n)
+        gap = np.where(np.isfinite(neighbour).all(axis=-1),
+                       joint_distance(neighbour, q0[:, :, None]), np.inf)
+        s = np.argmin(gap, axis=-1)
+        d = distance[rows, jj, s]
+        sides.append(np.where((jj != j) & np.isfinite(d) & (gap.min(axis=-1) < 1.0), d, np.nan))
+    left, right = sides
+    centre = np.take_along_axis(distance.min(axis=2), j, axis=1)
+    f0, fl, fr = centre ** 2, left ** 2, right ** 2
+    curvature = fl - 2 * f0 + fr
+    offset = np.where(np.isfinite(curvature) & (curvature > 0),
+                      0.5 * (fl - fr) / np.where(curvature > 0, curvature, 1.0), 0.0)
+    return values[j] + step * np.clip(offset, -1.0, 1.0)  # type: ignore[no-any-return]
+
+
+def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, limits: bool
+            ) -> FloatArray:
+    """Configurations q (M, n) moved along the self-motion towards ``near``, kept on the
+    pose: a tangent step then two Newton steps, accepted where nearer and still exact."""
+    finite = np.isfinite(q).all(axis=-1)
+    q = np.where(finite[:, None], q, 0.0)
+    current = joint_distance(q, near)
+    for _ in range(POLISH_STEPS):
+        _, _, Vt = np.linalg.svd(robot.jacobian(q))
+        tangent = Vt[:, -1]  # (M, n): the null direction of J, the curve's tangent
+        along = np.einsum("mi,mi->m", tangent, near - q)
+        trial = q + tangent * np.clip(along, -MAX_STEP, MAX_STEP)[:, None]
+        for _ in range(2):
+            trial = trial + _newton(robot, trial, poses)
+        error = pose_error(robot.fk(trial), poses)
+        distance = joint_distance(trial, near)
+        good = (error < POLISH_TOL) & (distance < current)
+        if limits:
+            good &= robot.within_limits(trial, tol=LIMIT_TOL)
+        q = np.where(good[:, None], trial, q)
+        current = np.where(good, distance, current)
+        if not good.any():
+            break
+    return np.where(finite[:, None], q, np.nan)
+
+
+def _newton(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
+    """The step :math:`J^{+} e` that removes the pose error of q (M, n) to first order."""
+    found = robot.fk(q)
+    e = np.concatenate([poses[:, :3, 3] - found[:, :3, 3],
+                        _rotation_vector(poses[:, :3, :3] @ np.swapaxes(found[:, :3, :3], -1, -2))],
+                       axis=-1)
+    return np.einsum("mij,mj->mi", np.linalg.pinv(robot.jacobian(q), rcond=1e-10), e)
+
+
+class _Branches(Sequence[tuple[tuple[str, ...], ...]]):
+    """Per pose, the label of the branch chosen (from the refined locked solve), read lazily."""
+
+    def __init__(self, refined: IKBatchResult, rows: np.ndarray, unlabelled: np.ndarray,
+                 ok: np.ndarray) -> None:
+        self._refined, self._rows, self._unlabelled, self._ok = refined, rows, unlabelled, ok
+
+    def __len__(self) -> int:
+        return int(self._rows.shape[0])
+
+    def __getitem__(self, k: Any) -> Any:
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        k = range(len(self))[k]
+        if not self._ok[k]:
+            return ()
+        if self._unlabelled[k]:
+            return ((),)
+        labels = self._refined.branches[int(self._rows[k])]
+        return (labels[0],) if labels else ((),)
