@@ -1,0 +1,80 @@
+"""Tests of dhkin.ik.redundant: the solution nearest to q_near over the whole self-motion
+of a 7-joint arm (issue 18, items 4 and 5)."""
+
+import numpy as np
+import pytest
+
+from dhkin import models
+from dhkin.ik import IKBatchResult, IKResult, numeric
+from dhkin.ik.redundant import applies, sweep_joint
+from tests.ik.arms import random_q
+
+ARMS = ("panda", "iiwa14", "gen3")
+
+
+def _cases(robot, seed, count):
+    """Random reachable poses and a q_near about 0.5 rad from the configuration of each."""
+    rng = np.random.default_rng(seed)
+    q = random_q(robot, rng, count)
+    lower, upper = np.where(np.isfinite(robot.qlim), robot.qlim, [[-np.pi], [np.pi]])
+    near = np.clip(q + rng.normal(0.0, 0.5, q.shape), lower, upper)
+    return robot.fk(q), near
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_never_farther_than_the_numerical_solver(name):
+    """On random cases the global nearest is never farther from q_near than the numerical
+    solver's answer from the same q_near, and reproduces the pose (issue 18, item 5)."""
+    robot = models.get(name)
+    T, near = _cases(robot, 18, 12)
+    result = robot.ik(T, q_near=near)
+    assert isinstance(result, IKBatchResult)
+    assert np.all(result.count == 1)
+    assert result.method.startswith("global nearest over the self-motion")
+    found = result.q[:, 0]
+    answer = numeric.solve(robot, T, q_near=near)
+    reference = np.linalg.norm(answer.q[:, 0] - near, axis=-1)
+    distance = np.linalg.norm(found - near, axis=-1)
+    assert np.all(distance <= reference + 1e-12)
+    np.testing.assert_allclose(robot.fk(found), T, atol=1e-9)
+    assert result.within_limits.all()
+
+
+def test_single_pose_says_which_value_and_branch():
+    """One pose: an IKResult with one solution; its method names the swept joint, the
+    value chosen (the solution's own) and the branch, or that the numerical answer won."""
+    robot = models.gen3()
+    T, near = _cases(robot, 7, 1)
+    result = robot.ik(T[0], q_near=near[0])
+    assert isinstance(result, IKResult)
+    assert len(result) == 1
+    k = sweep_joint(robot)
+    assert f"q{k} swept" in result.method
+    if "numerical solver's answer was nearer" not in result.method:
+        assert f"q{k} = {result.q[0, k - 1]:.6g} on branch " in result.method
+    np.testing.assert_allclose(robot.fk(result.q[0]), T[0], atol=1e-9)
+
+
+def test_global_nearest_finds_q_itself_when_it_is_q_near():
+    """q_near = a configuration that reaches T: the nearest over the self-motion is q."""
+    robot = models.panda()
+    q = np.array([0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.3])
+    result = robot.ik(robot.fk(q), q_near=q)
+    np.testing.assert_allclose(result.q[0], q, atol=1e-7)
+
+
+def test_sweep_joint_is_an_end_joint_with_a_closed_form():
+    """The swept joint is 1 or 7, and the arms of issue 18 all have one; a 6-joint arm
+    is not handled here."""
+    for name in ARMS:
+        assert sweep_joint(models.get(name)) in (1, 7)
+        assert applies(models.get(name))
+    assert not applies(models.puma560())
+
+
+def test_numeric_and_no_q_near_are_unchanged():
+    """method='numeric', and 'auto' without q_near, still run the numerical solver."""
+    robot = models.iiwa14()
+    T, near = _cases(robot, 3, 1)
+    assert robot.ik(T[0], q_near=near[0], method="numeric").method.startswith("numeric")
+    assert robot.ik(T[0]).method.startswith("numeric")
