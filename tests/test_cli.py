@@ -768,7 +768,8 @@ def test_ik_fixed_in_degrees(capsys) -> None:
 ])
 def test_ik_bad_fixed_is_a_usage_error(capsys, spec, message) -> None:
     """A malformed --fixed exits 2 with one line naming --fixed and what is wrong."""
-    code, out, err = run(capsys, "ik", "panda", "--from-q", *PANDA_Q, "--fixed", spec)
+    code, _, err = run(capsys, "ik", "panda", "--from-q", *PANDA_Q, "--fixed", spec)
     assert code == 2
-    assert "--fixed" in err and message in err
+    assert "--fixed" in err
+    assert message in err
     assert "Traceback" not in err

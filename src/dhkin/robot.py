@@ -398,7 +398,8 @@ class Robot:
         """Every joint solution of ``fk(q) = T`` (4.2); see :func:`dhkin.ik.solve`.
 
         ``fixed={k: value}`` holds joint k (1..n) at ``value`` and returns every
-        solution of the other joints (:mod:`dhkin.ik.locked`). ``pose_tol`` accepts a rotation orthonormal to within it [largest entry of
+        solution of the other joints (:mod:`dhkin.ik.locked`). ``pose_tol`` accepts a
+        rotation orthonormal to within it [largest entry of
         ``|RᵀR − I|``; default :data:`dhkin.tolerances.POSE_TOL`, 1e-5, which covers
         6 printed decimals] and projects it onto the nearest rotation first;
         ``result.pose_defect`` says by how much it was off.

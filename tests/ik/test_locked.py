@@ -71,7 +71,8 @@ def test_batch_of_poses_equals_single_calls():
     T = robot.fk(q)
     batch = robot.ik(T, fixed={7: 0.3}, q_near=q)
     assert isinstance(batch, IKBatchResult)
-    assert batch.q.shape[0] == 4 and batch.q.shape[2] == 7
+    assert batch.q.shape[0] == 4
+    assert batch.q.shape[2] == 7
     for i in range(4):
         one = robot.ik(T[i], fixed={7: 0.3}, q_near=q[i])
         assert batch.count[i] == len(one)
@@ -156,8 +157,10 @@ def test_locked_value_outside_its_limits_leaves_no_solution():
     assert len(result) == 0
     assert "joint 4 is locked at 0.5, outside its limits" in result.reason
     batch = robot.ik(np.stack([T, T]), fixed={4: np.array([0.5, -2.0])})
-    assert batch.count[0] == 0 and batch.count[1] >= 1
-    assert "joint 4" in batch.reason[0] and batch.reason[1] == ""
+    assert batch.count[0] == 0
+    assert batch.count[1] >= 1
+    assert "joint 4" in batch.reason[0]
+    assert batch.reason[1] == ""
 
 
 def test_locked_angle_is_wrapped_as_the_others():

@@ -159,6 +159,7 @@ def solve(
             if T.ndim not in (2, 3):
                 raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
             near = as_near_values(q_near, robot.n, 1 if T.ndim == 2 else T.shape[0])
+            assert near is not None
             return _with_defect(redundant.nearest(robot, T, near, limits), defect)
     if method != "numeric" and not options:
         try:

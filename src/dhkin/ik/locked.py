@@ -156,7 +156,8 @@ def fold(robot: Robot, fixed: Mapping[int, npt.ArrayLike]) -> Folded:
     return Folded(chain, free, np.asarray(left), np.asarray(right))
 
 
-_CHAINS: dict[tuple[int, int, int], tuple[Any, OrderedDict[tuple[tuple[int, float], ...], Any]]] = {}
+_Cache = OrderedDict[tuple[tuple[int, float], ...], Any]
+_CHAINS: dict[tuple[int, int, int], tuple[Any, _Cache]] = {}
 
 
 def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]) -> Robot:
@@ -173,7 +174,7 @@ def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]) -> 
     chain = chains.get(values)
     if chain is not None:
         chains.move_to_end(values)
-        return chain  # type: ignore[no-any-return]
+        return chain
     from dhkin.robot import Robot as RobotClass
 
     middle = RobotClass(robot.joints[first - 1:last], robot.convention,
@@ -312,7 +313,7 @@ def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
     (revolute ones into the limits where possible, else into (-π, π])."""
     from dhkin.ik.assemble import _wrap_into_limits
 
-    full = np.zeros(values.shape[:-1] + (robot.n,))
+    full = np.zeros((*values.shape[:-1], robot.n))
     full[..., columns] = values
     wrapped = _wrap_into_limits(robot, full)[..., columns]
     lower, upper = robot.qlim[:, columns]
@@ -405,7 +406,7 @@ def _unfold_batch(robot: Robot, parts: list[tuple[np.ndarray, Folded, Any]],
     def explain(k: int) -> str:
         if outside[k]:
             return _why_outside(robot, columns, values[k])
-        rows, part, result = parts[int(where[k, 0])]
+        _, part, result = parts[int(where[k, 0])]
         return _renumbered(result.reason[int(where[k, 1])], part)
 
     tables = [result.branches for _, _, result in parts]

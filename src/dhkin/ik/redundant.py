@@ -76,7 +76,7 @@ def sweep_joint(robot: Robot) -> int | None:
     form (compiled first), else one that leaves the general 6R; None if neither."""
     entry = _SWEEP.get(id(robot))
     if entry is not None and entry[0]() is robot:
-        return entry[1]  # type: ignore[no-any-return]
+        return entry[1]
     chosen = _choose(robot)
     _SWEEP[id(robot)] = (weakref.ref(robot), chosen)
     weakref.finalize(robot, _SWEEP.pop, id(robot), None)
@@ -211,7 +211,7 @@ def _grid(robot: Robot, k: int, limits: bool) -> FloatArray:
     if not limits or not (np.isfinite(lower) and np.isfinite(upper)):
         lower, upper = (-np.pi, np.pi) if revolute else (0.0, 1.0)
     if _periodic(robot, k, limits):
-        return lower + (upper - lower) * np.arange(GRID) / GRID  # type: ignore[no-any-return]
+        return lower + (upper - lower) * np.arange(GRID) / GRID
     return np.linspace(lower, upper, GRID)
 
 
@@ -243,14 +243,14 @@ def _vertex(Q: FloatArray, distance: FloatArray, values: FloatArray, j: np.ndarr
     curvature = fl - 2 * f0 + fr
     offset = np.where(np.isfinite(curvature) & (curvature > 0),
                       0.5 * (fl - fr) / np.where(curvature > 0, curvature, 1.0), 0.0)
-    return values[j] + step * np.clip(offset, -1.0, 1.0)  # type: ignore[no-any-return]
+    return values[j] + step * np.clip(offset, -1.0, 1.0)
 
 
 def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, limits: bool
             ) -> FloatArray:
     """Configurations q (M, n) moved along the self-motion towards ``near``, kept on the
     pose: a tangent step then two Newton steps, accepted where nearer and still exact."""
-    finite = np.isfinite(q).all(axis=-1)
+    finite: np.ndarray = np.asarray(np.isfinite(q).all(axis=-1))
     q = np.where(finite[:, None], q, 0.0)
     current = joint_distance(q, near)
     for _ in range(POLISH_STEPS):
