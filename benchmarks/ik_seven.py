@@ -1,0 +1,209 @@
+"""Seven-joint arms: a locked joint in closed form, and the global nearest (issue 18, item 7).
+
+For the Franka Panda with q7 locked and the Kinova Gen3 with q1 locked (the joint
+whose locking leaves the Gen3 a compiled closed form), joint limits removed for the
+locked-joint rows (EAIK has none), this prints, per pose:
+
+- dhkin ``robot.ik(T, fixed={k: v})``, one pose per call and one call for a batch:
+  solutions per pose and the worst error (largest |fk(q) - T| entry over every
+  solution, by dhkin's forward kinematics);
+- EAIK's locked-joint solver (``eaik.IK_HP.HPRobot(H, P, fixed_axes=[(k - 1, v)])``,
+  the same joint lines as dhkin's ``chain_of``), per pose and batched, where installed;
+- the numerical solvers, one solution each from a q_near 0.3 rad (normal, per joint)
+  from the configuration: dhkin's ``method="numeric"`` and roboticstoolbox-python's
+  ``ikine_LM``;
+- the global nearest (``robot.ik(T, q_near=...)``, :mod:`dhkin.ik.redundant`) per pose
+  single and batched, and over ``--cases`` random cases how often it is strictly nearer
+  (by more than 1e-9 rad) to q_near than dhkin's numerical answer, and whether it is
+  ever farther.
+
+Poses come from random q inside the joint limits with the locked joint at its value.
+Times are the best of three runs; the machine may be shared (the load is printed).
+
+Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+import dhkin
+from dhkin.ik.structure import chain_of
+
+REPEAT = 3
+LOCKED = {"panda": (7, 0.3), "gen3": (1, 0.3)}
+
+
+def best_time(run, count: int) -> tuple[float, object]:
+    """Best wall time per item of ``run()`` over REPEAT runs, and the last result."""
+    best, result = float("inf"), None
+    for _ in range(REPEAT):
+        start = time.perf_counter()
+        result = run()
+        best = min(best, (time.perf_counter() - start) / count)
+    return best, result
+
+
+def row(label: str, per_pose_us: float, solutions: float, error: float, note: str = "") -> str:
+    return f"  {label:<40s} {per_pose_us:>10.1f} {solutions:>9.2f} {error:>11.1e}  {note}"
+
+
+def configurations(robot: dhkin.Robot, count: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    lower, upper = np.where(np.isfinite(robot.qlim), robot.qlim, [[-np.pi], [np.pi]])
+    return rng.uniform(lower, upper, size=(count, robot.n))
+
+
+def unlimited(robot: dhkin.Robot) -> dhkin.Robot:
+    """The same arm without joint limits (EAIK returns every solution, limits or not)."""
+    return robot.replace(joints=tuple(type(joint)(**{
+        field: getattr(joint, field) for field in ("a", "alpha", "offset", "name")},
+        **({"d": joint.d} if joint.kind == "R" else {"theta": joint.theta}))
+        for joint in robot.joints))
+
+
+def worst(robot: dhkin.Robot, q: np.ndarray, T: np.ndarray) -> float:
+    return float(np.max(np.abs(robot.fk(q) - T))) if len(q) else float("nan")
+
+
+def bench_locked(robot, T, k, value, single):
+    fixed = {k: value}
+    robot.ik(T[0], fixed=fixed)
+    robot.ik(T[:50], fixed=fixed)  # compile and cache
+    lines = []
+    elapsed, results = best_time(lambda: [robot.ik(T[i], fixed=fixed) for i in range(single)],
+                                 single)
+    q = np.concatenate([r.q for r in results])
+    targets = np.concatenate([np.broadcast_to(T[i], (len(r), 4, 4))
+                              for i, r in enumerate(results)])
+    lines.append(row(f"dhkin ik(T, fixed={{{k}: {value}}}) one pose", elapsed * 1e6,
+                     np.mean([len(r) for r in results]), worst(robot, q, targets),
+                     results[0].method[:60]))
+    elapsed, batch = best_time(lambda: robot.ik(T, fixed=fixed), len(T))
+    rows = np.nonzero(batch.valid)
+    lines.append(row(f"dhkin same, batch of {len(T)}", elapsed * 1e6, float(batch.count.mean()),
+                     worst(robot, batch.q[rows], T[rows[0]])))
+    return lines
+
+
+def bench_eaik(robot, T, k, value, single):
+    try:
+        from eaik.IK_HP import HPRobot
+    except ImportError:
+        return ["  EAIK: not installed"]
+    chain = chain_of(robot)
+    P = np.vstack([chain.points[0], np.diff(chain.points, axis=0),
+                   chain.M[:3, 3] - chain.points[-1]])
+    try:
+        solver = HPRobot(chain.axes.copy(), P, fixed_axes=[(k - 1, value)])
+    except Exception as error:  # EAIK refuses kinematics it has no decomposition for
+        return [f"  EAIK HPRobot(fixed_axes=[({k - 1}, {value})]): {type(error).__name__}: "
+                f"{error}"]
+    T_e = T.copy()
+    T_e[:, :3, :3] = T[:, :3, :3] @ chain.M[:3, :3].T
+    elapsed, found = best_time(lambda: [solver.IK(T_e[i]) for i in range(single)], single)
+    exact = [np.asarray(s.Q)[~np.asarray(s.is_LS, dtype=bool)].reshape(-1, robot.n)
+             for s in found]
+    q = np.concatenate([e for e in exact if len(e)]) if any(len(e) for e in exact) \
+        else np.zeros((0, robot.n))
+    targets = np.concatenate([np.broadcast_to(T[i], (len(e), 4, 4))
+                              for i, e in enumerate(exact)]) if len(q) else np.zeros((0, 4, 4))
+    lines = [row("EAIK IK(T) per pose (C++), locked", elapsed * 1e6,
+                 np.mean([len(e) for e in exact]), worst(robot, q, targets))]
+    elapsed, _ = best_time(lambda: solver.IK_batched(T_e, 1), len(T))
+    lines.append(row("EAIK IK_batched (1 thread)", elapsed * 1e6, float("nan"), float("nan")))
+    return lines
+
+
+def bench_numeric(robot, T, q_near, single):
+    lines = []
+    elapsed, results = best_time(
+        lambda: [robot.ik(T[i], q_near=q_near[i], method="numeric") for i in range(single)],
+        single)
+    q = np.concatenate([r.q[:1] for r in results])
+    lines.append(row("dhkin method='numeric' one pose", elapsed * 1e6,
+                     np.mean([len(r) > 0 for r in results]),
+                     worst(robot, q, T[[i for i, r in enumerate(results) if len(r)]])))
+    try:
+        from spatialmath import SE3
+    except ImportError:
+        return [*lines, "  roboticstoolbox-python: not installed"]
+    arm = robot.to_rtb()
+    count = min(single, 100)
+    elapsed, found = best_time(
+        lambda: [arm.ikine_LM(SE3(T[i], check=False), q0=q_near[i]) for i in range(count)],
+        count)
+    good = [i for i, f in enumerate(found) if f.success]
+    q = np.array([found[i].q for i in good]).reshape(-1, robot.n)
+    lines.append(row("rtb ikine_LM one pose", elapsed * 1e6, len(good) / count,
+                     worst(robot, q, T[good])))
+    return lines
+
+
+def bench_nearest(robot, T, q_near, single, cases):
+    from dhkin.ik import numeric
+
+    robot.ik(T[0], q_near=q_near[0])
+    lines = []
+    elapsed, results = best_time(
+        lambda: [robot.ik(T[i], q_near=q_near[i]) for i in range(single)], single)
+    q = np.concatenate([r.q for r in results])
+    lines.append(row("dhkin global nearest one pose", elapsed * 1e6,
+                     np.mean([len(r) for r in results]), worst(robot, q, T[:single]),
+                     results[0].method[:60]))
+    N = min(cases, len(T))
+    start = time.perf_counter()
+    batch = robot.ik(T[:N], q_near=q_near[:N])
+    elapsed = (time.perf_counter() - start) / N
+    answer = numeric.solve(robot, T[:N], q_near=q_near[:N])
+    d_global = np.linalg.norm(batch.q[:, 0] - q_near[:N], axis=-1)
+    d_numeric = np.where(answer.count > 0,
+                         np.linalg.norm(answer.q[:, 0] - q_near[:N], axis=-1), np.inf)
+    nearer = int(np.sum(d_global < d_numeric - 1e-9))
+    farther = int(np.sum(d_global > d_numeric + 1e-12))
+    rows = np.nonzero(batch.valid)
+    lines.append(row(f"dhkin global nearest, batch of {N}", elapsed * 1e6,
+                     float(batch.count.mean()), worst(robot, batch.q[rows], T[:N][rows[0]]),
+                     f"strictly nearer than numeric on {nearer}/{N}, farther on {farther}, "
+                     f"mean gain {np.mean(np.maximum(d_numeric - d_global, 0)):.3g} rad"))
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", type=int, default=1000)
+    parser.add_argument("--single", type=int, default=200)
+    parser.add_argument("--cases", type=int, default=1000)
+    args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
+          "(timings on a shared machine scale with it)")
+    print(f"{'':42s} {'us/pose':>10s} {'sol/pose':>9s} {'worst err':>11s}")
+    for name, (k, value) in LOCKED.items():
+        robot = dhkin.models.get(name)
+        q = configurations(robot, max(args.batch, args.cases))
+        q_locked = q.copy()
+        q_locked[:, k - 1] = value
+        T = robot.fk(q_locked[:args.batch])
+        print(f"{name}, q{k} locked at {value} (joint limits removed, as EAIK has none)")
+        free = unlimited(robot)
+        for line in bench_locked(free, T, k, value, args.single):
+            print(line)
+        for line in bench_eaik(free, T, k, value, args.single):
+            print(line)
+        print(f"{name}, numerical and global nearest (within the joint limits)")
+        rng = np.random.default_rng(1)
+        lower, upper = np.where(np.isfinite(robot.qlim), robot.qlim, [[-np.pi], [np.pi]])
+        near = np.clip(q + rng.normal(0.0, 0.3, q.shape), lower, upper)
+        T_free = robot.fk(q)
+        for line in bench_numeric(robot, T_free, near, min(args.single, 100)):
+            print(line)
+        for line in bench_nearest(robot, T_free, near, min(args.single, 100), args.cases):
+            print(line)
+
+
+if __name__ == "__main__":
+    main()
