@@ -57,7 +57,10 @@ def test_folded_chain_reproduces_the_locked_arm(k):
         q = random_q(robot, rng, 5)
         q[:, k - 1] = 0.7
         folded = fold(robot, {k: np.array(0.7)})
-        T = folded.left @ folded.chain.fk(q[:, list(folded.free)]) @ folded.right
+        middle = folded.chain.fk(q[:, list(folded.free)])
+        if folded.inverted:  # the chain runs from the tool (reversed_chain)
+            middle = np.linalg.inv(middle)
+        T = folded.left @ middle @ folded.right
         np.testing.assert_allclose(T, robot.fk(q), atol=1e-12)
         assert folded.chain.n == 6
 

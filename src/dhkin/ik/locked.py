@@ -48,14 +48,14 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin._validate import as_float_array, as_near_values
-from dhkin.errors import DHKinError
+from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.assemble import LIMIT_TOL
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
 
-__all__ = ["Folded", "as_fixed", "fold", "solve"]
+__all__ = ["Folded", "as_fixed", "fold", "reversed_chain", "solve"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -79,7 +79,9 @@ class Folded:
 
     ``robot.fk(q) == left @ chain.fk(q[free]) @ right`` for every q whose locked
     entries hold their values; ``left`` and ``right`` are (4, 4), or (N, 4, 4) for
-    N locked values at the ends of the chain.
+    N locked values at the ends of the chain. With ``inverted``, ``chain`` is the free
+    chain run from the tool to the base (:func:`reversed_chain`) and ``chain.fk(q[free])``
+    is the inverse of the middle factor.
     """
 
     chain: Robot
@@ -87,6 +89,7 @@ class Folded:
     """0-based indices, in ``robot``'s q, of the chain's joints."""
     left: FloatArray
     right: FloatArray
+    inverted: bool = False
 
 
 def as_fixed(robot: Robot, fixed: Any) -> dict[int, FloatArray]:
@@ -133,8 +136,8 @@ def fold(robot: Robot, fixed: Mapping[int, npt.ArrayLike]) -> Folded:
     >>> folded = fold(panda, {4: np.array(-1.5)})
     >>> q = np.array([0.1, 0.2, 0.3, -1.5, 0.5, 0.6, 0.7])
     >>> T = folded.left @ folded.chain.fk(q[list(folded.free)]) @ folded.right
-    >>> bool(np.allclose(T, panda.fk(q), atol=1e-12))
-    True
+    >>> folded.inverted, bool(np.allclose(T, panda.fk(q), atol=1e-12))
+    (False, True)
     """
     n = robot.n
     locked = {k: np.asarray(v, dtype=float) for k, v in fixed.items()}
@@ -152,7 +155,9 @@ def fold(robot: Robot, fixed: Mapping[int, npt.ArrayLike]) -> Folded:
         right = robot._link(k, locked[k]) @ right
     interior = {k: float(v) for k, v in locked.items() if first < k < last}
     free = tuple(k - 1 for k in range(first, last + 1) if k not in interior)
-    chain = _middle(robot, first, last, interior)
+    chain, reverse = _middle(robot, first, last, interior)
+    if reverse is not None:
+        return Folded(reverse, free[::-1], np.asarray(left), np.asarray(right), inverted=True)
     return Folded(chain, free, np.asarray(left), np.asarray(right))
 
 
@@ -160,9 +165,11 @@ _Cache = OrderedDict[tuple[tuple[int, float], ...], Any]
 _CHAINS: dict[tuple[int, int, int], tuple[Any, _Cache]] = {}
 
 
-def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]) -> Robot:
+def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]
+            ) -> tuple[Robot, Robot | None]:
     """Joints ``first``..``last`` of ``robot`` (1-based) as a robot with identity base and
-    tool, with the ``interior`` joints locked; cached by robot identity and locked values."""
+    tool, with the ``interior`` joints locked, and its :func:`reversed_chain` where that
+    is the faster to solve; cached by robot identity and locked values."""
     key = (id(robot), first, last)
     entry = _CHAINS.get(key)
     if entry is None or entry[0]() is not robot:
@@ -174,17 +181,76 @@ def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]) -> 
     chain = chains.get(values)
     if chain is not None:
         chains.move_to_end(values)
-        return chain
+        return chain  # type: ignore[no-any-return]
     from dhkin.robot import Robot as RobotClass
 
     middle = RobotClass(robot.joints[first - 1:last], robot.convention,
                         name=f"{robot.name or 'robot'} joints {first}-{last}")
     if interior:
         middle = _assigned(robot, middle, first, interior)
-    chains[values] = middle
+    pair = (middle, _faster_reversed(middle))
+    chains[values] = pair
     if len(chains) > CACHE_SIZE:
         chains.popitem(last=False)
-    return middle
+    return pair
+
+
+def _faster_reversed(chain: Robot) -> Robot | None:
+    """:func:`reversed_chain` of ``chain`` where ``chain``'s closed form solves it from the
+    tool (NumPy only) and the reversed chain has a compiled kernel; else None."""
+    from dhkin.ik import _compiled, closed_form
+
+    try:
+        plan = closed_form(chain)
+    except NoClosedFormError:
+        return None
+    if not plan.reversed or _compiled(chain, plan) is not None:
+        return None
+    reverse = reversed_chain(chain)
+    try:
+        reverse_plan = closed_form(reverse)
+    except NoClosedFormError:  # pragma: no cover - the reversed chain has the structure
+        return None
+    return reverse if _compiled(reverse, reverse_plan) is not None else None
+
+
+def reversed_chain(chain: Robot) -> Robot:
+    r"""The chain run from its tool to its base: ``reversed_chain(chain).fk(q[::-1])`` is
+    ``inverse(chain.fk(q))`` for every q.
+
+    The joint axes at q = 0, in the tool frame and in reverse order, with reversed
+    directions (the base turns by −q about an axis relative to the tool when the tool
+    turns by q relative to the base), given to :func:`dhkin.frames.assign`.
+
+    Examples
+    --------
+    >>> from dhkin import models
+    >>> from dhkin.transforms import inverse
+    >>> puma = models.puma560()
+    >>> q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    >>> bool(np.allclose(reversed_chain(puma).fk(q[::-1]), inverse(puma.fk(q)), atol=1e-12))
+    True
+    """
+    from dhkin.frames import assign
+    from dhkin.transforms import inverse
+
+    zero = np.zeros(chain.n)
+    frames = chain.fk_all(zero)
+    axis = frames[:-1] if chain.convention == "standard" else frames[1:]
+    M_inverse = inverse(chain.fk(zero))
+    points = axis[:, :3, 3] @ M_inverse[:3, :3].T + M_inverse[:3, 3]
+    directions = -axis[:, :3, 2] @ M_inverse[:3, :3].T
+    qlim = [None if not np.isfinite(chain.qlim[:, i]).any() else
+            tuple(float(x) for x in chain.qlim[:, i]) for i in range(chain.n)]
+    reverse = assign(points[::-1], directions[::-1], chain.kinds[::-1], tool=M_inverse,
+                     convention=chain.convention, tol=FOLD_TOL, qlim=qlim[::-1],
+                     names=[joint.name for joint in chain.joints][::-1],
+                     name=f"{chain.name or 'robot'} reversed")
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (4, chain.n))
+    gap = np.abs(reverse.fk(q[:, ::-1]) - inverse(chain.fk(q))).max()
+    if not gap <= FOLD_CHECK:  # pragma: no cover - assign is exact to rounding
+        raise DHKinError(f"reversing {chain.name or 'the chain'} failed: off by {gap:.2g}.")
+    return reverse
 
 
 def _assigned(robot: Robot, middle: Robot, first: int, interior: dict[int, float]) -> Robot:
@@ -293,9 +359,11 @@ def solve(
 
 
 def _solve_frame(part: Folded, poses: FloatArray) -> FloatArray:
-    """The targets of the free chain: :math:`L^{-1} T R^{-1}` (rigid inverses)."""
-    target = _inverse(part.left) @ poses @ _inverse(part.right)
-    return target
+    """The targets of the free chain: :math:`L^{-1} T R^{-1}` (rigid inverses), inverted
+    for a chain run from the tool."""
+    if part.inverted:  # (L⁻¹ T R⁻¹)⁻¹ = R T⁻¹ L
+        return part.right @ _inverse(poses) @ part.left  # type: ignore[no-any-return]
+    return _inverse(part.left) @ poses @ _inverse(part.right)  # type: ignore[no-any-return]
 
 
 def _inverse(T: FloatArray) -> FloatArray:
@@ -313,10 +381,14 @@ def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
     (revolute ones into the limits where possible, else into (-π, π])."""
     from dhkin.ik.assemble import _wrap_into_limits
 
+    lower, upper = robot.qlim[:, columns]
+    if values.shape[0] == 1 and all(  # one pose: plain floats, the common case
+            -np.pi < v <= np.pi and lo <= v <= hi
+            for v, lo, hi in zip(values[0].tolist(), lower.tolist(), upper.tolist())):
+        return values
     full = np.zeros((*values.shape[:-1], robot.n))
     full[..., columns] = values
     wrapped = _wrap_into_limits(robot, full)[..., columns]
-    lower, upper = robot.qlim[:, columns]
     keep = (values > -np.pi) & (values <= np.pi) & (values >= lower) & (values <= upper)
     return np.where(keep, values, wrapped)  # as given where already wrapped: exact
 
@@ -344,6 +416,10 @@ def _why_outside(robot: Robot, columns: np.ndarray, values: FloatArray) -> str:
     return ""  # pragma: no cover
 
 
+def _how(part: Folded) -> str:
+    return "free chain solved from the tool; " if part.inverted else ""
+
+
 def _renumbered(reason: str, part: Folded) -> str:
     """The chain's reason, with a note of how its joints are numbered in the arm's q."""
     if not reason or part.free == tuple(range(len(part.free))):
@@ -354,7 +430,7 @@ def _renumbered(reason: str, part: Folded) -> str:
 
 def _unfold_one(robot: Robot, part: Folded, result: IKResult, columns: np.ndarray,
                 values: FloatArray, outside: bool, described: str) -> IKResult:
-    method = f"{described}; {result.method}"
+    method = f"{described}; {_how(part)}{result.method}"
     if outside:
         return IKResult(q=np.zeros((0, robot.n)), method=method,
                         reason=_why_outside(robot, columns, values))
@@ -393,8 +469,8 @@ def _unfold_batch(robot: Robot, parts: list[tuple[np.ndarray, Folded, Any]],
         defect[rows] = result.pose_defect
         due[rows] = _due(result.reason)
         where[rows, 0], where[rows, 1] = g, np.arange(rows.size)
-        if result.method not in methods:
-            methods.append(result.method)
+        if _how(part) + result.method not in methods:
+            methods.append(_how(part) + result.method)
     if outside.any():
         q[outside] = np.nan
         valid[outside] = False
