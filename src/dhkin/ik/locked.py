@@ -181,7 +181,7 @@ def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]
     chain = chains.get(values)
     if chain is not None:
         chains.move_to_end(values)
-        return chain  # type: ignore[no-any-return]
+        return chain
     from dhkin.robot import Robot as RobotClass
 
     middle = RobotClass(robot.joints[first - 1:last], robot.convention,
@@ -362,8 +362,8 @@ def _solve_frame(part: Folded, poses: FloatArray) -> FloatArray:
     """The targets of the free chain: :math:`L^{-1} T R^{-1}` (rigid inverses), inverted
     for a chain run from the tool."""
     if part.inverted:  # (L⁻¹ T R⁻¹)⁻¹ = R T⁻¹ L
-        return part.right @ _inverse(poses) @ part.left  # type: ignore[no-any-return]
-    return _inverse(part.left) @ poses @ _inverse(part.right)  # type: ignore[no-any-return]
+        return part.right @ _inverse(poses) @ part.left
+    return _inverse(part.left) @ poses @ _inverse(part.right)
 
 
 def _inverse(T: FloatArray) -> FloatArray:
