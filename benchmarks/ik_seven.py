@@ -165,11 +165,14 @@ def bench_nearest(robot, T, q_near, single, cases):
                          np.linalg.norm(answer.q[:, 0] - q_near[:N], axis=-1), np.inf)
     nearer = int(np.sum(d_global < d_numeric - 1e-9))
     farther = int(np.sum(d_global > d_numeric + 1e-12))
+    both = np.isfinite(d_numeric) & np.isfinite(d_global)
     rows = np.nonzero(batch.valid)
     lines.append(row(f"dhkin global nearest, batch of {N}", elapsed * 1e6,
                      float(batch.count.mean()), worst(robot, batch.q[rows], T[:N][rows[0]]),
-                     f"strictly nearer than numeric on {nearer}/{N}, farther on {farther}, "
-                     f"mean gain {np.mean(np.maximum(d_numeric - d_global, 0)):.3g} rad"))
+                     f"strictly nearer than numeric on {nearer}/{N} "
+                     f"(numeric found none on {int(np.sum(~np.isfinite(d_numeric)))}), "
+                     f"farther on {farther}, mean gain "
+                     f"{np.mean(np.maximum(d_numeric - d_global, 0)[both]):.3g} rad"))
     return lines
 
 
