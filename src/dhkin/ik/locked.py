@@ -316,6 +316,9 @@ def solve(
     if T.ndim == 3 and sizes and sizes != {N}:
         raise DHKinError(f"`fixed`: {sizes.pop()} locked values for {N} poses; give one per "
                          f"pose or a single number.")
+    if single:
+        return _solve_one(robot, T, locked, q_near, limits, method, check, pose_tol,
+                          structure_tol, options)
     poses = np.broadcast_to(T, (N, 4, 4)) if T.ndim == 2 else T
     values = {k: np.broadcast_to(v, (N,)) for k, v in locked.items()}
     near = as_near_values(q_near, robot.n, N)
@@ -342,20 +345,49 @@ def solve(
                             for k, v in values.items()})
         target = _solve_frame(part, poses[rows])
         chain_near = None if near is None else near[rows][:, list(part.free)]
-        if single:
-            target = target[0]
-            chain_near = None if chain_near is None else chain_near[0]
         result = solve_chain(part.chain, target, q_near=chain_near, limits=limits,
                              method=method, check=check, pose_tol=pose_tol,
                              structure_tol=structure_tol, **options)
         parts.append((rows, part, result))
-    described = _describe(locked, single)
-    if single:
-        rows, part, result = parts[0]
-        assert isinstance(result, IKResult)
-        return _unfold_one(robot, part, result, columns, wrapped[0], bool(outside[0]),
-                           described)
-    return _unfold_batch(robot, parts, columns, wrapped, outside, N, described)
+    return _unfold_batch(robot, parts, columns, wrapped, outside, N, _describe(locked, False))
+
+
+_ONE: dict[int, tuple[Any, OrderedDict[tuple[tuple[int, float], ...], Any]]] = {}
+
+
+def _solve_one(robot: Robot, T: FloatArray, locked: dict[int, FloatArray], q_near: Any,
+               limits: bool, method: str, check: bool, pose_tol: float | None,
+               structure_tol: float | None, options: dict[str, Any]) -> IKResult:
+    """:func:`solve` for one pose and one value per locked joint, with the fold (and the
+    wrapped values) kept per robot and values: a repeated call costs the chain's solve."""
+    from dhkin.ik import solve as solve_chain
+
+    key = tuple((k, float(v)) for k, v in locked.items())
+    entry = _ONE.get(id(robot))
+    if entry is None or entry[0]() is not robot:
+        entry = (weakref.ref(robot), OrderedDict())
+        _ONE[id(robot)] = entry
+        weakref.finalize(robot, _ONE.pop, id(robot), None)
+    cached = entry[1].get(key)
+    if cached is None:
+        columns = np.array([k - 1 for k in locked])
+        wrapped = _wrap(robot, columns, np.array([[v for _, v in key]]))[0]
+        outside = bool(_outside(robot, columns, wrapped[None])[0])
+        cached = (fold(robot, locked), columns, wrapped, outside, _describe(locked, True))
+        entry[1][key] = cached
+        if len(entry[1]) > CACHE_SIZE:
+            entry[1].popitem(last=False)
+    else:
+        entry[1].move_to_end(key)
+    part, columns, wrapped, outside, described = cached
+    target = _solve_frame(part, T)
+    chain_near = None
+    if q_near is not None:
+        chain_near = as_near_values(q_near, robot.n, 1)[0, list(part.free)]  # type: ignore[index]
+    result = solve_chain(part.chain, target, q_near=chain_near, limits=limits, method=method,
+                         check=check, pose_tol=pose_tol, structure_tol=structure_tol, **options)
+    assert isinstance(result, IKResult)
+    return _unfold_one(robot, part, result, columns, wrapped, outside, described)
 
 
 def _solve_frame(part: Folded, poses: FloatArray) -> FloatArray:
