@@ -13,10 +13,10 @@ set of branch curves :math:`q_b(v)`. :func:`nearest` minimises
    minimum of the squared distance along the branch is located by the vertex of
    the parabola through the three values (one step of Brent's parabolic
    interpolation), solved there, and followed on its branch;
-3. polished on the self-motion itself: a step along the null space of the Jacobian
-   (the tangent of the curve) towards ``q_near``, projected back onto the pose by
-   Newton steps :math:`\Delta q = J^{+} e`, kept only while it brings the
-   configuration nearer with the pose reproduced;
+3. polished on the self-motion itself: steps along the null space of the Jacobian
+   (the tangent of the curve) towards ``q_near`` together with Newton steps
+   :math:`\Delta q = J^{+} e` on the pose, kept only where they end nearer with the
+   pose reproduced;
 4. compared with the numerical solver's answer from the same ``q_near``
    (:func:`dhkin.ik.numeric.solve`), which is returned instead wherever it is nearer,
    so the result is never farther than that.
@@ -248,36 +248,48 @@ def _vertex(Q: FloatArray, distance: FloatArray, values: FloatArray, j: np.ndarr
 
 def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, limits: bool
             ) -> FloatArray:
-    """Configurations q (M, n) moved along the self-motion towards ``near``, kept on the
-    pose: a tangent step then two Newton steps, accepted where nearer and still exact."""
+    r"""Configurations q (M, n) moved along the self-motion towards ``near``, kept on the pose.
+
+    Each step is :math:`\Delta q = J^{+} e + t\,t^T (q_{near} - q)`, a Newton step on the
+    pose plus the step along the curve's tangent t (the null direction of J) towards
+    ``near``, from one SVD of J; two Newton steps finish. A configuration is kept where
+    it ends nearer to ``near`` with its pose error below POLISH_TOL (and within the
+    limits), else the one given is.
+    """
     finite: np.ndarray = np.asarray(np.isfinite(q).all(axis=-1))
-    q = np.where(finite[:, None], q, 0.0)
-    current = joint_distance(q, near)
+    start = np.where(finite[:, None], q, 0.0)
+    q = start
     for _ in range(POLISH_STEPS):
-        _, _, Vt = np.linalg.svd(robot.jacobian(q))
+        U, S, Vt = np.linalg.svd(robot.jacobian(q))
+        e = _twist_error(robot, q, poses)
+        inverse = np.where(S[:, :1] * 1e-10 < S, 1.0 / np.where(S > 0, S, 1.0), 0.0)
+        newton = np.einsum("mji,mj->mi", Vt[:, :S.shape[1]],
+                           inverse * np.einsum("mji,mj->mi", U, e))
         tangent = Vt[:, -1]  # (M, n): the null direction of J, the curve's tangent
-        along = np.einsum("mi,mi->m", tangent, near - q)
-        trial = q + tangent * np.clip(along, -MAX_STEP, MAX_STEP)[:, None]
-        for _ in range(2):
-            trial = trial + _newton(robot, trial, poses)
-        error = pose_error(robot.fk(trial), poses)
-        distance = joint_distance(trial, near)
-        good = (error < POLISH_TOL) & (distance < current)
-        if limits:
-            good &= robot.within_limits(trial, tol=LIMIT_TOL)
-        q = np.where(good[:, None], trial, q)
-        current = np.where(good, distance, current)
-        if not good.any():
+        along = np.clip(np.einsum("mi,mi->m", tangent, near - q), -MAX_STEP, MAX_STEP)
+        q = q + newton + tangent * along[:, None]
+        if np.max(np.abs(along), initial=0.0) < 1e-12:
             break
-    return np.where(finite[:, None], q, np.nan)
+    for _ in range(2):
+        q = q + _newton(robot, q, poses)
+    good = (pose_error(robot.fk(q), poses) < POLISH_TOL) \
+        & (joint_distance(q, near) < joint_distance(start, near))
+    if limits:
+        good &= robot.within_limits(q, tol=LIMIT_TOL)
+    return np.where((good & finite)[:, None], q, np.where(finite[:, None], start, np.nan))
+
+
+def _twist_error(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
+    """(M, 6) position and rotation-vector error of the targets from fk(q), world frame."""
+    found = robot.fk(q)
+    return np.concatenate([poses[:, :3, 3] - found[:, :3, 3],
+                           _rotation_vector(poses[:, :3, :3]
+                                            @ np.swapaxes(found[:, :3, :3], -1, -2))], axis=-1)
 
 
 def _newton(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
     """The step :math:`J^{+} e` that removes the pose error of q (M, n) to first order."""
-    found = robot.fk(q)
-    e = np.concatenate([poses[:, :3, 3] - found[:, :3, 3],
-                        _rotation_vector(poses[:, :3, :3] @ np.swapaxes(found[:, :3, :3], -1, -2))],
-                       axis=-1)
+    e = _twist_error(robot, q, poses)
     return np.einsum("mij,mj->mi", np.linalg.pinv(robot.jacobian(q), rcond=1e-10), e)
 
 
