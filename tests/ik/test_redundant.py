@@ -78,3 +78,18 @@ def test_numeric_and_no_q_near_are_unchanged():
     T, near = _cases(robot, 3, 1)
     assert robot.ik(T[0], q_near=near[0], method="numeric").method.startswith("numeric")
     assert robot.ik(T[0]).method.startswith("numeric")
+
+
+def test_unreachable_pose_is_an_empty_result_with_a_reason():
+    """A pose 3 m away: no solution and a reason, single and in a batch beside a
+    reachable pose (issue 18; an unreachable pose is not an error)."""
+    robot = models.panda()
+    far = np.eye(4)
+    far[0, 3] = 3.0
+    single = robot.ik(far, q_near=np.zeros(7))
+    assert len(single) == 0
+    assert single.reason
+    batch = robot.ik(np.stack([far, robot.fk(np.full(7, 0.2))]), q_near=np.full(7, 0.1))
+    assert batch.count.tolist() == [0, 1]
+    assert batch.reason[0]
+    assert batch.reason[1] == ""

@@ -37,7 +37,7 @@ import numpy.typing as npt
 
 from dhkin.errors import NoClosedFormError
 from dhkin.ik.assemble import LIMIT_TOL, _rotation_vector, pose_error
-from dhkin.ik.result import IKBatchResult, IKResult, joint_distance
+from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable, joint_distance
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -162,9 +162,14 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
                       f"{'/'.join(branch[0][0]) or '-'}")
         return IKResult(q=q[:1], branches=branch[0], method=method, error=error[:1],
                         within_limits=inside[:1])
+    def explain(i: int) -> str:
+        return answer.reason[i] or f"no configuration reaches the pose at any of {G} values " \
+            f"of q{k}."
+
     return IKBatchResult(q=np.where(ok[:, None], q, np.nan)[:, None], valid=ok[:, None],
                          branches=branch, method=described, error=error[:, None],
-                         within_limits=inside[:, None])
+                         within_limits=inside[:, None],
+                         reason=ReasonTable(~ok, explain))  # type: ignore[arg-type]
 
 
 def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
