@@ -273,7 +273,7 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
         tangent = Vt[:, -1]  # (M, n): the null direction of J, the curve's tangent
         along = np.clip(np.einsum("mi,mi->m", tangent, near - q), -MAX_STEP, MAX_STEP)
         q = q + newton + tangent * along[:, None]
-        if np.max(np.abs(along), initial=0.0) < 1e-12:
+        if np.max(np.abs(along), initial=0.0) < 1e-10:  # converged [rad]
             break
     for _ in range(2):
         q = q + _newton(robot, q, poses)
