@@ -60,6 +60,7 @@ def solve(
     check: bool = True,
     pose_tol: float | None = None,
     structure_tol: float | None = None,
+    fixed: dict[int, Any] | None = None,
     **options: Any,
 ) -> IKResult | IKBatchResult:
     """Every solution of ``robot.fk(q) = T`` (4.2).
@@ -80,7 +81,9 @@ def solve(
         general 6R for any 6-joint chain (:mod:`dhkin.ik.general6r`), else
         :class:`~dhkin.NoClosedFormError` naming the missing structure;
         ``"numeric"``: :func:`dhkin.ik.numeric.solve`; ``"auto"``: as
-        ``"analytic"``, with the numerical solver instead of the error.
+        ``"analytic"``, with the numerical solver instead of the error; for a 7-joint
+        arm given ``q_near``, the solution nearest to it over the whole self-motion
+        (:mod:`dhkin.ik.redundant`), never farther than the numerical solver's.
     check : bool
         Verify every closed-form solution by forward kinematics and report its
         pose error (the default). ``False`` skips the check in the compiled
@@ -96,6 +99,13 @@ def solve(
         on the exact arm to :data:`dhkin.tolerances.SOLUTION_TOL`
         (:mod:`dhkin.ik.refine`); :func:`plan` says what was tolerated. The decision
         is cached per robot and tolerance.
+    fixed : dict of {int: float or (N,) array_like}, optional
+        Joints held at given values, numbered 1..n: ``{7: 0.3}``. The others get every
+        solution of the chain that remains, solved as any robot is (for a 7-joint arm
+        with one joint locked, a 6-joint chain: its closed form or the general 6R); the
+        solutions are full (m, n) configurations with the locked values in place
+        (:mod:`dhkin.ik.locked`). An (N,) array of values locks one value per pose, or
+        solves one pose for each value.
     pose_tol : float, optional
         Largest entry of ``|RᵀR − I|`` [dimensionless] of a target rotation that is
         accepted and projected onto the nearest rotation (polar decomposition,
@@ -131,6 +141,26 @@ def solve(
     structure = _structure_tol(structure_tol)
     if options:
         check_options(options)
+    if fixed is not None:  # issue 18: locked joints folded into the chain
+        from dhkin.ik import locked
+
+        T, defect = _rigid(T, tol)
+        check_translation(T)
+        if T.ndim not in (2, 3):
+            raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
+        return _with_defect(locked.solve(robot, T, fixed, q_near, limits, method, check, tol,
+                                         structure_tol, options), defect)
+    if method == "auto" and not options and q_near is not None and robot.n == 7:
+        from dhkin.ik import redundant  # issue 18: the nearest over the whole self-motion
+
+        if redundant.applies(robot):
+            T, defect = _rigid(T, tol)
+            check_translation(T)
+            if T.ndim not in (2, 3):
+                raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
+            near = as_near_values(q_near, robot.n, 1 if T.ndim == 2 else T.shape[0])
+            assert near is not None
+            return _with_defect(redundant.nearest(robot, T, near, limits), defect)
     if method != "numeric" and not options:
         try:
             plan = closed_form(robot, structure)
