@@ -37,6 +37,7 @@ from dhkin.transforms import inverse
 if TYPE_CHECKING:
     import os
 
+    from dhkin.ik.family import IKFamily
     from dhkin.ik.result import IKBatchResult, IKResult
     from dhkin.manipulability import SingularityReport
 
@@ -392,6 +393,7 @@ class Robot:
         method: str = "auto",
         *,
         pose_tol: float | None = None,
+        arm_angle: npt.ArrayLike | None = None,
         **options: Any,
     ) -> IKResult | IKBatchResult:
         """Every joint solution of ``fk(q) = T`` (4.2); see :func:`dhkin.ik.solve`.
@@ -403,8 +405,17 @@ class Robot:
         """
         from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
 
+        if arm_angle is not None:
+            options["arm_angle"] = arm_angle
         return solve(self, T, q_near=q_near, limits=limits, method=method, pose_tol=pose_tol,
                      **options)
+
+    def ik_family(self, T: npt.ArrayLike, **options: Any) -> IKFamily:
+        """The self-motion of a redundant arm at the pose ``T``: every branch as a curve
+        q(ψ); see :func:`dhkin.ik.family.ik_family`."""
+        from dhkin.ik.family import ik_family
+
+        return ik_family(self, T, **options)
 
     def to_urdf(self, path: str | os.PathLike[str] | None = None) -> str:
         """This robot as URDF text, also written to ``path`` if given (dhkin.urdf.to_urdf)."""

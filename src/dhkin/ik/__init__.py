@@ -60,6 +60,7 @@ def solve(
     check: bool = True,
     pose_tol: float | None = None,
     structure_tol: float | None = None,
+    arm_angle: npt.ArrayLike | None = None,
     **options: Any,
 ) -> IKResult | IKBatchResult:
     """Every solution of ``robot.fk(q) = T`` (4.2).
@@ -103,6 +104,10 @@ def solve(
         printed decimals. None: :data:`dhkin.tolerances.POSE_TOL` (1e-5, which
         covers 6 decimals). The solutions and their ``error`` are those of the
         projected pose; ``result.pose_defect`` says how far the given one was.
+    arm_angle : float or (N,) array_like, optional
+        For a 7-joint S-R-S arm (spherical shoulder, elbow, spherical wrist: the KUKA
+        iiwa): every solution (up to 8) at this arm angle ψ [rad]
+        (:mod:`dhkin.ik.srs`); :class:`~dhkin.NoClosedFormError` for other arms.
     **options
         Passed to the numerical solver (:func:`dhkin.ik.numeric.solve`: ``tol``,
         ``iterations``, ``restarts``, ...); any other name is a :class:`~dhkin.DHKinError`
@@ -131,6 +136,15 @@ def solve(
     structure = _structure_tol(structure_tol)
     if options:
         check_options(options)
+    if arm_angle is not None:  # issue 18: a redundant arm at a chosen arm angle
+        if method == "numeric" or options:
+            raise DHKinError("`arm_angle` takes the closed form of an S-R-S arm; it goes "
+                             "with method 'auto' or 'analytic' and no numerical options.")
+        from dhkin.ik import srs
+
+        T, defect = _rigid(T, tol)
+        check_translation(T)
+        return _with_defect(srs.solve(robot, T, arm_angle, q_near, limits, structure), defect)
     if method != "numeric" and not options:
         try:
             plan = closed_form(robot, structure)
