@@ -8,6 +8,9 @@ r"""Figures of an arm with matplotlib: links and frames, the workspace, IK solut
   inside the joint ranges, with sections in the coordinate planes.
 - :func:`plot_solutions` draws every inverse-kinematics solution of one pose side
   by side, labelled with its branch (the seed's Figure 4.9 for any arm).
+- :func:`plot_ik_family` draws the self-motion of a redundant arm: every solution
+  branch of one pose as curves q_j(ψ) against the arm angle, solid where it lies
+  within the joint limits (issue 18).
 
 Every artist has a ``gid`` (for example ``"frame-2-x"``, ``"link"``,
 ``"joint-3"``) so that programs and tests can find what was drawn. Nothing here
@@ -42,11 +45,13 @@ except ImportError as error:  # pragma: no cover - exercised only without matplo
 if TYPE_CHECKING:
     from mpl_toolkits.mplot3d.axes3d import Axes3D
 
+    from dhkin.ik.family import IKFamily
     from dhkin.ik.result import IKResult
 
-__all__ = ["plot", "plot_solutions", "plot_workspace"]
+__all__ = ["plot", "plot_ik_family", "plot_solutions", "plot_workspace"]
 
 FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
 
 AXIS_COLORS = ("#d62728", "#2ca02c", "#1f77b4")
 """Colours of the x, y and z axes of a frame (red, green, blue)."""
@@ -72,6 +77,11 @@ DEFAULT_VIEW = (25.0, -60.0)
 """Elevation and azimuth of the camera [deg]."""
 DEFAULT_SAMPLES = 20_000
 """Joint configurations sampled by :func:`plot_workspace`."""
+BRANCH_COLORS = ("#0072b2", "#e69f00", "#009e73", "#cc79a7", "#56b4e9", "#d55e00",
+                 "#f0e442", "#000000")
+"""Colours of the branches of :func:`plot_ik_family` (Okabe–Ito, colour-blind safe)."""
+OUTSIDE_ALPHA = 0.3
+"""Opacity of the stretches of a branch outside the joint limits."""
 
 
 # --------------------------------------------------------------------------- geometry
@@ -595,4 +605,100 @@ def plot_solutions(
     if result.singular:
         heading += f"; singular: {result.reason}"
     figure.suptitle(heading)
+    return panels
+
+
+def _broken(psi: FloatArray, values: FloatArray, keep: BoolArray) -> tuple[FloatArray, FloatArray]:
+    """``values`` where ``keep`` holds, NaN elsewhere and at jumps of more than π (a wrap)."""
+    out = np.where(keep, values, np.nan)
+    jump = np.concatenate([[False], np.abs(np.diff(values)) > np.pi])
+    out = np.where(jump, np.nan, out)
+    return psi, out
+
+
+def plot_ik_family(
+    robot: Robot,
+    T: npt.ArrayLike,
+    *,
+    family: IKFamily | None = None,
+    samples: int | None = None,
+    psi: float | None = None,
+    columns: int = 2,
+) -> list[Axes]:
+    """The self-motion of a redundant arm at the pose ``T``: each joint against ψ (issue 18).
+
+    One panel per joint; every branch of :meth:`dhkin.Robot.ik_family` is a curve in
+    its own colour, solid where the whole configuration lies within the joint limits
+    and faint where it does not, with the joint's limits as dashed lines. Curves are
+    broken where an angle wraps by 2π.
+
+    Parameters
+    ----------
+    robot : Robot
+        A redundant arm that :func:`dhkin.ik.family.ik_family` traces (an S-R-S arm).
+    T : (4, 4) array_like
+        One target pose of the tool in the world.
+    family : IKFamily, optional
+        The family, when already computed; ``robot.ik_family`` is not called then.
+    samples : int, optional
+        Passed to ``robot.ik_family``.
+    psi : float, optional
+        An arm angle to mark with a vertical line (a chosen solution's).
+    columns : int
+        Panels per row.
+
+    Returns
+    -------
+    list of Axes
+        One axes per joint (artists with gids ``"branch-b-joint-j"`` for the part
+        within the limits, ``"branch-b-joint-j-outside"``, ``"limit-j"``,
+        ``"arm-angle"``), then the axes of the legend.
+    """
+    target = as_transform(T)
+    if target.shape != (4, 4):
+        raise DHKinError(f"`T` must be one (4, 4) pose, got shape {target.shape}.")
+    if not isinstance(columns, int) or columns < 1:
+        raise DHKinError(f"`columns` must be a positive integer, got {columns!r}.")
+    if family is None:
+        options = {} if samples is None else {"samples": samples}
+        family = robot.ik_family(target, **options)
+    n = family.q.shape[-1]
+    rows = -(-(n + 1) // columns)
+    figure = plt.figure(figsize=(4.2 * columns, 2.3 * rows + 0.6))
+    panels: list[Axes] = []
+    lower, upper = robot.qlim
+    for j in range(n):
+        panel = figure.add_subplot(rows, columns, j + 1)
+        for b in range(family.q.shape[0]):
+            color = BRANCH_COLORS[b % len(BRANCH_COLORS)]
+            values = family.q[b, :, j]
+            inside = family.within_limits[b]
+            panel.plot(*_broken(family.psi, values, np.ones_like(inside)), color=color,
+                       alpha=OUTSIDE_ALPHA, linewidth=0.8, gid=f"branch-{b}-joint-{j + 1}-outside")
+            panel.plot(*_broken(family.psi, values, inside), color=color, linewidth=1.6,
+                       gid=f"branch-{b}-joint-{j + 1}")
+        for bound in (lower[j], upper[j]):
+            if np.isfinite(bound):
+                panel.axhline(bound, color="0.4", linestyle="--", linewidth=0.8,
+                              gid=f"limit-{j + 1}")
+        if psi is not None:
+            panel.axvline(psi, color=TARGET_COLOR, linewidth=0.8, gid="arm-angle")
+        panel.set_xlim(-np.pi, np.pi)
+        panel.set_ylabel(f"q{j + 1} [rad]")
+        if j >= n - columns:
+            panel.set_xlabel(f"{family.parameter} [rad]")
+        panels.append(panel)
+    legend = figure.add_subplot(rows, columns, n + 1)
+    legend.set_axis_off()
+    handles = [legend.plot([], [], color=BRANCH_COLORS[b % len(BRANCH_COLORS)],
+                           label=", ".join(labels))[0]
+               for b, labels in enumerate(family.branches)]
+    legend.legend(handles=handles, loc="center", fontsize="small", frameon=False)
+    panels.append(legend)
+    name = robot.name or "robot"
+    heading = f"{name}: self-motion of the pose, {len(family.branches)} branches"
+    if family.reason:
+        heading += f" (no solution: {family.reason})"
+    figure.suptitle(heading)
+    figure.tight_layout()
     return panels
