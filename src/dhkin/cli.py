@@ -268,6 +268,10 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
               show_default=True, help="Closed form, numerical, or closed form where it exists.")
 @click.option("--near", metavar="Q1 ...", help="Order solutions by distance to these q.")
 @click.option("--no-limits", is_flag=True, help="Keep solutions outside the joint limits.")
+@click.option("--arm-angle", "arm_angle", type=float, metavar="PSI",
+              help="For a 7-joint S-R-S arm (iiwa14): every solution at this arm angle "
+              "(rad, or deg with --deg), the elbow's place on its circle about the "
+              "shoulder-wrist line.")
 @deg_option
 @json_option
 @click.option("--csv", "as_csv", is_flag=True, help="The solutions as CSV: q1..qn (radians "
@@ -277,7 +281,8 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
 def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None,
        zyz: str | None, rpy: str | None, quat: str | None, axis_angle: str | None,
        from_q: str | None, pose_tol: float | None, method: str, near: str | None,
-       no_limits: bool, degrees: bool, as_json: bool, as_csv: bool, output: str | None) -> int:
+       no_limits: bool, arm_angle: float | None, degrees: bool, as_json: bool, as_csv: bool,
+       output: str | None) -> int:
     """Inverse kinematics: every joint solution of ROBOT for a pose (4.2)."""
     if as_json and as_csv:
         raise click.UsageError("give at most one of --json and --csv.")
@@ -288,7 +293,10 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
                           axis_angle=axis_angle, pose_tol=pose_tol)
     q_near = parse.joint_values(arm, near, "--near", degrees) if near is not None else None
     parse.optional("dhkin.ik")
-    result = arm.ik(T, q_near=q_near, limits=not no_limits, method=method, pose_tol=pose_tol)
+    if arm_angle is not None and degrees:
+        arm_angle = float(np.radians(arm_angle))
+    result = arm.ik(T, q_near=q_near, limits=not no_limits, method=method, pose_tol=pose_tol,
+                    **({} if arm_angle is None else {"arm_angle": arm_angle}))
     if not isinstance(result, IKResult):  # one pose gives one IKResult
         raise DHKinError(f"expected one IKResult for one pose, got {type(result).__name__}.")
     error = np.asarray(getattr(result, "error", np.zeros(len(result))))
@@ -298,6 +306,7 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
             "robot": arm.name or robot, "pose": T, "method": result.method,
             "singular": bool(result.singular), "reason": result.reason, "count": len(result),
             "pose_defect": result.pose_defect,
+            **({} if arm_angle is None else {"arm_angle": arm_angle}),
             "solutions": [
                 {"q": q, "branch": list(branch), "error": e, "within_limits": ok}
                 for q, branch, e, ok in zip(result.q, result.branches, error, within)
