@@ -84,7 +84,7 @@ class IKFamily:
 
 
 def ik_family(robot: Robot, T: npt.ArrayLike, *, samples: int = DEFAULT_SAMPLES,
-              tol: float = GEOMETRY_TOL) -> IKFamily:
+              angles: npt.ArrayLike = (), tol: float = GEOMETRY_TOL) -> IKFamily:
     """Every solution branch of the pose ``T`` as ψ sweeps (-π, π] (the self-motion).
 
     Parameters
@@ -95,6 +95,9 @@ def ik_family(robot: Robot, T: npt.ArrayLike, *, samples: int = DEFAULT_SAMPLES,
         One target pose in the world.
     samples : int
         Points of the regular grid of ψ (at least 2); the interval ends are added.
+    angles : (k,) array_like
+        Further arm angles to include (for example the one of a chosen solution,
+        :func:`dhkin.ik.srs.arm_angle`) [rad], wrapped into (-π, π].
 
     Returns
     -------
@@ -109,13 +112,17 @@ def ik_family(robot: Robot, T: npt.ArrayLike, *, samples: int = DEFAULT_SAMPLES,
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
         raise DHKinError(f"`samples` must be an integer >= 2, got {samples!r}.")
+    extra = np.asarray(angles, dtype=float).ravel()
+    if not np.all(np.isfinite(extra)):
+        raise DHKinError(f"`angles` must be finite arm angles [rad], got {angles!r}.")
+    extra = np.pi - np.mod(np.pi - extra, 2.0 * np.pi)
     srs = detect(robot, tol)
     intervals = arm_angle_intervals(robot, T, tol=tol)
     from dhkin.ik import _pose_tol, _rigid
 
     pose, _ = _rigid(T, _pose_tol(None))
     ends = np.concatenate([span.ravel() for span in intervals.intervals] + [np.zeros(0)])
-    psi = np.unique(np.concatenate([np.linspace(-np.pi, np.pi, int(samples)), ends]))
+    psi = np.unique(np.concatenate([np.linspace(-np.pi, np.pi, int(samples)), ends, extra]))
     K = psi.size
     G = np.broadcast_to(pose @ inverse(srs.chain.M), (K, 4, 4))
     geometry = _geometry(srs, G)

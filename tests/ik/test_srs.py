@@ -1,0 +1,239 @@
+"""Tests of dhkin.ik.srs: S-R-S arms at a chosen arm angle, and the feasible intervals (issue 18)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import dhkin
+from dhkin import DHKinError, NoClosedFormError, Robot
+from dhkin.ik import srs
+from dhkin.transforms import rot_x, rot_z, translation
+
+POSE_TOL = 1e-10
+TWO_PI = 2.0 * np.pi
+
+# the iiwa's table in Craig's (modified) convention: a_{i-1}, alpha_{i-1}, d_i, theta_i
+IIWA_MODIFIED = [(0, 0, 0.360, 0), (0, -np.pi / 2, 0, 0), (0, np.pi / 2, 0.420, 0),
+                 (0, np.pi / 2, 0, 0), (0, -np.pi / 2, 0.400, 0), (0, -np.pi / 2, 0, 0),
+                 (0, np.pi / 2, 0.126, 0)]
+
+
+def _arms() -> dict[str, Robot]:
+    iiwa = dhkin.models.iiwa14()
+    moved = Robot(iiwa.joints, base=translation([0.1, -0.2, 0.3]) @ rot_z(0.7),
+                  tool=translation([0.0, 0.02, 0.1]) @ rot_x(0.3), name="iiwa-moved")
+    modified = Robot.from_table(IIWA_MODIFIED, joints="RRRRRRR", convention="modified",
+                                name="iiwa-mdh")
+    return {"iiwa14": iiwa, "iiwa-moved": moved, "iiwa-mdh": modified}
+
+
+ARMS = _arms()
+
+
+def _random_q(robot: Robot, rng: np.random.Generator, count: int) -> np.ndarray:
+    lower, upper = robot.qlim
+    lower = np.where(np.isfinite(lower), lower, -np.pi)
+    upper = np.where(np.isfinite(upper), upper, np.pi)
+    return rng.uniform(lower, upper, size=(count, robot.n))
+
+
+def _angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Largest joint difference modulo 2π."""
+    d = np.mod(a - b + np.pi, TWO_PI) - np.pi
+    return np.max(np.abs(d), axis=-1)
+
+
+def _pose_gap(robot: Robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
+    return np.max(np.abs(robot.fk(q) - T), axis=(-2, -1))
+
+
+def test_detect_finds_the_iiwa_in_both_conventions_with_base_and_tool() -> None:
+    """The iiwa is S-R-S from its DH lines, whatever the convention, base and tool."""
+    for robot in ARMS.values():
+        geometry = srs.detect(robot)
+        frames = robot.fk_all(np.zeros(7))
+        assert srs.applies(robot)
+        # the shoulder is 0.36 m above the base, the wrist 0.42 + 0.40 m above it
+        assert_allclose(np.linalg.norm(geometry.wrist - geometry.shoulder), 0.82, atol=1e-12)
+        assert_allclose(geometry.shoulder, frames[1, :3, 3] if robot.convention.value ==
+                        "standard" else frames[2, :3, 3], atol=1e-12)
+
+
+def test_detect_refuses_arms_that_are_not_srs() -> None:
+    """A 6-joint arm and a 7-joint arm with a shoulder offset are refused, saying why."""
+    with pytest.raises(NoClosedFormError, match="7-joint all-revolute"):
+        srs.detect(dhkin.models.puma560())
+    rows = [(0, -np.pi / 2, 0.36, 0), (0.05, np.pi / 2, 0, 0)] + \
+        [(0, a, d, 0) for a, d in ((np.pi / 2, 0.42), (-np.pi / 2, 0), (-np.pi / 2, 0.4),
+                                   (np.pi / 2, 0), (0, 0.126))]
+    offset = Robot.from_table(rows, joints="RRRRRRR", name="offset")
+    with pytest.raises(NoClosedFormError, match="axes 1, 2 and 3 do not meet"):
+        srs.detect(offset)
+    assert not srs.applies(offset)
+    with pytest.raises(NoClosedFormError, match="not an S-R-S arm"):
+        offset.ik(offset.fk(np.zeros(7)), arm_angle=0.2)
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_arm_angle_of_q_gives_q_back_and_every_solution_reaches_the_pose(name: str) -> None:
+    """For random q, q is among the solutions at arm_angle(q); all reproduce the pose (1e-10)."""
+    robot = ARMS[name]
+    rng = np.random.default_rng(18)
+    q = _random_q(robot, rng, 40)
+    T = robot.fk(q)
+    psi = srs.arm_angle(robot, q)
+    result = robot.ik(T, arm_angle=psi, limits=False)
+    assert result.q.shape[0] == 40
+    assert np.all(result.count == 8)
+    found = np.nan_to_num(result.q, nan=1e9)
+    assert np.all(np.min(_angle_gap(found, q[:, None, :]), axis=1) < 1e-9)
+    rows = result.valid
+    assert np.all(_pose_gap(robot, result.q[rows], np.repeat(T, 8, axis=0)) < POSE_TOL)
+    # every solution lies at the asked arm angle
+    assert np.all(np.abs(np.mod(srs.arm_angle(robot, result.q[rows])
+                                - np.repeat(psi, 8) + np.pi, TWO_PI) - np.pi) < 1e-9)
+
+
+def test_arm_angle_is_the_elbow_about_the_shoulder_wrist_line() -> None:
+    """ψ read from fk_all (S, E, W = origins of frames 1, 3, 5; reference z0) matches, and
+    q3 = 0 puts the elbow in the reference plane (Shimizu's ψ = 0 or π)."""
+    robot = dhkin.models.iiwa14()
+    rng = np.random.default_rng(5)
+    q = _random_q(robot, rng, 25)
+    frames = robot.fk_all(q)
+    S, E, W = frames[:, 1, :3, 3], frames[:, 3, :3, 3], frames[:, 5, :3, 3]
+    v = (W - S) / np.linalg.norm(W - S, axis=-1, keepdims=True)
+    z = np.array([0.0, 0.0, 1.0])
+    r = z - (v @ z)[:, None] * v
+    r /= np.linalg.norm(r, axis=-1, keepdims=True)
+    e = (E - S) - np.sum((E - S) * v, axis=-1, keepdims=True) * v
+    expected = np.arctan2(np.sum(np.cross(v, r) * e, axis=-1), np.sum(r * e, axis=-1))
+    assert_allclose(srs.arm_angle(robot, q), expected, atol=1e-12)
+    q[:, 2] = 0.0
+    assert_allclose(np.sin(srs.arm_angle(robot, q)), 0.0, atol=1e-12)
+
+
+def test_shapes_one_pose_batches_and_angles() -> None:
+    """(4, 4) and a number give one IKResult; (1, 4, 4) a batch of 1; one pose and (K,)
+    angles a batch of K; arm_angle keeps the leading shape of q."""
+    robot = dhkin.models.iiwa14()
+    q = np.array([0.3, 0.5, -0.4, 1.2, 0.2, -0.7, 0.1])
+    T = robot.fk(q)
+    one = robot.ik(T, arm_angle=0.4)
+    assert isinstance(one, dhkin.ik.IKResult) and one.q.shape[1] == 7
+    batch = robot.ik(T[None], arm_angle=0.4)
+    assert isinstance(batch, dhkin.ik.IKBatchResult) and len(batch) == 1
+    assert_allclose(batch.q[0][batch.valid[0]], one.q, atol=1e-14)
+    angles = robot.ik(T, arm_angle=[0.1, 0.4, -2.0])
+    assert len(angles) == 3
+    assert_allclose(angles[1].q, one.q, atol=1e-14)
+    assert srs.arm_angle(robot, q).shape == ()
+    assert srs.arm_angle(robot, np.tile(q, (2, 3, 1))).shape == (2, 3)
+
+
+def test_q_near_orders_and_limits_filter() -> None:
+    """q_near puts the nearest first; limits=True keeps only solutions inside the limits."""
+    robot = dhkin.models.iiwa14()
+    q = np.array([0.3, 0.5, -0.4, 1.2, 0.2, -0.7, 0.1])
+    psi = float(srs.arm_angle(robot, q))
+    result = robot.ik(robot.fk(q), q_near=q, arm_angle=psi)
+    assert_allclose(result.q[0], q, atol=1e-10)
+    assert np.all(robot.within_limits(result.q))
+    every = robot.ik(robot.fk(q), arm_angle=psi, limits=False)
+    assert len(result) == int(np.sum(robot.within_limits(every.q, tol=1e-12)))
+
+
+def test_unreachable_pose_is_an_empty_result_with_a_reason() -> None:
+    """A wrist centre beyond the elbow's reach gives no solution and says by how much."""
+    robot = dhkin.models.iiwa14()
+    result = robot.ik(translation([2.0, 0.0, 0.5]), arm_angle=0.0)
+    assert len(result) == 0
+    assert "unreachable: the wrist centre is" in result.reason
+    assert "the elbow reaches" in result.reason
+
+
+def test_stretched_arm_is_flagged_singular() -> None:
+    """At q = 0 (straight up) the elbow lies on the shoulder–wrist line: singular, solved."""
+    robot = dhkin.models.iiwa14()
+    result = robot.ik(robot.fk(np.zeros(7)), arm_angle=0.3, limits=False)
+    assert result.singular and "stretched" in result.reason
+    assert len(result) > 0
+    assert np.all(_pose_gap(robot, result.q, robot.fk(np.zeros(7))) < 1e-9)
+
+
+def test_bad_arm_angles_raise() -> None:
+    """NaN, a 2-D array, a count that does not match the poses, or a numerical method."""
+    robot = dhkin.models.iiwa14()
+    T = robot.fk(np.full(7, 0.3))
+    with pytest.raises(DHKinError, match="`arm_angle` must be finite"):
+        robot.ik(T, arm_angle=np.nan)
+    with pytest.raises(DHKinError, match=r"an \(N,\) array"):
+        robot.ik(T, arm_angle=np.zeros((2, 2)))
+    with pytest.raises(DHKinError, match="3 values for 2 poses"):
+        robot.ik(np.stack([T, T]), arm_angle=[0.1, 0.2, 0.3])
+    with pytest.raises(DHKinError, match="method 'auto' or 'analytic'"):
+        robot.ik(T, arm_angle=0.1, method="numeric")
+    with pytest.raises(dhkin.InvalidPoseError):
+        robot.ik(np.ones((4, 4)), arm_angle=0.1)
+
+
+def _dense_feasibility(robot: Robot, T: np.ndarray, psi: np.ndarray,
+                       names: tuple[tuple[str, ...], ...]) -> np.ndarray:
+    """(8, K): each branch within limits at each ψ, from robot.ik at every sample."""
+    result = robot.ik(T, arm_angle=psi, limits=False)
+    inside = np.zeros((8, psi.size), dtype=bool)
+    for k in range(psi.size):  # reading labels of a result, not solving
+        for label, ok in zip(result.branches[k], result.within_limits[k][result.valid[k]]):
+            inside[names.index(tuple(label)), k] = ok
+    return inside
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_intervals_agree_with_a_dense_sample(name: str) -> None:
+    """The exact intervals match the limits test of solutions at 4001 arm angles."""
+    robot = ARMS[name]
+    rng = np.random.default_rng(7)
+    psi = np.linspace(-np.pi, np.pi, 4001)
+    for q in _random_q(robot, rng, 3):
+        T = robot.fk(q)
+        intervals = srs.arm_angle_intervals(robot, T)
+        dense = _dense_feasibility(robot, T, psi, intervals.branches)
+        near_edge = np.min(np.abs(psi[:, None] - intervals.crossings[None, :]), axis=1,
+                           initial=np.inf) < 1e-7
+        assert np.array_equal(intervals.feasible(psi)[:, ~near_edge], dense[:, ~near_edge])
+        # the configuration q itself lies in an interval of its branch
+        assert intervals.feasible(srs.arm_angle(robot, q)).any()
+
+
+def test_interval_ends_are_where_a_joint_meets_its_limit() -> None:
+    """Every end of an interval (other than ±π) puts some joint of the branch on a limit."""
+    robot = dhkin.models.iiwa14()
+    rng = np.random.default_rng(11)
+    lower, upper = robot.qlim
+    checked = 0
+    for q in _random_q(robot, rng, 3):
+        T = robot.fk(q)
+        intervals = srs.arm_angle_intervals(robot, T)
+        for b, spans in enumerate(intervals.intervals):
+            for end in spans.ravel():
+                if abs(abs(end) - np.pi) < 1e-12:
+                    continue
+                at = robot.ik(T, arm_angle=end, limits=False)
+                row = [k for k, label in enumerate(at.branches)
+                       if tuple(label) == intervals.branches[b]]
+                assert len(row) == 1
+                qb = at.q[row[0]]
+                gap = np.minimum(np.abs(qb - lower), np.abs(qb - upper))
+                assert np.min(gap) < 1e-9
+                checked += 1
+    assert checked > 0
+
+
+def test_intervals_of_an_unreachable_pose_are_empty() -> None:
+    """No interval, and the reason names the distance."""
+    intervals = srs.arm_angle_intervals(dhkin.models.iiwa14(), translation([3.0, 0.0, 0.0]))
+    assert all(len(spans) == 0 for spans in intervals.intervals)
+    assert "the elbow reaches" in intervals.reason
+    assert str(intervals).startswith("no arm angle")
