@@ -232,6 +232,32 @@ def test_ik_from_q_returns_solutions_reaching_the_pose(
     assert all(solution["error"] < 1e-9 for solution in data["solutions"])
 
 
+def test_ik_arm_angle_gives_every_solution_of_the_iiwa_at_that_angle(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """Issue 18: ik iiwa14 --arm-angle PSI lists the solutions at ψ (rad, or deg with --deg);
+    each reaches the pose and has that arm angle; a 6-joint arm exits 1 in one line."""
+    from dhkin.ik.srs import arm_angle
+
+    robot = dhkin.models.iiwa14()
+    q = [0.3, 0.5, -0.4, 1.2, 0.2, -0.7, 0.1]
+    data = run_json(capsys, "ik", "iiwa14", "--from-q", *q, "--arm-angle", 0.5, "--no-limits")
+    assert data["count"] == len(data["solutions"]) == 8
+    assert data["arm_angle"] == 0.5
+    solutions = np.array([solution["q"] for solution in data["solutions"]])
+    assert_allclose(robot.fk(solutions), np.broadcast_to(robot.fk(q), (8, 4, 4)), atol=1e-10)
+    assert_allclose(arm_angle(robot, solutions), 0.5, atol=1e-10)
+    degrees = run_json(capsys, "ik", "iiwa14", "--deg", "--from-q", *np.degrees(q),
+                       "--arm-angle", 30, "--no-limits")
+    assert_allclose(degrees["arm_angle"], np.radians(30.0), atol=1e-15)
+    assert_allclose(arm_angle(robot, np.array([s["q"] for s in degrees["solutions"]])),
+                    np.radians(30.0), atol=1e-10)
+    code, _, err = run(capsys, "ik", "puma560", "--from-q", 0, 0, 0, 0, 0, 0,
+                       "--arm-angle", 0.5)
+    assert code == 1
+    assert_one_line_error(err, "not an S-R-S arm")
+
+
 def test_ik_pose_and_xyz_forms_give_the_same_target(capsys: pytest.CaptureFixture[str]) -> None:
     """--pose (16 numbers) and --xyz/--zyz describe the target the solver receives."""
     robot = dhkin.models.planar_elbow()

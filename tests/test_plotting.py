@@ -21,7 +21,7 @@ from numpy.testing import assert_allclose
 import dhkin
 from dhkin import DHKinError, Robot
 from dhkin.ik.result import IKResult
-from dhkin.plotting import link_points, plot, plot_solutions, plot_workspace
+from dhkin.plotting import link_points, plot, plot_ik_family, plot_solutions, plot_workspace
 from dhkin.transforms import rot_x, rot_z, translation
 from dhkin.viewer import characteristic_length, joint_ranges
 
@@ -360,6 +360,42 @@ def test_solutions_reject_a_batch_of_poses() -> None:
         plot_solutions(robot, np.stack([np.eye(4)] * 2))
     with pytest.raises(DHKinError, match="`columns`"):
         plot_solutions(robot, np.eye(4), columns=0)
+
+
+def test_ik_family_draws_every_branch_of_every_joint_against_the_arm_angle() -> None:
+    """Issue 18: one panel per joint and a legend; each branch's solid line is its curve
+    where it lies within the limits (NaN elsewhere), the faint one the whole curve; the
+    limits are dashed lines and the chosen arm angle a vertical one."""
+    robot = dhkin.models.iiwa14()
+    q = np.array([0.3, 0.5, -0.4, 1.2, 0.2, -0.7, 0.1])
+    target = robot.fk(q)
+    family = robot.ik_family(target, samples=61)
+    panels = plot_ik_family(robot, target, family=family, psi=0.5)
+    assert len(panels) == robot.n + 1
+    labels = [text.get_text() for text in panels[-1].get_legend().get_texts()]
+    assert labels == [", ".join(branch) for branch in family.branches]
+    for j, panel in enumerate(panels[:-1]):
+        for b in range(8):
+            x, y = _by_gid(panel, f"branch-{b}-joint-{j + 1}").get_data()
+            assert_allclose(x, family.psi, atol=0)
+            shown = np.isfinite(y)
+            assert not np.any(shown & ~family.within_limits[b])
+            assert_allclose(y[shown], family.q[b, shown, j], atol=0)
+            _, whole = _by_gid(panel, f"branch-{b}-joint-{j + 1}-outside").get_data()
+            assert np.sum(np.isfinite(whole)) >= np.sum(shown)
+        limits = [line.get_ydata()[0] for line in panel.lines if line.get_gid() == f"limit-{j + 1}"]
+        assert_allclose(sorted(limits), robot.qlim[:, j], atol=0)
+        assert _by_gid(panel, "arm-angle").get_xdata()[0] == 0.5
+    assert "8 branches" in panels[0].figure.get_suptitle()
+
+
+def test_ik_family_refuses_a_batch_and_bad_columns() -> None:
+    """plot_ik_family takes one pose and a positive column count."""
+    robot = dhkin.models.iiwa14()
+    with pytest.raises(DHKinError, match=r"one \(4, 4\) pose"):
+        plot_ik_family(robot, np.stack([np.eye(4)] * 2))
+    with pytest.raises(DHKinError, match="`columns`"):
+        plot_ik_family(robot, np.eye(4), columns=0)
 
 
 # --------------------------------------------------------------------------- packaging
