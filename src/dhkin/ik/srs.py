@@ -26,7 +26,8 @@ The solution at ψ, with :math:`G = T M^{-1} = e^{[\xi_1]q_1}\cdots e^{[\xi_7]q_
 3. θ1, θ2, θ3 and θ5, θ6, θ7 are the ZYZ angles of :math:`R_{03}` and of
    :math:`R_{47} = (R_{03}R_4)^T R_G` in the frames of the spherical shoulder and wrist
    (:func:`dhkin.ik.decoupling.wrist_angles`, (4.37)–(4.44)): two each ("shoulder-no-flip"
-   / "shoulder-flip", "no-flip" / "flip"), so up to 8 solutions.
+   / "shoulder-flip", "no-flip" / "flip"), so up to 8 solutions, the eight global
+   configurations of Faria et al. [2]_.
 
 Each joint is then a function of ψ of Shimizu's *tangent type*
 :math:`\operatorname{atan2}(a_n\sin\psi + b_n\cos\psi + c_n,\ a_d\sin\psi + b_d\cos\psi + c_d)`
