@@ -44,7 +44,9 @@ def test_family_points_reach_the_pose_and_marks_match_the_intervals() -> None:
     T = robot.fk(q)
     family = ik_family(robot, T, samples=181)
     B, K, n = family.q.shape
-    assert (B, n) == (8, 7) and family.psi.shape == (K,) and K >= 181
+    assert (B, n) == (8, 7)
+    assert family.psi.shape == (K,)
+    assert K >= 181
     assert np.all(np.diff(family.psi) > 0)
     found = robot.fk(family.q.reshape(-1, 7))
     assert np.max(np.abs(found - T)) < 1e-10
@@ -60,7 +62,8 @@ def test_family_of_an_unreachable_pose_is_nan_with_a_reason() -> None:
     """No curve: q is NaN, nothing is within limits, and the reason says why."""
     family = dhkin.models.iiwa14().ik_family(translation([2.5, 0.0, 0.0]), samples=11)
     assert isinstance(family, IKFamily)
-    assert np.all(np.isnan(family.q)) and not family.within_limits.any()
+    assert np.all(np.isnan(family.q))
+    assert not family.within_limits.any()
     assert "the elbow reaches" in family.reason
 
 

@@ -1,4 +1,4 @@
-"""Tests of dhkin.ik.srs: S-R-S arms at a chosen arm angle, and the feasible intervals (issue 18)."""
+"""Tests of dhkin.ik.srs: S-R-S arms at a chosen arm angle, and the intervals of ψ (issue 18)."""
 
 from __future__ import annotations
 
@@ -122,9 +122,11 @@ def test_shapes_one_pose_batches_and_angles() -> None:
     q = np.array([0.3, 0.5, -0.4, 1.2, 0.2, -0.7, 0.1])
     T = robot.fk(q)
     one = robot.ik(T, arm_angle=0.4)
-    assert isinstance(one, dhkin.ik.IKResult) and one.q.shape[1] == 7
+    assert isinstance(one, dhkin.ik.IKResult)
+    assert one.q.shape[1] == 7
     batch = robot.ik(T[None], arm_angle=0.4)
-    assert isinstance(batch, dhkin.ik.IKBatchResult) and len(batch) == 1
+    assert isinstance(batch, dhkin.ik.IKBatchResult)
+    assert len(batch) == 1
     assert_allclose(batch.q[0][batch.valid[0]], one.q, atol=1e-14)
     angles = robot.ik(T, arm_angle=[0.1, 0.4, -2.0])
     assert len(angles) == 3
@@ -158,7 +160,8 @@ def test_stretched_arm_is_flagged_singular() -> None:
     """At q = 0 (straight up) the elbow lies on the shoulder–wrist line: singular, solved."""
     robot = dhkin.models.iiwa14()
     result = robot.ik(robot.fk(np.zeros(7)), arm_angle=0.3, limits=False)
-    assert result.singular and "stretched" in result.reason
+    assert result.singular
+    assert "stretched" in result.reason
     assert len(result) > 0
     assert np.all(_pose_gap(robot, result.q, robot.fk(np.zeros(7))) < 1e-9)
 

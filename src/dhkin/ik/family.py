@@ -29,7 +29,13 @@ import numpy.typing as npt
 
 from dhkin.errors import DHKinError
 from dhkin.ik.assemble import LIMIT_TOL, _wrap_into_limits, pose_error
-from dhkin.ik.srs import ArmAngleIntervals, _geometry, _joint_candidates, arm_angle_intervals, detect
+from dhkin.ik.srs import (
+    ArmAngleIntervals,
+    arm_angle_intervals,
+    branch_angles,
+    detect,
+    pose_geometry,
+)
 from dhkin.robot import Robot
 from dhkin.tolerances import GEOMETRY_TOL
 from dhkin.transforms import inverse
@@ -125,8 +131,8 @@ def ik_family(robot: Robot, T: npt.ArrayLike, *, samples: int = DEFAULT_SAMPLES,
     psi = np.unique(np.concatenate([np.linspace(-np.pi, np.pi, int(samples)), ends, extra]))
     K = psi.size
     G = np.broadcast_to(pose @ inverse(srs.chain.M), (K, 4, 4))
-    geometry = _geometry(srs, G)
-    raw, _, _ = _joint_candidates(srs, G, geometry, psi, np.zeros((K, robot.n)))
+    geometry = pose_geometry(srs, G)
+    raw, _, _ = branch_angles(srs, G, geometry, psi, np.zeros((K, robot.n)))
     q = _wrap_into_limits(robot, raw)                                    # (K, 8, n)
     reachable = geometry.valid[:, None]
     finite = np.where(reachable[..., None], q, 0.0)

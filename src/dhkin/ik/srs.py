@@ -64,7 +64,7 @@ from __future__ import annotations
 import functools
 import weakref
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -82,8 +82,9 @@ from dhkin.robot import Robot
 from dhkin.tolerances import GEOMETRY_TOL
 from dhkin.transforms import inverse
 
-__all__ = ["BRANCH_NAMES", "SRS", "ArmAngleIntervals", "applies", "arm_angle",
-           "arm_angle_intervals", "candidates", "detect", "solve"]
+__all__ = ["BRANCH_NAMES", "SRS", "ArmAngleIntervals", "PoseGeometry", "applies", "arm_angle",
+           "arm_angle_intervals", "branch_angles", "candidates", "detect", "pose_geometry",
+           "solve"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -183,7 +184,8 @@ def _detect(robot: Robot, tol: float) -> SRS:
                                 "spherical wrist.")
     shoulder = intersection(chain, (0, 1, 2), tol)
     wrist = intersection(chain, (4, 5, 6), tol)
-    assert shoulder is not None and wrist is not None
+    assert shoulder is not None
+    assert wrist is not None
     h4, p4 = chain.axes[3], chain.points[3]
     elbow = p4 + ((shoulder - p4) @ h4) * h4
     size = max(1.0, float(np.linalg.norm(wrist - shoulder)))
@@ -239,7 +241,7 @@ def _frame(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 @dataclass
-class _Geometry:
+class PoseGeometry:
     """What a pose fixes independently of ψ: wrist target, elbow roots, R_03(0)."""
 
     v_hat: FloatArray        # (N, 3)
@@ -252,7 +254,7 @@ class _Geometry:
     on_axis_1: BoolArray     # (N,): the reference plane is undefined
 
 
-def _geometry(srs: SRS, G: FloatArray) -> _Geometry:
+def pose_geometry(srs: SRS, G: FloatArray) -> PoseGeometry:
     """Everything of the poses G (N, 4, 4) (tool and base removed) that ψ does not change."""
     chain = srs.chain
     S = srs.shoulder
@@ -276,10 +278,10 @@ def _geometry(srs: SRS, G: FloatArray) -> _Geometry:
     R_ref = _frame(np.broadcast_to(v[:, None, :], u.shape), target) @ np.swapaxes(
         _frame(u, e0), -1, -2)
     valid = roots.valid[:, 0] & (distance > 0.0)
-    return _Geometry(v_hat, R_ref, R4, q4, valid, roots, stretched, on_axis_1)
+    return PoseGeometry(v_hat, R_ref, R4, q4, valid, roots, stretched, on_axis_1)
 
 
-def _euler_matrices(srs: SRS, G: FloatArray, geometry: _Geometry, psi: FloatArray
+def _euler_matrices(srs: SRS, G: FloatArray, geometry: PoseGeometry, psi: FloatArray
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """R_03 and R_47 (N, 2, 3, 3) at arm angles ψ (N,), and their matrices X of the
     ZYZ decomposition in the shoulder's and wrist's frames (for the intervals)."""
@@ -300,7 +302,7 @@ def _rotation_y(beta: float) -> FloatArray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def _joint_candidates(srs: SRS, G: FloatArray, geometry: _Geometry, psi: FloatArray,
+def branch_angles(srs: SRS, G: FloatArray, geometry: PoseGeometry, psi: FloatArray,
                       q_ref: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Raw q (N, 8, 7) in the order elbow × shoulder flip × wrist flip, and |sin| of the
     shoulder's and the wrist's middle angles, (N, 2) each (per elbow root)."""
@@ -326,8 +328,8 @@ def _bits(N: int) -> tuple[BoolArray, BoolArray, BoolArray]:
 def candidates(srs: SRS, G: FloatArray, psi: FloatArray, q_ref: FloatArray) -> Candidates:
     """Every branch (N, 8, 7) at arm angles ``psi`` (N,) of the poses G = T M⁻¹ (N, 4, 4)."""
     N = G.shape[0]
-    geometry = _geometry(srs, G)
-    q, sin2, sin6 = _joint_candidates(srs, G, geometry, psi, q_ref)
+    geometry = pose_geometry(srs, G)
+    q, sin2, sin6 = branch_angles(srs, G, geometry, psi, q_ref)
     elbow, shoulder, wrist = _bits(N)
     labels = [Label(elbow, *BRANCH_NAMES[0][::-1]), Label(shoulder, *BRANCH_NAMES[1][::-1]),
               Label(wrist, *BRANCH_NAMES[2][::-1])]
@@ -422,7 +424,9 @@ def solve(robot: Robot, T: FloatArray, arm_angle: npt.ArrayLike,
                         error=packed.error[0][rows], within_limits=packed.within_limits[0][rows])
     return IKBatchResult(q=packed.q, valid=packed.valid,
                          branches=BranchTable(packed.codes, packed.valid, names), method=method,
-                         singular=packed.singular, reason=packed.reason, error=packed.error,
+                         singular=packed.singular,
+                         reason=cast("tuple[str, ...]", packed.reason),  # a lazy ReasonTable
+                         error=packed.error,
                          within_limits=packed.within_limits, owned=True)
 
 
@@ -577,14 +581,14 @@ def arm_angle_intervals(robot: Robot, T: npt.ArrayLike, *, tol: float = GEOMETRY
     -------
     ArmAngleIntervals
     """
-    from dhkin.ik import _rigid, _pose_tol
+    from dhkin.ik import _pose_tol, _rigid
 
     srs = detect(robot, tol)
     pose, _ = _rigid(T, _pose_tol(None))
     if pose.shape != (4, 4):
         raise DHKinError(f"`T` must be one (4, 4) pose, got shape {pose.shape}.")
     G = (pose @ inverse(srs.chain.M))[None]
-    geometry = _geometry(srs, G)
+    geometry = pose_geometry(srs, G)
     names = tuple(tuple(BRANCH_NAMES[j][(b >> (2 - j)) & 1] for j in range(3)) for b in range(8))
     if not geometry.valid[0]:
         roots = geometry.roots
@@ -594,7 +598,7 @@ def arm_angle_intervals(robot: Robot, T: npt.ArrayLike, *, tol: float = GEOMETRY
                                  np.zeros(0), reason)
     three = np.array([0.0, 0.5 * np.pi, np.pi])
     G3 = np.broadcast_to(G, (3, 4, 4))
-    geometry3 = _geometry(srs, G3)
+    geometry3 = pose_geometry(srs, G3)
     _, _, X_shoulder, X_wrist = _euler_matrices(srs, G3, geometry3, three)
     roots = _sinusoid_roots(_crossing_equations(srs, X_shoulder, X_wrist, robot.qlim))
     roots = roots[np.isfinite(roots)]
@@ -603,7 +607,7 @@ def arm_angle_intervals(robot: Robot, T: npt.ArrayLike, *, tol: float = GEOMETRY
     middle = 0.5 * (edges[:-1] + edges[1:])
     K = middle.size
     GK = np.broadcast_to(G, (K, 4, 4))
-    q, _, _ = _joint_candidates(srs, GK, _geometry(srs, GK), middle, np.zeros((K, 7)))
+    q, _, _ = branch_angles(srs, GK, pose_geometry(srs, GK), middle, np.zeros((K, 7)))
     inside = robot.within_limits(_wrap_into_limits(robot, q), tol=LIMIT_TOL)   # (K, 8)
     intervals = tuple(_runs(edges, inside[:, b]) for b in range(8))
     return ArmAngleIntervals(names, intervals, crossings)
