@@ -26,7 +26,14 @@ def _arms() -> dict[str, Robot]:
                   tool=translation([0.0, 0.02, 0.1]) @ rot_x(0.3), name="iiwa-moved")
     modified = Robot.from_table(IIWA_MODIFIED, joints="RRRRRRR", convention="modified",
                                 name="iiwa-mdh")
-    return {"iiwa14": iiwa, "iiwa-moved": moved, "iiwa-mdh": modified}
+    # a WAM-like arm: S-R-S with the elbow offset by ±0.045 m from the shoulder–wrist plane
+    offset_rows = [(0, -np.pi / 2, 0, 0), (0, np.pi / 2, 0, 0), (0.045, -np.pi / 2, 0.55, 0),
+                   (-0.045, np.pi / 2, 0, 0), (0, -np.pi / 2, 0.3, 0), (0, np.pi / 2, 0, 0),
+                   (0, 0, 0.06, 0)]
+    offset = Robot.from_table(offset_rows, joints="RRRRRRR", name="elbow-offset",
+                              qlim=[(-2.6, 2.6), (-2.0, 2.0), (-2.8, 2.8), (-0.9, 3.1),
+                                    (-4.76, 1.24), (-1.6, 1.6), (-3.0, 3.0)])
+    return {"iiwa14": iiwa, "iiwa-moved": moved, "iiwa-mdh": modified, "elbow-offset": offset}
 
 
 ARMS = _arms()
@@ -51,7 +58,8 @@ def _pose_gap(robot: Robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
 
 def test_detect_finds_the_iiwa_in_both_conventions_with_base_and_tool() -> None:
     """The iiwa is S-R-S from its DH lines, whatever the convention, base and tool."""
-    for robot in ARMS.values():
+    for name in ("iiwa14", "iiwa-moved", "iiwa-mdh"):
+        robot = ARMS[name]
         geometry = srs.detect(robot)
         frames = robot.fk_all(np.zeros(7))
         assert srs.applies(robot)
