@@ -38,7 +38,6 @@ from dhkin.ik.srs import (
 )
 from dhkin.robot import Robot
 from dhkin.tolerances import GEOMETRY_TOL
-from dhkin.transforms import inverse
 
 __all__ = ["DEFAULT_SAMPLES", "IKFamily", "ik_family"]
 
@@ -130,7 +129,7 @@ def ik_family(robot: Robot, T: npt.ArrayLike, *, samples: int = DEFAULT_SAMPLES,
     ends = np.concatenate([span.ravel() for span in intervals.intervals] + [np.zeros(0)])
     psi = np.unique(np.concatenate([np.linspace(-np.pi, np.pi, int(samples)), ends, extra]))
     K = psi.size
-    G = np.broadcast_to(pose @ inverse(srs.chain.M), (K, 4, 4))
+    G = np.broadcast_to(pose @ srs.M_inverse, (K, 4, 4))
     geometry = pose_geometry(srs, G)
     raw, _, _ = branch_angles(srs, G, geometry, psi, np.zeros((K, robot.n)))
     q = _wrap_into_limits(robot, raw)                                    # (K, 8, n)

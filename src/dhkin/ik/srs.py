@@ -130,6 +130,11 @@ class SRS:
     fallback: FloatArray
 
     @functools.cached_property
+    def M_inverse(self) -> FloatArray:
+        """The inverse of the tool pose at q = 0, which turns a target T into G = T M⁻¹."""
+        return inverse(self.chain.M)
+
+    @functools.cached_property
     def frames(self) -> tuple[FloatArray, float, FloatArray, float]:
         """(F, β) of the shoulder (axes 1–3) and of the wrist (axes 5–7), see ``wrist_frame``."""
         axes = self.chain.axes
@@ -218,6 +223,14 @@ def _dot(u: FloatArray, v: FloatArray) -> FloatArray:
     return np.einsum("...i,...i->...", u, v)
 
 
+def _cross(u: FloatArray, v: FloatArray) -> FloatArray:
+    """u × v for (..., 3) arrays (``np.cross``'s axis handling costs several times more)."""
+    u, v = np.broadcast_arrays(u, v)
+    return np.stack([u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
+                     u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
+                     u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]], axis=-1)
+
+
 def _perpendicular(x: FloatArray, v_hat: FloatArray) -> FloatArray:
     """The part of x (..., 3) normal to the unit v_hat (..., 3)."""
     return x - _dot(x, v_hat)[..., None] * v_hat
@@ -237,7 +250,7 @@ def _frame(a: FloatArray, b: FloatArray) -> FloatArray:
     """Rotation whose columns are â, the part of b normal to â (unit), and their cross product."""
     x = _unit(a)
     y = _unit(b - _dot(b, x)[..., None] * x)
-    return np.stack([x, y, np.cross(x, y)], axis=-1)
+    return np.stack([x, y, _cross(x, y)], axis=-1)
 
 
 @dataclass
@@ -269,7 +282,7 @@ def pose_geometry(srs: SRS, G: FloatArray) -> PoseGeometry:
     u = np.einsum("nkij,j->nki", R4, srs.wrist - p4) + (p4 - S)   # E4 W - S at q1..3 = 0
     r, on_axis_1 = _reference(srs, v_hat)
     e0 = np.broadcast_to(srs.elbow - S, u.shape)
-    stretched = np.linalg.norm(np.cross(_unit(u), _unit(e0)), axis=-1) < LINE_TOL
+    stretched = np.linalg.norm(_cross(_unit(u), _unit(e0)), axis=-1) < LINE_TOL
     e0 = np.where(stretched[..., None], srs.elbow_far - S, e0)
     # the elbow target at ψ = 0: same angle to v as e0 to u, on the side of r
     along = _dot(e0, u) / np.maximum(distance, 1e-300)[:, None]
@@ -411,7 +424,7 @@ def solve(robot: Robot, T: FloatArray, arm_angle: npt.ArrayLike,
     N = poses.shape[0]
     near = as_near_values(q_near, robot.n, N)
     q_ref = near if near is not None else np.zeros((N, robot.n))
-    G = poses @ inverse(srs.chain.M)
+    G = poses @ srs.M_inverse
     found = candidates(srs, G, psi, q_ref)
     packed = pack(robot, found, np.ascontiguousarray(poses), near, limits, DESCRIPTION)
     names = found.label_names()
@@ -456,11 +469,11 @@ def arm_angle(robot: Robot, q: npt.ArrayLike, tol: float = GEOMETRY_TOL) -> Floa
     v = np.einsum("...ij,...j->...i", R03, u)
     v_hat = _unit(v)
     e0 = np.broadcast_to(srs.elbow - S, u.shape)
-    stretched = np.linalg.norm(np.cross(_unit(u), _unit(e0)), axis=-1) < LINE_TOL
+    stretched = np.linalg.norm(_cross(_unit(u), _unit(e0)), axis=-1) < LINE_TOL
     e0 = np.where(stretched[..., None], srs.elbow_far - S, e0)
     e = _perpendicular(np.einsum("...ij,...j->...i", R03, e0), v_hat)
     r, _ = _reference(srs, v_hat)
-    angle: FloatArray = np.arctan2(_dot(np.cross(v_hat, r), e), _dot(r, e))
+    angle: FloatArray = np.arctan2(_dot(_cross(v_hat, r), e), _dot(r, e))
     return angle
 
 
@@ -587,7 +600,7 @@ def arm_angle_intervals(robot: Robot, T: npt.ArrayLike, *, tol: float = GEOMETRY
     pose, _ = _rigid(T, _pose_tol(None))
     if pose.shape != (4, 4):
         raise DHKinError(f"`T` must be one (4, 4) pose, got shape {pose.shape}.")
-    G = (pose @ inverse(srs.chain.M))[None]
+    G = (pose @ srs.M_inverse)[None]
     geometry = pose_geometry(srs, G)
     names = tuple(tuple(BRANCH_NAMES[j][(b >> (2 - j)) & 1] for j in range(3)) for b in range(8))
     if not geometry.valid[0]:
