@@ -248,3 +248,33 @@ def test_intervals_of_an_unreachable_pose_are_empty() -> None:
     assert all(len(spans) == 0 for spans in intervals.intervals)
     assert "the elbow reaches" in intervals.reason
     assert str(intervals).startswith("no arm angle")
+
+
+@pytest.mark.parametrize("name", ["iiwa14", "iiwa-moved", "elbow-offset"])
+def test_compiled_path_agrees_with_numpy(name: str) -> None:
+    """The numba kernel (dhkin.ik._srs_fast) returns what the NumPy path does: the same
+    solutions, order, labels, limit flags, for poses with and without q_near and limits;
+    the poses it flags (stretched, unreachable) are the NumPy path's answers."""
+    robot = ARMS[name]
+    geometry = srs.detect(robot)
+    if geometry.compiled is None:
+        pytest.skip("numba is not installed (or DHKIN_NUMBA=0)")
+    rng = np.random.default_rng(23)
+    q = _random_q(robot, rng, 300)
+    T = robot.fk(q)
+    T[:3] = robot.fk(np.zeros((3, 7)))                       # stretched: singular
+    T[3, :3, 3] += 5.0                                        # out of reach
+    psi = rng.uniform(-np.pi, np.pi, 300)
+    for near in (None, q):
+        for limits in (True, False):
+            q_near = None if near is None else np.broadcast_to(near, (300, 7))
+            fast = srs._compiled(robot, geometry, geometry.compiled, T, psi, q_near, limits)
+            slow = srs._numpy(robot, geometry, T, psi, q_near, limits)
+            assert np.array_equal(fast.valid, slow.valid)
+            assert_allclose(fast.q[fast.valid], slow.q[slow.valid], atol=1e-11)
+            assert np.array_equal(fast.codes[fast.valid], slow.codes[slow.valid])
+            assert np.array_equal(fast.within_limits, slow.within_limits)
+            assert np.array_equal(fast.singular, slow.singular)
+            if not limits:  # (within the limits some have no solution, hence no flag)
+                assert fast.singular[:3].all()
+            assert fast.reason[3] == slow.reason[3] != ""

@@ -71,11 +71,11 @@ import numpy.typing as npt
 
 from dhkin._validate import as_joint_values, as_near_values
 from dhkin.errors import DHKinError, NoClosedFormError
-from dhkin.ik.assemble import LIMIT_TOL, _wrap_into_limits, pack
+from dhkin.ik.assemble import LIMIT_TOL, Packed, _wrap_into_limits, pack
 from dhkin.ik.candidates import Candidates, Label, Note
 from dhkin.ik.decoupling import axis_rotation, wrist_angles, wrist_centre, wrist_frame
 from dhkin.ik.position import NEAR_SINGULAR
-from dhkin.ik.result import BranchTable, IKBatchResult, IKResult
+from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
 from dhkin.ik.structure import Chain, chain_of, intersection
 from dhkin.ik.subproblems import rotation_at_distance, rotation_in_plane
 from dhkin.robot import Robot
@@ -128,6 +128,17 @@ class SRS:
     elbow_far: FloatArray
     reference: FloatArray
     fallback: FloatArray
+    qlim: FloatArray
+
+    @functools.cached_property
+    def compiled(self) -> FloatArray | None:
+        """The constants of the compiled solver (:mod:`dhkin.ik._srs_fast`), or None
+        where numba is missing or disabled (``DHKIN_NUMBA=0``)."""
+        from dhkin.ik import _srs_fast
+
+        if _srs_fast.kernel() is None:
+            return None
+        return _srs_fast.constants(self, self.qlim, LINE_TOL)
 
     @functools.cached_property
     def M_inverse(self) -> FloatArray:
@@ -200,7 +211,7 @@ def _detect(robot: Robot, tol: float) -> SRS:
             raise NoClosedFormError(f"the {name} point lies on axis 4: the elbow cannot "
                                     "change the shoulder–wrist distance.")
     return SRS(chain, shoulder, wrist, elbow, elbow + size * h4, chain.axes[0].copy(),
-               chain.axes[1].copy())
+               chain.axes[1].copy(), np.array(robot.qlim, dtype=float))
 
 
 def applies(robot: Robot, tol: float = GEOMETRY_TOL) -> bool:
@@ -423,12 +434,13 @@ def solve(robot: Robot, T: FloatArray, arm_angle: npt.ArrayLike,
     poses, psi, single = _poses_and_angles(T, arm_angle)
     N = poses.shape[0]
     near = as_near_values(q_near, robot.n, N)
-    q_ref = near if near is not None else np.zeros((N, robot.n))
-    G = poses @ srs.M_inverse
-    found = candidates(srs, G, psi, q_ref)
-    packed = pack(robot, found, np.ascontiguousarray(poses), near, limits, DESCRIPTION)
-    names = found.label_names()
     method = f"closed-form: {DESCRIPTION}"
+    names = BRANCH_NAMES
+    consts = srs.compiled
+    if consts is not None:
+        packed = _compiled(robot, srs, consts, poses, psi, near, limits)
+    else:
+        packed = _numpy(robot, srs, poses, psi, near, limits)
     if single:
         rows = packed.valid[0]
         table = BranchTable(packed.codes[:1], packed.valid[:1], names)
@@ -441,6 +453,51 @@ def solve(robot: Robot, T: FloatArray, arm_angle: npt.ArrayLike,
                          reason=cast("tuple[str, ...]", packed.reason),  # a lazy ReasonTable
                          error=packed.error,
                          within_limits=packed.within_limits, owned=True)
+
+
+def _numpy(robot: Robot, srs: SRS, poses: FloatArray, psi: FloatArray,
+           near: FloatArray | None, limits: bool) -> Packed:
+    """The NumPy path: every branch (:func:`candidates`) packed by ``assemble.pack``."""
+    q_ref = near if near is not None else np.zeros((poses.shape[0], robot.n))
+    found = candidates(srs, poses @ srs.M_inverse, psi, q_ref)
+    return pack(robot, found, np.ascontiguousarray(poses), near, limits, DESCRIPTION)
+
+
+def _compiled(robot: Robot, srs: SRS, consts: FloatArray, poses: FloatArray, psi: FloatArray,
+              near: FloatArray | None, limits: bool) -> Packed:
+    """The compiled path (:mod:`dhkin.ik._srs_fast`); the poses it flags are redone in NumPy."""
+    from dhkin.ik import _srs_fast
+
+    q, codes, error, inside, count, delicate, ok = _srs_fast.run(
+        consts, robot._chain.packed, poses, psi, near, limits)
+    N = poses.shape[0]
+    redo = np.flatnonzero(delicate) if ok else np.arange(N)
+    singular = np.zeros(N, dtype=bool)
+    reason: Any = ("",) * N
+    width = int(count.max()) if N else 0
+    if redo.size:
+        sub = _numpy(robot, srs, poses[redo], psi[redo], None if near is None else near[redo],
+                     limits)
+        m = sub.q.shape[1]
+        width = max(width, m)
+        count[redo] = sub.valid.sum(axis=1)
+        q[redo] = np.nan
+        q[redo, :m] = sub.q
+        codes[redo] = 0
+        codes[redo, :m] = sub.codes
+        error[redo] = np.nan
+        error[redo, :m] = sub.error
+        inside[redo] = False
+        inside[redo, :m] = sub.within_limits
+        singular[redo] = sub.singular
+        position = np.full(N, -1)
+        position[redo] = np.arange(redo.size)
+        due = position >= 0
+        reasons = sub.reason
+        reason = ReasonTable(due, lambda k: reasons[int(position[k])])
+    valid = np.arange(width) < count[:, None]
+    return Packed(q[:, :width], valid, codes[:, :width], error[:, :width],
+                  inside[:, :width] & valid, singular, reason)
 
 
 def arm_angle(robot: Robot, q: npt.ArrayLike, tol: float = GEOMETRY_TOL) -> FloatArray:
