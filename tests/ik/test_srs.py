@@ -278,3 +278,18 @@ def test_compiled_path_agrees_with_numpy(name: str) -> None:
             if not limits:  # (within the limits some have no solution, hence no flag)
                 assert fast.singular[:3].all()
             assert fast.reason[3] == slow.reason[3] != ""
+
+
+def test_rounded_pose_is_projected_and_reports_its_defect() -> None:
+    """A pose printed to 6 decimals is accepted (pose_tol), solved for the nearest rotation,
+    and says how far off it was; one pose takes the compiled path, and the result is the
+    same as that of a batch of one."""
+    robot = dhkin.models.iiwa14()
+    q = np.array([0.3, 0.5, -0.4, 1.2, 0.2, -0.7, 0.1])
+    T = np.round(robot.fk(q), 6)
+    one = robot.ik(T, arm_angle=0.4, q_near=q)
+    assert one.pose_defect > 0
+    batch = robot.ik(T[None], arm_angle=0.4, q_near=q)
+    assert_allclose(batch.q[0][batch.valid[0]], one.q, atol=1e-13)
+    assert [tuple(b) for b in batch.branches[0]] == [tuple(b) for b in one.branches]
+    assert np.max(np.abs(robot.fk(one.q)[:, :3, 3] - T[:3, 3])) < 1e-6

@@ -142,9 +142,7 @@ def solve(
                              "with method 'auto' or 'analytic' and no numerical options.")
         from dhkin.ik import srs
 
-        T, defect = _rigid(T, tol)
-        check_translation(T)
-        return _with_defect(srs.solve(robot, T, arm_angle, q_near, limits, structure), defect)
+        return srs.solve(robot, T, arm_angle, q_near, limits, structure, pose_tol=tol)
     if method != "numeric" and not options:
         try:
             plan = closed_form(robot, structure)

@@ -69,7 +69,7 @@ from typing import Any, cast
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values, as_near_values
+from dhkin._validate import as_joint_values, as_near_values, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.assemble import LIMIT_TOL, Packed, _wrap_into_limits, pack
 from dhkin.ik.candidates import Candidates, Label, Note
@@ -79,7 +79,7 @@ from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
 from dhkin.ik.structure import Chain, chain_of, intersection
 from dhkin.ik.subproblems import rotation_at_distance, rotation_in_plane
 from dhkin.robot import Robot
-from dhkin.tolerances import GEOMETRY_TOL
+from dhkin.tolerances import GEOMETRY_TOL, POSE_TOL
 from dhkin.transforms import inverse
 
 __all__ = ["BRANCH_NAMES", "SRS", "ArmAngleIntervals", "PoseGeometry", "applies", "arm_angle",
@@ -408,17 +408,19 @@ def _poses_and_angles(T: Any, psi: Any) -> tuple[FloatArray, FloatArray, bool]:
             single)
 
 
-def solve(robot: Robot, T: FloatArray, arm_angle: npt.ArrayLike,
+def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
           q_near: npt.ArrayLike | None = None, limits: bool = True,
-          tol: float = GEOMETRY_TOL) -> IKResult | IKBatchResult:
+          tol: float = GEOMETRY_TOL, *, pose_tol: float = POSE_TOL
+          ) -> IKResult | IKBatchResult:
     """Every solution (up to 8) of ``robot.fk(q) = T`` at arm angle ψ = ``arm_angle``.
 
     Parameters
     ----------
     robot : Robot
         An S-R-S arm (:func:`detect`).
-    T : (4, 4) or (N, 4, 4) ndarray
-        Target pose(s) in the world, already checked rigid (:func:`dhkin.ik.solve`).
+    T : (4, 4) or (N, 4, 4) array_like
+        Target pose(s) in the world; a rotation orthonormal to within ``pose_tol``
+        is projected onto the nearest one (as :func:`dhkin.ik.solve`).
     arm_angle : float or (N,) array_like
         ψ [rad]; one per pose, or one for all. With one pose and N angles the
         answer is a batch of N (the pose at each angle).
@@ -430,7 +432,48 @@ def solve(robot: Robot, T: FloatArray, arm_angle: npt.ArrayLike,
     IKResult or IKBatchResult
         Branches labelled ``(elbow, shoulder, wrist)``, see :data:`BRANCH_NAMES`.
     """
+    from dhkin.ik import _rigid, _with_defect
+
     srs = detect(robot, tol)
+    consts = srs.compiled
+    if consts is not None and type(T) is np.ndarray \
+            and T.dtype == np.float64 and T.shape == (4, 4) \
+            and isinstance(arm_angle, (float, int, np.floating)) and np.isfinite(arm_angle):
+        # one pose: the compiled kernel checks rigidity, a clear pose is answered at once
+        check_translation(T)
+        near = as_near_values(q_near, robot.n, 1)
+        found = _single(robot, consts, T, float(arm_angle), near, limits)
+        if found is not None:
+            return found
+    T, defect = _rigid(T, pose_tol)
+    check_translation(T)
+    return _with_defect(_solve_rigid(robot, srs, T, arm_angle, q_near, limits), defect)
+
+
+_LABELS_BY_CODE = tuple(tuple(BRANCH_NAMES[j][(code >> j) & 1] for j in range(3))
+                        for code in range(8))
+"""The branch label of each code of the compiled kernel (bit j: label j takes its second name)."""
+
+
+def _single(robot: Robot, consts: FloatArray, T: FloatArray, psi: float,
+            near: FloatArray | None, limits: bool) -> IKResult | None:
+    """One pose by the compiled kernel, or None where NumPy must answer (see _srs_fast)."""
+    from dhkin.ik import _srs_fast
+
+    q, codes, error, inside, count, delicate, ok = _srs_fast.run(
+        consts, robot._chain.packed, T[None], np.array([psi]), near, limits)
+    if not ok or delicate[0]:
+        return None
+    m = int(count[0])
+    return IKResult(q=q[0, :m], branches=tuple(map(_LABELS_BY_CODE.__getitem__,
+                                                   codes[0, :m].tolist())),
+                    method=f"closed-form: {DESCRIPTION}", error=error[0, :m],
+                    within_limits=inside[0, :m], owned=True)
+
+
+def _solve_rigid(robot: Robot, srs: SRS, T: FloatArray, arm_angle: npt.ArrayLike,
+                 q_near: npt.ArrayLike | None, limits: bool) -> IKResult | IKBatchResult:
+    """:func:`solve` for poses already checked (and projected)."""
     poses, psi, single = _poses_and_angles(T, arm_angle)
     N = poses.shape[0]
     near = as_near_values(q_near, robot.n, N)
