@@ -401,7 +401,8 @@ class Robot:
         ``pose_tol`` accepts a rotation orthonormal to within it [largest entry of
         ``|RᵀR − I|``; default :data:`dhkin.tolerances.POSE_TOL`, 1e-5, which covers
         6 printed decimals] and projects it onto the nearest rotation first;
-        ``result.pose_defect`` says by how much it was off.
+        ``result.pose_defect`` says by how much it was off. ``arm_angle=psi`` gives every
+        solution of a 7-joint S-R-S arm at that arm angle (:mod:`dhkin.ik.srs`).
         """
         from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
 

@@ -188,6 +188,10 @@ def test_bad_arm_angles_raise() -> None:
         robot.ik(T, arm_angle=0.1, method="numeric")
     with pytest.raises(dhkin.InvalidPoseError):
         robot.ik(np.ones((4, 4)), arm_angle=0.1)
+    with pytest.raises(DHKinError, match="`arm_angle` must be a number"):
+        robot.ik(T, arm_angle=True)
+    with pytest.raises(DHKinError, match=r"shape \(\.\.\., 7\)"):
+        srs.arm_angle(robot, np.zeros(6))
 
 
 def _dense_feasibility(robot: Robot, T: np.ndarray, psi: np.ndarray,

@@ -392,6 +392,8 @@ def candidates(srs: SRS, G: FloatArray, psi: FloatArray, q_ref: FloatArray) -> C
 def _poses_and_angles(T: Any, psi: Any) -> tuple[FloatArray, FloatArray, bool]:
     """Poses (N, 4, 4) and arm angles (N,), and whether the answer is one IKResult."""
     T = np.asarray(T, dtype=float)
+    if isinstance(psi, (bool, np.bool_)):
+        raise DHKinError(f"`arm_angle` must be a number [rad], got {psi!r}.")
     angles = np.asarray(psi, dtype=float)
     if angles.ndim > 1:
         raise DHKinError(f"`arm_angle` must be a number or an (N,) array, got shape "
@@ -438,7 +440,7 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
     consts = srs.compiled
     if consts is not None and type(T) is np.ndarray \
             and T.dtype == np.float64 and T.shape == (4, 4) \
-            and isinstance(arm_angle, (float, int, np.floating)) and np.isfinite(arm_angle):
+            and isinstance(arm_angle, (float, np.floating)) and np.isfinite(arm_angle):
         # one pose: the compiled kernel checks rigidity, a clear pose is answered at once
         check_translation(T)
         near = as_near_values(q_near, robot.n, 1)
