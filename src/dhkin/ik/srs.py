@@ -328,8 +328,8 @@ def _rotation_y(beta: float) -> FloatArray:
 
 def branch_angles(srs: SRS, G: FloatArray, geometry: PoseGeometry, psi: FloatArray,
                       q_ref: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Raw q (N, 8, 7) in the order elbow × shoulder flip × wrist flip, and |sin| of the
-    shoulder's and the wrist's middle angles, (N, 2) each (per elbow root)."""
+    """Raw q (N, 8, 7) in the order elbow × shoulder flip × wrist flip, and the absolute
+    sines of the shoulder's and the wrist's middle angles, (N, 2) each (per elbow root)."""
     N = G.shape[0]
     R03, R47, _, _ = _euler_matrices(srs, G, geometry, psi)
     F1, beta1, F2, beta2 = srs.frames
