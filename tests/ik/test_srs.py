@@ -297,3 +297,18 @@ def test_rounded_pose_is_projected_and_reports_its_defect() -> None:
     assert_allclose(batch.q[0][batch.valid[0]], one.q, atol=1e-13)
     assert [tuple(b) for b in batch.branches[0]] == [tuple(b) for b in one.branches]
     assert np.max(np.abs(robot.fk(one.q)[:, :3, 3] - T[:3, 3])) < 1e-6
+
+
+def test_wrist_above_the_shoulder_is_flagged_and_still_solved() -> None:
+    """With the wrist centre on axis 1 the reference plane is undefined (Shimizu's
+    algorithmic singularity): the pose is flagged, ψ is measured from axis 2 at q = 0, and
+    every solution still reaches the pose and has the asked arm angle."""
+    robot = dhkin.models.iiwa14()
+    T = translation([0.0, 0.0, 0.36 + 0.7 + 0.126])       # wrist centre 0.7 m above S
+    for psi in (-2.0, 0.0, 1.3):
+        result = robot.ik(T, arm_angle=psi, limits=False)
+        assert len(result) == 8
+        assert result.singular
+        assert "wrist centre lies on axis 1" in result.reason
+        assert np.all(_pose_gap(robot, result.q, T) < POSE_TOL)
+        assert_allclose(np.sin(srs.arm_angle(robot, result.q) - psi), 0.0, atol=1e-9)
