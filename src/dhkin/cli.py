@@ -291,6 +291,10 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
 @click.option("--fixed", "fixed_specs", metavar="K=V", multiple=True,
               help="Hold joint K at V (rad, or deg with --deg; m for a slide) and give every "
               "solution of the others; repeatable (a 7-joint arm: one joint).")
+@click.option("--arm-angle", "arm_angle", type=float, metavar="PSI",
+              help="For a 7-joint S-R-S arm (iiwa14): every solution at this arm angle "
+              "(rad, or deg with --deg), the elbow's place on its circle about the "
+              "shoulder-wrist line.")
 @deg_option
 @json_option
 @click.option("--csv", "as_csv", is_flag=True, help="The solutions as CSV: q1..qn (radians "
@@ -300,8 +304,8 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
 def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None,
        zyz: str | None, rpy: str | None, quat: str | None, axis_angle: str | None,
        from_q: str | None, pose_tol: float | None, method: str, near: str | None,
-       no_limits: bool, fixed_specs: tuple[str, ...], degrees: bool, as_json: bool,
-       as_csv: bool, output: str | None) -> int:
+       no_limits: bool, fixed_specs: tuple[str, ...], arm_angle: float | None,
+       degrees: bool, as_json: bool, as_csv: bool, output: str | None) -> int:
     """Inverse kinematics: every joint solution of ROBOT for a pose (4.2)."""
     if as_json and as_csv:
         raise click.UsageError("give at most one of --json and --csv.")
@@ -313,8 +317,10 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
     q_near = parse.joint_values(arm, near, "--near", degrees) if near is not None else None
     fixed = parse.fixed_joints(arm, fixed_specs, degrees)
     parse.optional("dhkin.ik")
+    if arm_angle is not None and degrees:
+        arm_angle = float(np.radians(arm_angle))
     result = arm.ik(T, q_near=q_near, limits=not no_limits, method=method, pose_tol=pose_tol,
-                    fixed=fixed)
+                    fixed=fixed, **({} if arm_angle is None else {"arm_angle": arm_angle}))
     if not isinstance(result, IKResult):  # one pose gives one IKResult
         raise DHKinError(f"expected one IKResult for one pose, got {type(result).__name__}.")
     error = np.asarray(getattr(result, "error", np.zeros(len(result))))
@@ -325,6 +331,7 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
             "singular": bool(result.singular), "reason": result.reason, "count": len(result),
             "pose_defect": result.pose_defect,
             **({"fixed": {str(k): v for k, v in fixed.items()}} if fixed else {}),
+            **({} if arm_angle is None else {"arm_angle": arm_angle}),
             "solutions": [
                 {"q": q, "branch": list(branch), "error": e, "within_limits": ok}
                 for q, branch, e, ok in zip(result.q, result.branches, error, within)

@@ -38,6 +38,7 @@ from dhkin.transforms import inverse
 if TYPE_CHECKING:
     import os
 
+    from dhkin.ik.family import IKFamily
     from dhkin.ik.path import PathResult
     from dhkin.ik.reach import Reachability
     from dhkin.ik.result import IKBatchResult, IKResult
@@ -401,6 +402,7 @@ class Robot:
         *,
         pose_tol: float | None = None,
         fixed: dict[int, Any] | None = None,
+        arm_angle: npt.ArrayLike | None = None,
         **options: Any,
     ) -> IKResult | IKBatchResult:
         """Every joint solution of ``fk(q) = T`` (4.2); see :func:`dhkin.ik.solve`.
@@ -410,10 +412,13 @@ class Robot:
         rotation orthonormal to within it [largest entry of
         ``|RᵀR − I|``; default :data:`dhkin.tolerances.POSE_TOL`, 1e-5, which covers
         6 printed decimals] and projects it onto the nearest rotation first;
-        ``result.pose_defect`` says by how much it was off.
+        ``result.pose_defect`` says by how much it was off. ``arm_angle=psi`` gives every
+        solution of a 7-joint S-R-S arm at that arm angle (:mod:`dhkin.ik.srs`).
         """
         from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
 
+        if arm_angle is not None:
+            options["arm_angle"] = arm_angle
         return solve(self, T, q_near=q_near, limits=limits, method=method, pose_tol=pose_tol,
                      fixed=fixed, **options)
 
@@ -443,6 +448,13 @@ class Robot:
         from dhkin.ik.reach import reachable
 
         return reachable(self, T, **options)
+
+    def ik_family(self, T: npt.ArrayLike, **options: Any) -> IKFamily:
+        """The self-motion of a redundant arm at the pose ``T``: every branch as a curve
+        q(ψ); see :func:`dhkin.ik.family.ik_family`."""
+        from dhkin.ik.family import ik_family
+
+        return ik_family(self, T, **options)
 
     def to_urdf(self, path: str | os.PathLike[str] | None = None) -> str:
         """This robot as URDF text, also written to ``path`` if given (dhkin.urdf.to_urdf)."""

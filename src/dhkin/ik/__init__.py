@@ -61,6 +61,7 @@ def solve(
     pose_tol: float | None = None,
     structure_tol: float | None = None,
     fixed: dict[int, Any] | None = None,
+    arm_angle: npt.ArrayLike | None = None,
     **options: Any,
 ) -> IKResult | IKBatchResult:
     """Every solution of ``robot.fk(q) = T`` (4.2).
@@ -113,6 +114,10 @@ def solve(
         printed decimals. None: :data:`dhkin.tolerances.POSE_TOL` (1e-5, which
         covers 6 decimals). The solutions and their ``error`` are those of the
         projected pose; ``result.pose_defect`` says how far the given one was.
+    arm_angle : float or (N,) array_like, optional
+        For a 7-joint S-R-S arm (spherical shoulder, elbow, spherical wrist: the KUKA
+        iiwa): every solution (up to 8) at this arm angle ψ [rad]
+        (:mod:`dhkin.ik.srs`); :class:`~dhkin.NoClosedFormError` for other arms.
     **options
         Passed to the numerical solver (:func:`dhkin.ik.numeric.solve`: ``tol``,
         ``iterations``, ``restarts``, ...); any other name is a :class:`~dhkin.DHKinError`
@@ -150,6 +155,13 @@ def solve(
             raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
         return _with_defect(locked.solve(robot, T, fixed, q_near, limits, method, check, tol,
                                          structure_tol, options), defect)
+    if arm_angle is not None:  # issue 18: a redundant arm at a chosen arm angle
+        if method == "numeric" or options:
+            raise DHKinError("`arm_angle` takes the closed form of an S-R-S arm; it goes "
+                             "with method 'auto' or 'analytic' and no numerical options.")
+        from dhkin.ik import srs
+
+        return srs.solve(robot, T, arm_angle, q_near, limits, structure, pose_tol=tol)
     if method == "auto" and not options and q_near is not None and robot.n == 7:
         from dhkin.ik import redundant  # issue 18: the nearest over the whole self-motion
 
