@@ -417,10 +417,8 @@ class Robot:
         """
         from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
 
-        if arm_angle is not None:
-            options["arm_angle"] = arm_angle
         return solve(self, T, q_near=q_near, limits=limits, method=method, pose_tol=pose_tol,
-                     fixed=fixed, **options)
+                     fixed=fixed, arm_angle=arm_angle, **options)
 
     def ik_path(
         self,
