@@ -893,7 +893,7 @@ def gen3() -> Robot:
 
     Examples
     --------
-    >>> gen3().fk(np.zeros(7))[:3, 3].round(6)
+    >>> gen3().fk(np.zeros(7))[:3, 3].round(6) + 0.0  # + 0.0: no signed zero
     array([ 0.    , -0.0246,  1.1873])
     """
     return _arm(_GEN3, "gen3", base=rot_x(math.pi),
