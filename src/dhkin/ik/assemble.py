@@ -147,8 +147,9 @@ def pack(
     valid = found.valid & np.all(np.isfinite(found.q), axis=-1)
     q = _wrap_into_limits(robot, np.where(valid[..., None], found.q, 0.0))
     if q_near is not None:  # each revolute angle as the turn nearest q_near in the limits
+        lower, upper = robot.qlim
         q = nearest_turns(q, q_near[:, None, :], [kind == "R" for kind in robot.kinds],
-                          *robot.qlim, LIMIT_TOL)
+                          lower, upper, LIMIT_TOL)
     inside = robot.within_limits(q, tol=LIMIT_TOL)
     error = np.full((N, m), np.inf)
     rows = np.nonzero(valid)

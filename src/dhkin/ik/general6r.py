@@ -363,8 +363,9 @@ def _solve_chunk(robot: Robot, T: FloatArray, near: FloatArray | None, limits: b
         valid = _deduplicate(robot, rows[..., :6], valid, rows[..., 6])
     valid = _merge_continua(robot, rows[..., :6], valid, rows[..., 6], rows[..., 7])
     if near is not None:  # each revolute angle as the turn nearest q_near in the limits
+        lower, upper = robot.qlim
         rows[..., :6] = nearest_turns(rows[..., :6], near[:, None, :],
-                                      [kind == "R" for kind in robot.kinds], *robot.qlim)
+                                      [kind == "R" for kind in robot.kinds], lower, upper)
     ranked = _rr_kernels.rank(rows, valid, robot.qlim, near, limits)
     if ranked is not None:
         q, error, smallest, within, valid, found = ranked

@@ -111,8 +111,10 @@ def reachable(robot: Robot, T: npt.ArrayLike, *, limits: bool = True,
         raise InvalidPoseError(f"`T` must have shape (..., 4, 4), got {poses.shape}.")
     shape = poses.shape[:-2]
     flat = poses.reshape(-1, 4, 4)
-    fast = {"check": False} if method != "numeric" and not options else {}
-    result = robot.ik(flat, limits=limits, method=method, **fast, **options)
+    if method != "numeric" and not options:  # the compiled closed forms: exact, no fk check
+        result = robot.ik(flat, limits=limits, method=method, check=False)
+    else:
+        result = robot.ik(flat, limits=limits, method=method, **options)
     assert isinstance(result, IKBatchResult)
     count = np.asarray(result.count, dtype=np.int64)
     reasons = result.reason
