@@ -150,7 +150,8 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
     found = survey(robot, tol)
     name = f"{robot.name!r}" if robot.name else "robot"
     label = f"{name} ({robot.n} joints, {robot.kinds})"
-    calibrated = _calibrated(robot)
+    # nominal() answers None for an arm with a closed form: not imported for those
+    calibrated = None if found.plan is not None else _calibrated(robot)
     if found.plan is not None:
         from dhkin.ik import refine
 
