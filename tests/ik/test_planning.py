@@ -99,13 +99,20 @@ def test_bad_structure_tolerance_is_refused_by_name(bad):
 
 
 def test_the_near_structured_line_is_filled_by_calibrated_nominal(monkeypatch):
-    """Where dhkin.ik.calibrated.nominal exists and answers, the plan carries its answer."""
+    """Where the arm has no closed form and dhkin.ik.calibrated.nominal answers, the plan
+    carries its answer (and an arm with a closed form is not asked)."""
     import sys
     import types
 
+    asked = []
     module = types.ModuleType("dhkin.ik.calibrated")
-    module.nominal = lambda robot: "nominal UR10 within 0.5 mm"  # type: ignore[attr-defined]
+    answer = types.SimpleNamespace(description="nominal arm within 0.5 mm")
+    module.nominal = lambda robot: asked.append(robot) or answer  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "dhkin.ik.calibrated", module)
-    found = dhkin.ik.plan(models.ur10())
-    assert found.calibrated == "nominal UR10 within 0.5 mm"
-    assert "near-structured: nominal UR10 within 0.5 mm" in str(found)
+    far = [*WRIST_OFFSET[:4], (0.05, np.pi / 2, 0, 0), WRIST_OFFSET[5]]
+    found = dhkin.ik.plan(Robot.from_table(far))
+    assert found.calibrated is answer
+    assert found.solver == "calibrated"
+    assert "near-structured: nominal arm within 0.5 mm" in str(found)
+    assert dhkin.ik.plan(models.ur10()).calibrated is None
+    assert len(asked) == 1
