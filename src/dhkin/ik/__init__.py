@@ -34,10 +34,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_near_values, as_pose_array, as_transform, check_translation
+from dhkin._validate import (
+    as_near_values,
+    as_pose_array,
+    as_tolerance,
+    as_transform,
+    check_translation,
+)
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
-from dhkin.tolerances import POSE_TOL
+from dhkin.tolerances import EXACT_TOL, GEOMETRY_TOL, POSE_TOL
 from dhkin.transforms import rigid_pose
 
 if TYPE_CHECKING:
@@ -175,7 +181,7 @@ def solve(
             return _with_defect(redundant.nearest(robot, T, near, limits), defect)
     if method != "numeric" and not options:
         try:
-            plan = closed_form(robot, structure)
+            plan = _prepared(robot, structure)[0]  # structure is checked: closed_form without it
         except NoClosedFormError:
             if method == "analytic" and not _general_6r_applies(robot):
                 raise
@@ -205,7 +211,7 @@ def _solve_rigid(robot: Robot, T: np.ndarray, q_near: Any, limits: bool, method:
     if method == "analytic" and options:
         raise DHKinError(f"unknown option(s) for the closed form: {', '.join(sorted(options))}.")
     try:
-        plan = closed_form(robot, structure)
+        plan = _prepared(robot, structure)[0]
     except NoClosedFormError:
         if method == "analytic" and not _general_6r_applies(robot):
             raise
@@ -300,10 +306,23 @@ def closed_form(robot: Robot, tol: float | None = None) -> Any:
 
 
 def _structure_tol(tol: float | None) -> float:
-    from dhkin._validate import as_tolerance
-    from dhkin.tolerances import GEOMETRY_TOL
+    if tol is None:
+        return GEOMETRY_TOL
+    return as_tolerance(tol, "structure_tol", positive=True)
 
-    return GEOMETRY_TOL if tol is None else as_tolerance(tol, "structure_tol", positive=True)
+
+_FAST: Any = None
+
+
+def _fast_module() -> Any:
+    """:mod:`dhkin.ik._fast`, imported on first use (an import statement per call costs
+    a microsecond on the single-pose path)."""
+    global _FAST
+    if _FAST is None:
+        from dhkin.ik import _fast
+
+        _FAST = _fast
+    return _FAST
 
 
 _PREPARED: dict[tuple[int, float], tuple[Any, Any, Any]] = {}
@@ -345,9 +364,9 @@ def _closed_form(
 ) -> IKResult | IKBatchResult:
     """The closed form of ``plan`` for ``T``; ``tol`` given: ``T`` is unchecked, and a pose
     the compiled kernel refuses as not rigid is checked, projected and solved again."""
-    from dhkin.ik import refine
+    if plan.deviation > EXACT_TOL:  # a structure accepted within tolerance (refine.needed)
+        from dhkin.ik import refine
 
-    if refine.needed(plan):  # a structure accepted within tolerance: exact on the true arm
         defect = None
         if tol is not None:
             T, defect = _rigid(T, tol)
@@ -370,10 +389,8 @@ def _closed_form_as_is(
     method = f"closed-form: {plan.description}"
     fast = _compiled(robot, plan, N)
     if fast is not None and single:
-        from dhkin.ik import _fast
-
-        q, codes, error, inside, count, delicate, ok = _fast.run(*fast, poses, near, limits,
-                                                                 check)
+        q, codes, error, inside, count, delicate, ok = _fast_module().run(
+            *fast, poses, near, limits, check)
         if not ok and tol is not None:
             return _projected(robot, plan, T, q_near, limits, check, tol)
         if ok and not delicate[0] and count[0] > 0:  # else NumPy, which says why
@@ -430,11 +447,10 @@ def _compiled(robot: Robot, plan: Any, count: int | None = None
     fast = _prepared(robot, plan.tol)[1]
     if fast is None:
         return None
-    from dhkin.ik import _fast
-
+    kernels = _fast_module()
     if count is None:
-        return fast if _fast._compiled is not None else None
-    return fast if _fast.kernel_for(count) is not None else None
+        return fast if kernels._compiled is not None else None
+    return fast if kernels.kernel_for(count) is not None else None
 
 
 def _compile_plan(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray] | None:
