@@ -190,6 +190,9 @@ def main() -> None:
     parser.add_argument("--no-others", action="store_true",
                         help="dhkin and the greedy choice only (no rtb, ssik).")
     args = parser.parse_args()
+    # steady state: the compiled closed form at every size (a fresh process would run a
+    # 1,000-pose path on the NumPy path, which costs less than compiling it: issue 15)
+    dhkin.compile(["closed-form"])
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
           "(timings on a shared machine scale with it)")
     print(f"  {'':40s} {'ms':>9s} {'us/pt':>8s} {'max step':>9s} {'motion':>9s} {'flips':>6s}")
