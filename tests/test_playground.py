@@ -188,6 +188,13 @@ def test_unreachable_singular_and_redundant_targets_say_why() -> None:
     redundant = solve(spec_from_robot(panda), _pose(panda, q), q.tolist())["ik"]
     assert "self-motion" in redundant["note"]
     assert len(redundant["solutions"]) == 1
+    nearest = panda.ik(panda.fk(q), q_near=q, limits=False)
+    assert_allclose(redundant["solutions"][0]["q"], nearest.q[0], atol=1e-12)
+    iiwa = models.get("iiwa14")
+    srs_arm = solve(spec_from_robot(iiwa), _pose(iiwa, q), q.tolist())["ik"]
+    assert "arm angle" in srs_arm["note"]
+    assert len(srs_arm["solutions"]) == 8  # every solution at the current arm angle
+    assert min(np.max(np.abs(np.array(s["q"]) - q)) for s in srs_arm["solutions"]) < 1e-9
     assert solve(spec, _pose(robot, zero))["ik"]["note"] == ""
 
 
@@ -645,7 +652,7 @@ def test_browser_units_presets_and_redundant_arms(page) -> None:
     assert_allclose(_frames_of(page, 7), panda.fk_all(q), atol=TOL)
     status = page.execute_script("return window.dhkin.getStatus();")
     assert "self-motion" in status
-    assert "not in dhkin yet" in status
+    assert "nearest to the current joints" in status
     assert len(page.execute_script("return window.dhkin.getSolutions();")) == 1
     assert _console_errors(page) == []
 

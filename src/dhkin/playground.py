@@ -366,7 +366,22 @@ def _solutions(robot: Robot, target: Any, q_near: FloatArray) -> dict[str, Any]:
         if isinstance(error, DHKinError):
             raise
         raise DHKinError(f"`target` must be 16 numbers (a 4×4 pose, row-major): {error}") from None
-    found = robot.ik(T, q_near=q_near, limits=False)
+    note = ""
+    if robot.n > 6:
+        from dhkin.ik import srs
+
+        if srs.applies(robot):  # every solution at the arm angle of the current joints
+            psi = float(srs.arm_angle(robot, q_near))
+            found = robot.ik(T, q_near=q_near, limits=False, arm_angle=psi)
+            note = (f"a {robot.n}-joint S-R-S arm is redundant: shown is every solution at "
+                    f"the arm angle ψ = {psi:.4g} rad of the current joints "
+                    "(robot.ik(T, arm_angle=ψ)); its self-motion over ψ is robot.ik_family(T).")
+        else:
+            found = robot.ik(T, q_near=q_near, limits=False)
+            note = (f"a {robot.n}-joint arm is redundant: shown is the solution nearest to the "
+                    "current joints over its whole self-motion (robot.ik with q_near).")
+    else:
+        found = robot.ik(T, q_near=q_near, limits=False)
     solutions = [
         {
             "q": found.q[k].tolist(),
@@ -376,13 +391,6 @@ def _solutions(robot: Robot, target: Any, q_near: FloatArray) -> dict[str, Any]:
         }
         for k in range(len(found))
     ]
-    note = ""
-    if robot.n > 6:
-        note = (
-            f"a {robot.n}-joint arm is redundant: its self-motion (every configuration along "
-            "the arm angle) is not in dhkin yet; shown is the numerical solver's single "
-            "solution nearest to the current joints."
-        )
     return {
         "solutions": solutions,
         "method": found.method,
