@@ -492,7 +492,7 @@ def _run_compiled(robot: Robot, plan: Any, fast: tuple[int, np.ndarray, np.ndarr
     ``unchecked``: ``T`` has not been checked; a pose that is not rigid raises _NotRigid.
     """
     from dhkin.ik import _fast
-    from dhkin.ik.assemble import Packed
+    from dhkin.ik.assemble import Packed, reasons_of_subset, splice
 
     code = fast[0]
     q, codes, error, inside, count, delicate, ok = _fast.run(*fast, poses, near, limits, check)
@@ -507,18 +507,8 @@ def _run_compiled(robot: Robot, plan: Any, fast: tuple[int, np.ndarray, np.ndarr
     width = int(count.max()) if N else 0
     if redo.size:
         sub, _ = _run_numpy(robot, plan, poses[redo], None if near is None else near[redo], limits)
-        width = max(width, sub.q.shape[1])
-        count[redo] = sub.valid.sum(axis=1)
-        m = sub.q.shape[1]
-        q[redo] = np.nan
-        q[redo, :m] = sub.q
-        codes[redo, :m] = sub.codes
-        error[redo] = np.nan
-        error[redo, :m] = sub.error
-        inside[redo] = False
-        inside[redo, :m] = sub.within_limits
-        singular[redo] = sub.singular
-        reason = _reasons_of_subset(sub.reason, redo, N)
+        width = max(width, splice(q, codes, error, inside, count, singular, redo, sub))
+        reason = reasons_of_subset(sub.reason, redo, N)
     # poses the kernel found no solution for (unreachable, or outside the limits) are
     # final; NumPy writes why for one of them when its reason is read
     silent = np.flatnonzero((count == 0) & ~delicate)
@@ -539,16 +529,6 @@ def _run_compiled(robot: Robot, plan: Any, fast: tuple[int, np.ndarray, np.ndarr
     packed = Packed(q[:, :width], valid, codes[:, :width], error[:, :width],
                     inside[:, :width] & valid, singular, reason)
     return packed, _LABELS[code]
-
-
-def _reasons_of_subset(reasons: Sequence[str], rows: np.ndarray, N: int) -> ReasonTable:
-    """The reasons of N poses, of which ``rows`` were solved as a subset with ``reasons``."""
-    position = np.full(N, -1)
-    position[rows] = np.arange(rows.size)
-    due = position >= 0
-    if isinstance(reasons, ReasonTable):
-        due[rows] = reasons.due
-    return ReasonTable(due, lambda k: reasons[int(position[k])])
 
 
 def _numeric(robot: Robot, T: np.ndarray, q_near: Any, limits: bool,

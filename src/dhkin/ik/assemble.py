@@ -27,7 +27,10 @@ from dhkin.ik.candidates import Candidates, Note
 from dhkin.ik.result import ReasonTable, nearest_turns
 from dhkin.robot import Robot
 
-__all__ = ["ACCEPT_TOL", "DUPLICATE_TOL", "NEAR_DUPLICATE_TOL", "Packed", "pack", "pose_error"]
+__all__ = [
+    "ACCEPT_TOL", "DUPLICATE_TOL", "NEAR_DUPLICATE_TOL", "Packed", "pack", "pose_error",
+    "reasons_of_subset", "splice",
+]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -63,6 +66,36 @@ class Packed:
     within_limits: BoolArray
     singular: BoolArray
     reason: Sequence[str]
+
+
+def splice(q: FloatArray, codes: npt.NDArray[np.int64], error: FloatArray, inside: BoolArray,
+           count: npt.NDArray[np.int64], singular: BoolArray, rows: npt.NDArray[np.intp],
+           sub: Packed) -> int:
+    """Write ``sub``, the NumPy answer for poses ``rows``, over a compiled kernel's arrays
+    (poses it handed over: singular, unreachable, rounding-damaged); returns sub's width."""
+    m = sub.q.shape[1]
+    count[rows] = sub.valid.sum(axis=1)
+    q[rows] = np.nan
+    q[rows, :m] = sub.q
+    codes[rows] = 0
+    codes[rows, :m] = sub.codes
+    error[rows] = np.nan
+    error[rows, :m] = sub.error
+    inside[rows] = False
+    inside[rows, :m] = sub.within_limits
+    singular[rows] = sub.singular
+    return m
+
+
+def reasons_of_subset(reasons: Sequence[str], rows: npt.NDArray[np.intp], N: int
+                      ) -> ReasonTable:
+    """The reasons of N poses, of which ``rows`` were solved as a subset with ``reasons``."""
+    position = np.full(N, -1)
+    position[rows] = np.arange(rows.size)
+    due = position >= 0
+    if isinstance(reasons, ReasonTable):
+        due[rows] = reasons.due
+    return ReasonTable(due, lambda k: reasons[int(position[k])])
 
 
 def pose_error(T_found: FloatArray, T_target: FloatArray) -> FloatArray:

@@ -71,11 +71,18 @@ import numpy.typing as npt
 
 from dhkin._validate import as_joint_values, as_near_values, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
-from dhkin.ik.assemble import LIMIT_TOL, Packed, _wrap_into_limits, pack
+from dhkin.ik.assemble import (
+    LIMIT_TOL,
+    Packed,
+    _wrap_into_limits,
+    pack,
+    reasons_of_subset,
+    splice,
+)
 from dhkin.ik.candidates import Candidates, Label, Note
 from dhkin.ik.decoupling import axis_rotation, wrist_angles, wrist_centre, wrist_frame
 from dhkin.ik.position import NEAR_SINGULAR
-from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
+from dhkin.ik.result import BranchTable, IKBatchResult, IKResult
 from dhkin.ik.structure import Chain, chain_of, intersection
 from dhkin.ik.subproblems import rotation_at_distance, rotation_in_plane
 from dhkin.robot import Robot
@@ -523,23 +530,8 @@ def _compiled(robot: Robot, srs: SRS, consts: FloatArray, poses: FloatArray, psi
     if redo.size:
         sub = _numpy(robot, srs, poses[redo], psi[redo], None if near is None else near[redo],
                      limits)
-        m = sub.q.shape[1]
-        width = max(width, m)
-        count[redo] = sub.valid.sum(axis=1)
-        q[redo] = np.nan
-        q[redo, :m] = sub.q
-        codes[redo] = 0
-        codes[redo, :m] = sub.codes
-        error[redo] = np.nan
-        error[redo, :m] = sub.error
-        inside[redo] = False
-        inside[redo, :m] = sub.within_limits
-        singular[redo] = sub.singular
-        position = np.full(N, -1)
-        position[redo] = np.arange(redo.size)
-        due = position >= 0
-        reasons = sub.reason
-        reason = ReasonTable(due, lambda k: reasons[int(position[k])])
+        width = max(width, splice(q, codes, error, inside, count, singular, redo, sub))
+        reason = reasons_of_subset(sub.reason, redo, N)
     valid = np.arange(width) < count[:, None]
     return Packed(q[:, :width], valid, codes[:, :width], error[:, :width],
                   inside[:, :width] & valid, singular, reason)
