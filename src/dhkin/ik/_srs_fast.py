@@ -191,6 +191,8 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
                     x += TWO_PI
                 elif x > hi and x - TWO_PI >= lo - LIMIT:
                     x -= TWO_PI
+                if has_near:  # the turn nearest q_near within the limits, as assemble.pack
+                    x = _fast._nearest_turn(x, q_ref[j], lo - LIMIT, hi + LIMIT)
                 cand[s, j] = x
             ins = True
             for j in range(7):
@@ -263,6 +265,15 @@ def _solve_batch(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
 prange = range  # numba.prange once compiled
 _compiled: Any = None
 _failed = False
+
+
+def kernel_for(count: int) -> Any:
+    """The compiled solvers for a call of ``count`` poses, or None: the NumPy path, by the
+    closed forms' start-up rule (:func:`dhkin.ik._fast.kernel_for`: compiling pays back
+    only for large batches or many calls)."""
+    if _compiled is not None:
+        return _compiled
+    return kernel() if _fast.kernel_for(count) is not None else None
 
 
 def kernel() -> Any:

@@ -141,11 +141,12 @@ class SRS:
     def compiled(self) -> FloatArray | None:
         """The constants of the compiled solver (:mod:`dhkin.ik._srs_fast`), or None
         where numba is missing or disabled (``DHKIN_NUMBA=0``)."""
+        from dhkin import _kernels
         from dhkin.ik import _srs_fast
 
-        if _srs_fast.kernel() is None:
+        if _kernels.mode() == "numpy" or not _kernels.numba_installed():
             return None
-        return _srs_fast.constants(self, self.qlim, LINE_TOL)
+        return _srs_fast.constants(self, self.qlim, LINE_TOL)  # compiled when worth it
 
     @functools.cached_property
     def M_inverse(self) -> FloatArray:
@@ -441,11 +442,11 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
     IKResult or IKBatchResult
         Branches labelled ``(elbow, shoulder, wrist)``, see :data:`BRANCH_NAMES`.
     """
-    from dhkin.ik import _rigid, _with_defect
+    from dhkin.ik import _rigid, _srs_fast, _with_defect
 
     srs = detect(robot, tol)
     consts = srs.compiled
-    if consts is not None and type(T) is np.ndarray \
+    if consts is not None and _srs_fast.kernel_for(1) is not None and type(T) is np.ndarray \
             and T.dtype == np.float64 and T.shape == (4, 4) \
             and isinstance(arm_angle, (float, np.floating)) and np.isfinite(arm_angle):
         # one pose: the compiled kernel checks rigidity, a clear pose is answered at once
@@ -489,7 +490,9 @@ def _solve_rigid(robot: Robot, srs: SRS, T: FloatArray, arm_angle: npt.ArrayLike
     method = f"closed-form: {DESCRIPTION}"
     names = BRANCH_NAMES
     consts = srs.compiled
-    if consts is not None:
+    from dhkin.ik import _srs_fast
+
+    if consts is not None and _srs_fast.kernel_for(N) is not None:
         packed = _compiled(robot, srs, consts, poses, psi, near, limits)
     else:
         packed = _numpy(robot, srs, poses, psi, near, limits)
