@@ -953,3 +953,22 @@ def test_ik_bad_fixed_is_a_usage_error(capsys, spec, message) -> None:
     assert "--fixed" in err
     assert message in err
     assert "Traceback" not in err
+
+
+def test_json_keeps_compile_notes_off_stderr(capsys, monkeypatch):
+    """A compile note under --json goes into the output's warnings, not onto stderr."""
+    import logging
+
+    def noisy_bench(*args, **kwargs):
+        logging.getLogger("dhkin").warning("compiling the kernels of a test family")
+        return original(*args, **kwargs)
+
+    from dhkin import cli as cli_module
+
+    original = cli_module._best_time
+    monkeypatch.setattr(cli_module, "_best_time", noisy_bench)
+    data = run_json(capsys, "bench", "planar_elbow", "--n", 5)
+    assert "compiling the kernels of a test family" in data["warnings"]
+    code, _, err = run(capsys, "bench", "planar_elbow", "--n", 5)
+    assert code == 0
+    assert "dhkin: note: compiling the kernels of a test family" in err

@@ -120,6 +120,10 @@ class _Notes(logging.Handler):
     """dhkin's notes (compiling kernels: seconds, once per machine) as lines on stderr."""
 
     def emit(self, record: logging.LogRecord) -> None:
+        context = click.get_current_context(silent=True)
+        if context is not None and context.params.get("as_json"):
+            parse.warn(record.getMessage())  # with --json: in its "warnings", stderr stays empty
+            return
         click.echo(f"dhkin: note: {record.getMessage()}", err=True)
 
 
@@ -752,7 +756,7 @@ def bench(robot: str, constants: tuple[str, ...], count: int, as_json: bool) -> 
                      "per_pose_s": seconds / poses})
     if as_json:
         click.echo(fmt.json_text({"robot": arm.name or robot, "kernel": kernel,
-                                  "results": rows}))
+                                  "results": rows, "warnings": parse.warnings()}))
         return 0
     out = fmt.console()
     out.print(f"{arm.name or robot}: forward kinematics ({kernel} kernel), best of 5 runs")
