@@ -88,6 +88,8 @@ def main() -> None:
     parser.add_argument("--mrad", type=float, default=1.0)
     parser.add_argument("--seed", type=int, default=14)
     args = parser.parse_args()
+    dhkin.compile(["closed-form", "general-6r", "numeric"])  # steady state: compiled kernels at every size (issue 15's rule
+    # would keep small calls on NumPy in a fresh process)
     rng = np.random.default_rng(args.seed)
     arms = {"UR10": unlimited(dhkin.models.ur10()), "PUMA 560": unlimited(dhkin.models.puma560()),
             "KR 16": dhkin.Robot.from_table(KR16, name="kr16")}

@@ -33,19 +33,11 @@ import numpy as np
 
 import dhkin
 from dhkin.ik.structure import chain_of
+from ik import best_time  # benchmarks/ik.py's timing: best of its REPEAT runs
 
-REPEAT = 3
 LOCKED = {"panda": (7, 0.3), "gen3": (1, 0.3)}
 
 
-def best_time(run, count: int) -> tuple[float, object]:
-    """Best wall time per item of ``run()`` over REPEAT runs, and the last result."""
-    best, result = float("inf"), None
-    for _ in range(REPEAT):
-        start = time.perf_counter()
-        result = run()
-        best = min(best, (time.perf_counter() - start) / count)
-    return best, result
 
 
 def row(label: str, per_pose_us: float, solutions: float, error: float, note: str = "") -> str:
@@ -182,6 +174,8 @@ def main() -> None:
     parser.add_argument("--single", type=int, default=200)
     parser.add_argument("--cases", type=int, default=1000)
     args = parser.parse_args()
+    dhkin.compile(["closed-form", "numeric"])  # steady state: compiled kernels at every size (issue 15's rule
+    # would keep small calls on NumPy in a fresh process)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
           "(timings on a shared machine scale with it)")
     print(f"{'':42s} {'us/pose':>10s} {'sol/pose':>9s} {'worst err':>11s}")

@@ -14,24 +14,12 @@ Usage: ``python benchmarks/ik_srs.py [--batch 10000] [--single 1000]``
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
 import dhkin
 from dhkin.ik.srs import arm_angle, arm_angle_intervals
-
-REPEAT = 3
-
-
-def best_time(run, count: int) -> tuple[float, object]:
-    """Best wall time per item of ``run()`` over REPEAT runs [s], and the last result."""
-    best, result = float("inf"), None
-    for _ in range(REPEAT):
-        start = time.perf_counter()
-        result = run()
-        best = min(best, (time.perf_counter() - start) / count)
-    return best, result
+from ik import best_time  # benchmarks/ik.py's timing: best of its REPEAT runs
 
 
 def poses(robot: dhkin.Robot, count: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -54,6 +42,8 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=10_000)
     parser.add_argument("--single", type=int, default=1_000)
     args = parser.parse_args()
+    dhkin.compile(["closed-form"])  # steady state: compiled kernels at every size (issue 15's rule
+    # would keep small calls on NumPy in a fresh process)
     print(f"{'':46s} {'µs/pose':>10s} {'sol/pose':>10s} {'worst err':>12s}")
 
     puma = dhkin.models.puma560()
