@@ -318,22 +318,14 @@ def warn_length_scale(joints: Sequence[Any], where: str, hint: str, stacklevel: 
     total = sum(abs(joint.a) + (abs(joint.d) if joint.kind == "R" else 0.0) for joint in joints)
     stroke = max((abs(x) for joint in joints if joint.kind == "P" and joint.qlim is not None
                   for x in joint.qlim if math.isfinite(x)), default=0.0)
-    if stroke > ARM_LENGTH_WARNING:
-        prefix = f"{where}: " if where else ""
-        warnings.warn(
-            f"{prefix}a prismatic joint's limit of {stroke:g} m is longer than any slide "
-            f"(> {ARM_LENGTH_WARNING:g} m); {hint}",
-            UnitWarning,
-            stacklevel=stacklevel + 1,
-        )
-    if total > ARM_LENGTH_WARNING:
-        prefix = f"{where}: " if where else ""
-        warnings.warn(
-            f"{prefix}the link lengths add up to {total:g} m, more than any arm needs "
-            f"(> {ARM_LENGTH_WARNING:g} m); {hint}",
-            UnitWarning,
-            stacklevel=stacklevel + 1,
-        )
+    prefix = f"{where}: " if where else ""
+    for found, what in ((stroke, f"a prismatic joint's limit of {stroke:g} m is longer than "
+                                 "any slide"),
+                        (total, f"the link lengths add up to {total:g} m, more than any arm "
+                                "needs")):
+        if found > ARM_LENGTH_WARNING:
+            warnings.warn(f"{prefix}{what} (> {ARM_LENGTH_WARNING:g} m); {hint}", UnitWarning,
+                          stacklevel=stacklevel + 1)
 
 
 def as_dh_row(row: Any, index: int) -> tuple[float, float, float, float]:
