@@ -39,7 +39,7 @@ import numpy as np
 
 import dhkin
 from dhkin.ik import closed_form
-from dhkin.ik.assemble import pose_error
+from dhkin.ik.closed_form.assemble import pose_error
 from dhkin.ik.subproblems import rotate, rotation_to
 
 EPSILONS = (1e-7, 1e-10, 1e-13, 0.0)

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import dhkin
-from dhkin.ik.assemble import pose_error
+from dhkin.ik.closed_form.assemble import pose_error
 
 REPEAT = 3
 

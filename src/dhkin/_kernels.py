@@ -281,13 +281,13 @@ USES = {
     # FK: NumPy 40-250 µs per call, 0.7 µs per configuration; compiled 5 µs and 0.55 µs
     "fk": Use("forward kinematics", ("_kernels.py", "_chain_single"), 5e-5, 1.5e-7, 0.1, 8.0),
     # closed form (PUMA): NumPy 2-8 ms per call, 85-200 µs per pose; compiled 0.1 ms, 10 µs
-    "closed-form": Use("closed-form inverse kinematics", ("ik/_fast.py", "_solve_range"),
-                       2e-3, 1e-4, 0.3, 30.0),
+    "closed-form": Use("closed-form inverse kinematics",
+                       ("ik/closed_form/compiled.py", "_solve_range"), 2e-3, 1e-4, 0.3, 30.0),
     # numerical (Panda): NumPy 27 ms per call, 2 ms per target; compiled 0.3-0.5 ms, 50-100 µs
-    "numeric": Use("numerical inverse kinematics", ("ik/numeric.py", "_nb_solve"),
+    "numeric": Use("numerical inverse kinematics", ("ik/numeric/__init__.py", "_nb_solve"),
                    2.5e-2, 1.9e-3, 0.15, 19.0),
     # general 6R (Jaco): NumPy 5 ms per call, 0.8 ms per pose; compiled 2-3 ms, 0.7 ms
-    "general-6r": Use("general-6R inverse kinematics", ("ik/_rr_kernels.py", "_solve_roots"),
+    "general-6r": Use("general-6R inverse kinematics", ("ik/general6r/compiled.py", "_solve_roots"),
                       2e-3, 1e-4, 0.4, 30.0),
 }
 """The kernel families, compiled per use (:func:`dhkin.compile` names them)."""

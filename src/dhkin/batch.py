@@ -517,7 +517,7 @@ planar chain 2 (elbow up/down)."""
 def most_solutions(robot: Robot, ik_options: dict[str, Any]) -> int:
     """The most solutions ``robot.ik`` can return for one pose: the output's m.
 
-    The closed-form family of the robot (:func:`dhkin.ik.closed_form`) bounds it;
+    The closed-form family of the robot (:func:`dhkin.ik.closed_form.plan_of`) bounds it;
     without one, the general 6R has at most 16 and the numerical solver returns
     ``solutions`` (default 1).
     """
@@ -526,10 +526,10 @@ def most_solutions(robot: Robot, ik_options: dict[str, Any]) -> int:
     if method == "numeric":
         return numeric
     from dhkin.errors import NoClosedFormError
-    from dhkin.ik import closed_form
+    from dhkin.ik.closed_form import plan_of
 
     try:
-        plan = closed_form(robot)
+        plan = plan_of(robot)
     except NoClosedFormError:
         return GENERAL_6R_SOLUTIONS if robot.n == 6 else numeric
     return CLOSED_FORM_SOLUTIONS.get(plan.family, GENERAL_6R_SOLUTIONS)

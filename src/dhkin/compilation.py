@@ -103,7 +103,7 @@ def _fk() -> None:
 def _closed_form() -> None:
     """The compiled closed forms: one pose, a batch, and a batch shared among threads."""
     from dhkin import models
-    from dhkin.ik import _fast
+    from dhkin.ik.closed_form import compiled as _fast
 
     if _fast.kernel() is None:
         raise DHKinError("numba could not be imported to compile the closed forms.")
@@ -135,7 +135,8 @@ def _numeric() -> None:
 def _general_6r() -> None:
     """The stages of the general-6R solver (and the polish), on an arm without a closed form."""
     from dhkin import models
-    from dhkin.ik import _rr_kernels, general6r
+    from dhkin.ik import general6r
+    from dhkin.ik.general6r import compiled as _rr_kernels
 
     if _rr_kernels.kernel() is None:
         raise DHKinError("numba could not be imported to compile the general-6R stages.")

@@ -1,10 +1,11 @@
-"""Packing candidates into results (dhkin.ik.assemble): errors, wrapping, merging, order."""
+"""Packing candidates into results (dhkin.ik.closed_form.assemble): errors, wrapping,
+merging, order."""
 
 import numpy as np
 
 from dhkin import Robot
-from dhkin.ik.assemble import pack, polish, pose_error
-from dhkin.ik.candidates import Candidates, Label
+from dhkin.ik.closed_form.assemble import pack, polish, pose_error
+from dhkin.ik.closed_form.candidates import Candidates, Label
 from dhkin.transforms import homogeneous, rot_z
 
 

@@ -1,10 +1,11 @@
-"""The compiled closed forms (dhkin.ik._fast) give what the NumPy path gives (issue 3)."""
+"""The compiled closed forms (dhkin.ik.closed_form.compiled) give what the NumPy path
+gives (issue 3)."""
 
 import numpy as np
 import pytest
 
 from dhkin import ik, models
-from dhkin.ik import _fast
+from dhkin.ik.closed_form import compiled as _fast
 from tests.ik.arms import as_modified, elbow_arm, random_q, shoulder_arm, ur_arm
 
 pytest.importorskip("numba")

@@ -335,7 +335,7 @@ def test_root_at_the_first_mobius_infinity() -> None:
     There the leading coefficient is singular (an infinite eigenvalue); another
     rotation is chosen and the solution is still found.
     """
-    from dhkin.ik import _raghavan_roth
+    from dhkin.ik.general6r import reference as _raghavan_roth
 
     rng = np.random.default_rng(13)
     robot = random_arm(rng)

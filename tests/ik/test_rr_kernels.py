@@ -1,5 +1,5 @@
-"""The compiled stages of the Raghavan–Roth solver (dhkin.ik._rr_kernels) against their
-NumPy forms in dhkin.ik._raghavan_roth, on random arms and poses of every joint mix."""
+"""The compiled stages of the Raghavan–Roth solver (dhkin.ik.general6r.compiled) against their
+NumPy forms in dhkin.ik.general6r.reference, on random arms and poses of every joint mix."""
 
 from __future__ import annotations
 
@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from dhkin import models
-from dhkin.ik import _raghavan_roth as rr
-from dhkin.ik import _rr_kernels, general6r
+from dhkin.ik import general6r
+from dhkin.ik.general6r import compiled as _rr_kernels
+from dhkin.ik.general6r import reference as rr
 from dhkin.transforms import inverse
 
 from .test_general6r import random_arm, random_q

@@ -17,7 +17,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from dhkin import DHKinError, models
-from dhkin.ik.assemble import pose_error
+from dhkin.ik.closed_form.assemble import pose_error
 from dhkin.ik.singular_sets import SETS, move_onto, sets_of
 from tests.ik.arms import CLOSED_FORM_ARMS, as_modified, joint_gap, random_q, unlimited
 

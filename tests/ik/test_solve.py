@@ -239,7 +239,7 @@ def test_prismatic_positioners_with_spherical_wrist(kinds, rows, count):
 def test_check_false_skips_only_the_measurement():
     """check=False returns the same solutions with error NaN (6-joint compiled closed forms)."""
     pytest.importorskip("numba")
-    from dhkin.ik import _fast
+    from dhkin.ik.closed_form import compiled as _fast
 
     compiled = _fast.kernel() is not None  # running from now on, at every size (issue 15)
     robot = _puma_unlimited()

@@ -256,7 +256,7 @@ def test_intervals_of_an_unreachable_pose_are_empty() -> None:
 
 @pytest.mark.parametrize("name", ["iiwa14", "iiwa-moved", "elbow-offset"])
 def test_compiled_path_agrees_with_numpy(name: str) -> None:
-    """The numba kernel (dhkin.ik._srs_fast) returns what the NumPy path does: the same
+    """The numba kernel (dhkin.ik.srs.compiled) returns what the NumPy path does: the same
     solutions, order, labels, limit flags, for poses with and without q_near and limits;
     the poses it flags (stretched, unreachable) are the NumPy path's answers."""
     robot = ARMS[name]

@@ -5,7 +5,7 @@ decides from the DH table which closed form applies (:mod:`dhkin.ik.structure`:
 a spherical wrist with an elbow, a spherical or Stanford shoulder, cylindrical or
 Cartesian slides; three parallel axes; planar and SCARA chains), computes every
 branch of every pose with array operations and packs the solutions
-(:mod:`dhkin.ik.assemble`). Calibrated arms, within calibration tolerances of a
+(:mod:`dhkin.ik.closed_form.assemble`). Calibrated arms, within calibration tolerances of a
 structured one, get its closed form carried onto them by Newton
 (:mod:`dhkin.ik.calibrated`); other robots without a closed form go to the solver
 of all solutions of the general 6R (``dhkin.ik.general6r``) or the numerical one
@@ -50,7 +50,7 @@ if TYPE_CHECKING:
     from dhkin.ik.planning import SolverPlan
     from dhkin.robot import Robot
 
-__all__ = ["METHODS", "IKBatchResult", "IKResult", "SolverPlan", "closed_form", "plan", "solve"]
+__all__ = ["METHODS", "IKBatchResult", "IKResult", "SolverPlan", "plan", "solve"]
 
 METHODS = ("auto", "analytic", "numeric")
 """Accepted values of ``method``."""
@@ -300,11 +300,6 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'dhkin.ik' has no attribute {name!r}")
 
 
-def closed_form(robot: Robot, tol: float | None = None) -> Any:
-    """The closed-form plan of ``robot`` (cached), or :class:`~dhkin.NoClosedFormError`."""
-    return _prepared(robot, _structure_tol(tol))[0]
-
-
 def _structure_tol(tol: float | None) -> float:
     if tol is None:
         return GEOMETRY_TOL
@@ -315,11 +310,11 @@ _FAST: Any = None
 
 
 def _fast_module() -> Any:
-    """:mod:`dhkin.ik._fast`, imported on first use (an import statement per call costs
-    a microsecond on the single-pose path)."""
+    """:mod:`dhkin.ik.closed_form.compiled`, imported on first use (an import statement
+    per call costs a microsecond on the single-pose path)."""
     global _FAST
     if _FAST is None:
-        from dhkin.ik import _fast
+        from dhkin.ik.closed_form import compiled as _fast
 
         _FAST = _fast
     return _FAST
@@ -431,8 +426,8 @@ def _projected(robot: Robot, plan: Any, T: np.ndarray, q_near: Any, limits: bool
 
 def _run_numpy(robot: Robot, plan: Any, poses: np.ndarray, near: np.ndarray | None,
                limits: bool) -> tuple[Any, tuple[tuple[str, str], ...]]:
-    from dhkin.ik.analytic import candidates
-    from dhkin.ik.assemble import pack
+    from dhkin.ik.closed_form.assemble import pack
+    from dhkin.ik.closed_form.reference import candidates
 
     q_ref = near if near is not None else np.zeros((poses.shape[0], robot.n))
     found = candidates(plan, poses, q_ref)
@@ -457,7 +452,7 @@ def _compile_plan(robot: Robot, plan: Any) -> tuple[int, np.ndarray, np.ndarray]
     """The compiled family and constants of ``robot`` (NumPy only: nothing is compiled
     here), or None where no compiled family fits or compiled kernels cannot run."""
     from dhkin import _kernels
-    from dhkin.ik import _fast
+    from dhkin.ik.closed_form import compiled as _fast
 
     code = _fast.family_code(plan)
     if code is None or _kernels.mode() == "numpy" or not _kernels.numba_installed():
@@ -491,8 +486,8 @@ def _run_compiled(robot: Robot, plan: Any, fast: tuple[int, np.ndarray, np.ndarr
 
     ``unchecked``: ``T`` has not been checked; a pose that is not rigid raises _NotRigid.
     """
-    from dhkin.ik import _fast
-    from dhkin.ik.assemble import Packed, reasons_of_subset, splice
+    from dhkin.ik.closed_form import compiled as _fast
+    from dhkin.ik.closed_form.assemble import Packed, reasons_of_subset, splice
 
     code = fast[0]
     q, codes, error, inside, count, delicate, ok = _fast.run(*fast, poses, near, limits, check)

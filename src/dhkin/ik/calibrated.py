@@ -2,7 +2,7 @@ r"""Near-structured (calibrated) 6-joint arms at closed-form speed (issue 14, po
 
 A calibrated arm — a UR10e from its factory calibration, a KUKA after laser-tracker
 identification — has axes that are parallel or intersecting only to 1e-4..1e-2 rad
-and 0.1..2 mm. It has no exact closed form (:func:`dhkin.ik.closed_form` raises), so
+and 0.1..2 mm. It has no exact closed form (:func:`dhkin.ik.closed_form.plan_of` raises), so
 it would go to the general 6R (:mod:`dhkin.ik.general6r`), 50–100× slower than the
 closed form of the same arm. This module solves it as follows.
 
@@ -18,7 +18,7 @@ closed form of the same arm. This module solves it as follows.
    the general 6R.
 2. **Closed form** on the nominal arm, every branch of every pose — also the branches
    that do not exist at the pose, whose subproblems the compiled kernel
-   (:mod:`dhkin.ik._fast`) clamps to their closest approach.
+   (:mod:`dhkin.ik.closed_form.compiled`) clamps to their closest approach.
 3. **Newton** on the true arm's exact forward kinematics from every nominal solution
    (:func:`dhkin.ik.numeric.newton_polish`, compiled with numba where installed; the
    general 6R's NumPy polish otherwise).
@@ -75,7 +75,7 @@ from dhkin import _kernels
 from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik import general6r
-from dhkin.ik.assemble import pose_error
+from dhkin.ik.closed_form.assemble import pose_error
 from dhkin.ik.numeric import newton_polish
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable, joint_distance
 from dhkin.joints import Convention
@@ -199,10 +199,10 @@ def _setup(robot: Robot) -> _Setup | None:
 
 
 def _closed_form(robot: Robot) -> Plan | None:
-    from dhkin.ik import closed_form
+    from dhkin.ik.closed_form import plan_of
 
     try:
-        return closed_form(robot)
+        return plan_of(robot)
     except NoClosedFormError:
         return None
 
@@ -277,7 +277,7 @@ def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int,
 def _perturbation(robot: Robot, arm: Robot, bound: float) -> float:
     """How far the true arm's pose is from the nominal arm's at the same q [m + rad].
 
-    The largest :func:`~dhkin.ik.assemble.pose_error` over :data:`PERTURBATION_SAMPLES`
+    The largest :func:`~dhkin.ik.closed_form.assemble.pose_error` over :data:`PERTURBATION_SAMPLES`
     configurations (revolute joints uniform over a turn, whatever their limits: the
     solutions outside them are certified too; prismatic ones in their limits, or over
     ±the arm's size), times :data:`PERTURBATION_SAFETY`, and never
@@ -333,7 +333,7 @@ def _describe(robot: Robot, snaps: Sequence[tuple[int, int, float]]) -> str:
 
 def _compile(arm: Robot, plan: Plan) -> tuple[int, FloatArray] | None:
     """The compiled family and constants of the nominal arm, or None (NumPy path)."""
-    from dhkin.ik import _fast
+    from dhkin.ik.closed_form import compiled as _fast
 
     code = _fast.family_code(plan)
     if code is None or _raw_kernel() is None:
@@ -342,7 +342,7 @@ def _compile(arm: Robot, plan: Plan) -> tuple[int, FloatArray] | None:
 
 
 def _numpy_names(arm: Robot, plan: Plan) -> tuple[tuple[str, str], ...]:
-    from dhkin.ik.analytic import candidates
+    from dhkin.ik.closed_form.reference import candidates
 
     found = candidates(plan, arm.fk(np.zeros((1, 6))), np.zeros((1, 6)))
     return found.label_names()
@@ -370,7 +370,7 @@ def _raw_kernel() -> Any:
     """The compiled raw-candidate loop, or None without numba."""
     if "kernel" in _raw_state:
         return _raw_state["kernel"]
-    from dhkin.ik import _fast
+    from dhkin.ik.closed_form import compiled as _fast
 
     numba = _kernels.numba_module()
     compiled = None
@@ -397,7 +397,7 @@ def _raw(setup: _Setup, T: FloatArray, near: FloatArray | None) -> tuple[
                       np.ascontiguousarray(near) if has_near else np.zeros((1, 6)), has_near,
                       cand, valid, codes, delicate)
         return cand, valid, codes, delicate
-    from dhkin.ik.analytic import candidates
+    from dhkin.ik.closed_form.reference import candidates
 
     found = candidates(setup.plan, T, near if near is not None else np.zeros((N, 6)))
     delicate = np.zeros(N, dtype=bool)
@@ -546,7 +546,7 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
 def _miss(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
     """Pose error [m + rad] of ``arm`` at each row of ``q`` (K, 6) against ``T`` (K, 4, 4):
     the compiled evaluation of :func:`~dhkin.ik.numeric.newton_polish` (no step), else
-    :func:`~dhkin.ik.assemble.pose_error` of the forward kinematics."""
+    :func:`~dhkin.ik.closed_form.assemble.pose_error` of the forward kinematics."""
     measured = newton_polish(arm, T, q, steps=0, converged=0.0, stall_steps=0,
                              stall_ratio=1.0, damping=general6r.NEWTON_DAMPING)
     if measured is not None:

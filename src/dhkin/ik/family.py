@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import DHKinError
-from dhkin.ik.assemble import LIMIT_TOL, _wrap_into_limits, pose_error
+from dhkin.ik.closed_form.assemble import LIMIT_TOL, _wrap_into_limits, pose_error
 from dhkin.ik.srs import (
     ArmAngleIntervals,
     arm_angle_intervals,

@@ -49,7 +49,7 @@ import numpy.typing as npt
 
 from dhkin._validate import as_float_array, as_near_values
 from dhkin.errors import DHKinError, NoClosedFormError
-from dhkin.ik.assemble import LIMIT_TOL
+from dhkin.ik.closed_form.assemble import LIMIT_TOL
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
 
 if TYPE_CHECKING:
@@ -198,17 +198,18 @@ def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]
 def _faster_reversed(chain: Robot) -> Robot | None:
     """:func:`reversed_chain` of ``chain`` where ``chain``'s closed form solves it from the
     tool (NumPy only) and the reversed chain has a compiled kernel; else None."""
-    from dhkin.ik import _compiled, closed_form
+    from dhkin.ik import _compiled
+    from dhkin.ik.closed_form import plan_of
 
     try:
-        plan = closed_form(chain)
+        plan = plan_of(chain)
     except NoClosedFormError:
         return None
     if not plan.reversed or _compiled(chain, plan) is not None:
         return None
     reverse = reversed_chain(chain)
     try:
-        reverse_plan = closed_form(reverse)
+        reverse_plan = plan_of(reverse)
     except NoClosedFormError:  # pragma: no cover - the reversed chain has the structure
         return None
     return reverse if _compiled(reverse, reverse_plan) is not None else None
@@ -411,7 +412,7 @@ def _inverse(T: FloatArray) -> FloatArray:
 def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
     """The locked values (N, K) of joints ``columns``, wrapped as the solver wraps angles
     (revolute ones into the limits where possible, else into (-π, π])."""
-    from dhkin.ik.assemble import _wrap_into_limits
+    from dhkin.ik.closed_form.assemble import _wrap_into_limits
 
     lower, upper = robot.qlim[:, columns]
     if values.shape[0] == 1 and all(  # one pose: plain floats, the common case

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.ik.candidates import Candidates, Label, Note
+from dhkin.ik.closed_form.candidates import Candidates, Label, Note
 from dhkin.ik.decoupling import FREE_TOL, axis_rotation
 from dhkin.ik.position import (
     NEAR_SINGULAR,

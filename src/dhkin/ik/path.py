@@ -376,9 +376,10 @@ def solve(
 def _all_solutions(robot: Robot, method: str) -> bool:
     """Whether robot.ik gives every solution (a closed form, calibrated, the general 6R)."""
     from dhkin import ik
+    from dhkin.ik.closed_form import plan_of
 
     try:
-        ik.closed_form(robot)
+        plan_of(robot)
     except NoClosedFormError:
         if method == "analytic":
             if not ik._general_6r_applies(robot):

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.ik.candidates import Label, Note
+from dhkin.ik.closed_form.candidates import Label, Note
 from dhkin.ik.decoupling import axis_rotation
 from dhkin.ik.structure import Plan
 from dhkin.ik.subproblems import (

@@ -36,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import NoClosedFormError
-from dhkin.ik.assemble import LIMIT_TOL, _rotation_vector, pose_error
+from dhkin.ik.closed_form.assemble import LIMIT_TOL, _rotation_vector, pose_error
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable, joint_distance
 
 if TYPE_CHECKING:
@@ -84,14 +84,15 @@ def sweep_joint(robot: Robot) -> int | None:
 
 
 def _choose(robot: Robot) -> int | None:
-    from dhkin.ik import _compiled, closed_form, general6r
+    from dhkin.ik import _compiled, general6r
+    from dhkin.ik.closed_form import plan_of
     from dhkin.ik.locked import fold
 
     best, score = None, -1
     for k in (robot.n, 1):
         chain = fold(robot, {k: np.array(0.0)}).chain
         try:
-            plan = closed_form(chain)
+            plan = plan_of(chain)
             value = 3 if _compiled(chain, plan) is not None else 2
         except NoClosedFormError:
             value = 1 if general6r.applies(chain) else -1

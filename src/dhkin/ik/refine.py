@@ -8,7 +8,7 @@ deviation times the arm's size. :func:`refine` takes every solution that misses 
 more than :data:`dhkin.tolerances.SOLUTION_TOL` the rest of the way with
 Newton steps :math:`\Delta q = J^{-1} e` on the exact forward kinematics (the
 compiled polish of :func:`dhkin.ik.numeric.newton_polish`, else
-:func:`dhkin.ik.assemble.polish`), and certifies them: every solution must reproduce
+:func:`dhkin.ik.closed_form.assemble.polish`), and certifies them: every solution must reproduce
 the pose to :data:`dhkin.tolerances.SOLUTION_TOL` (per metre of the arm's size). A
 pose where one does not is solved by the general 6R (:mod:`dhkin.ik.general6r`)
 instead, so the tolerance costs neither a solution nor its precision.
@@ -123,7 +123,7 @@ def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
                              stall_steps=3, stall_ratio=0.7, damping=1e-14)
     if compiled is not None:
         return compiled[0], compiled[1]
-    from dhkin.ik.assemble import polish, pose_error
+    from dhkin.ik.closed_form.assemble import polish, pose_error
 
     x, _ = polish(robot, q, targets, pose_error(robot.fk(q), targets))
     return x, pose_error(robot.fk(x), targets)

@@ -44,9 +44,9 @@ SETS = ("wrist", "elbow", "shoulder")
 
 
 def _plan(robot: Robot) -> Plan:
-    from dhkin.ik import closed_form
+    from dhkin.ik.closed_form import plan_of
 
-    plan: Plan = closed_form(robot)
+    plan: Plan = plan_of(robot)
     if plan.reversed:
         raise DHKinError("singular sets are known for arms solved from the base (not reversed)")
     return plan

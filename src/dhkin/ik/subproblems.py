@@ -57,7 +57,7 @@ known only to rounding (:data:`MARGIN_NOISE` of the arm's size), so a small comp
 δ is noise. Where δ is below this bound, or the margin is within rounding of zero
 and δ below :data:`SPLIT_TOL`, both roots are set to φ: the equation then holds to
 within the margin (≲ 4e-15 of the arm's size), and the two equal solutions are
-merged by :mod:`dhkin.ik.assemble` on a pose flagged singular.
+merged by :mod:`dhkin.ik.closed_form.assemble` on a pose flagged singular.
 """
 
 MARGIN_NOISE = 16 * np.finfo(float).eps

@@ -1,11 +1,11 @@
 r"""Every inverse-kinematics solution of any 6-joint chain: the general 6R (up to 16).
 
-Closed forms (:mod:`dhkin.ik.analytic`) need a spherical wrist or parallel axes;
+Closed forms (:mod:`dhkin.ik.closed_form.reference`) need a spherical wrist or parallel axes;
 many real arms have neither (the Kinova Jaco's 60° wrist twists, offset-wrist
 cobots). For those the inverse problem (4.2), :math:`T_6^0(q) = H`, is reduced by
 Raghavan and Roth's elimination [1]_ to a univariate problem in one joint,
 solved as Manocha and Canny's generalized eigenvalue problem [2]_
-(:mod:`dhkin.ik._raghavan_roth`). Every real root gives the other joints by
+(:mod:`dhkin.ik.general6r.reference`). Every real root gives the other joints by
 back-substitution, and every candidate is polished by damped Newton steps on
 the pose error in joint space to machine precision, then verified and
 deduplicated. Revolute and prismatic joints, both DH conventions and any base
@@ -20,7 +20,7 @@ ill conditioned; so special arms get the same (8) solutions as their closed form
 Speed. The eigenproblem and the SVDs run in LAPACK through NumPy; where numba is
 installed the small steps between them (the closing of the loop, the right side's
 samples, each root's null vector and back-substitution, the Newton polish, the
-sorting-out of the solutions) are compiled (:mod:`dhkin.ik._rr_kernels`,
+sorting-out of the solutions) are compiled (:mod:`dhkin.ik.general6r.compiled`,
 :func:`dhkin.ik.numeric.newton_polish`), with the NumPy forms, which give the same
 solutions, where it is not.
 
@@ -61,8 +61,8 @@ import numpy.typing as npt
 from dhkin import _kernels
 from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError
-from dhkin.ik import _raghavan_roth as rr
-from dhkin.ik import _rr_kernels
+from dhkin.ik.general6r import compiled as _rr_kernels
+from dhkin.ik.general6r import reference as rr
 from dhkin.ik.numeric import newton_polish, pose_error
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, joint_distance, nearest_turns
 from dhkin.joints import Convention, dh_transform

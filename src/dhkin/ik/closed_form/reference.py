@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.ik import position
-from dhkin.ik.candidates import Candidates, Label, Note
+from dhkin.ik.closed_form.candidates import Candidates, Label, Note
 from dhkin.ik.decoupling import FREE_TOL, wrist_angles, wrist_centre, wrist_frame
 from dhkin.ik.parallel import planar, three_parallel
 from dhkin.ik.position import NEAR_SINGULAR

@@ -71,7 +71,7 @@ import numpy.typing as npt
 
 from dhkin._validate import as_joint_values, as_near_values, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
-from dhkin.ik.assemble import (
+from dhkin.ik.closed_form.assemble import (
     LIMIT_TOL,
     Packed,
     _wrap_into_limits,
@@ -79,7 +79,7 @@ from dhkin.ik.assemble import (
     reasons_of_subset,
     splice,
 )
-from dhkin.ik.candidates import Candidates, Label, Note
+from dhkin.ik.closed_form.candidates import Candidates, Label, Note
 from dhkin.ik.decoupling import axis_rotation, wrist_angles, wrist_centre, wrist_frame
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult
@@ -139,10 +139,10 @@ class SRS:
 
     @functools.cached_property
     def compiled(self) -> FloatArray | None:
-        """The constants of the compiled solver (:mod:`dhkin.ik._srs_fast`), or None
+        """The constants of the compiled solver (:mod:`dhkin.ik.srs.compiled`), or None
         where numba is missing or disabled (``DHKIN_NUMBA=0``)."""
         from dhkin import _kernels
-        from dhkin.ik import _srs_fast
+        from dhkin.ik.srs import compiled as _srs_fast
 
         if _kernels.mode() == "numpy" or not _kernels.numba_installed():
             return None
@@ -442,7 +442,8 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
     IKResult or IKBatchResult
         Branches labelled ``(elbow, shoulder, wrist)``, see :data:`BRANCH_NAMES`.
     """
-    from dhkin.ik import _rigid, _srs_fast, _with_defect
+    from dhkin.ik import _rigid, _with_defect
+    from dhkin.ik.srs import compiled as _srs_fast
 
     srs = detect(robot, tol)
     consts = srs.compiled
@@ -468,7 +469,7 @@ _LABELS_BY_CODE = tuple(tuple(BRANCH_NAMES[j][(code >> j) & 1] for j in range(3)
 def _single(robot: Robot, consts: FloatArray, T: FloatArray, psi: float,
             near: FloatArray | None, limits: bool) -> IKResult | None:
     """One pose by the compiled kernel, or None where NumPy must answer (see _srs_fast)."""
-    from dhkin.ik import _srs_fast
+    from dhkin.ik.srs import compiled as _srs_fast
 
     q, codes, error, inside, count, delicate, ok = _srs_fast.run(
         consts, robot._chain.packed, T[None], np.array([psi]), near, limits)
@@ -490,7 +491,7 @@ def _solve_rigid(robot: Robot, srs: SRS, T: FloatArray, arm_angle: npt.ArrayLike
     method = f"closed-form: {DESCRIPTION}"
     names = BRANCH_NAMES
     consts = srs.compiled
-    from dhkin.ik import _srs_fast
+    from dhkin.ik.srs import compiled as _srs_fast
 
     if consts is not None and _srs_fast.kernel_for(N) is not None:
         packed = _compiled(robot, srs, consts, poses, psi, near, limits)
@@ -520,8 +521,8 @@ def _numpy(robot: Robot, srs: SRS, poses: FloatArray, psi: FloatArray,
 
 def _compiled(robot: Robot, srs: SRS, consts: FloatArray, poses: FloatArray, psi: FloatArray,
               near: FloatArray | None, limits: bool) -> Packed:
-    """The compiled path (:mod:`dhkin.ik._srs_fast`); the poses it flags are redone in NumPy."""
-    from dhkin.ik import _srs_fast
+    """The compiled path (:mod:`dhkin.ik.srs.compiled`); the poses it flags are redone in NumPy."""
+    from dhkin.ik.srs import compiled as _srs_fast
 
     q, codes, error, inside, count, delicate, ok = _srs_fast.run(
         consts, robot._chain.packed, poses, psi, near, limits)

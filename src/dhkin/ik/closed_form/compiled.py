@@ -1,7 +1,8 @@
 r"""Compiled closed forms (numba, optional): the same mathematics, one pose at a time.
 
 The NumPy closed forms (:mod:`dhkin.ik.position`, :mod:`dhkin.ik.parallel`,
-:mod:`dhkin.ik.analytic`, :mod:`dhkin.ik.assemble`) pay a fixed cost per array
+:mod:`dhkin.ik.closed_form.reference`,
+:mod:`dhkin.ik.closed_form.assemble`) pay a fixed cost per array
 operation, which dominates for one pose and remains a few microseconds per pose
 in large batches. Where numba is installed, the commonest families are also
 compiled to scalar code that runs the whole pipeline per pose — decoupling,
@@ -27,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin.ik.assemble import ACCEPT_TOL, LIMIT_TOL, NEAR_DUPLICATE_TOL
+from dhkin.ik.closed_form.assemble import ACCEPT_TOL, LIMIT_TOL, NEAR_DUPLICATE_TOL
 from dhkin.ik.decoupling import FREE_TOL
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.structure import Plan

@@ -1,16 +1,17 @@
 r"""Stages of the general 6R solver, compiled (numba, optional).
 
-The stages of :mod:`dhkin.ik._raghavan_roth` and :mod:`dhkin.ik.general6r` that
+The stages of :mod:`dhkin.ik.general6r.reference` and :mod:`dhkin.ik.general6r` that
 lie between the LAPACK calls are, in NumPy, long series of small array
 operations whose fixed cost, not the arithmetic, sets the time of one pose. Here
 they run as loops with the same arithmetic:
 
-- :func:`loop_links`, the closing of the loop (:func:`~dhkin.ik._raghavan_roth.loop_of_closing`);
+- :func:`loop_links`, the closing of the loop
+  (:func:`~dhkin.ik.general6r.reference.loop_of_closing`);
 - :func:`right_side`, the 14 quantities of the right side on its 3×3 grid of samples;
 - :func:`regular_roots`, per real root of the hidden joint: the null vector of the
   matrix polynomial there (one step of inverse iteration from two fixed vectors, an
   LU solve with partial pivoting as LAPACK's, as
-  :func:`~dhkin.ik._raghavan_roth._null_space`), the two dialytic joints from the
+  :func:`~dhkin.ik.general6r.reference._null_space`), the two dialytic joints from the
   ratios of its monomials and the other three by back-substitution. Regular pencils
   only (``missing`` = 0); a matrix exactly singular at some root sends the whole
   call back to NumPy, which falls back to an SVD;
@@ -289,7 +290,7 @@ def loop_links(K: FloatArray, a: FloatArray, alpha: FloatArray, d: FloatArray,
 
 
 def _close_loops(K: FloatArray, out: FloatArray) -> None:  # pragma: no cover - numba
-    """:func:`~dhkin.ik._raghavan_roth.loop_of_closing`, pose after pose: the common
+    """:func:`~dhkin.ik.general6r.reference.loop_of_closing`, pose after pose: the common
     normal of axis 6 (z of K's left frame) and axis 1 (z of its right frame) changes
     link 6 (its a, α, d, θ) and link 1 (its d, θ) of ``out`` (4, N, 6) in place."""
     for n in range(K.shape[0]):
@@ -435,7 +436,7 @@ def _back_substitute(
     b0: FloatArray, pinv: FloatArray, weights: FloatArray, joints: FloatArray,
 ) -> None:  # pragma: no cover - numba
     """All six joints of one root from the hidden and the two dialytic values, as
-    :func:`~dhkin.ik._raghavan_roth._back_substitute`."""
+    :func:`~dhkin.ik.general6r.reference._back_substitute`."""
     j1, j2, j3, j4, j5, j6 = order[0], order[1], order[2], order[3], order[4], order[5]
     values = (hidden, x4, x5)
     joint = (j3, j4, j5)

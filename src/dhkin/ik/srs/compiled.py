@@ -3,8 +3,8 @@ r"""The S-R-S closed form at an arm angle, compiled (numba, optional): one pose 
 The same mathematics as :mod:`dhkin.ik.srs` — the elbow by subproblem 3, the
 shoulder rotation :math:`\mathrm{rot}(\hat v, \psi) R_{03}(0)`, the ZYZ angles of the
 shoulder and the wrist — with the same branch order, labels, wrapping into the
-limits, forward-kinematics check and ordering as :func:`dhkin.ik.assemble.pack`, as
-scalar code per pose (the compiled 6-joint families of :mod:`dhkin.ik._fast`, whose
+limits, forward-kinematics check and ordering as :func:`dhkin.ik.closed_form.assemble.pack`, as
+scalar code per pose (the compiled 6-joint families of :mod:`dhkin.ik.closed_form.compiled`, whose
 scalar helpers it calls). Poses that need words or care — out of reach, stretched,
 singular, on axis 1, a solution that misses the pose by more than rounding — are
 flagged and solved again by the NumPy path, which explains them.
@@ -19,8 +19,8 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin.ik import _fast
-from dhkin.ik.assemble import LIMIT_TOL, NEAR_DUPLICATE_TOL, POLISH_TOL
+from dhkin.ik.closed_form import compiled as _fast
+from dhkin.ik.closed_form.assemble import LIMIT_TOL, NEAR_DUPLICATE_TOL, POLISH_TOL
 from dhkin.ik.position import NEAR_SINGULAR
 
 __all__ = ["constants", "kernel", "run"]
@@ -269,8 +269,8 @@ _failed = False
 
 def kernel_for(count: int) -> Any:
     """The compiled solvers for a call of ``count`` poses, or None: the NumPy path, by the
-    closed forms' start-up rule (:func:`dhkin.ik._fast.kernel_for`: compiling pays back
-    only for large batches or many calls)."""
+    closed forms' start-up rule (:func:`dhkin.ik.closed_form.compiled.kernel_for`:
+    compiling pays back only for large batches or many calls)."""
     if _compiled is not None:
         return _compiled
     return kernel() if _fast.kernel_for(count) is not None else None

@@ -56,7 +56,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.ik import _rr_kernels
+from dhkin.ik.general6r import compiled as _rr_kernels
 from dhkin.joints import dh_transform
 from dhkin.transforms import inverse
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.ik.candidates import Candidates, Note
+from dhkin.ik.closed_form.candidates import Candidates, Note
 from dhkin.ik.result import ReasonTable, nearest_turns
 from dhkin.robot import Robot
 

@@ -3,7 +3,7 @@
 A closed-form solver computes every branch of every pose at once as arrays and
 records, instead of branching, which candidates are real (``valid``), how each is
 labelled, which poses are singular and why a pose has no candidate at all.
-:mod:`dhkin.ik.assemble` then wraps, filters, merges and orders them.
+:mod:`dhkin.ik.closed_form.assemble` then wraps, filters, merges and orders them.
 """
 
 from __future__ import annotations
