@@ -132,7 +132,7 @@ def bench_ik_geo(robot, T, single, family):
         return ["  ik-geo: not installed"]
     chain = chain_of(robot)
     points = chain.points.copy()
-    plan = dhkin.ik.closed_form(robot)
+    plan = dhkin.ik.closed_form.plan_of(robot)
     if family == "spherical-wrist":  # ik-geo wants the wrist axes through one point: p45 = p56 = 0
         points[3:] = plan.point
     P = np.vstack([points[0], np.diff(points, axis=0), chain.M[:3, 3] - points[-1]])
@@ -191,7 +191,7 @@ def main() -> None:
     print(f"{'':36s} {'us/pose':>10s} {'sol/pose':>10s} {'worst err':>12s}")
     for name in ("puma560", "ur5", "stanford"):
         robot = unlimited(dhkin.models.get(name))
-        plan = dhkin.ik.closed_form(robot)
+        plan = dhkin.ik.closed_form.plan_of(robot)
         _, T = poses(robot, args.batch)
         print(f"{name}  ({plan.description})")
         lines, counts = bench_dhkin(robot, T, args.single)

@@ -20,7 +20,7 @@ def test_compiled_equals_numpy(make, limits):
     """Same solutions, order, labels, errors and limit flags, with and without q_near."""
     rng = np.random.default_rng(21)
     robot = as_modified(make(rng))
-    plan = ik.closed_form(robot)
+    plan = ik.closed_form.plan_of(robot)
     fast = ik._compiled(robot, plan)
     assert fast is not None
     q = random_q(robot, rng, 60)
@@ -40,7 +40,7 @@ def test_compiled_equals_numpy(make, limits):
 def test_kernel_flags_singular_poses_for_the_numpy_path():
     """A wrist at s5 = 0 is handed back (delicate) so the result carries its reason."""
     robot = models.articulated()
-    plan = ik.closed_form(robot)
+    plan = ik.closed_form.plan_of(robot)
     fast = ik._compiled(robot, plan)
     T = robot.fk(np.array([[0.3, 0.4, -0.5, 0.2, 0.0, 0.1], [0.3, 0.4, -0.5, 0.2, 0.6, 0.1]]))
     *_, delicate, ok = _fast.run(*fast, T, None, True)
@@ -51,7 +51,7 @@ def test_kernel_flags_singular_poses_for_the_numpy_path():
 def test_kernel_reports_non_rigid_pose():
     """A pose with a non-orthonormal rotation makes the kernel report failure."""
     robot = models.puma560()
-    fast = ik._compiled(robot, ik.closed_form(robot))
+    fast = ik._compiled(robot, ik.closed_form.plan_of(robot))
     T = robot.fk(np.zeros((2, 6)))
     T[1, 0, 0] = 1.5
     *_, ok = _fast.run(*fast, T, None, True)
@@ -66,7 +66,7 @@ def test_compiled_equals_numpy_with_joint_limits(name):
     robot = robot.replace(joints=(type(first)(**{
         "a": first.a, "alpha": first.alpha, "offset": first.offset, "d": first.d,
         "qlim": (0.0, 2 * np.pi)}), *robot.joints[1:]))
-    plan = ik.closed_form(robot)
+    plan = ik.closed_form.plan_of(robot)
     fast = ik._compiled(robot, plan)
     rng = np.random.default_rng(22)
     q = random_q(robot, rng, 80)
