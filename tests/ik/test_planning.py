@@ -9,7 +9,7 @@ import pytest
 
 import dhkin
 from dhkin import Robot, models
-from dhkin.ik import closed_form
+from dhkin.ik.closed_form import plan_of
 
 WRIST_OFFSET = [(0, np.pi / 2, 0.5, 0), (0.4, 0, 0, 0), (0, np.pi / 2, 0, 0),
                 (0, -np.pi / 2, 0.4, 0), (0.01, np.pi / 2, 0, 0), (0, 0, 0.1, 0)]
@@ -84,11 +84,11 @@ def test_plan_as_dict_is_json_and_carries_every_finding():
 
 def test_structure_is_cached_per_robot_and_per_tolerance():
     robot = puma_with_twist_error(2e-9)
-    assert closed_form(robot) is closed_form(robot)
+    assert plan_of(robot) is plan_of(robot)
     with pytest.raises(dhkin.NoClosedFormError, match="perpendicular"):
-        closed_form(robot, 1e-9)
-    assert closed_form(robot, 1e-8) is closed_form(robot, 1e-8)
-    assert closed_form(robot, 1e-8) is not closed_form(robot)
+        plan_of(robot, 1e-9)
+    assert plan_of(robot, 1e-8) is plan_of(robot, 1e-8)
+    assert plan_of(robot, 1e-8) is not plan_of(robot)
 
 
 @pytest.mark.parametrize("bad", [0.0, -1e-6, float("nan"), "1e-6", True])
