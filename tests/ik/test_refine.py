@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from dhkin import Robot, models
-from dhkin.ik import closed_form, general6r, refine
+from dhkin.ik import general6r, refine
+from dhkin.ik.closed_form import plan_of
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +41,7 @@ def test_unrefined_closed_form_misses_by_the_deviation(arm):
     from dhkin.ik import _closed_form_as_is
 
     T = arm.fk(np.full(6, 0.4))
-    raw = _closed_form_as_is(arm, closed_form(arm), T, None, False, True)
+    raw = _closed_form_as_is(arm, plan_of(arm), T, None, False, True)
     assert np.max(raw.error) > 1e-9
     assert np.max(arm.ik(T, limits=False).error) <= 1e-10
 
