@@ -37,12 +37,17 @@ def test_every_solution_of_a_tolerated_structure_is_exact_and_none_is_missed(arm
 
 
 def test_unrefined_closed_form_misses_by_the_deviation(arm):
-    """Without the refinement the closed form of this arm misses the pose: the step matters."""
-    from dhkin.ik import _closed_form_as_is
+    """Without the refinement the closed form of this arm misses the pose: the step matters.
+
+    The raw candidates of the nominal structure (the reference formulas, before any Newton
+    step of either backend) miss by about the deviation."""
+    from dhkin.ik.closed_form.reference import candidates
 
     T = arm.fk(np.full(6, 0.4))
-    raw = _closed_form_as_is(arm, plan_of(arm), T, None, False, True)
-    assert np.max(raw.error) > 1e-9
+    raw = candidates(plan_of(arm), T[None], np.zeros((1, 6)))
+    q = raw.q[0][raw.valid[0]]
+    assert len(q) == 8
+    assert np.max(np.abs(arm.fk(q) - T)) > 1e-9
     assert np.max(arm.ik(T, limits=False).error) <= 1e-10
 
 
