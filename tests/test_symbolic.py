@@ -351,3 +351,16 @@ class TestImports:
                 "    assert 'pip install dhkin[symbolic]' in str(e), e\n"
                 "else:\n    raise SystemExit('no ImportError')")
         subprocess.run([sys.executable, "-c", code], check=True)
+
+    def test_the_package_keeps_every_name_of_the_single_module(self):
+        """Issue 16.3: dhkin.symbolic, now a package, still gives every name of the former
+        module, each the object of the submodule that defines it."""
+        from dhkin.symbolic import derivation, exact, printer
+
+        homes = {"A": derivation, "Constants": derivation, "T": derivation, "fk": derivation,
+                 "joint_symbols": derivation, "lambdify": derivation, "position": derivation,
+                 "rotation": derivation, "_derive": derivation, "to_latex": printer,
+                 "to_text": printer, "ANGLE_TOL": exact, "LENGTH_TOL": exact}
+        assert set(symbolic.__all__) <= set(homes)
+        for name, module in homes.items():
+            assert getattr(symbolic, name) is getattr(module, name), name
