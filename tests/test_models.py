@@ -358,3 +358,22 @@ class TestRealArmPoses:
         normal = np.cross(z3, z5)
         distance = abs(np.dot(o5 - o3, normal)) / np.linalg.norm(normal)
         assert distance > 0.01
+
+
+def test_every_model_is_exported_by_the_package_from_its_own_module() -> None:
+    """Issue 16.3: dhkin.models, now a package (registry, seed_examples, real_arms), exports
+    every registered model and registry function in __all__, each the object its module
+    defines; the seed's examples and the real arms sit in their own modules."""
+    from dhkin.models import real_arms, registry, seed_examples
+
+    registry_functions = {"names", "get", "constants", "summary", "configurations",
+                          "configuration"}
+    assert set(models.__all__) == set(models.names()) | registry_functions
+    for name in models.names():
+        home = seed_examples if name in seed_examples.__all__ else real_arms
+        assert getattr(models, name) is getattr(home, name), name
+    assert set(seed_examples.__all__).isdisjoint(real_arms.__all__)
+    assert "puma560" in real_arms.__all__
+    assert "stanford" in seed_examples.__all__
+    for name in registry_functions:
+        assert getattr(models, name) is getattr(registry, name), name

@@ -1,558 +1,36 @@
-r"""Built-in robots: the seed's worked examples and real arms from published DH tables.
+"""Real arms from the DH parameters, joint limits and configurations of a cited source.
 
-Two families of models, each a function that returns a new :class:`~dhkin.robot.Robot`:
-
-- **The seed's examples** (chapters 3 and 4), built from its link tables with the
-  same frames, twists and joint variables: :func:`planar_elbow` (Example 3.1),
-  :func:`cylindrical` (3.2), :func:`spherical_wrist` (3.3), :func:`cylindrical_wrist`
-  (3.4), :func:`stanford` (3.5), :func:`scara` (3.6), :func:`articulated` (Table 4.1
-  with a spherical wrist, Examples 4.2–4.3) and :func:`spherical_arm` (Figure 4.10
-  with a spherical wrist). Their link constants are keyword arguments named as in
-  the tables (``a1``, ``d6``, ...) [m]; they have no joint limits.
-- **Real arms** with the DH parameters, joint limits and named configurations of a
-  cited source: :func:`puma560`, :func:`stanford_arm`, :func:`irb140`, :func:`kr5`,
-  :func:`ur3`, :func:`ur5`, :func:`ur10`, :func:`cobra600`, :func:`panda` (modified
-  DH), :func:`iiwa14` and :func:`jaco`.
-
-Each robot's ``name`` is its name here, so ``get(robot.name)`` rebuilds it. Lengths
-are metres and angles radians; the tables below are written in degrees where that
-reads better and converted by :meth:`Robot.from_table`.
-
-Named configurations (``"qz"`` for every model, plus the source's own such as the
-PUMA's ``"qr"``, ``"qs"``, ``"qn"``) come from :func:`configuration` and
-:func:`configurations`.
-
-Examples
---------
->>> from dhkin import models
->>> robot = models.get("scara", a1=0.4)
->>> robot.kinds
-'RRPR'
->>> models.configuration("puma560", "qr").round(4)
-array([ 0.    ,  1.5708, -1.5708,  0.    ,  0.    ,  0.    ])
+See :mod:`dhkin.models`; each model's docstring names its source.
 """
 
 from __future__ import annotations
 
-import difflib
-import inspect
 import math
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any, TypeVar
+from collections.abc import Sequence
 
-import numpy as np
-import numpy.typing as npt
-
-from dhkin._validate import as_length
-from dhkin.errors import DHKinError, RobotDefinitionError
+from dhkin.errors import RobotDefinitionError
+from dhkin.models.registry import LimitedRow, _arm, _model
 from dhkin.robot import Robot
 from dhkin.transforms import rot_x, rot_z, trans_z
 
 __all__ = [
-    "articulated",
     "cobra600",
-    "configuration",
-    "configurations",
-    "constants",
-    "cylindrical",
-    "cylindrical_wrist",
-    "get",
+    "gen3",
     "iiwa14",
     "irb140",
     "jaco",
     "kr5",
-    "names",
     "panda",
-    "planar_elbow",
     "puma560",
-    "scara",
-    "spherical_arm",
-    "spherical_wrist",
-    "stanford",
     "stanford_arm",
-    "summary",
     "ur3",
     "ur5",
     "ur10",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-Row = tuple[float, float, float, float]
-LimitedRow = tuple[float, float, float, float, "tuple[float, float] | None"]
-ModelFunction = TypeVar("ModelFunction", bound=Callable[..., Robot])
-
-_MODELS: dict[str, Callable[..., Robot]] = {}
-_CONFIGURATIONS: dict[str, dict[str, tuple[float, ...]]] = {}
-
 _DEG = math.pi / 180.0
 _INCH = 0.0254
 
-
-def _model(
-    configurations: Mapping[str, Sequence[float]] | None = None,
-) -> Callable[[ModelFunction], ModelFunction]:
-    """Register a model function under its own name, with its named configurations."""
-
-    def register(function: ModelFunction) -> ModelFunction:
-        _MODELS[function.__name__] = function
-        _CONFIGURATIONS[function.__name__] = {
-            label: tuple(float(x) for x in q) for label, q in (configurations or {}).items()
-        }
-        return function
-
-    return register
-
-
-def _lengths(model: str, **values: Any) -> tuple[float, ...]:
-    """The link constants of ``model`` as floats, in the order given; names the bad one."""
-    return tuple(as_length(value, name, where=model) for name, value in values.items())
-
-
-def _arm(
-    table: Sequence[LimitedRow],
-    name: str,
-    *,
-    joints: str = "",
-    joint_names: Sequence[str] | None = None,
-    convention: str = "standard",
-    degrees: bool = True,
-    base: npt.ArrayLike | None = None,
-    tool: npt.ArrayLike | None = None,
-) -> Robot:
-    """A robot from a table of ``(a [m], alpha [deg], d [m], theta [deg], qlim)`` rows.
-
-    Revolute limits are in degrees, prismatic ones in metres; with ``degrees=False``
-    every angle and revolute limit is in radians.
-    """
-    return Robot.from_table(
-        [row[:4] for row in table],
-        joints=joints,
-        convention=convention,
-        degrees=degrees,
-        qlim=[row[4] for row in table],
-        names=joint_names,
-        base=base,
-        tool=tool,
-        name=name,
-    )
-
-
-# ====================================================================== registry
-
-
-def names() -> tuple[str, ...]:
-    """The names of every built-in model, sorted.
-
-    Examples
-    --------
-    >>> "puma560" in names()
-    True
-    """
-    return tuple(sorted(_MODELS))
-
-
-def get(name: str, **constants: float) -> Robot:
-    """The model called ``name``, built with the given link constants.
-
-    ``get("scara", a1=0.4)`` is ``scara(a1=0.4)``.
-
-    Parameters
-    ----------
-    name : str
-        One of :func:`names`.
-    **constants : float
-        Link constants of the model [m], named as in its table (see :func:`constants`).
-
-    Raises
-    ------
-    DHKinError
-        For an unknown model name; the message lists the valid names and suggests
-        the closest one.
-    RobotDefinitionError
-        For a constant the model does not have (naming it and the valid ones) or a
-        value that is not a finite number.
-
-    Examples
-    --------
-    >>> get("planar_elbow", a2=0.3).table[:, 0]
-    array([0.5, 0.3])
-    """
-    function = _lookup(name)
-    valid = tuple(inspect.signature(function).parameters)
-    unknown = [key for key in constants if key not in valid]
-    if unknown:
-        takes = (
-            f"its constants are {', '.join(valid)}" if valid else "it takes no constants"
-        )
-        raise RobotDefinitionError(
-            f"model {name!r} has no constant {unknown[0]!r}; {takes}.", field=unknown[0]
-        )
-    return function(**constants)
-
-
-def constants(name: str) -> dict[str, float]:
-    """The link constants of model ``name`` with their default values [m].
-
-    Examples
-    --------
-    >>> constants("planar_elbow")
-    {'a1': 0.5, 'a2': 0.4}
-    """
-    function = _lookup(name)
-    return {
-        key: parameter.default
-        for key, parameter in inspect.signature(function).parameters.items()
-        if isinstance(parameter.default, float)
-    }
-
-
-def summary(name: str) -> str:
-    """A one-line description of model ``name``: the first line of its docstring.
-
-    Examples
-    --------
-    >>> summary("scara")
-    'The SCARA manipulator of Example 3.6 (Table 3.5, Figure 3.11).'
-    """
-    return (inspect.getdoc(_lookup(name)) or name).splitlines()[0]
-
-
-def configurations(name: str) -> dict[str, FloatArray]:
-    """The named joint configurations of model ``name``, label -> ``(n,)`` array.
-
-    Every model has ``"qz"``, all joints zero; real arms add those of their source.
-    The arrays are new on each call.
-
-    Examples
-    --------
-    >>> sorted(configurations("puma560"))
-    ['qn', 'qr', 'qs', 'qz']
-    """
-    function = _lookup(name)
-    found = {"qz": np.zeros(function().n)}
-    found.update({label: np.array(q) for label, q in _CONFIGURATIONS[name].items()})
-    return found
-
-
-def configuration(name: str, label: str) -> FloatArray:
-    """The joint configuration ``label`` of model ``name``, a new ``(n,)`` array.
-
-    Raises
-    ------
-    DHKinError
-        For an unknown model or label, listing the valid ones.
-
-    Examples
-    --------
-    >>> configuration("ur5", "qz")
-    array([0., 0., 0., 0., 0., 0.])
-    """
-    found = configurations(name)
-    if label not in found:
-        raise DHKinError(
-            f"model {name!r} has no configuration {label!r}; "
-            f"its configurations are {', '.join(sorted(found))}."
-        )
-    return found[label]
-
-
-def _lookup(name: Any) -> Callable[..., Robot]:
-    if not isinstance(name, str):
-        raise DHKinError(f"a model name must be a string, got {name!r}.")
-    if name in _MODELS:
-        return _MODELS[name]
-    close = difflib.get_close_matches(name.lower(), names(), n=1, cutoff=0.5)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
-    raise DHKinError(
-        f"unknown model {name!r}.{hint} Valid models: {', '.join(names())}."
-    )
-
-
-# ====================================================================== the seed's examples
-
-
-def _cylindrical_rows(d1: float) -> list[Row]:
-    """Table 3.2: base rotation θ1, vertical slide d2, horizontal slide d3."""
-    return [
-        #  a     alpha [deg]  d     theta [deg]
-        (0.0,    0.0,        d1,    0.0),
-        (0.0,  -90.0,        0.0,   0.0),
-        (0.0,    0.0,        0.0,   0.0),
-    ]
-
-
-def _wrist_rows(d6: float) -> list[Row]:
-    """Table 3.3, links 4–6: the spherical wrist, z3, z4, z5 meeting at one point."""
-    return [
-        #  a     alpha [deg]  d     theta [deg]
-        (0.0,  -90.0,        0.0,   0.0),
-        (0.0,   90.0,        0.0,   0.0),
-        (0.0,    0.0,        d6,    0.0),
-    ]
-
-
-_WRIST_NAMES = ("theta4", "theta5", "theta6")
-
-
-@_model()
-def planar_elbow(*, a1: float = 0.5, a2: float = 0.4) -> Robot:
-    r"""The two-link planar elbow arm of Example 3.1 (Table 3.1, Figure 3.6).
-
-    Both joints revolute about axes normal to the plane; frame 2 sits at the end
-    of link 2, so :math:`T_2^0` (3.25) puts it at
-    :math:`(a_1 c_1 + a_2 c_{12},\ a_1 s_1 + a_2 s_{12},\ 0)` (3.26).
-
-    Parameters
-    ----------
-    a1, a2 : float
-        Link lengths [m].
-
-    Examples
-    --------
-    >>> planar_elbow(a1=1.0, a2=0.5).fk([0.0, np.pi / 2])[:3, 3].round(12)
-    array([1. , 0.5, 0. ])
-    """
-    a1, a2 = _lengths("planar_elbow", a1=a1, a2=a2)
-    rows = [
-        #  a    alpha [deg]  d     theta [deg]
-        (a1,    0.0,        0.0,   0.0),
-        (a2,    0.0,        0.0,   0.0),
-    ]
-    return Robot.from_table(
-        rows, joints="RR", degrees=True, names=("theta1", "theta2"), name="planar_elbow"
-    )
-
-
-@_model()
-def cylindrical(*, d1: float = 0.5) -> Robot:
-    r"""The three-link cylindrical robot of Example 3.2 (Table 3.2, Figure 3.7).
-
-    Joint 1 turns about the vertical z0; joint 2 slides along it (d2); joint 3
-    slides horizontally (d3). :math:`T_3^0` is (3.28), the origin
-    :math:`o_3 = (-s_1 d_3,\ c_1 d_3,\ d_1 + d_2)`.
-
-    Parameters
-    ----------
-    d1 : float
-        Height of frame 1 above the base frame [m].
-
-    Examples
-    --------
-    >>> cylindrical(d1=0.5).fk([0.0, 0.2, 0.3])[:3, 3].round(12)
-    array([0. , 0.3, 0.7])
-    """
-    (d1,) = _lengths("cylindrical", d1=d1)
-    return Robot.from_table(
-        _cylindrical_rows(d1), joints="RPP", degrees=True,
-        names=("theta1", "d2", "d3"), name="cylindrical",
-    )
-
-
-@_model()
-def spherical_wrist(*, d6: float = 0.1) -> Robot:
-    r"""The spherical wrist of Example 3.3 (Table 3.3, Figure 3.8) as a robot of its own.
-
-    Its joints are joints 4, 5, 6 of the seed's tables and its frames 0, 1, 2, 3
-    are the seed's frames 3, 4, 5, 6: ``robot.A(1, q)`` is :math:`A_4` (3.29),
-    ``robot.A(3, q)`` is :math:`A_6` (3.31), and ``robot.fk(q)`` is
-    :math:`T_6^3` (3.32) for ``q = (θ4, θ5, θ6)``. The three axes meet at the
-    origin of frame 0 (the wrist centre); frame 3 lies ``d6`` beyond it along the
-    approach axis. The joint names keep the seed's numbering (``theta4``...).
-    Its rotation is the ZYZ Euler rotation of (θ4, θ5, θ6).
-
-    Parameters
-    ----------
-    d6 : float
-        Distance from the wrist centre to the tool frame along z5 [m].
-
-    Examples
-    --------
-    >>> spherical_wrist(d6=0.1).fk([0.0, 0.0, 0.0])[:3, 3].round(12)
-    array([0. , 0. , 0.1])
-    """
-    (d6,) = _lengths("spherical_wrist", d6=d6)
-    return Robot.from_table(
-        _wrist_rows(d6), joints="RRR", degrees=True, names=_WRIST_NAMES, name="spherical_wrist"
-    )
-
-
-@_model()
-def cylindrical_wrist(*, d1: float = 0.5, d6: float = 0.1) -> Robot:
-    r"""The cylindrical robot with a spherical wrist of Example 3.4 (Figure 3.9).
-
-    Table 3.2 followed by Table 3.3: joint 4 turns about z3, the axis of the
-    horizontal slide d3, and :math:`T_6^0 = T_3^0 T_6^3` (3.33–3.34).
-
-    Parameters
-    ----------
-    d1 : float
-        Height of frame 1 above the base frame [m].
-    d6 : float
-        Distance from the wrist centre to the tool frame [m].
-    """
-    d1, d6 = _lengths("cylindrical_wrist", d1=d1, d6=d6)
-    return Robot.from_table(
-        _cylindrical_rows(d1) + _wrist_rows(d6), joints="RPPRRR", degrees=True,
-        names=("theta1", "d2", "d3", *_WRIST_NAMES), name="cylindrical_wrist",
-    )
-
-
-@_model()
-def stanford(*, d2: float = 0.15, d6: float = 0.1) -> Robot:
-    r"""The Stanford manipulator of Example 3.5 (Table 3.4, Figure 3.10).
-
-    A spherical (RRP) arm with a shoulder offset ``d2`` and a spherical wrist;
-    :math:`T_6^0` is (3.41–3.44). Table 3.4 has no base height (d1 = 0).
-
-    Parameters
-    ----------
-    d2 : float
-        Shoulder offset along z1 [m].
-    d6 : float
-        Distance from the wrist centre to the tool frame [m].
-
-    Examples
-    --------
-    >>> stanford(d2=0.15, d6=0.1).fk([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])[:3, 3].round(12)
-    array([0.  , 0.15, 0.6 ])
-    """
-    d2, d6 = _lengths("stanford", d2=d2, d6=d6)
-    rows = [
-        #  a     alpha [deg]  d     theta [deg]
-        (0.0,  -90.0,        0.0,   0.0),
-        (0.0,   90.0,        d2,    0.0),
-        (0.0,    0.0,        0.0,   0.0),
-        *_wrist_rows(d6),
-    ]
-    return Robot.from_table(
-        rows, joints="RRPRRR", degrees=True,
-        names=("theta1", "theta2", "d3", *_WRIST_NAMES), name="stanford",
-    )
-
-
-@_model()
-def scara(*, a1: float = 0.35, a2: float = 0.3, d4: float = 0.1) -> Robot:
-    r"""The SCARA manipulator of Example 3.6 (Table 3.5, Figure 3.11).
-
-    Two revolute joints about vertical axes, a vertical slide d3 and a roll θ4;
-    the twist of 180° on link 2 points z2, z3 down, so the tool descends as d3
-    grows. :math:`T_4^0` is (3.49).
-
-    Parameters
-    ----------
-    a1, a2 : float
-        Link lengths [m].
-    d4 : float
-        Offset of the tool frame below frame 3 [m].
-
-    Examples
-    --------
-    >>> scara(a1=0.35, a2=0.3, d4=0.1).fk([0.0, 0.0, 0.2, 0.0])[:3, 3].round(12)
-    array([ 0.65,  0.  , -0.3 ])
-    """
-    a1, a2, d4 = _lengths("scara", a1=a1, a2=a2, d4=d4)
-    rows = [
-        #  a    alpha [deg]  d     theta [deg]
-        (a1,    0.0,        0.0,   0.0),
-        (a2,  180.0,        0.0,   0.0),
-        (0.0,   0.0,        0.0,   0.0),
-        (0.0,   0.0,        d4,    0.0),
-    ]
-    return Robot.from_table(
-        rows, joints="RRPR", degrees=True,
-        names=("theta1", "theta2", "d3", "theta4"), name="scara",
-    )
-
-
-@_model()
-def articulated(
-    *, d1: float = 0.5, a2: float = 0.45, a3: float = 0.4, d6: float = 0.1
-) -> Robot:
-    r"""The articulated (elbow) arm of Table 4.1 with the spherical wrist of Table 3.3.
-
-    The robot of Examples 4.2 and 4.3 (Figure 4.2): no shoulder offset, frame 3
-    at the end of the forearm. :math:`R_3^0` is (4.36). Built exactly from the two
-    tables, so z3 stays parallel to the elbow axes z1, z2; the wrist is still
-    spherical, its axes z3, z4, z5 meeting at :math:`o_3 = o_4 = o_5`, and the
-    seed's inverse orientation (4.39)–(4.44) applies as printed.
-
-    Parameters
-    ----------
-    d1 : float
-        Height of the shoulder above the base frame [m].
-    a2, a3 : float
-        Upper-arm and forearm lengths [m].
-    d6 : float
-        Distance from the wrist centre to the tool frame [m].
-
-    Examples
-    --------
-    >>> articulated(d1=0.5, a2=0.45, a3=0.4, d6=0.1).fk(np.zeros(6))[:3, 3].round(12)
-    array([ 0.85, -0.1 ,  0.5 ])
-    """
-    d1, a2, a3, d6 = _lengths("articulated", d1=d1, a2=a2, a3=a3, d6=d6)
-    rows = [
-        #  a    alpha [deg]  d     theta [deg]
-        (0.0,  90.0,        d1,    0.0),
-        (a2,    0.0,        0.0,   0.0),
-        (a3,    0.0,        0.0,   0.0),
-        *_wrist_rows(d6),
-    ]
-    return Robot.from_table(
-        rows, joints="RRRRRR", degrees=True,
-        names=("theta1", "theta2", "theta3", *_WRIST_NAMES), name="articulated",
-    )
-
-
-@_model()
-def spherical_arm(*, d1: float = 0.5, d6: float = 0.1) -> Robot:
-    r"""The spherical (RRP) arm of Figure 4.10 with the spherical wrist of Table 3.3.
-
-    The seed gives no table for this arm; this one is derived from §4.3
-    ("Spherical Configuration"): θ1 turns the base as for the elbow arm (link 1
-    of Table 4.1, twist +90°, height ``d1``), θ2 tilts the arm about the
-    horizontal z1 and the prismatic d3 slides along z2 through the shoulder.
-    A twist of +90° on link 2 makes z2 point along the arm at the elevation
-    :math:`\theta_2 - \pi/2`, which is (4.33),
-    :math:`\theta_2 = \mathrm{A\,tan}(r, s) + \pi/2`, and the wrist centre
-    :math:`o_3 = (0, 0, d_1) + d_3 z_2` lies at distance :math:`d_3` from the
-    shoulder (4.35).
-
-    ==== ===== ====== ====== =====
-    link a     alpha  d      theta
-    ==== ===== ====== ====== =====
-    1    0     +90°   d1     θ1*
-    2    0     +90°   0      θ2*
-    3    0     0      d3*    0
-    ==== ===== ====== ====== =====
-
-    Links 4–6 are Table 3.3.
-
-    Parameters
-    ----------
-    d1 : float
-        Height of the shoulder above the base frame [m].
-    d6 : float
-        Distance from the wrist centre to the tool frame [m].
-
-    Examples
-    --------
-    >>> q = [0.0, np.pi / 2, 0.6, 0.0, 0.0, 0.0]   # arm horizontal along x0
-    >>> spherical_arm(d1=0.5, d6=0.1).fk(q)[:3, 3].round(12)
-    array([0.7, 0. , 0.5])
-    """
-    d1, d6 = _lengths("spherical_arm", d1=d1, d6=d6)
-    rows = [
-        #  a    alpha [deg]  d     theta [deg]
-        (0.0,  90.0,        d1,    0.0),
-        (0.0,  90.0,        0.0,   0.0),
-        (0.0,   0.0,        0.0,   0.0),
-        *_wrist_rows(d6),
-    ]
-    return Robot.from_table(
-        rows, joints="RRPRRR", degrees=True,
-        names=("theta1", "theta2", "d3", *_WRIST_NAMES), name="spherical_arm",
-    )
 
 
 # ====================================================================== real arms
@@ -593,6 +71,7 @@ def puma560() -> Robot:
 
     Examples
     --------
+    >>> import numpy as np
     >>> puma560().fk(np.zeros(6))[:3, 3].round(5)
     array([ 0.4521 , -0.15005,  1.10363])
     """
@@ -738,6 +217,7 @@ def ur5() -> Robot:
 
     Examples
     --------
+    >>> import numpy as np
     >>> ur5().fk(np.zeros(6))[:3, 3].round(6)
     array([-0.81725 , -0.19145 , -0.005491])
     """
@@ -817,6 +297,7 @@ def panda(*, hand: bool = False) -> Robot:
 
     Examples
     --------
+    >>> import numpy as np
     >>> panda().fk(np.zeros(7))[:3, 3].round(6)
     array([0.088, 0.   , 0.926])
     """
@@ -893,6 +374,7 @@ def gen3() -> Robot:
 
     Examples
     --------
+    >>> import numpy as np
     >>> gen3().fk(np.zeros(7))[:3, 3].round(6) + 0.0  # + 0.0: no signed zero
     array([ 0.    , -0.0246,  1.1873])
     """
