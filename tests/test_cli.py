@@ -963,7 +963,7 @@ def test_json_keeps_compile_notes_off_stderr(capsys, monkeypatch):
         logging.getLogger("dhkin").warning("compiling the kernels of a test family")
         return original(*args, **kwargs)
 
-    from dhkin import cli as cli_module
+    from dhkin.cli import speed as cli_module  # where the bench command lives
 
     original = cli_module._best_time
     monkeypatch.setattr(cli_module, "_best_time", noisy_bench)

@@ -121,6 +121,7 @@ def test_sdist_holds_sources_tests_licence_and_metadata(dist: dict[str, Path]) -
     """The sdist has the sources with py.typed and data, the tests, LICENSE and pyproject.toml."""
     with tarfile.open(dist["sdist"]) as sdist:
         names = {name.split("/", 1)[1] for name in sdist.getnames() if "/" in name}
-    expected = {"pyproject.toml", "README.md", "LICENSE", "src/dhkin/py.typed", "src/dhkin/cli.py"}
+    expected = {"pyproject.toml", "README.md", "LICENSE", "src/dhkin/py.typed",
+                "src/dhkin/cli/__init__.py"}
     expected |= {f"src/{name}" for name in _data_files()}
     assert expected <= names, sorted(expected - names)
