@@ -20,6 +20,7 @@ from numpy.testing import assert_allclose
 
 import dhkin
 from dhkin import DHKinError, Robot
+from dhkin.geometry import characteristic_length, joint_ranges
 from dhkin.ik.result import IKResult
 from dhkin.plotting import (
     link_points,
@@ -31,7 +32,6 @@ from dhkin.plotting import (
     plot_workspace,
 )
 from dhkin.transforms import rot_x, rot_z, translation
-from dhkin.viewer import characteristic_length, joint_ranges
 
 TOL = 1e-12
 SUBSCRIPTS = str.maketrans("0123456789", "".join(chr(0x2080 + k) for k in range(10)))

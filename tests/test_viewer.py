@@ -24,8 +24,9 @@ from numpy.testing import assert_allclose
 
 import dhkin
 from dhkin import DHKinError, Robot
+from dhkin.geometry import home, joint_ranges
 from dhkin.transforms import rot_x, rot_z, translation, zyz_from_rotation
-from dhkin.viewer import characteristic_length, home, joint_ranges, to_html, write_html
+from dhkin.viewer import to_html, write_html
 
 TOL = 1e-9
 
@@ -161,30 +162,12 @@ def test_bad_q_raises() -> None:
         to_html("planar")  # type: ignore[arg-type]
 
 
-def test_ranges_of_unlimited_and_one_sided_joints() -> None:
-    """Unlimited revolute: [−π, π]; unlimited prismatic: [0, L]; one-sided limits keep a side."""
-    robot = Robot.from_table(
-        [(1.0, 0, 0, 0), (0, 0, 0.5, 0), (0, 0, 0, 0), (0.5, 0, 0, 0)], joints="RPRP",
-        qlim=[None, None, (0.5, np.inf), (-np.inf, 0.2)],
-    )
-    length = 1.0 + 0.5 + 0.5  # |a1| + |d2| + |a4|
-    assert characteristic_length(robot) == pytest.approx(length, abs=1e-12)
-    expected = np.array([[-np.pi, 0.0, 0.5, 0.2 - length], [np.pi, length, 0.5 + 2 * np.pi, 0.2]])
-    assert_allclose(joint_ranges(robot), expected, atol=1e-12)
-
-
 def test_initial_q_outside_the_default_range_widens_the_slider() -> None:
     """A q beyond [−π, π] on an unlimited joint extends that slider to include it."""
     robot = ROBOTS["planar"]
     model = _embedded_model(to_html(robot, q=[4.0, -5.0]))
     assert model["ranges"][0] == [-np.pi, 4.0]
     assert model["ranges"][1] == [-5.0, np.pi]
-
-
-def test_home_is_zero_moved_into_the_limits() -> None:
-    """home(): zero where allowed, the nearest limit otherwise."""
-    robot = ROBOTS["stanford"]
-    assert_allclose(home(robot), [0, 0, 0.1, 0, 0, 0], atol=0)
 
 
 def test_viewer_is_reached_lazily_from_dhkin() -> None:

@@ -342,9 +342,10 @@ def solve(spec: Any, target: Any = None, q: Any = None) -> dict[str, Any]:
     ['elbow-up']
     """
     from dhkin import viewer
+    from dhkin.geometry import home
 
     robot = _cached_robot(spec)
-    q0 = viewer.home(robot)
+    q0 = home(robot)
     if isinstance(q, list) and len(q) == robot.n:
         q0 = np.array(as_joint_values(q, robot.n), dtype=float)
     model = viewer._model(robot, q0)

@@ -32,9 +32,9 @@ import numpy.typing as npt
 
 from dhkin._validate import as_joint_values, as_transform
 from dhkin.errors import DHKinError
+from dhkin.geometry import characteristic_length, home, joint_ranges
 from dhkin.joints import Convention
 from dhkin.robot import Robot
-from dhkin.viewer import characteristic_length, home, joint_ranges
 
 try:
     import matplotlib.pyplot as plt
@@ -264,7 +264,7 @@ def plot(
     robot : Robot
         The arm.
     q : (n,) or (..., n) array_like, optional
-        Joint values [rad or m]; a batch is a sequence. :func:`dhkin.viewer.home`
+        Joint values [rad or m]; a batch is a sequence. :func:`dhkin.geometry.home`
         (zero, moved into the limits) by default.
     ax : Axes3D, optional
         A 3D axes to draw into; a new figure by default.
@@ -406,7 +406,7 @@ def plot_workspace(
 ) -> dict[str, Axes]:
     r"""The reachable tool positions: a 3D point cloud and sections in planes.
 
-    Joint values are drawn uniformly inside :func:`dhkin.viewer.joint_ranges`
+    Joint values are drawn uniformly inside :func:`dhkin.geometry.joint_ranges`
     (the limits; [−π, π] or [0, L] where a joint has none), and the tool
     positions come from one batched :meth:`~dhkin.Robot.fk` (3.5).
 
@@ -431,7 +431,7 @@ def plot_workspace(
     seed : int or numpy.random.Generator
         Seed of the sampling.
     arm : bool
-        Draw the arm at :func:`dhkin.viewer.home` in the 3D panel.
+        Draw the arm at :func:`dhkin.geometry.home` in the 3D panel.
 
     Returns
     -------

@@ -15,10 +15,10 @@ The page defines ``window.dhkin`` with ``setJoints(q)``, ``getJoints()`` and
 nearest value; the pose uses the exact one) and throws on a wrong length or NaN;
 ``getFrames()`` gives frames 0..n like :meth:`~dhkin.Robot.fk_all`.
 
-Slider ranges (:func:`joint_ranges`): a joint's limits where it has them;
-otherwise [−π, π] for a revolute joint and [0, L] for a prismatic one, where L
-is the robot's :func:`characteristic_length`. A range is widened to include the
-initial ``q`` and the joint path.
+Slider ranges (:func:`dhkin.geometry.joint_ranges`): a joint's limits where it has
+them; otherwise [−π, π] for a revolute joint and [0, L] for a prismatic one, where L
+is the robot's :func:`dhkin.geometry.characteristic_length`. A range is widened to
+include the initial ``q`` and the joint path.
 
 A page can play a joint path (``write_html(..., joint_path=robot.ik_path(...))``,
 or ``window.dhkin.setPath(rows, options)`` from JavaScript): a Play/Pause button,
@@ -40,10 +40,13 @@ import numpy.typing as npt
 
 from dhkin._validate import as_joint_path, as_joint_values, as_tolerance
 from dhkin.errors import DHKinError
+from dhkin.geometry import characteristic_length, home, joint_ranges
 from dhkin.joints import Convention
 from dhkin.robot import Robot
 
-__all__ = ["characteristic_length", "home", "joint_ranges", "to_html", "write_html"]
+# characteristic_length, home and joint_ranges live in dhkin.geometry (the figures use
+# them too); they stay importable from here.
+__all__ = ["to_html", "write_html"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -55,64 +58,6 @@ FIT_SAMPLES = 256
 
 PATH_SECONDS = 5.0
 """How long the page takes to play a joint path by default [s]."""
-
-
-def characteristic_length(robot: Robot) -> float:
-    """A length [m] that sizes the drawing of ``robot``: the sum of its link dimensions.
-
-    The sum over links of :math:`|a_i|` and :math:`|d_i|` at q = 0, the largest
-    finite travel of each prismatic joint, and the tool's offset; 1 m for a robot
-    with none of these.
-
-    Examples
-    --------
-    >>> float(characteristic_length(Robot.from_table([(1.0, 0, 0, 0), (0.5, 0, 0, 0)])))
-    1.5
-    """
-    table = np.asarray(robot.table)
-    total = float(np.sum(np.abs(table[:, 0])) + np.sum(np.abs(table[:, 2])))
-    for i, kind in enumerate(robot.kinds):
-        low, high = robot.qlim[:, i]
-        if kind == "P" and np.isfinite(low) and np.isfinite(high):
-            total += max(abs(float(low)), abs(float(high)))
-    total += float(np.linalg.norm(robot.tool[:3, 3]))
-    return total if total > 0.0 else 1.0
-
-
-def joint_ranges(robot: Robot) -> FloatArray:
-    """The range of each joint, ``(2, n)`` [rad or m]: its limits, or a default.
-
-    Unlimited revolute joints range over [−π, π]; unlimited prismatic joints over
-    [0, L], L the :func:`characteristic_length`. A one-sided limit keeps its finite
-    side. Used for the viewer's sliders and for sampling the workspace.
-
-    Examples
-    --------
-    >>> robot = Robot.from_table([(1.0, 0, 0, 0), (0, 0, 0, 0)], joints="RP")
-    >>> joint_ranges(robot).round(4)
-    array([[-3.1416,  0.    ],
-           [ 3.1416,  1.    ]])
-    """
-    low, high = np.array(robot.qlim, dtype=float)
-    prismatic = np.array([kind == "P" for kind in robot.kinds])
-    width = np.where(prismatic, characteristic_length(robot), 2.0 * np.pi)
-    default_low = np.where(prismatic, 0.0, -np.pi)
-    low_finite, high_finite = np.isfinite(low), np.isfinite(high)
-    low = np.where(low_finite, low, np.where(high_finite, high - width, default_low))
-    high = np.where(high_finite, high, low + width)
-    return np.stack([low, high])
-
-
-def home(robot: Robot) -> FloatArray:
-    """The zero configuration moved into the joint limits, ``(n,)``.
-
-    Examples
-    --------
-    >>> robot = Robot.from_table([(0, 0, 0, 0)], joints="P", qlim=[(0.2, 1.0)])
-    >>> home(robot)
-    array([0.2])
-    """
-    return np.clip(np.zeros(robot.n), robot.qlim[0], robot.qlim[1])
 
 
 def _model(robot: Robot, q: FloatArray, path: FloatArray | None = None) -> dict[str, object]:
@@ -270,7 +215,7 @@ def write_html(
 
     The page opens from a file with no network. It shows the arm in 3D with its
     frames 0..n and the tool frame (n, s, a); one slider per joint within
-    :func:`joint_ranges`; the tool pose ``robot.fk(q)`` (3.5) as a 4×4 matrix,
+    :func:`dhkin.geometry.joint_ranges`; the tool pose ``robot.fk(q)`` (3.5) as a 4×4 matrix,
     a position [m] and ZYZ angles [rad and deg]. Drag to orbit, scroll to zoom.
     With ``joint_path`` it also plays that path: Play/Pause, a time slider, the
     tool's trace, and the state of each waypoint (singular, no solution, a break
@@ -285,7 +230,7 @@ def write_html(
     path : str or os.PathLike
         The HTML file to write (overwritten).
     q : (n,) array_like, optional
-        The initial configuration [rad or m]; :func:`home` by default.
+        The initial configuration [rad or m]; :func:`dhkin.geometry.home` by default.
     title : str, optional
         The page's title; the robot's name by default.
     joint_path : PathResult or (N, n) array_like, optional
