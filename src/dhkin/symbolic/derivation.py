@@ -222,7 +222,7 @@ class _Chain:
         return sp.Matrix([[self.collapse(entry) for entry in row] for row in matrix])
 
     def collapse(self, poly: Any) -> Any:
-        """One entry with the products of parallel joints collapsed (see the module notes)."""
+        """One entry with the products of parallel joints collapsed (see its module, collapse)."""
         terms = list(poly.terms())
         collected: dict[tuple[Any, ...], Fraction] = {}
         for monomial, coefficient in terms:
