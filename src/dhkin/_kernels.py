@@ -284,7 +284,7 @@ USES = {
     "closed-form": Use("closed-form inverse kinematics",
                        ("ik/closed_form/compiled.py", "_solve_range"), 2e-3, 1e-4, 0.3, 30.0),
     # numerical (Panda): NumPy 27 ms per call, 2 ms per target; compiled 0.3-0.5 ms, 50-100 µs
-    "numeric": Use("numerical inverse kinematics", ("ik/numeric/__init__.py", "_nb_solve"),
+    "numeric": Use("numerical inverse kinematics", ("ik/numeric/compiled.py", "_nb_solve"),
                    2.5e-2, 1.9e-3, 0.15, 19.0),
     # general 6R (Jaco): NumPy 5 ms per call, 0.8 ms per pose; compiled 2-3 ms, 0.7 ms
     "general-6r": Use("general-6R inverse kinematics", ("ik/general6r/compiled.py", "_solve_roots"),

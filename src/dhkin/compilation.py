@@ -120,16 +120,17 @@ def _closed_form() -> None:
 def _numeric() -> None:
     """The numerical solver and the Newton polish, as the solvers call them."""
     from dhkin import models
-    from dhkin.ik import numeric
+    from dhkin.ik.numeric import compiled
+    from dhkin.ik.polish import newton_polish
 
-    if numeric._numba_solver() is None:
+    if compiled.kernel() is None:
         raise DHKinError("numba could not be imported to compile the numerical IK.")
     robot = models.panda()
     T = robot.fk(np.full((2, robot.n), 0.3))
     robot.ik(T[0], method="numeric")
     robot.ik(T, method="numeric")
-    numeric.newton_polish(robot, T, np.full((2, robot.n), 0.25), steps=2, converged=1e-12,
-                          stall_steps=2, stall_ratio=0.5, damping=1e-12)
+    newton_polish(robot, T, np.full((2, robot.n), 0.25), steps=2, converged=1e-12,
+                  stall_steps=2, stall_ratio=0.5, damping=1e-12, kernel="numba")
 
 
 def _general_6r() -> None:

@@ -44,7 +44,7 @@ if TYPE_CHECKING:
     from dhkin.ik.result import IKBatchResult, IKResult
     from dhkin.manipulability import SingularityReport
 
-__all__ = ["Robot"]
+__all__ = ["Robot", "pose_and_jacobian"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -366,20 +366,9 @@ class Robot:
         Standard DH: a revolute column is :math:`[z_{i-1} \times (o_e - o_{i-1});\ z_{i-1}]`,
         a prismatic one :math:`[z_{i-1};\ 0]`. Modified DH uses :math:`z_i, o_i`, the
         frame that joint i turns. :math:`o_e` is the tool origin (after ``tool``).
+        See :func:`pose_and_jacobian`, which gives the tool pose with it.
         """
-        frames = self.fk_all(q)
-        tool_origin = (frames[..., -1, :, :] @ self.tool)[..., :3, 3]
-        axes_frames = (
-            frames[..., 1:, :, :]
-            if self.convention is Convention.MODIFIED
-            else frames[..., :-1, :, :]
-        )
-        z = axes_frames[..., :3, 2]  # (..., n, 3)
-        o = axes_frames[..., :3, 3]
-        revolute = np.array([kind == "R" for kind in self.kinds])
-        linear = np.where(revolute[:, None], np.cross(z, tool_origin[..., None, :] - o), z)
-        angular = np.where(revolute[:, None], z, 0.0)
-        return np.concatenate([np.swapaxes(linear, -1, -2), np.swapaxes(angular, -1, -2)], axis=-2)
+        return pose_and_jacobian(self, q)[1]
 
     def manipulability(self, q: npt.ArrayLike, *, rows: str = "all") -> FloatArray:
         """Yoshikawa's manipulability ``(...)``; see :func:`dhkin.manipulability.manipulability`."""
@@ -539,6 +528,50 @@ class Robot:
 
 
 _FLOAT64 = np.dtype(np.float64)
+
+
+def pose_and_jacobian(robot: Robot, q: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    r"""Tool pose ``(..., 4, 4)`` and geometric Jacobian ``(..., 6, n)`` from one ``fk_all``.
+
+    The Jacobian of the seed's eqs. (3.8)–(3.9) in the world frame, rows ``[v; ω]``:
+    column i is :math:`[z \times (o_e - o);\ z]` for a revolute joint and
+    :math:`[z;\ 0]` for a prismatic one, with :math:`z, o` the axis and origin of
+    frame i-1 (standard DH) or frame i (modified DH: the frame that joint i moves),
+    and :math:`o_e` the origin of the tool pose :math:`T = {}^{world}T_n\,\text{tool}`.
+    The one NumPy form of the Jacobian: :meth:`Robot.jacobian` and the solvers' Newton
+    steps use it.
+
+    Parameters
+    ----------
+    robot : Robot
+    q : (..., n) array_like
+        Joint values [rad or m].
+
+    Returns
+    -------
+    T : (..., 4, 4) ndarray
+        The tool pose in the world (equal to ``robot.fk(q)`` to rounding).
+    J : (..., 6, n) ndarray
+
+    Examples
+    --------
+    >>> arm = Robot.from_table([(1.0, 0, 0, 0), (1.0, 0, 0, 0)], joints="RR")
+    >>> T, J = pose_and_jacobian(arm, [0.0, np.pi / 2])
+    >>> J[:2].round(12).tolist()
+    [[-1.0, -1.0], [1.0, 0.0]]
+    """
+    frames = robot.fk_all(q)
+    pose = frames[..., -1, :, :] @ robot.tool
+    axes_frames = (
+        frames[..., 1:, :, :] if robot.convention is Convention.MODIFIED else frames[..., :-1, :, :]
+    )
+    z = axes_frames[..., :3, 2]  # (..., n, 3)
+    o = axes_frames[..., :3, 3]
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    linear = np.where(revolute[:, None], np.cross(z, pose[..., None, :3, 3] - o), z)
+    angular = np.where(revolute[:, None], z, 0.0)
+    J = np.concatenate([np.swapaxes(linear, -1, -2), np.swapaxes(angular, -1, -2)], axis=-2)
+    return pose, J
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:

@@ -35,10 +35,12 @@ __all__ = [
     "rot_x",
     "rot_y",
     "rot_z",
+    "rotation_angle",
     "rotation_from_axis_angle",
     "rotation_from_quaternion",
     "rotation_from_rpy",
     "rotation_from_zyz",
+    "rotation_log",
     "trans_x",
     "trans_y",
     "trans_z",
@@ -385,6 +387,100 @@ def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
     angle = np.asarray(angle, dtype=float)
     wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
     return wrapped
+
+
+NEAR_HALF_TURN = -0.99
+r"""Below this :math:`\cos\theta` :func:`rotation_log` takes the axis from the symmetric part."""
+
+
+def _sine_axis_and_cosine(R: FloatArray) -> tuple[FloatArray, FloatArray]:
+    r""":math:`\tfrac12 (R - R^T)^\vee = \sin\theta\, u` (..., 3) and :math:`\cos\theta` (...)."""
+    sine_axis = 0.5 * np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+        axis=-1,
+    )
+    return sine_axis, 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+
+
+def _as_matrices(R: npt.ArrayLike) -> FloatArray:
+    R = np.asarray(R, dtype=float)
+    if R.ndim < 2 or R.shape[-2:] != (3, 3):
+        raise InvalidPoseError(f"`R` must have shape (..., 3, 3), got {R.shape}.")
+    return R
+
+
+def rotation_angle(R: npt.ArrayLike) -> FloatArray:
+    r"""The angle :math:`\theta \in [0, \pi]` of rotations ``R`` (..., 3, 3) [rad].
+
+    .. math:: \theta = \operatorname{atan2}\!\big(\lVert \tfrac12 (R - R^T)^\vee \rVert,\
+        \tfrac12 (\operatorname{tr} R - 1)\big)
+
+    accurate for tiny angles and near π alike (an ``arccos`` of the trace is not).
+    ``R`` is trusted to be a rotation (:func:`is_rotation` checks one).
+
+    >>> round(float(rotation_angle(rot_z(0.3)[:3, :3])), 15)
+    0.3
+    """
+    sine_axis, cosine = _sine_axis_and_cosine(_as_matrices(R))
+    return np.arctan2(np.linalg.norm(sine_axis, axis=-1), cosine)
+
+
+def rotation_log(R: npt.ArrayLike) -> FloatArray:
+    r"""The rotation vector :math:`\theta u = \log(R)^\vee` of rotations ``R`` (..., 3, 3).
+
+    The inverse of :func:`rotation_from_axis_angle` (the seed's :math:`R_{k,\theta}`,
+    §2.5.3): with :math:`v = \tfrac12 (R - R^T)^\vee = \sin\theta\, u` and
+    :math:`\theta` of :func:`rotation_angle`,
+
+    .. math:: \log(R)^\vee = \frac{\theta}{\sin\theta}\, v
+        \qquad (\theta / \sin\theta \to 1 + \theta^2/6 \text{ as } \theta \to 0).
+
+    Near a half turn (:math:`\cos\theta <` :data:`NEAR_HALF_TURN`) :math:`v` vanishes
+    and the axis comes from the symmetric part,
+    :math:`R + R^T - 2\cos\theta\, I = 2 (1 - \cos\theta)\, u u^T`: its column of
+    largest diagonal entry, normalised, with the sign of :math:`v` (which is
+    :math:`+u` for :math:`\theta < \pi`). At exactly π either sign is returned.
+
+    Parameters
+    ----------
+    R : (..., 3, 3) array_like
+        Rotation matrices, trusted to be rotations (:func:`is_rotation`).
+
+    Returns
+    -------
+    (..., 3) ndarray
+        Rotation vectors [rad], of norm :math:`\theta \in [0, \pi]`.
+
+    Raises
+    ------
+    InvalidPoseError
+        If ``R`` does not have shape (..., 3, 3).
+
+    Examples
+    --------
+    >>> rotation_log(rot_x(0.5)[:3, :3]).round(12).tolist()
+    [0.5, 0.0, 0.0]
+    """
+    R = _as_matrices(R)
+    sine_axis, cosine = _sine_axis_and_cosine(R)
+    sine = np.linalg.norm(sine_axis, axis=-1)
+    angle = np.arctan2(sine, cosine)
+    # away from π: sine_axis = sin(angle) * axis
+    scale = np.where(sine > 1e-12, angle / np.where(sine > 1e-12, sine, 1.0), 1.0 + angle**2 / 6)
+    vector = sine_axis * scale[..., None]
+    near_pi = cosine < NEAR_HALF_TURN
+    if np.any(near_pi):
+        # from the symmetric part: R + R^T - 2 cos I = 2 (1 - cos) u u^T
+        S = R[near_pi] + np.swapaxes(R[near_pi], -1, -2)
+        c = cosine[near_pi]
+        outer = (S - 2 * c[:, None, None] * np.eye(3)) / (2 * (1 - c))[:, None, None]
+        column = np.argmax(np.diagonal(outer, axis1=-2, axis2=-1), axis=-1)
+        axis = outer[np.arange(len(c)), :, column]
+        axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+        # the sign of the axis follows the skew part (sin > 0 for angle < π)
+        sign = np.where(np.sum(axis * sine_axis[near_pi], axis=-1) < 0, -1.0, 1.0)
+        vector[near_pi] = axis * (sign * angle[near_pi])[:, None]
+    return vector
 
 
 def rotation_from_zyz(phi: npt.ArrayLike, theta: npt.ArrayLike, psi: npt.ArrayLike) -> FloatArray:

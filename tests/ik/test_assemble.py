@@ -4,17 +4,8 @@ merging, order."""
 import numpy as np
 
 from dhkin import Robot
-from dhkin.ik.closed_form.assemble import pack, polish, pose_error
+from dhkin.ik.closed_form.assemble import pack
 from dhkin.ik.closed_form.candidates import Candidates, Label
-from dhkin.transforms import homogeneous, rot_z
-
-
-def test_pose_error_is_distance_plus_angle():
-    """pose_error of a pose moved by 0.3 m and turned by 1e-9 rad is 0.3 + 1e-9."""
-    T = homogeneous(np.eye(3), [1.0, 2.0, 3.0])
-    moved = homogeneous(rot_z(1e-9)[:3, :3], [1.3, 2.0, 3.0])
-    np.testing.assert_allclose(pose_error(moved, T), 0.3 + 1e-9, rtol=1e-12)
-    assert pose_error(np.stack([T, T]), T).shape == (2,)
 
 
 def _two_link():
@@ -44,14 +35,3 @@ def test_pack_drops_outside_limits_and_explains():
     packed = pack(robot, found, T, None, True, "test")
     assert packed.valid.sum() == 0
     assert "q1 = 1" in packed.reason[0]
-
-
-def test_polish_restores_digits():
-    """Newton steps bring a candidate off by 1e-7 rad back to a 1e-14 pose error."""
-    robot = Robot.from_table([(1.0, 0, 0, 0), (0.7, np.pi / 2, 0.2, 0), (0.5, 0, 0.1, 0)])
-    q = np.array([[0.3, -0.4, 0.8]])
-    T = robot.fk(q)
-    rough = q + 1e-7
-    fixed, error = polish(robot, rough, T, pose_error(robot.fk(rough), T))
-    assert error[0] < 1e-13
-    np.testing.assert_allclose(fixed, q, atol=1e-12)

@@ -15,7 +15,7 @@ from dhkin.transforms import rot_x, rot_z, translation
 
 TOL = 1e-9
 KERNELS = ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
-    numeric._numba_solver() is None, reason="numba is not installed"))]
+    numeric.compiled.kernel() is None, reason="numba is not installed"))]
 
 
 def sample_q(robot, rng, count):
@@ -133,7 +133,7 @@ def test_restarts_are_seeded_and_reproducible(kernel):
 
 def test_kernels_agree_on_what_they_solve():
     """NumPy and numba kernels both solve the same targets to the tolerance."""
-    if numeric._numba_solver() is None:
+    if numeric.compiled.kernel() is None:
         pytest.skip("numba is not installed")
     robot = models.jaco()
     T = robot.fk(sample_q(robot, np.random.default_rng(13), 10))
@@ -272,39 +272,6 @@ def test_bad_q_near_raises():
         numeric.solve(robot, T, q_near=np.zeros((2, 7)))
 
 
-def rodrigues(axis, angle):
-    """Rotation about an axis (Rodrigues' formula), written independently of the solver."""
-    axis = np.asarray(axis) / np.linalg.norm(axis)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
-
-
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 0.4, 2.0, np.pi - 1e-3, np.pi - 1e-9])
-def test_pose_error_is_the_rotation_vector(angle):
-    """e_R of R_target = Rot(u, θ) R is θ u, across [0, π) including near π; e_p is p_t - p."""
-    rng = np.random.default_rng(16)
-    u = rng.normal(size=3)
-    u /= np.linalg.norm(u)
-    R = rodrigues(rng.normal(size=3) / 2, 0.7)
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, [0.1, 0.2, 0.3]
-    T_target = np.eye(4)
-    T_target[:3, :3], T_target[:3, 3] = rodrigues(u, angle) @ R, [0.4, -0.1, 0.3]
-    e_p, e_R = numeric.pose_error(T_target, T)
-    assert_allclose(e_p, [0.3, -0.3, 0.0], atol=1e-15)
-    assert_allclose(e_R, angle * u, atol=1e-9)
-
-
-def test_pose_error_at_half_a_turn_has_angle_pi():
-    """At exactly π the axis is ±u: either sign, with norm π."""
-    u = np.array([1.0, 2.0, -2.0]) / 3.0
-    T_target = np.eye(4)
-    T_target[:3, :3] = rodrigues(u, np.pi)
-    _, e_R = numeric.pose_error(T_target, np.eye(4))
-    assert_allclose(np.abs(e_R @ u), np.pi, atol=1e-12)
-    assert_allclose(np.linalg.norm(e_R), np.pi, atol=1e-12)
-
-
 @given(seed=st.integers(0, 2**31))
 def test_round_trip_fk_of_ik_is_the_target(seed):
     """Property: for q inside the Panda's limits, fk(solve(fk(q))) = fk(q) within tolerance."""
@@ -333,32 +300,3 @@ def test_robot_ik_numeric_dispatches_here():
     single = robot.ik(T[0], method="auto")
     assert len(single) >= 1
     assert single.method == numeric.METHOD
-
-
-@pytest.mark.skipif(numeric._numba_solver() is None, reason="numba is not installed")
-def test_newton_polish_converges_and_agrees_with_general6r_numpy_twin():
-    """From q perturbed by 1e-4 rad the compiled polish reaches the pose to 1e-13, as the
-    NumPy iteration of dhkin.ik.general6r does; rows far off stop, with their error."""
-    from dhkin.ik import general6r
-
-    robot = models.get("jaco")
-    rng = np.random.default_rng(5)
-    q = sample_q(robot, rng, 12)
-    T = robot.fk(q)
-    start = q + rng.normal(scale=1e-4, size=q.shape)
-    start[-1] = q[-1] + 2.0  # a spurious candidate: far from any solution
-    settings = dict(steps=general6r.NEWTON_STEPS, converged=general6r.CONVERGED_TOL,
-                    stall_steps=general6r.STALL_STEPS, stall_ratio=general6r.STALL_RATIO,
-                    damping=general6r.NEWTON_DAMPING)
-    compiled = numeric.newton_polish(robot, T, start, **settings)
-    assert compiled is not None
-    x, error, jacobians = compiled
-    reference = general6r._polish_numpy(robot, T, start.copy(), 1.0)
-    position, angle = pose_errors(robot, x[:-1], T[:-1])
-    assert np.all(position + angle < 1e-13)
-    assert np.all(error[:-1] < 1e-13)
-    assert_allclose(x[:-1], q[:-1], atol=1e-9)
-    assert_allclose(x[:-1], reference[0][:-1], atol=1e-12)
-    assert error[-1] > 1e-6  # the spurious row is not a solution, in either form
-    assert reference[1][-1] > 1e-6
-    assert_allclose(jacobians[:-1], robot.jacobian(x[:-1]), atol=1e-12)

@@ -17,7 +17,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from dhkin import DHKinError, models
-from dhkin.ik.closed_form.assemble import pose_error
+from dhkin.ik.polish import pose_distance
 from dhkin.ik.singular_sets import SETS, move_onto, sets_of
 from tests.ik.arms import CLOSED_FORM_ARMS, as_modified, joint_gap, random_q, unlimited
 
@@ -34,7 +34,7 @@ def check_singular_properties(robot, q):
     result = robot.ik(T, q_near=q, limits=False)
     assert np.all(result.count >= 1), "a reachable pose came back empty"
     rows = np.nonzero(result.valid)
-    assert np.max(pose_error(robot.fk(result.q[rows]), T[rows[0]])) <= POSE_TOL
+    assert np.max(pose_distance(robot.fk(result.q[rows]), T[rows[0]])) <= POSE_TOL
     deficient = np.linalg.matrix_rank(robot.jacobian(q)) < min(robot.n, 6)
     assert np.all(result.singular[deficient]), "a rank-deficient pose is not flagged"
     for k in np.flatnonzero(result.singular):

@@ -20,8 +20,8 @@ closed form of the same arm. This module solves it as follows.
    that do not exist at the pose, whose subproblems the compiled kernel
    (:mod:`dhkin.ik.closed_form.compiled`) clamps to their closest approach.
 3. **Newton** on the true arm's exact forward kinematics from every nominal solution
-   (:func:`dhkin.ik.numeric.newton_polish`, compiled with numba where installed; the
-   general 6R's NumPy polish otherwise).
+   (:func:`dhkin.ik.polish.newton_polish`, compiled with numba where installed, in
+   NumPy otherwise).
 4. **Certificate**, per pose: every solution reproduces the pose to
    :data:`dhkin.ik.general6r.ACCEPT_TOL` (1e-10 per metre of size), moved by at most
    :data:`STEP_LIMIT` from its nominal start and is not near-singular
@@ -75,8 +75,7 @@ from dhkin import _kernels
 from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik import general6r
-from dhkin.ik.closed_form.assemble import pose_error
-from dhkin.ik.numeric import newton_polish
+from dhkin.ik.polish import compiled_running, newton_polish, pose_distance
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable, joint_distance
 from dhkin.joints import Convention
 
@@ -277,7 +276,7 @@ def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int,
 def _perturbation(robot: Robot, arm: Robot, bound: float) -> float:
     """How far the true arm's pose is from the nominal arm's at the same q [m + rad].
 
-    The largest :func:`~dhkin.ik.closed_form.assemble.pose_error` over :data:`PERTURBATION_SAMPLES`
+    The largest :func:`~dhkin.ik.polish.pose_distance` over :data:`PERTURBATION_SAMPLES`
     configurations (revolute joints uniform over a turn, whatever their limits: the
     solutions outside them are certified too; prismatic ones in their limits, or over
     ±the arm's size), times :data:`PERTURBATION_SAFETY`, and never
@@ -292,7 +291,7 @@ def _perturbation(robot: Robot, arm: Robot, bound: float) -> float:
     low = np.where(revolute, -np.pi, np.where(np.isfinite(low), low, -size))
     high = np.where(revolute, np.pi, np.where(np.isfinite(high), high, size))
     q = low + (high - low) * rng.random((PERTURBATION_SAMPLES, robot.n))
-    sampled = float(np.max(pose_error(robot.fk(q), arm.fk(q))))
+    sampled = float(np.max(pose_distance(robot.fk(q), arm.fk(q))))
     return min(bound, PERTURBATION_SAFETY * sampled)
 
 
@@ -511,14 +510,10 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
     start = cand[pose_index, slot]
     target = T[pose_index]
     size = setup.size
-    polished = newton_polish(
+    moved, error, jacobians = newton_polish(
         robot, target, start, steps=general6r.NEWTON_STEPS,
         converged=general6r.CONVERGED_TOL * size, stall_steps=general6r.STALL_STEPS,
         stall_ratio=general6r.STALL_RATIO, damping=general6r.NEWTON_DAMPING)
-    if polished is not None:
-        moved, error, jacobians = polished
-    else:
-        moved, error, jacobians = general6r._polish_numpy(robot, target, start.copy(), size)
     step = np.max(np.abs(moved - start), axis=-1)
     good = (error < general6r.ACCEPT_TOL * size) & (step <= STEP_LIMIT)
     # near-singular solutions: the true arm may have more there
@@ -545,13 +540,12 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
 
 def _miss(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
     """Pose error [m + rad] of ``arm`` at each row of ``q`` (K, 6) against ``T`` (K, 4, 4):
-    the compiled evaluation of :func:`~dhkin.ik.numeric.newton_polish` (no step), else
-    :func:`~dhkin.ik.closed_form.assemble.pose_error` of the forward kinematics."""
-    measured = newton_polish(arm, T, q, steps=0, converged=0.0, stall_steps=0,
-                             stall_ratio=1.0, damping=general6r.NEWTON_DAMPING)
-    if measured is not None:
-        return measured[1]
-    return pose_error(arm.fk(q), T)
+    the compiled evaluation of :func:`~dhkin.ik.polish.newton_polish` (no step) where it
+    runs, else :func:`~dhkin.ik.polish.pose_distance` of the forward kinematics."""
+    if compiled_running():
+        return newton_polish(arm, T, q, steps=0, converged=0.0, stall_steps=0,
+                             stall_ratio=1.0, damping=general6r.NEWTON_DAMPING)[1]
+    return pose_distance(arm.fk(q), T)
 
 
 def _well_conditioned(J: FloatArray, bound: float) -> BoolArray:

@@ -28,7 +28,8 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import DHKinError
-from dhkin.ik.closed_form.assemble import LIMIT_TOL, _wrap_into_limits, pose_error
+from dhkin.ik.polish import pose_distance
+from dhkin.ik.result import LIMIT_TOL, wrap_into_limits
 from dhkin.ik.srs import (
     ArmAngleIntervals,
     arm_angle_intervals,
@@ -132,10 +133,10 @@ def ik_family(robot: Robot, T: npt.ArrayLike, *, samples: int = DEFAULT_SAMPLES,
     G = np.broadcast_to(pose @ srs.M_inverse, (K, 4, 4))
     geometry = pose_geometry(srs, G)
     raw, _, _ = branch_angles(srs, G, geometry, psi, np.zeros((K, robot.n)))
-    q = _wrap_into_limits(robot, raw)                                    # (K, 8, n)
+    q = wrap_into_limits(robot, raw)                                    # (K, 8, n)
     reachable = geometry.valid[:, None]
     finite = np.where(reachable[..., None], q, 0.0)
-    error = np.where(reachable, pose_error(robot.fk(finite), pose), np.nan)
+    error = np.where(reachable, pose_distance(robot.fk(finite), pose), np.nan)
     inside = reachable & robot.within_limits(finite, tol=LIMIT_TOL)
     q = np.where(reachable[..., None], q, np.nan)
     return IKFamily(psi, np.ascontiguousarray(np.swapaxes(q, 0, 1)), intervals.branches,

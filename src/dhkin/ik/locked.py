@@ -49,8 +49,7 @@ import numpy.typing as npt
 
 from dhkin._validate import as_float_array, as_near_values
 from dhkin.errors import DHKinError, NoClosedFormError
-from dhkin.ik.closed_form.assemble import LIMIT_TOL
-from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
+from dhkin.ik.result import LIMIT_TOL, IKBatchResult, IKResult, ReasonTable, wrap_into_limits
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -412,8 +411,6 @@ def _inverse(T: FloatArray) -> FloatArray:
 def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
     """The locked values (N, K) of joints ``columns``, wrapped as the solver wraps angles
     (revolute ones into the limits where possible, else into (-π, π])."""
-    from dhkin.ik.closed_form.assemble import _wrap_into_limits
-
     lower, upper = robot.qlim[:, columns]
     if values.shape[0] == 1 and all(  # one pose: plain floats, the common case
             -np.pi < v <= np.pi and lo <= v <= hi
@@ -421,7 +418,7 @@ def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
         return values
     full = np.zeros((*values.shape[:-1], robot.n))
     full[..., columns] = values
-    wrapped = _wrap_into_limits(robot, full)[..., columns]
+    wrapped = wrap_into_limits(robot, full)[..., columns]
     keep = (values > -np.pi) & (values <= np.pi) & (values >= lower) & (values <= upper)
     return np.where(keep, values, wrapped)  # as given where already wrapped: exact
 

@@ -36,8 +36,8 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import NoClosedFormError
-from dhkin.ik.closed_form.assemble import LIMIT_TOL, _rotation_vector, pose_error
-from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable, joint_distance
+from dhkin.ik.polish import pose_distance, pose_error
+from dhkin.ik.result import LIMIT_TOL, IKBatchResult, IKResult, ReasonTable, joint_distance
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -147,7 +147,7 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     use_numeric = numeric_distance < best_distance
     q = np.where(use_numeric[:, None], q_numeric, best)
     ok = np.isfinite(np.minimum(best_distance, numeric_distance))
-    error = np.where(ok, pose_error(robot.fk(np.where(ok[:, None], q, 0.0)), poses), np.nan)
+    error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses), np.nan)
     inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
     branch = _Branches(refined, np.arange(N) * K + pick, use_numeric, ok)
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
@@ -278,7 +278,7 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
             break
     for _ in range(2):
         q = q + _newton(robot, q, poses)
-    good = (pose_error(robot.fk(q), poses) < POLISH_TOL) \
+    good = (pose_distance(robot.fk(q), poses) < POLISH_TOL) \
         & (joint_distance(q, near) < joint_distance(start, near))
     if limits:
         good &= robot.within_limits(q, tol=LIMIT_TOL)
@@ -287,10 +287,7 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
 
 def _twist_error(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
     """(M, 6) position and rotation-vector error of the targets from fk(q), world frame."""
-    found = robot.fk(q)
-    return np.concatenate([poses[:, :3, 3] - found[:, :3, 3],
-                           _rotation_vector(poses[:, :3, :3]
-                                            @ np.swapaxes(found[:, :3, :3], -1, -2))], axis=-1)
+    return np.concatenate(pose_error(poses, robot.fk(q)), axis=-1)
 
 
 def _newton(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:

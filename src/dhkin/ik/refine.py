@@ -7,8 +7,8 @@ as if the structure were exact; its solutions may then miss the pose by about th
 deviation times the arm's size. :func:`refine` takes every solution that misses by
 more than :data:`dhkin.tolerances.SOLUTION_TOL` the rest of the way with
 Newton steps :math:`\Delta q = J^{-1} e` on the exact forward kinematics (the
-compiled polish of :func:`dhkin.ik.numeric.newton_polish`, else
-:func:`dhkin.ik.closed_form.assemble.polish`), and certifies them: every solution must reproduce
+compiled polish of :func:`dhkin.ik.polish.newton_polish` where it runs, else
+:func:`dhkin.ik.polish.polish`), and certifies them: every solution must reproduce
 the pose to :data:`dhkin.tolerances.SOLUTION_TOL` (per metre of the arm's size). A
 pose where one does not is solved by the general 6R (:mod:`dhkin.ik.general6r`)
 instead, so the tolerance costs neither a solution nor its precision.
@@ -22,6 +22,7 @@ from typing import Any, TypeVar, overload
 import numpy as np
 import numpy.typing as npt
 
+from dhkin.ik.polish import compiled_running, newton_polish, polish, pose_distance
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
 from dhkin.ik.structure import Plan, _size
 from dhkin.robot import Robot
@@ -117,16 +118,13 @@ def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
     """Newton steps from each row of ``q`` (K, n) to ``targets`` (K, 4, 4); rows and errors."""
     if q.shape[0] == 0:
         return q, np.zeros(0)
-    from dhkin.ik.numeric import newton_polish
-
-    compiled = newton_polish(robot, targets, q, steps=NEWTON_STEPS, converged=1e-14 * size,
-                             stall_steps=3, stall_ratio=0.7, damping=1e-14)
-    if compiled is not None:
-        return compiled[0], compiled[1]
-    from dhkin.ik.closed_form.assemble import polish, pose_error
-
-    x, _ = polish(robot, q, targets, pose_error(robot.fk(q), targets))
-    return x, pose_error(robot.fk(x), targets)
+    if compiled_running():
+        x, error, _ = newton_polish(robot, targets, q, steps=NEWTON_STEPS,
+                                    converged=1e-14 * size, stall_steps=3, stall_ratio=0.7,
+                                    damping=1e-14)
+        return x, error
+    x, _ = polish(robot, q, targets, pose_distance(robot.fk(q), targets))
+    return x, pose_distance(robot.fk(x), targets)
 
 
 def _general(robot: Robot, T: FloatArray, q_near: Any, limits: bool) -> IKResult | IKBatchResult:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, overload
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -17,7 +17,13 @@ import numpy.typing as npt
 from dhkin._validate import as_float_array, as_joint_values
 from dhkin.errors import DHKinError
 
-__all__ = ["BranchTable", "IKBatchResult", "IKResult", "joint_distance", "nearest_turns"]
+if TYPE_CHECKING:
+    from dhkin.robot import Robot
+
+__all__ = [
+    "LIMIT_TOL", "BranchTable", "IKBatchResult", "IKResult", "joint_distance", "nearest_turns",
+    "wrap_into_limits",
+]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -51,6 +57,31 @@ def nearest_turns(q: FloatArray, q_ref: FloatArray, revolute: npt.ArrayLike,
     fits = (y >= lower) & (y <= upper) & np.isfinite(y)
     nearer = np.abs(y - q_ref) < np.abs(q - q_ref) - 1e-9  # a tie (π away) keeps q
     return np.where(np.asarray(revolute, dtype=bool) & fits & nearer, y, q)
+
+
+LIMIT_TOL = 1e-12
+"""Slack on joint limits [rad or m] of every closed-form solver's results."""
+
+
+def wrap_into_limits(robot: Robot, q: FloatArray) -> FloatArray:
+    """Revolute angles of ``q`` (..., n) wrapped into (-π, π], then moved by one turn (±2π)
+    where that brings one below (above) its limits inside them (within :data:`LIMIT_TOL`);
+    prismatic values untouched.
+
+    >>> from dhkin import Robot, Revolute
+    >>> arm = Robot([Revolute(a=1.0, qlim=(0.0, 6.0))])
+    >>> wrap_into_limits(arm, np.array([[7.0], [-0.5]])).round(4).tolist()
+    [[0.7168], [5.7832]]
+    """
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    lower, upper = robot.qlim
+    turn = 2.0 * np.pi
+    wrapped = np.pi - np.mod(np.pi - q, turn)
+    up = wrapped + turn
+    down = wrapped - turn
+    shifted = np.where((wrapped < lower) & (up <= upper + LIMIT_TOL), up,
+                       np.where((wrapped > upper) & (down >= lower - LIMIT_TOL), down, wrapped))
+    return np.where(revolute, shifted, q)
 
 
 def _readonly(array: npt.ArrayLike, dtype: type = float, copy: bool = True) -> npt.NDArray[Any]:

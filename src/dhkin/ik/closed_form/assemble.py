@@ -24,12 +24,13 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.ik.closed_form.candidates import Candidates, Note
-from dhkin.ik.result import ReasonTable, nearest_turns
+from dhkin.ik.polish import polish, pose_distance
+from dhkin.ik.result import LIMIT_TOL, ReasonTable, nearest_turns, wrap_into_limits
 from dhkin.robot import Robot
 
 __all__ = [
-    "ACCEPT_TOL", "DUPLICATE_TOL", "NEAR_DUPLICATE_TOL", "Packed", "pack", "pose_error",
-    "reasons_of_subset", "splice",
+    "ACCEPT_TOL", "DUPLICATE_TOL", "NEAR_DUPLICATE_TOL", "Packed", "pack", "reasons_of_subset",
+    "splice",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -48,9 +49,6 @@ Branches of a closed form meet only on a singular set, so two solutions this clo
 are a double root seen through rounding; the pose is flagged ``singular`` (with a
 reason) even where no structural test of the family caught it.
 """
-
-LIMIT_TOL = 1e-12
-"""Slack on joint limits [rad or m]."""
 
 TWO_PI = 2.0 * np.pi
 
@@ -98,72 +96,11 @@ def reasons_of_subset(reasons: Sequence[str], rows: npt.NDArray[np.intp], N: int
     return ReasonTable(due, lambda k: reasons[int(position[k])])
 
 
-def pose_error(T_found: FloatArray, T_target: FloatArray) -> FloatArray:
-    r"""Position error [m] plus rotation angle [rad] between poses, ``(..., 4, 4)`` → ``(...)``.
-
-    The angle is :math:`\operatorname{atan2}(|\mathrm{vee}(E - E^T)|/2,\ (\mathrm{tr}\,E - 1)/2)`
-    of :math:`E = R^T R^*`, accurate also for tiny angles.
-    """
-    position = np.linalg.norm(T_found[..., :3, 3] - T_target[..., :3, 3], axis=-1)
-    E = np.einsum("...ji,...jk->...ik", T_found[..., :3, :3], T_target[..., :3, :3])
-    skew = np.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0],
-                     E[..., 1, 0] - E[..., 0, 1]], axis=-1)
-    trace = E[..., 0, 0] + E[..., 1, 1] + E[..., 2, 2]
-    angle = np.arctan2(0.5 * np.linalg.norm(skew, axis=-1), 0.5 * (trace - 1.0))
-    return position + angle
-
-
 POLISH_TOL = 1e-11
 """Pose error above which a candidate gets Newton steps (near-singular poses lose digits)."""
 
 POLISH_MAX = 1e-3
 """Pose error above which a candidate is not a rounding-damaged solution and is left alone."""
-
-POLISH_STEPS = 2
-
-
-def polish(robot: Robot, q: FloatArray, T: FloatArray, error: FloatArray
-           ) -> tuple[FloatArray, FloatArray]:
-    r"""Newton steps :math:`\Delta q = J^+ e` on candidates (K, n) that lost digits, vectorized.
-
-    Near a singular set (s5 ~ 1e-9) the closed form's double roots are exact only
-    to about :math:`\sqrt{\epsilon}`; a Gauss–Newton step with the pseudo-inverse of
-    the geometric Jacobian (singular values below 1e-10 of the largest ignored)
-    restores full precision. A step is kept only where it lowers the error.
-    """
-    for _ in range(POLISH_STEPS):
-        found = robot.fk(q)
-        e = np.concatenate([T[:, :3, 3] - found[:, :3, 3],
-                            _rotation_vector(T[:, :3, :3] @ np.swapaxes(found[:, :3, :3], -1, -2))],
-                           axis=-1)
-        step = np.einsum("kij,kj->ki", np.linalg.pinv(robot.jacobian(q), rcond=1e-10), e)
-        trial = q + step
-        trial_error = pose_error(robot.fk(trial), T)
-        better = trial_error < error
-        q = np.where(better[:, None], trial, q)
-        error = np.where(better, trial_error, error)
-    return q, error
-
-
-def _rotation_vector(E: FloatArray) -> FloatArray:
-    """Rotation vector (axis × angle) of rotations E (..., 3, 3) with angle below π."""
-    skew = 0.5 * np.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0],
-                           E[..., 1, 0] - E[..., 0, 1]], axis=-1)
-    sine = np.linalg.norm(skew, axis=-1)
-    angle = np.arctan2(sine, 0.5 * (E[..., 0, 0] + E[..., 1, 1] + E[..., 2, 2] - 1.0))
-    factor = np.where(sine > 1e-300, angle / np.maximum(sine, 1e-300), 1.0)
-    return skew * factor[..., None]
-
-
-def _wrap_into_limits(robot: Robot, q: FloatArray) -> FloatArray:
-    revolute = np.array([kind == "R" for kind in robot.kinds])
-    lower, upper = robot.qlim
-    wrapped = np.pi - np.mod(np.pi - q, TWO_PI)
-    up = wrapped + TWO_PI
-    down = wrapped - TWO_PI
-    shifted = np.where((wrapped < lower) & (up <= upper + LIMIT_TOL), up,
-                       np.where((wrapped > upper) & (down >= lower - LIMIT_TOL), down, wrapped))
-    return np.where(revolute, shifted, q)
 
 
 def _angle_difference(robot: Robot, q: FloatArray) -> FloatArray:
@@ -178,7 +115,7 @@ def pack(
     """Filter, merge and order the candidates of N poses (see the module docstring)."""
     N, m, _ = found.q.shape
     valid = found.valid & np.all(np.isfinite(found.q), axis=-1)
-    q = _wrap_into_limits(robot, np.where(valid[..., None], found.q, 0.0))
+    q = wrap_into_limits(robot, np.where(valid[..., None], found.q, 0.0))
     if q_near is not None:  # each revolute angle as the turn nearest q_near in the limits
         lower, upper = robot.qlim
         q = nearest_turns(q, q_near[:, None, :], [kind == "R" for kind in robot.kinds],
@@ -187,7 +124,7 @@ def pack(
     error = np.full((N, m), np.inf)
     rows = np.nonzero(valid)
     if rows[0].size:
-        error[rows] = pose_error(robot.fk(q[rows]), T[rows[0]])
+        error[rows] = pose_distance(robot.fk(q[rows]), T[rows[0]])
         rough = np.nonzero(valid & (error > POLISH_TOL) & (error <= POLISH_MAX))
         if rough[0].size:
             q[rough], error[rough] = polish(robot, q[rough], T[rough[0]], error[rough])

@@ -28,9 +28,10 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin.ik.closed_form.assemble import ACCEPT_TOL, LIMIT_TOL, NEAR_DUPLICATE_TOL
+from dhkin.ik.closed_form.assemble import ACCEPT_TOL, NEAR_DUPLICATE_TOL
 from dhkin.ik.decoupling import FREE_TOL
 from dhkin.ik.position import NEAR_SINGULAR
+from dhkin.ik.result import LIMIT_TOL
 from dhkin.ik.structure import Plan
 from dhkin.ik.subproblems import DOUBLE_ROOT_TOL, MARGIN_NOISE, ROOT_TOL, SPLIT_TOL
 from dhkin.transforms import DEFAULT_TOL

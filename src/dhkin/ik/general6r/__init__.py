@@ -21,7 +21,7 @@ Speed. The eigenproblem and the SVDs run in LAPACK through NumPy; where numba is
 installed the small steps between them (the closing of the loop, the right side's
 samples, each root's null vector and back-substitution, the Newton polish, the
 sorting-out of the solutions) are compiled (:mod:`dhkin.ik.general6r.compiled`,
-:func:`dhkin.ik.numeric.newton_polish`), with the NumPy forms, which give the same
+:func:`dhkin.ik.polish.newton_polish`), with the NumPy forms, which give the same
 solutions, where it is not.
 
 Certainty. Every solution's hidden joint value is an eigenvalue of the pencil
@@ -63,9 +63,10 @@ from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError
 from dhkin.ik.general6r import compiled as _rr_kernels
 from dhkin.ik.general6r import reference as rr
-from dhkin.ik.numeric import newton_polish, pose_error
+from dhkin.ik.polish import newton_polish
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, joint_distance, nearest_turns
 from dhkin.joints import Convention, dh_transform
+from dhkin.robot import pose_and_jacobian
 from dhkin.tolerances import JACOBIAN_SINGULAR_TOL
 from dhkin.transforms import inverse
 
@@ -399,34 +400,14 @@ REASONS = (
 """The ``reason`` of a result: none, unreachable, all outside the limits, degenerate, singular."""
 
 
-def _pose_and_jacobian(robot: Robot, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``robot.fk(q)`` and ``robot.jacobian(q)`` (K, 6, 6) from one ``fk_all`` (3.8–3.9)."""
-    frames = robot.fk_all(q)
-    pose = frames[:, -1] @ robot.tool
-    axes = frames[:, 1:] if robot.convention is Convention.MODIFIED else frames[:, :-1]
-    z, o = axes[..., :3, 2], axes[..., :3, 3]
-    revolute = np.array([kind == "R" for kind in robot.kinds])[:, None]
-    r = pose[:, None, :3, 3] - o
-    moment = np.stack([z[..., 1] * r[..., 2] - z[..., 2] * r[..., 1],
-                       z[..., 2] * r[..., 0] - z[..., 0] * r[..., 2],
-                       z[..., 0] * r[..., 1] - z[..., 1] * r[..., 0]], axis=-1)  # z × r
-    linear = np.where(revolute, moment, z)
-    angular = np.where(revolute, z, 0.0)
-    return pose, np.swapaxes(np.concatenate([linear, angular], axis=-1), -1, -2)
-
-
 def _polish(robot: Robot, T: FloatArray, q: FloatArray, valid: BoolArray, size: float) -> tuple[
         FloatArray, FloatArray, FloatArray]:
     """Damped Newton steps on the pose error; error [m + rad] and σ_min/σ_max of J per row."""
     pose_index, slot = np.nonzero(valid)
     target = T[pose_index]
-    compiled = newton_polish(robot, target, q[pose_index, slot], steps=NEWTON_STEPS,
-                             converged=CONVERGED_TOL * size, stall_steps=STALL_STEPS,
-                             stall_ratio=STALL_RATIO, damping=NEWTON_DAMPING)
-    if compiled is not None:
-        x, error, jacobians = compiled
-    else:
-        x, error, jacobians = _polish_numpy(robot, target, q[pose_index, slot], size)
+    x, error, jacobians = newton_polish(robot, target, q[pose_index, slot], steps=NEWTON_STEPS,
+                                        converged=CONVERGED_TOL * size, stall_steps=STALL_STEPS,
+                                        stall_ratio=STALL_RATIO, damping=NEWTON_DAMPING)
     ratio = np.ones(x.shape[0])
     accepted = error < ACCEPT_TOL * size
     if np.any(accepted):
@@ -439,34 +420,6 @@ def _polish(robot: Robot, T: FloatArray, q: FloatArray, valid: BoolArray, size: 
     smallest = np.ones(valid.shape)
     smallest[pose_index, slot] = ratio
     return out, errors, smallest
-
-
-def _polish_numpy(robot: Robot, target: FloatArray, x: FloatArray, size: float) -> tuple[
-        FloatArray, FloatArray, FloatArray]:
-    """:func:`dhkin.ik.numeric.newton_polish` in NumPy (where numba is missing), all rows
-    together: the refined rows, their errors (inf where not finite) and Jacobians."""
-    active = np.arange(x.shape[0])
-    error = np.full(x.shape[0], np.inf)
-    previous = np.full(x.shape[0], np.inf)
-    jacobians = np.zeros((x.shape[0], 6, 6))
-    for step_number in range(NEWTON_STEPS + 1):
-        pose, J = _pose_and_jacobian(robot, x[active])
-        jacobians[active] = J
-        e = np.concatenate(pose_error(target[active], pose), axis=-1)
-        error[active] = np.linalg.norm(e[:, :3], axis=-1) + np.linalg.norm(e[:, 3:], axis=-1)
-        moving = error[active] > CONVERGED_TOL * size
-        if step_number >= STALL_STEPS:  # not converging: a spurious root, or stagnation
-            moving &= (error[active] < 1e-3) & (error[active] < STALL_RATIO * previous[active])
-        previous[active] = error[active]
-        if step_number == NEWTON_STEPS or not np.any(moving):
-            break
-        active, e, J = active[moving], e[moving], J[moving]
-        JJt = J @ np.swapaxes(J, -1, -2)
-        damping = NEWTON_DAMPING * np.trace(JJt, axis1=-2, axis2=-1)[:, None, None] * np.eye(6)
-        step = np.swapaxes(J, -1, -2) @ np.linalg.solve(JJt + damping, e[..., None])
-        moved = x[active] + step[..., 0]
-        x[active] = np.where(np.all(np.isfinite(moved), axis=-1)[:, None], moved, x[active])
-    return x, np.where(np.isfinite(error), error, np.inf), jacobians
 
 
 def _wrap(robot: Robot, q: FloatArray) -> FloatArray:
@@ -512,7 +465,7 @@ def _merge_continua(robot: Robot, q: FloatArray, valid: BoolArray, error: FloatA
     if np.count_nonzero(singular) < 2:
         return valid
     J = np.zeros((*q.shape[:2], 6, 6))
-    J[singular] = _pose_and_jacobian(robot, q[singular])[1]
+    J[singular] = pose_and_jacobian(robot, q[singular])[1]
     revolute = np.array([kind == "R" for kind in robot.kinds])
     difference = q[:, None, :, :] - q[:, :, None, :]  # [n, i, j] = q_j − q_i
     difference = np.where(revolute, np.angle(np.exp(1j * difference)), difference)

@@ -49,7 +49,7 @@ def running() -> Any:
 
 def kernel() -> Any:
     """The compiled stages, or None where numba is missing or disabled; compiles (or loads
-    from numba's cache) now, with the polish of :func:`dhkin.ik.numeric.newton_polish`."""
+    from numba's cache) now, with the polish of :func:`dhkin.ik.polish.newton_polish`."""
     global _compiled, _failed
     if _compiled is not None or _failed:
         return _compiled
@@ -65,9 +65,9 @@ def kernel() -> Any:
     _compiled = (jit(_solve_roots), jit(_close_loops), jit(_right_side), jit(_tidy),
                  jit(_rank))
     _kernels.acquired("general-6r")
-    from dhkin.ik import numeric
+    from dhkin.ik.numeric import compiled
 
-    numeric._numba_solver()  # the polish that follows the roots
+    compiled.kernel()  # the polish that follows the roots
     return _compiled
 
 

@@ -71,18 +71,11 @@ import numpy.typing as npt
 
 from dhkin._validate import as_joint_values, as_near_values, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
-from dhkin.ik.closed_form.assemble import (
-    LIMIT_TOL,
-    Packed,
-    _wrap_into_limits,
-    pack,
-    reasons_of_subset,
-    splice,
-)
+from dhkin.ik.closed_form.assemble import Packed, pack, reasons_of_subset, splice
 from dhkin.ik.closed_form.candidates import Candidates, Label, Note
 from dhkin.ik.decoupling import axis_rotation, wrist_angles, wrist_centre, wrist_frame
 from dhkin.ik.position import NEAR_SINGULAR
-from dhkin.ik.result import BranchTable, IKBatchResult, IKResult
+from dhkin.ik.result import LIMIT_TOL, BranchTable, IKBatchResult, IKResult, wrap_into_limits
 from dhkin.ik.structure import Chain, chain_of, intersection
 from dhkin.ik.subproblems import rotation_at_distance, rotation_in_plane
 from dhkin.robot import Robot
@@ -719,7 +712,7 @@ def arm_angle_intervals(robot: Robot, T: npt.ArrayLike, *, tol: float = GEOMETRY
     K = middle.size
     GK = np.broadcast_to(G, (K, 4, 4))
     q, _, _ = branch_angles(srs, GK, pose_geometry(srs, GK), middle, np.zeros((K, 7)))
-    inside = robot.within_limits(_wrap_into_limits(robot, q), tol=LIMIT_TOL)   # (K, 8)
+    inside = robot.within_limits(wrap_into_limits(robot, q), tol=LIMIT_TOL)   # (K, 8)
     intervals = tuple(_runs(edges, inside[:, b]) for b in range(8))
     return ArmAngleIntervals(names, intervals, crossings)
 

@@ -20,8 +20,9 @@ import numpy.typing as npt
 
 from dhkin import _kernels
 from dhkin.ik.closed_form import compiled as _fast
-from dhkin.ik.closed_form.assemble import LIMIT_TOL, NEAR_DUPLICATE_TOL, POLISH_TOL
+from dhkin.ik.closed_form.assemble import NEAR_DUPLICATE_TOL, POLISH_TOL
 from dhkin.ik.position import NEAR_SINGULAR
+from dhkin.ik.result import LIMIT_TOL
 
 __all__ = ["constants", "kernel", "run"]
 
