@@ -94,7 +94,7 @@ def timed(function: Callable[[], object]) -> tuple[object, float]:
 
 def dhkin_rows(robot: dhkin.Robot, T: np.ndarray, single_count: int, repeat: int) -> list[Row]:
     rows = []
-    kernels = ["numba", "numpy"] if numeric._numba_solver() is not None else ["numpy"]
+    kernels = ["numba", "numpy"] if numeric.compiled.kernel() is not None else ["numpy"]
     for kernel in kernels:
         numeric.solve(robot, T[:2], tol=POSITION_TOL, kernel=kernel)  # compile, warm caches
         iterations = dhkin_iterations(robot, T, kernel)

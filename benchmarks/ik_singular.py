@@ -39,7 +39,7 @@ import numpy as np
 
 import dhkin
 from dhkin.ik import closed_form
-from dhkin.ik.closed_form.assemble import pose_error
+from dhkin.ik.polish import pose_distance
 from dhkin.ik.subproblems import rotate, rotation_to
 
 EPSILONS = (1e-7, 1e-10, 1e-13, 0.0)
@@ -163,7 +163,7 @@ def measure(robot, Q, single):
     worst = 0.0
     if valid.any():
         rows = np.nonzero(valid)
-        worst = float(np.max(pose_error(robot.fk(q[rows]), Ts[rows[0]])))
+        worst = float(np.max(pose_distance(robot.fk(q[rows]), Ts[rows[0]])))
     m = q.shape[1]
     gaps = angle_gap(robot, q[:, :, None, :], q[:, None, :, :]).max(axis=-1)
     pair = valid[:, :, None] & valid[:, None, :] & ~np.eye(m, dtype=bool)
@@ -173,7 +173,7 @@ def measure(robot, Q, single):
     single_bad = 0
     for k in range(min(single, len(Q))):
         one = robot.ik(Ts[k], q_near=Q[k], limits=False)
-        errors = [float(pose_error(robot.fk(x), Ts[k])) for x in one.q]
+        errors = [float(pose_distance(robot.fk(x), Ts[k])) for x in one.q]
         if len(one) == 0 or max(errors) > 1e-9 or (deficient[k] and not one.singular):
             single_bad += 1
     return dict(poses=len(Q), empty=int(np.sum(count == 0)),

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import dhkin
-from dhkin.ik.closed_form.assemble import pose_error
+from dhkin.ik.polish import pose_distance
 
 REPEAT = 3
 
@@ -48,7 +48,7 @@ def measure(robot: dhkin.Robot, single: int, batch: int) -> tuple[float, float, 
     many = best(lambda: robot.ik(T[:batch], limits=False), batch)
     result = robot.ik(T[:batch], limits=False)
     rows = np.nonzero(result.valid)
-    error = float(np.max(pose_error(robot.fk(result.q[rows]), T[:batch][rows[0]])))
+    error = float(np.max(pose_distance(robot.fk(result.q[rows]), T[:batch][rows[0]])))
     return one, many, float(result.count.mean()), error
 
 

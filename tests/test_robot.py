@@ -227,6 +227,31 @@ class TestLinkAndChainTransforms:
         q = rng.uniform(-3, 3, 4)
         assert_allclose(robot.base @ robot.T(0, 4, q) @ robot.tool, robot.fk(q), atol=1e-13)
 
+    @pytest.mark.parametrize("convention", ["standard", "modified"])
+    def test_T_and_A_share_fk_recurrence(self, convention):
+        """T(0, n, q) of a robot without base and tool is fk(q) bit for bit, and A(i, q_i)
+        of a quarter-turn twist has exact zeros: one DH recurrence (issue 16), over leading
+        axes (), (1,) and (2, 3); and every factor matches the seed's A-matrix (3.10)."""
+        from dhkin.joints import dh_transform, mdh_transform
+
+        rng = np.random.default_rng(21)
+        robot = random_robot(rng, 5, convention, frames=False)
+        transform = dh_transform if convention == "standard" else mdh_transform
+        for shape in [(), (1,), (2, 3)]:
+            q = rng.uniform(-3, 3, (*shape, 5))
+            assert np.array_equal(robot.T(0, 5, q), robot.fk(q))
+            product = np.broadcast_to(np.eye(4), (*shape, 4, 4))
+            for i, (joint, kind) in enumerate(zip(robot.joints, robot.kinds, strict=True)):
+                a, alpha, d, theta = joint.dh_row(0.0)
+                A = (transform(a, alpha, d, q[..., i] + theta) if kind == "R"
+                     else transform(a, alpha, d + q[..., i], theta))
+                assert_allclose(robot.A(i + 1, q[..., i]), A, atol=1e-15)
+                product = product @ A
+            assert_allclose(robot.T(0, 5, q), product, atol=1e-13)
+        twisted = Robot.from_table([(0.3, np.pi / 2, 0.2, 0.0)], convention=convention)
+        A = twisted.A(1, 0.4)
+        assert np.count_nonzero(A[:3, :3] == 0.0) == 4  # cos(π/2) exactly 0, not 6e-17
+
     @pytest.mark.parametrize(
         ("i", "message"), [(0, r"joint number in 1\.\.6"), (7, "got 7"), (1.5, "integer")]
     )

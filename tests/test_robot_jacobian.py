@@ -150,3 +150,20 @@ def test_angular_rows_of_revolute_columns_are_unit_axes(robot, seed):
     omega = robot.jacobian(q)[3:]
     revolute = np.array([kind == "R" for kind in robot.kinds])
     assert_allclose(np.linalg.norm(omega, axis=0), revolute.astype(float), atol=1e-12)
+
+
+@pytest.mark.parametrize("shape", [(), (1,), (2, 3)])
+@pytest.mark.parametrize("name", ["puma560", "panda", "stanford"])
+def test_pose_and_jacobian_gives_fk_and_the_jacobian(name, shape):
+    """dhkin.robot.pose_and_jacobian, the one NumPy Jacobian (issue 16): its pose is fk(q)
+    and its Jacobian that of central differences, over leading axes (), (1,) and (2, 3)."""
+    from dhkin.robot import pose_and_jacobian
+
+    robot = models.get(name)
+    q = sample_q(robot, np.random.default_rng(31), shape)
+    T, J = pose_and_jacobian(robot, q)
+    assert T.shape == (*shape, 4, 4)
+    assert J.shape == (*shape, 6, robot.n)
+    assert_allclose(T, robot.fk(q), atol=1e-14)
+    assert np.array_equal(J, robot.jacobian(q))
+    assert_allclose(J, finite_difference_jacobian(robot, q), atol=ATOL)

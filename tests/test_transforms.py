@@ -18,10 +18,12 @@ from dhkin.transforms import (
     rot_x,
     rot_y,
     rot_z,
+    rotation_angle,
     rotation_from_axis_angle,
     rotation_from_quaternion,
     rotation_from_rpy,
     rotation_from_zyz,
+    rotation_log,
     trans_x,
     trans_y,
     trans_z,
@@ -329,3 +331,42 @@ class TestOrientationConversions:
             rotation_from_axis_angle([1.0, 0.0], 1.0)
         with pytest.raises(InvalidPoseError, match="finite angle"):
             rotation_from_axis_angle([1.0, 0.0, 0.0], np.inf)
+
+
+class TestRotationLog:
+    """rotation_log: the rotation vector of R with its near-π branch (issue 16)."""
+
+    @pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-6, 0.5, 2.0, 3.0, np.pi - 1e-4,
+                                       np.pi - 1e-9, np.pi])
+    def test_is_the_inverse_of_rotation_from_axis_angle(self, angle):
+        """log(R_{u,θ}) = θ u on [0, π], also at and near a half turn, where the skew part
+        vanishes (at exactly π the sign of u is free)."""
+        u = np.array([2.0, -1.0, 2.0]) / 3.0
+        vector = rotation_log(rotation_from_axis_angle(u, angle))
+        if angle == np.pi:
+            assert_allclose(np.abs(vector @ u), np.pi, atol=1e-12)
+        else:
+            assert_allclose(vector, angle * u, atol=1e-12)
+        assert_allclose(rotation_angle(rotation_from_axis_angle(u, angle)), angle, atol=1e-12)
+
+    @pytest.mark.parametrize("shape", [(), (1,), (2, 3)])
+    def test_shapes_and_round_trip(self, shape):
+        """(..., 3, 3) gives (..., 3); from_axis_angle of the log is R again, the angle its
+        norm, for random rotations including some near π."""
+        rng = np.random.default_rng(12)
+        R = random_pose(rng, shape)[..., :3, :3]
+        if shape == (2, 3):
+            R[1, 2] = rotation_from_axis_angle([0.0, 0.6, 0.8], np.pi - 1e-7)
+        vector = rotation_log(R)
+        assert vector.shape == (*shape, 3)
+        angle = np.linalg.norm(vector, axis=-1)
+        assert_allclose(angle, rotation_angle(R), atol=1e-12)
+        axis = vector / np.where(angle > 0, angle, 1.0)[..., None]
+        assert_allclose(rotation_from_axis_angle(axis, angle), R, atol=1e-12)
+
+    def test_bad_shape_is_refused(self):
+        """Not (..., 3, 3): an InvalidPoseError naming `R`."""
+        with pytest.raises(InvalidPoseError, match=r"`R` must have shape \(\.\.\., 3, 3\)"):
+            rotation_log(np.eye(4))
+        with pytest.raises(InvalidPoseError, match="`R`"):
+            rotation_angle([1.0, 0.0, 0.0])

@@ -35,7 +35,7 @@ import numpy.typing as npt
 from dhkin._validate import as_float_array, as_joint_values, as_transform, as_vector3
 from dhkin.errors import DHKinError
 from dhkin.tolerances import POSE_TOL
-from dhkin.transforms import rigid_pose, unit_axis_rotation
+from dhkin.transforms import rigid_pose, rotation_log, unit_axis_rotation
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -46,34 +46,12 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def _axis_angle(R: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Unit axis (..., 3) and angle in [0, π] (...) of rotations R (..., 3, 3), through the
-    quaternion (Shepperd's choice of the largest component, exact near π as near 0)."""
-    trace = np.trace(R, axis1=-2, axis2=-1)
-    diagonal = np.diagonal(R, axis1=-2, axis2=-1)
-    r = lambda i, j: R[..., i, j]  # noqa: E731
-    with np.errstate(divide="ignore", invalid="ignore"):
-        big = np.sqrt(np.maximum(np.stack([1 + trace, 1 + 2 * diagonal[..., 0] - trace,
-                                           1 + 2 * diagonal[..., 1] - trace,
-                                           1 + 2 * diagonal[..., 2] - trace], axis=-1),
-                                 0.0)) / 2
-        w, x, y, z = (big[..., i] for i in range(4))
-        candidates = np.stack([
-            np.stack([w, (r(2, 1) - r(1, 2)) / (4 * w), (r(0, 2) - r(2, 0)) / (4 * w),
-                      (r(1, 0) - r(0, 1)) / (4 * w)], axis=-1),
-            np.stack([(r(2, 1) - r(1, 2)) / (4 * x), x, (r(0, 1) + r(1, 0)) / (4 * x),
-                      (r(0, 2) + r(2, 0)) / (4 * x)], axis=-1),
-            np.stack([(r(0, 2) - r(2, 0)) / (4 * y), (r(0, 1) + r(1, 0)) / (4 * y), y,
-                      (r(1, 2) + r(2, 1)) / (4 * y)], axis=-1),
-            np.stack([(r(1, 0) - r(0, 1)) / (4 * z), (r(0, 2) + r(2, 0)) / (4 * z),
-                      (r(1, 2) + r(2, 1)) / (4 * z), z], axis=-1),
-        ], axis=-2)
-    pick = np.argmax(big, axis=-1)
-    quaternion = np.take_along_axis(candidates, pick[..., None, None], axis=-2)[..., 0, :]
-    quaternion *= np.where(quaternion[..., :1] < 0, -1.0, 1.0)  # the short way: w >= 0
-    vector = quaternion[..., 1:]
-    norm = np.linalg.norm(vector, axis=-1)
-    angle = 2.0 * np.arctan2(norm, quaternion[..., 0])
-    axis = np.where(norm[..., None] > 0, vector / np.where(norm > 0, norm, 1.0)[..., None],
+    """Unit axis (..., 3) and angle in [0, π] (...) of rotations R (..., 3, 3): the rotation
+    vector of :func:`dhkin.transforms.rotation_log` (exact near π as near 0) split into its
+    direction and norm; the axis of no rotation is z."""
+    vector = rotation_log(R)
+    angle = np.linalg.norm(vector, axis=-1)
+    axis = np.where(angle[..., None] > 0, vector / np.where(angle > 0, angle, 1.0)[..., None],
                     np.array([0.0, 0.0, 1.0]))
     return axis, angle
 

@@ -32,7 +32,7 @@ from dhkin._validate import (
     warn_radian_like,
 )
 from dhkin.errors import DHKinError, RobotDefinitionError
-from dhkin.joints import Convention, Joint, Prismatic, Revolute, dh_transform, mdh_transform
+from dhkin.joints import Convention, Joint, Prismatic, Revolute
 from dhkin.transforms import inverse
 
 if TYPE_CHECKING:
@@ -263,13 +263,22 @@ class Robot:
     # ------------------------------------------------------------------ kinematics
 
     def _link(self, i: int, qi: npt.ArrayLike) -> FloatArray:
-        joint = self.joints[i - 1]
-        a, alpha, d, theta = joint.dh_row(0.0)
-        variable = np.asarray(qi, dtype=float)
-        transform = mdh_transform if self.convention is Convention.MODIFIED else dh_transform
-        if joint.kind == "R":
-            return transform(a, alpha, d, variable + theta)
-        return transform(a, alpha, variable + d, theta)
+        """:math:`A_i` at ``qi`` (...): :meth:`_product` of link i alone."""
+        return self._product(i - 1, i, np.asarray(qi, dtype=float)[..., None])
+
+    def _product(self, i: int, j: int, q: FloatArray) -> FloatArray:
+        """:math:`A_{i+1} \\cdots A_j` (i < j) at ``q`` (..., j - i), the values of those joints.
+
+        The DH recurrence of the forward kinematics (:func:`dhkin._kernels.chain_numpy`) on
+        the links i+1..j, without base and tool: one NumPy form of (3.5) for ``fk``, ``T``
+        and ``A`` (the formula of one A-matrix is :func:`dhkin.joints.dh_transform`).
+        """
+        chain = _kernels.compile_chain(
+            np.asarray(self.table)[i:j], self.kinds[i:j], self.convention is Convention.MODIFIED,
+            np.eye(4), np.eye(4),
+        )
+        out = _kernels.chain_numpy(q.reshape(-1, j - i), chain, all_frames=False)
+        return out.reshape(*q.shape[:-1], 4, 4)
 
     def A(self, i: int, qi: npt.ArrayLike) -> FloatArray:
         """The link transform :math:`A_i(q_i)` (3.10), ``(..., 4, 4)``; i in 1..n.
@@ -297,10 +306,9 @@ class Robot:
         q = as_joint_values(q, self.n)
         if j < i:
             return inverse(self.T(j, i, q))
-        result = np.broadcast_to(np.eye(4), (*q.shape[:-1], 4, 4)).copy()
-        for k in range(i + 1, j + 1):
-            result = result @ self._link(k, q[..., k - 1])
-        return result
+        if i == j:
+            return np.broadcast_to(np.eye(4), (*q.shape[:-1], 4, 4)).copy()
+        return self._product(i, j, q[..., i:j])
 
     def fk(self, q: npt.ArrayLike) -> FloatArray:
         """Pose of the tool in the world, ``base @ T_n^0(q) @ tool`` (3.5).

@@ -300,3 +300,24 @@ def test_robot_ik_numeric_dispatches_here():
     single = robot.ik(T[0], method="auto")
     assert len(single) >= 1
     assert single.method == numeric.METHOD
+
+
+def test_link_constants_are_those_of_the_forward_kinematics():
+    """The solver's packed link constants are the FK chain's (one rule, issue 16): the same
+    a, cos α, sin α, d, θ bit for bit, cos α and sin α exact at quarter turns, also at
+    π/2 + 1.2e-15 (which the solver's former rule, |cos α| < 1e-15, left as -1.3e-15)."""
+    from dhkin import _kernels
+    from dhkin.ik.numeric.reference import _chain
+
+    twists = [np.pi / 2 + 1.2e-15, -np.pi / 2, np.pi, 0.3, 1e-16, 1.5 * np.pi]
+    rows = [(0.1 * i, alpha, 0.05 * i, 0.2 * i) for i, alpha in enumerate(twists, 1)]
+    for convention in ("standard", "modified"):
+        robot = Robot.from_table(rows, joints="RPRRPR", convention=convention)
+        chain = _chain(robot)
+        fk_links = robot._chain.links
+        columns = [_kernels.A, _kernels.COS_ALPHA, _kernels.SIN_ALPHA, _kernels.D, _kernels.THETA]
+        assert np.array_equal(chain.links, fk_links[:, columns])
+        assert chain.kinds.tolist() == [0, 1, 0, 0, 1, 0]
+        assert chain.links[:, 1].tolist()[:3] == [0.0, 0.0, -1.0]
+        assert chain.links[:, 2].tolist()[:3] == [1.0, -1.0, 0.0]
+        assert chain.links[5, 1:3].tolist() == [0.0, -1.0]
