@@ -321,3 +321,20 @@ def test_link_constants_are_those_of_the_forward_kinematics():
         assert chain.links[:, 1].tolist()[:3] == [0.0, 0.0, -1.0]
         assert chain.links[:, 2].tolist()[:3] == [1.0, -1.0, 0.0]
         assert chain.links[5, 1:3].tolist() == [0.0, -1.0]
+
+
+def test_backends_expose_the_same_run():
+    """select_backend picks the module of a kernel; the NumPy reference and the compiled
+    twin expose run with one signature (issue 16), and the twin's constants are the
+    reference's objects, not copies."""
+    import inspect
+
+    from dhkin.ik.numeric import compiled, reference
+
+    assert numeric.select_backend("numpy") is reference
+    assert numeric.select_backend("numba") is compiled
+    assert inspect.signature(reference.run) == inspect.signature(compiled.run)
+    for name in ("DAMPING_START", "DAMPING_DOWN", "DAMPING_UP", "DAMPING_MIN", "DAMPING_MAX",
+                 "STALL_STEPS", "STALL_RATIO", "STALL_FLOOR"):
+        assert getattr(compiled, name) is getattr(reference, name)
+    assert numeric.DAMPING_START is reference.DAMPING_START
