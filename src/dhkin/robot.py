@@ -32,7 +32,7 @@ from dhkin._validate import (
     warn_radian_like,
 )
 from dhkin.errors import DHKinError, RobotDefinitionError
-from dhkin.joints import Convention, Joint, Prismatic, Revolute, dh_transform, mdh_transform
+from dhkin.joints import Convention, Joint, Prismatic, Revolute
 from dhkin.transforms import inverse
 
 if TYPE_CHECKING:
@@ -44,7 +44,7 @@ if TYPE_CHECKING:
     from dhkin.ik.result import IKBatchResult, IKResult
     from dhkin.manipulability import SingularityReport
 
-__all__ = ["Robot"]
+__all__ = ["Robot", "pose_and_jacobian"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -263,13 +263,22 @@ class Robot:
     # ------------------------------------------------------------------ kinematics
 
     def _link(self, i: int, qi: npt.ArrayLike) -> FloatArray:
-        joint = self.joints[i - 1]
-        a, alpha, d, theta = joint.dh_row(0.0)
-        variable = np.asarray(qi, dtype=float)
-        transform = mdh_transform if self.convention is Convention.MODIFIED else dh_transform
-        if joint.kind == "R":
-            return transform(a, alpha, d, variable + theta)
-        return transform(a, alpha, variable + d, theta)
+        """:math:`A_i` at ``qi`` (...): :meth:`_product` of link i alone."""
+        return self._product(i - 1, i, np.asarray(qi, dtype=float)[..., None])
+
+    def _product(self, i: int, j: int, q: FloatArray) -> FloatArray:
+        """:math:`A_{i+1} \\cdots A_j` (i < j) at ``q`` (..., j - i), the values of those joints.
+
+        The DH recurrence of the forward kinematics (:func:`dhkin._kernels.chain_numpy`) on
+        the links i+1..j, without base and tool: one NumPy form of (3.5) for ``fk``, ``T``
+        and ``A`` (the formula of one A-matrix is :func:`dhkin.joints.dh_transform`).
+        """
+        chain = _kernels.compile_chain(
+            np.asarray(self.table)[i:j], self.kinds[i:j], self.convention is Convention.MODIFIED,
+            np.eye(4), np.eye(4),
+        )
+        out = _kernels.chain_numpy(q.reshape(-1, j - i), chain, all_frames=False)
+        return out.reshape(*q.shape[:-1], 4, 4)
 
     def A(self, i: int, qi: npt.ArrayLike) -> FloatArray:
         """The link transform :math:`A_i(q_i)` (3.10), ``(..., 4, 4)``; i in 1..n.
@@ -297,10 +306,9 @@ class Robot:
         q = as_joint_values(q, self.n)
         if j < i:
             return inverse(self.T(j, i, q))
-        result = np.broadcast_to(np.eye(4), (*q.shape[:-1], 4, 4)).copy()
-        for k in range(i + 1, j + 1):
-            result = result @ self._link(k, q[..., k - 1])
-        return result
+        if i == j:
+            return np.broadcast_to(np.eye(4), (*q.shape[:-1], 4, 4)).copy()
+        return self._product(i, j, q[..., i:j])
 
     def fk(self, q: npt.ArrayLike) -> FloatArray:
         """Pose of the tool in the world, ``base @ T_n^0(q) @ tool`` (3.5).
@@ -366,20 +374,9 @@ class Robot:
         Standard DH: a revolute column is :math:`[z_{i-1} \times (o_e - o_{i-1});\ z_{i-1}]`,
         a prismatic one :math:`[z_{i-1};\ 0]`. Modified DH uses :math:`z_i, o_i`, the
         frame that joint i turns. :math:`o_e` is the tool origin (after ``tool``).
+        See :func:`pose_and_jacobian`, which gives the tool pose with it.
         """
-        frames = self.fk_all(q)
-        tool_origin = (frames[..., -1, :, :] @ self.tool)[..., :3, 3]
-        axes_frames = (
-            frames[..., 1:, :, :]
-            if self.convention is Convention.MODIFIED
-            else frames[..., :-1, :, :]
-        )
-        z = axes_frames[..., :3, 2]  # (..., n, 3)
-        o = axes_frames[..., :3, 3]
-        revolute = np.array([kind == "R" for kind in self.kinds])
-        linear = np.where(revolute[:, None], np.cross(z, tool_origin[..., None, :] - o), z)
-        angular = np.where(revolute[:, None], z, 0.0)
-        return np.concatenate([np.swapaxes(linear, -1, -2), np.swapaxes(angular, -1, -2)], axis=-2)
+        return pose_and_jacobian(self, q)[1]
 
     def manipulability(self, q: npt.ArrayLike, *, rows: str = "all") -> FloatArray:
         """Yoshikawa's manipulability ``(...)``; see :func:`dhkin.manipulability.manipulability`."""
@@ -539,6 +536,50 @@ class Robot:
 
 
 _FLOAT64 = np.dtype(np.float64)
+
+
+def pose_and_jacobian(robot: Robot, q: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    r"""Tool pose ``(..., 4, 4)`` and geometric Jacobian ``(..., 6, n)`` from one ``fk_all``.
+
+    The Jacobian of the seed's eqs. (3.8)–(3.9) in the world frame, rows ``[v; ω]``:
+    column i is :math:`[z \times (o_e - o);\ z]` for a revolute joint and
+    :math:`[z;\ 0]` for a prismatic one, with :math:`z, o` the axis and origin of
+    frame i-1 (standard DH) or frame i (modified DH: the frame that joint i moves),
+    and :math:`o_e` the origin of the tool pose :math:`T = {}^{world}T_n\,\text{tool}`.
+    The one NumPy form of the Jacobian: :meth:`Robot.jacobian` and the solvers' Newton
+    steps use it.
+
+    Parameters
+    ----------
+    robot : Robot
+    q : (..., n) array_like
+        Joint values [rad or m].
+
+    Returns
+    -------
+    T : (..., 4, 4) ndarray
+        The tool pose in the world (equal to ``robot.fk(q)`` to rounding).
+    J : (..., 6, n) ndarray
+
+    Examples
+    --------
+    >>> arm = Robot.from_table([(1.0, 0, 0, 0), (1.0, 0, 0, 0)], joints="RR")
+    >>> T, J = pose_and_jacobian(arm, [0.0, np.pi / 2])
+    >>> J[:2].round(12).tolist()
+    [[-1.0, -1.0], [1.0, 0.0]]
+    """
+    frames = robot.fk_all(q)
+    pose = frames[..., -1, :, :] @ robot.tool
+    axes_frames = (
+        frames[..., 1:, :, :] if robot.convention is Convention.MODIFIED else frames[..., :-1, :, :]
+    )
+    z = axes_frames[..., :3, 2]  # (..., n, 3)
+    o = axes_frames[..., :3, 3]
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    linear = np.where(revolute[:, None], np.cross(z, pose[..., None, :3, 3] - o), z)
+    angular = np.where(revolute[:, None], z, 0.0)
+    J = np.concatenate([np.swapaxes(linear, -1, -2), np.swapaxes(angular, -1, -2)], axis=-2)
+    return pose, J
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:
