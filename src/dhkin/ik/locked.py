@@ -39,6 +39,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import functools
 import weakref
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
@@ -47,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_float_array, as_near_values
+from dhkin._validate import as_float_array, as_joint_values, as_near_values
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.closed_form.assemble import LIMIT_TOL
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
@@ -90,6 +91,15 @@ class Folded:
     left: FloatArray
     right: FloatArray
     inverted: bool = False
+
+    @functools.cached_property
+    def outer(self) -> tuple[FloatArray, FloatArray]:
+        """The two factors of the free chain's target ``A @ T @ B`` (:func:`_solve_frame`):
+        :math:`(L^{-1}, R^{-1})`, or :math:`(R, L)` and ``T`` inverted for a chain run
+        from the tool; computed once per fold."""
+        if self.inverted:
+            return self.right, self.left
+        return _inverse(self.left), _inverse(self.right)
 
 
 def as_fixed(robot: Robot, fixed: Any) -> dict[int, FloatArray]:
@@ -304,22 +314,40 @@ def solve(
     pose is then solved for each value). Other arguments as :func:`dhkin.ik.solve`.
     The locked revolute values are wrapped as the solver wraps the others; with
     ``limits``, a value outside its joint's limits leaves no solution, and says so.
-    """
-    from dhkin.ik import solve as solve_chain
 
-    locked = as_fixed(robot, fixed)
-    sizes = {v.shape[0] for v in locked.values() if v.ndim == 1}
-    if len(sizes) > 1:
-        raise DHKinError(f"`fixed`: the arrays of locked values differ in length "
-                         f"({', '.join(map(str, sorted(sizes)))}).")
-    single = T.ndim == 2 and not sizes
-    N = T.shape[0] if T.ndim == 3 else (sizes.pop() if sizes else 1)
-    if T.ndim == 3 and sizes and sizes != {N}:
-        raise DHKinError(f"`fixed`: {sizes.pop()} locked values for {N} poses; give one per "
-                         f"pose or a single number.")
-    if single:
-        return _solve_one(robot, T, locked, q_near, limits, method, check, pose_tol,
+    One number per locked joint is folded once per robot and values (kept, see
+    :func:`_folded_one`), for one pose or a batch; locked values at the ends of the
+    chain given per pose fold into (N, 4, 4) constants, one batch for the chain's solver.
+    """
+    key = _plain_key(fixed)
+    folded = None if key is None else _cached_one(robot, key)
+    if folded is None:  # first call with these values, or values given as arrays
+        locked = as_fixed(robot, fixed)
+        sizes = {v.shape[0] for v in locked.values() if v.ndim == 1}
+        if len(sizes) > 1:
+            raise DHKinError(f"`fixed`: the arrays of locked values differ in length "
+                             f"({', '.join(map(str, sorted(sizes)))}).")
+        N = T.shape[0] if T.ndim == 3 else (next(iter(sizes)) if sizes else 1)
+        if T.ndim == 3 and sizes and sizes != {N}:
+            raise DHKinError(f"`fixed`: {sizes.pop()} locked values for {N} poses; give one "
+                             f"per pose or a single number.")
+        if sizes:
+            return _solve_values(robot, T, locked, N, q_near, limits, method, check,
+                                 pose_tol, structure_tol, options)
+        folded = _folded_one(robot, tuple((k, float(v)) for k, v in locked.items()), locked)
+    if T.ndim == 2:
+        return _solve_one(robot, T, folded, q_near, limits, method, check, pose_tol,
                           structure_tol, options)
+    return _solve_poses(robot, T, folded, q_near, limits, method, check, pose_tol,
+                        structure_tol, options)
+
+
+def _solve_values(robot: Robot, T: FloatArray, locked: dict[int, FloatArray], N: int,
+                  q_near: Any, limits: bool, method: str, check: bool,
+                  pose_tol: float | None, structure_tol: float | None,
+                  options: dict[str, Any]) -> IKBatchResult:
+    """:func:`solve` with an (N,) array of values for some locked joint: N poses, or one
+    pose solved for each value."""
     poses = np.broadcast_to(T, (N, 4, 4)) if T.ndim == 2 else T
     values = {k: np.broadcast_to(v, (N,)) for k, v in locked.items()}
     near = as_near_values(q_near, robot.n, N)
@@ -346,57 +374,152 @@ def solve(
                             for k, v in values.items()})
         target = _solve_frame(part, poses[rows])
         chain_near = None if near is None else near[rows][:, list(part.free)]
-        result = solve_chain(part.chain, target, q_near=chain_near, limits=limits,
-                             method=method, check=check, pose_tol=pose_tol,
-                             structure_tol=structure_tol, **options)
+        result = _solve_chain(part.chain, target, chain_near, limits, method, check, pose_tol,
+                              structure_tol, options)
         parts.append((rows, part, result))
     return _unfold_batch(robot, parts, columns, wrapped, outside, N, _describe(locked, False))
 
 
-_ONE: dict[int, tuple[Any, OrderedDict[tuple[tuple[int, float], ...], Any]]] = {}
+def _solve_poses(robot: Robot, T: FloatArray, folded: _FoldedOne, q_near: Any,
+                 limits: bool, method: str, check: bool, pose_tol: float | None,
+                 structure_tol: float | None, options: dict[str, Any]) -> IKBatchResult:
+    """:func:`solve` for N poses with one number per locked joint: one fold (4, 4)
+    constants), one batch for the chain's solver."""
+    N = T.shape[0]
+    near = as_near_values(q_near, robot.n, N)
+    chain_near = None if near is None else near[:, folded.free]
+    result = _solve_chain(folded.part.chain, _solve_frame(folded.part, T), chain_near, limits,
+                          method, check, pose_tol, structure_tol, options)
+    wrapped = np.broadcast_to(folded.wrapped, (N, folded.wrapped.size))
+    outside = np.full(N, folded.outside and limits)
+    return _unfold_batch(robot, [(np.arange(N), folded.part, result)], folded.columns, wrapped,
+                         outside, N, folded.described_batch)
 
 
-def _solve_one(robot: Robot, T: FloatArray, locked: dict[int, FloatArray], q_near: Any,
-               limits: bool, method: str, check: bool, pose_tol: float | None,
-               structure_tol: float | None, options: dict[str, Any]) -> IKResult:
-    """:func:`solve` for one pose and one value per locked joint, with the fold (and the
-    wrapped values) kept per robot and values: a repeated call costs the chain's solve."""
+def _solve_chain(chain: Robot, target: FloatArray, near: Any, limits: bool, method: str,
+                 check: bool, pose_tol: float | None, structure_tol: float | None,
+                 options: dict[str, Any]) -> IKResult | IKBatchResult:
+    """:func:`dhkin.ik.solve` of the free chain for ``target`` (L⁻¹ T R⁻¹ of a checked,
+    rigid T: rigid itself): a chain with a closed form goes straight to it (as
+    :func:`dhkin.ik.solve` would, without checking the pose again), any other through
+    :func:`dhkin.ik.solve`."""
+    from dhkin.ik import _closed_form, _prepared, _structure_tol
+
+    if method != "numeric" and not options:
+        try:
+            plan = _prepared(chain, _structure_tol(structure_tol))[0]
+        except NoClosedFormError:
+            plan = None
+        if plan is not None:
+            return _closed_form(chain, plan, target, near, limits, check)
     from dhkin.ik import solve as solve_chain
 
-    key = tuple((k, float(v)) for k, v in locked.items())
+    return solve_chain(chain, target, q_near=near, limits=limits, method=method, check=check,
+                       pose_tol=pose_tol, structure_tol=structure_tol, **options)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _FoldedOne:
+    """A fold for one number per locked joint, with what unfolding its solutions needs."""
+
+    part: Folded
+    columns: np.ndarray
+    """0-based columns of the locked joints in the arm's q."""
+    wrapped: FloatArray
+    """(K,) the locked values, wrapped as the solver wraps angles."""
+    outside: bool
+    """Whether some locked value lies outside its joint's limits."""
+    described: str
+    described_batch: str
+    free: Any
+    """The columns of the free chain's joints in q: a slice where they are contiguous."""
+
+
+_ONE: dict[int, tuple[Any, OrderedDict[tuple[tuple[int, float], ...], _FoldedOne]]] = {}
+
+
+def _plain_key(fixed: Any) -> tuple[tuple[int, float], ...] | None:
+    """``fixed`` as the key of :func:`_folded_one` where it is a dict of plain numbers
+    ``{int: float}`` (the common call, looked up without :func:`as_fixed`), else None."""
+    if type(fixed) is not dict:
+        return None
+    key = []
+    for k, v in fixed.items():
+        if type(k) is not int or (type(v) is not float and type(v) is not int):
+            return None
+        key.append((k, float(v)))
+    key.sort()
+    return tuple(key)
+
+
+def _cached_one(robot: Robot, key: tuple[tuple[int, float], ...]) -> _FoldedOne | None:
+    """The kept fold of ``robot`` for ``key`` (values already checked), or None."""
+    entry = _ONE.get(id(robot))
+    if entry is None or entry[0]() is not robot:
+        return None
+    folded = entry[1].get(key)
+    if folded is not None:
+        entry[1].move_to_end(key)
+    return folded
+
+
+def _folded_one(robot: Robot, key: tuple[tuple[int, float], ...],
+                locked: dict[int, FloatArray]) -> _FoldedOne:
+    """The fold of ``robot`` for one number per locked joint (``locked`` as
+    :func:`as_fixed` returns it, ``key`` its items as floats), kept per robot and values
+    (:data:`CACHE_SIZE` of them, least recently used out): a repeated call costs the
+    chain's solve."""
+    cached = _cached_one(robot, key)
+    if cached is not None:
+        return cached
     entry = _ONE.get(id(robot))
     if entry is None or entry[0]() is not robot:
         entry = (weakref.ref(robot), OrderedDict())
         _ONE[id(robot)] = entry
         weakref.finalize(robot, _ONE.pop, id(robot), None)
-    cached = entry[1].get(key)
-    if cached is None:
-        columns = np.array([k - 1 for k in locked])
-        wrapped = _wrap(robot, columns, np.array([[v for _, v in key]]))[0]
-        outside = bool(_outside(robot, columns, wrapped[None])[0])
-        cached = (fold(robot, locked), columns, wrapped, outside, _describe(locked, True))
-        entry[1][key] = cached
-        if len(entry[1]) > CACHE_SIZE:
-            entry[1].popitem(last=False)
-    else:
-        entry[1].move_to_end(key)
-    part, columns, wrapped, outside, described = cached
-    target = _solve_frame(part, T)
+    columns = np.array([k - 1 for k in locked])
+    wrapped = _wrap(robot, columns, np.array([[v for _, v in key]]))[0]
+    part = fold(robot, locked)
+    free = list(part.free)
+    contiguous = free == list(range(free[0], free[0] + len(free)))
+    folded = _FoldedOne(part=part, columns=columns, wrapped=wrapped,
+                        outside=bool(_outside(robot, columns, wrapped[None])[0]),
+                        described=_describe(locked, True),
+                        described_batch=_describe(locked, False),
+                        free=slice(free[0], free[0] + len(free)) if contiguous else free)
+    entry[1][key] = folded
+    if len(entry[1]) > CACHE_SIZE:
+        entry[1].popitem(last=False)
+    return folded
+
+
+def _solve_one(robot: Robot, T: FloatArray, folded: _FoldedOne, q_near: Any, limits: bool,
+               method: str, check: bool, pose_tol: float | None, structure_tol: float | None,
+               options: dict[str, Any]) -> IKResult:
+    """:func:`solve` for one pose and one value per locked joint (``folded``)."""
+    part = folded.part
+    if folded.outside and limits:
+        return IKResult(q=np.zeros((0, robot.n)), method=folded.described,
+                        reason=_why_outside(robot, folded.columns, folded.wrapped))
     chain_near = None
     if q_near is not None:
-        chain_near = as_near_values(q_near, robot.n, 1)[0, list(part.free)]  # type: ignore[index]
-    result = solve_chain(part.chain, target, q_near=chain_near, limits=limits, method=method,
-                         check=check, pose_tol=pose_tol, structure_tol=structure_tol, **options)
+        near = as_joint_values(q_near, robot.n, name="q_near")
+        if near.shape != (robot.n,):  # (1, n) as one pose, or the error naming its shape
+            near = as_near_values(near, robot.n, 1)[0]  # type: ignore[index]
+        chain_near = near[folded.free]
+    result = _solve_chain(part.chain, _solve_frame(part, T), chain_near, limits, method, check,
+                          pose_tol, structure_tol, options)
     assert isinstance(result, IKResult)
-    return _unfold_one(robot, part, result, columns, wrapped, outside, described)
+    return _unfold_one(robot, folded, result)
 
 
 def _solve_frame(part: Folded, poses: FloatArray) -> FloatArray:
     """The targets of the free chain: :math:`L^{-1} T R^{-1}` (rigid inverses), inverted
     for a chain run from the tool."""
+    before, after = part.outer
     if part.inverted:  # (L⁻¹ T R⁻¹)⁻¹ = R T⁻¹ L
-        return part.right @ _inverse(poses) @ part.left
-    return _inverse(part.left) @ poses @ _inverse(part.right)
+        return before @ _inverse(poses) @ after
+    return before @ poses @ after
 
 
 def _inverse(T: FloatArray) -> FloatArray:
@@ -461,18 +584,17 @@ def _renumbered(reason: str, part: Folded) -> str:
     return f"{reason} (joints of the free chain → of the arm: {mapping})"
 
 
-def _unfold_one(robot: Robot, part: Folded, result: IKResult, columns: np.ndarray,
-                values: FloatArray, outside: bool, described: str) -> IKResult:
-    method = f"{described}; {_how(part)}{result.method}"
-    if outside:
-        return IKResult(q=np.zeros((0, robot.n)), method=method,
-                        reason=_why_outside(robot, columns, values))
-    q = np.empty((len(result), robot.n))
-    q[:, list(part.free)] = result.q
-    q[:, columns] = values
-    return IKResult(q=q, branches=result.branches, method=method, singular=result.singular,
-                    reason=_renumbered(result.reason, part), error=result.error,
-                    within_limits=result.within_limits, pose_defect=result.pose_defect)
+def _unfold_one(robot: Robot, folded: _FoldedOne, result: IKResult) -> IKResult:
+    """The chain's solutions as the arm's (m, n), the locked values in their columns."""
+    part = folded.part
+    q = np.empty((result.q.shape[0], robot.n))
+    q[:, folded.free] = result.q
+    q[:, folded.columns] = folded.wrapped
+    return IKResult(q=q, branches=result.branches,
+                    method=f"{folded.described}; {_how(part)}{result.method}",
+                    singular=result.singular, reason=_renumbered(result.reason, part),
+                    error=result.error, within_limits=result.within_limits,
+                    pose_defect=result.pose_defect, owned=True)
 
 
 def _unfold_batch(robot: Robot, parts: list[tuple[np.ndarray, Folded, Any]],
