@@ -38,6 +38,7 @@ import numpy.typing as npt
 from dhkin.errors import NoClosedFormError
 from dhkin.ik.closed_form.assemble import LIMIT_TOL, _rotation_vector, pose_error
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable, joint_distance
+from dhkin.tolerances import POSE_TOL
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -111,7 +112,6 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     """The configuration nearest to ``q_near`` (Euclidean in joint space) among all that
     reach ``T`` (4, 4) or (N, 4, 4), checked and rigid; ``q_near`` (n,) or (N, n)."""
     from dhkin.ik import numeric
-    from dhkin.ik import solve as solve_locked
 
     single = T.ndim == 2
     poses = T[None] if single else T
@@ -122,13 +122,11 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     values = _grid(robot, k, limits)
     G = values.size
     # 1. every solution at every grid value, one batch of N * G locked poses
-    grid = solve_locked(robot, np.repeat(poses, G, axis=0), q_near=np.repeat(near, G, axis=0),
-                        limits=limits, fixed={k: np.tile(values, N)})
-    assert isinstance(grid, IKBatchResult)
-    m = grid.q.shape[1]
-    Q = grid.q.reshape(N, G, m, n)
-    distance = np.where(grid.valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]),
-                        np.inf)
+    found, valid, grid = _at_values(robot, np.repeat(poses, G, axis=0),
+                                    np.repeat(near, G, axis=0), k, np.tile(values, N), limits)
+    m = found.shape[1]
+    Q = found.reshape(N, G, m, n)
+    distance = np.where(valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]), np.inf)
     # 2. the best grid solutions, followed along their branch to the parabola's vertex
     if m == 0:  # no value of the grid reaches any pose: the numerical solver alone
         K = 1
@@ -138,7 +136,7 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         refined = grid
     else:
         best, best_distance, pick, K, refined = _refine(robot, poses, near, Q, distance, values,
-                                                        k, limits, solve_locked)
+                                                        k, limits)
     # 4. never farther than the numerical solver from the same q_near
     answer = numeric.solve(robot, poses, q_near=near, limits=limits)
     assert isinstance(answer, IKBatchResult)
@@ -173,9 +171,35 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
                          reason=ReasonTable(~ok, explain))  # type: ignore[arg-type]
 
 
+def _at_values(robot: Robot, poses: FloatArray, near: FloatArray, k: int, values: FloatArray,
+               limits: bool) -> tuple[FloatArray, np.ndarray, IKBatchResult]:
+    """Every solution of each pose (M, 4, 4) (checked, rigid) with end joint k held at its
+    value (M,), ordered by the distance to ``near`` (M, n): ``q`` (M, m, n) NaN-padded,
+    ``valid`` (M, m), and the free chain's batch result (its labels). The fold and the
+    free chain's solver of :mod:`dhkin.ik.locked`, without its checks of the arguments
+    and of the poses (made once by :func:`dhkin.ik.solve`) and without the arm's batch
+    result: the values are this module's own."""
+    from dhkin.ik import locked
+
+    part = locked.fold(robot, {k: values})
+    free = list(part.free)
+    result = locked._solve_chain(part.chain, locked._solve_frame(part, poses), near[:, free],
+                                 limits, "auto", True, POSE_TOL, None, {})
+    assert isinstance(result, IKBatchResult)
+    column = np.array([k - 1])
+    held = locked._wrap(robot, column, values[:, None])[:, 0]
+    valid = result.valid
+    if limits:
+        valid = valid & ~locked._outside(robot, column, held[:, None])[:, None]
+    q = np.full((*valid.shape, robot.n), np.nan)
+    q[:, :, free] = result.q
+    q[:, :, k - 1] = held[:, None]
+    return np.where(valid[..., None], q, np.nan), valid, result
+
+
 def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
-            distance: FloatArray, values: FloatArray, k: int, limits: bool,
-            solve_locked: Any) -> tuple[FloatArray, FloatArray, np.ndarray, int, IKBatchResult]:
+            distance: FloatArray, values: FloatArray, k: int, limits: bool
+            ) -> tuple[FloatArray, FloatArray, np.ndarray, int, IKBatchResult]:
     """Steps 2 and 3 of the module: the best grid candidates refined on their branch and
     polished; (best q (N, n), its distance (N,), candidate picked, K, the refined batch)."""
     N, G, m, n = Q.shape
@@ -189,14 +213,11 @@ def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
     periodic = _periodic(robot, k, limits)
     v_star = _vertex(Q, distance, values, j, q0, periodic)
     M = N * K
-    refined = solve_locked(robot, np.repeat(poses, K, axis=0), q_near=q0.reshape(M, n),
-                           limits=limits, fixed={k: np.where(found, v_star, values[j])
-                                                 .reshape(M)})
-    assert isinstance(refined, IKBatchResult)
+    solutions, _, refined = _at_values(robot, np.repeat(poses, K, axis=0), q0.reshape(M, n), k,
+                                       np.where(found, v_star, values[j]).reshape(M), limits)
     # the refined solution of each candidate on its branch: the one nearest the candidate
     # (solutions are ordered by distance to the q_near given, the candidate)
-    q1 = np.where((refined.count > 0)[:, None], refined.q[:, 0] if refined.q.shape[1] else
-                  np.nan, np.nan).reshape(N, K, n)
+    q1 = (solutions[:, 0] if solutions.shape[1] else np.full((M, n), np.nan)).reshape(N, K, n)
     q1 = np.where(np.isfinite(q1).all(axis=-1, keepdims=True)
                   & (joint_distance(q1, near[:, None]) < joint_distance(q0, near[:, None]))
                   [..., None], q1, q0)
