@@ -62,6 +62,9 @@ POLISH_TOL = 1e-10
 MAX_STEP = 0.3
 """Largest joint-space step [rad] along the self-motion per polish step."""
 
+FINISH_STEPS = 2
+"""Newton steps on the pose that end the polish."""
+
 
 def applies(robot: Robot) -> bool:
     """Whether :func:`nearest` handles ``robot``: 7 joints, an end joint whose locking
@@ -297,8 +300,7 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
         q = q + newton + tangent * along[:, None]
         if np.max(np.abs(along), initial=0.0) < 1e-10:  # converged [rad]
             break
-    for _ in range(2):
-        q = q + _newton(robot, q, poses)
+    q = _finish(robot, q, poses)
     good = (pose_error(robot.fk(q), poses) < POLISH_TOL) \
         & (joint_distance(q, near) < joint_distance(start, near))
     if limits:
@@ -312,6 +314,21 @@ def _twist_error(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
     return np.concatenate([poses[:, :3, 3] - found[:, :3, 3],
                            _rotation_vector(poses[:, :3, :3]
                                             @ np.swapaxes(found[:, :3, :3], -1, -2))], axis=-1)
+
+
+def _finish(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
+    """Two Newton steps :math:`\\Delta q = J^{+} e` on the pose from each row of q (M, n):
+    compiled (:func:`dhkin.ik.numeric.newton_polish`, the minimum-norm step) where its
+    kernels run, else in NumPy."""
+    from dhkin.ik.numeric import newton_polish
+
+    compiled = newton_polish(robot, poses, q, steps=FINISH_STEPS, converged=0.0,
+                             stall_steps=FINISH_STEPS, stall_ratio=1.0, damping=1e-12)
+    if compiled is not None:
+        return compiled[0]
+    for _ in range(FINISH_STEPS):
+        q = q + _newton(robot, q, poses)
+    return q
 
 
 def _newton(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
