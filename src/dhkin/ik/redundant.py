@@ -65,6 +65,10 @@ MAX_STEP = 0.3
 FINISH_STEPS = 2
 """Newton steps on the pose that end the polish."""
 
+NEWTON_DAMPING = 1e-12
+"""Damping of the compiled Newton step, relative to trace(J Jᵀ): none in effect, a finite
+step at a singular J (:func:`dhkin.ik.numeric.newton_polish`)."""
+
 
 def applies(robot: Robot) -> bool:
     """Whether :func:`nearest` handles ``robot``: 7 joints, an end joint whose locking
@@ -280,27 +284,23 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
             ) -> FloatArray:
     r"""Configurations q (M, n) moved along the self-motion towards ``near``, kept on the pose.
 
-    Each step is :math:`\Delta q = J^{+} e + t\,t^T (q_{near} - q)`, a Newton step on the
-    pose plus the step along the curve's tangent t (the null direction of J) towards
-    ``near``, from one SVD of J; two Newton steps finish. A configuration is kept where
-    it ends nearer to ``near`` with its pose error below POLISH_TOL (and within the
-    limits), else the one given is.
+    A predictor-corrector continuation: each step moves along the curve's tangent t (the
+    null direction of J, from one SVD) by :math:`t\,t^T (q_{near} - q)` (at most MAX_STEP)
+    and returns to the pose by a Newton step :math:`\Delta q = J^{+} e`
+    (:func:`_corrected`, which also gives J at the point reached); two Newton steps
+    finish. A configuration is kept where it ends nearer to ``near`` with its pose error
+    below POLISH_TOL (and within the limits), else the one given is.
     """
     finite: np.ndarray = np.asarray(np.isfinite(q).all(axis=-1))
     start = np.where(finite[:, None], q, 0.0)
-    q = start
+    q, J = _corrected(robot, start, poses, 1)
     for _ in range(POLISH_STEPS):
-        U, S, Vt = np.linalg.svd(robot.jacobian(q))
-        e = _twist_error(robot, q, poses)
-        inverse = np.where(S[:, :1] * 1e-10 < S, 1.0 / np.where(S > 0, S, 1.0), 0.0)
-        newton = np.einsum("mji,mj->mi", Vt[:, :S.shape[1]],
-                           inverse * np.einsum("mji,mj->mi", U, e))
-        tangent = Vt[:, -1]  # (M, n): the null direction of J, the curve's tangent
+        tangent = np.linalg.svd(J)[2][:, -1]  # (M, n): the null direction of J
         along = np.clip(np.einsum("mi,mi->m", tangent, near - q), -MAX_STEP, MAX_STEP)
-        q = q + newton + tangent * along[:, None]
         if np.max(np.abs(along), initial=0.0) < 1e-10:  # converged [rad]
             break
-    q = _finish(robot, q, poses)
+        q, J = _corrected(robot, q + tangent * along[:, None], poses, 1)
+    q, _ = _corrected(robot, q, poses, FINISH_STEPS)
     good = (pose_error(robot.fk(q), poses) < POLISH_TOL) \
         & (joint_distance(q, near) < joint_distance(start, near))
     if limits:
@@ -316,19 +316,21 @@ def _twist_error(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
                                             @ np.swapaxes(found[:, :3, :3], -1, -2))], axis=-1)
 
 
-def _finish(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
-    """Two Newton steps :math:`\\Delta q = J^{+} e` on the pose from each row of q (M, n):
-    compiled (:func:`dhkin.ik.numeric.newton_polish`, the minimum-norm step) where its
-    kernels run, else in NumPy."""
+def _corrected(robot: Robot, q: FloatArray, poses: FloatArray, steps: int
+               ) -> tuple[FloatArray, FloatArray]:
+    r"""``steps`` Newton steps :math:`\Delta q = J^{+} e` on the pose from each row of q
+    (M, n), and the Jacobians (M, 6, n) where they end: compiled
+    (:func:`dhkin.ik.numeric.newton_polish`, the minimum-norm step) where its kernels
+    run, else in NumPy."""
     from dhkin.ik.numeric import newton_polish
 
-    compiled = newton_polish(robot, poses, q, steps=FINISH_STEPS, converged=0.0,
-                             stall_steps=FINISH_STEPS, stall_ratio=1.0, damping=1e-12)
+    compiled = newton_polish(robot, poses, q, steps=steps, converged=0.0, stall_steps=steps,
+                             stall_ratio=1.0, damping=NEWTON_DAMPING)
     if compiled is not None:
-        return compiled[0]
-    for _ in range(FINISH_STEPS):
+        return compiled[0], compiled[2]
+    for _ in range(steps):
         q = q + _newton(robot, q, poses)
-    return q
+    return q, robot.jacobian(q)
 
 
 def _newton(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
