@@ -65,6 +65,9 @@ MAX_STEP = 0.3
 FINISH_STEPS = 2
 """Newton steps on the pose that end the polish."""
 
+TANGENT_CONDITION = 1e6
+"""Largest |J₆⁻¹ j₇| for which the tangent is taken from the solve, not from an SVD."""
+
 NEWTON_DAMPING = 1e-12
 """Damping of the compiled Newton step, relative to trace(J Jᵀ): none in effect, a finite
 step at a singular J (:func:`dhkin.ik.numeric.newton_polish`)."""
@@ -295,7 +298,7 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
     start = np.where(finite[:, None], q, 0.0)
     q, J = _corrected(robot, start, poses, 1)
     for _ in range(POLISH_STEPS):
-        tangent = np.linalg.svd(J)[2][:, -1]  # (M, n): the null direction of J
+        tangent = _tangent(J)
         along = np.clip(np.einsum("mi,mi->m", tangent, near - q), -MAX_STEP, MAX_STEP)
         if np.max(np.abs(along), initial=0.0) < 1e-10:  # converged [rad]
             break
@@ -306,6 +309,25 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
     if limits:
         good &= robot.within_limits(q, tol=LIMIT_TOL)
     return np.where((good & finite)[:, None], q, np.where(finite[:, None], start, np.nan))
+
+
+def _tangent(J: FloatArray) -> FloatArray:
+    """The unit null direction (M, n) of Jacobians J (M, 6, n) with n = 7, the tangent of
+    the self-motion: :math:`t \\propto (-J_6^{-1} j_7, 1)` from one solve with the first six
+    columns where they are regular, else J's last right singular vector."""
+    square, last = J[:, :, :-1], J[:, :, -1:]
+    try:
+        with np.errstate(all="ignore"):
+            x = np.linalg.solve(square, -last)[..., 0]
+    except np.linalg.LinAlgError:  # one of them exactly singular
+        x = np.full((J.shape[0], J.shape[2] - 1), np.inf)
+    tangent = np.concatenate([x, np.ones((J.shape[0], 1))], axis=-1)
+    size = np.linalg.norm(tangent, axis=-1, keepdims=True)
+    tangent = tangent / np.where(np.isfinite(size), size, 1.0)
+    delicate = ~(size[:, 0] < TANGENT_CONDITION)
+    if delicate.any():
+        tangent[delicate] = np.linalg.svd(J[delicate])[2][:, -1]
+    return tangent
 
 
 def _twist_error(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
