@@ -27,6 +27,7 @@ for one pose, the value and branch chosen.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import weakref
 from collections.abc import Sequence
@@ -129,11 +130,12 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     near = np.broadcast_to(np.asarray(q_near, dtype=float).reshape(-1, n), (N, n))
     k = sweep_joint(robot)
     assert k is not None
-    values = _grid(robot, k, limits)
+    values, swept = _grid_fold(robot, k, limits)
     G = values.size
     # 1. every solution at every grid value, one batch of N * G locked poses
-    found, valid, grid = _at_values(robot, np.repeat(poses, G, axis=0),
-                                    np.repeat(near, G, axis=0), k, np.tile(values, N), limits)
+    found, valid, grid = _solve_at(robot, k, swept.part, swept.target(poses),
+                                   np.repeat(near, G, axis=0), np.tile(swept.held, N),
+                                   np.tile(swept.outside, N), limits)
     m = found.shape[1]
     Q = found.reshape(N, G, m, n)
     distance = np.where(valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]), np.inf)
@@ -181,26 +183,67 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
                          reason=ReasonTable(~ok, explain))  # type: ignore[arg-type]
 
 
-def _at_values(robot: Robot, poses: FloatArray, near: FloatArray, k: int, values: FloatArray,
-               limits: bool) -> tuple[FloatArray, np.ndarray, IKBatchResult]:
-    """Every solution of each pose (M, 4, 4) (checked, rigid) with end joint k held at its
-    value (M,), ordered by the distance to ``near`` (M, n): ``q`` (M, m, n) NaN-padded,
-    ``valid`` (M, m), and the free chain's batch result (its labels). The fold and the
-    free chain's solver of :mod:`dhkin.ik.locked`, without its checks of the arguments
-    and of the poses (made once by :func:`dhkin.ik.solve`) and without the arm's batch
-    result: the values are this module's own."""
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Swept:
+    """End joint k folded at M values: the fold (:func:`dhkin.ik.locked.fold`), the values
+    as the solver returns them (wrapped) and which lie outside joint k's limits."""
+
+    part: Any
+    held: FloatArray
+    outside: np.ndarray
+
+    def target(self, poses: FloatArray) -> FloatArray:
+        """The free chain's targets (N * M, 4, 4) of poses (N, 4, 4) at each of the M values."""
+        from dhkin.ik import locked
+
+        return locked._solve_frame(self.part, poses[:, None]).reshape(-1, 4, 4)
+
+
+def _swept(robot: Robot, k: int, values: FloatArray) -> _Swept:
+    """:class:`_Swept` of end joint k at ``values`` (M,)."""
     from dhkin.ik import locked
 
-    part = locked.fold(robot, {k: values})
-    free = list(part.free)
-    result = locked._solve_chain(part.chain, locked._solve_frame(part, poses), near[:, free],
-                                 limits, "auto", True, POSE_TOL, None, {})
-    assert isinstance(result, IKBatchResult)
     column = np.array([k - 1])
-    held = locked._wrap(robot, column, values[:, None])[:, 0]
+    lower, upper = robot.qlim[:, k - 1]
+    held = values
+    if not np.all((values > -np.pi) & (values <= np.pi) & (values >= lower) & (values <= upper)):
+        held = locked._wrap(robot, column, values[:, None])[:, 0]
+    return _Swept(locked.fold(robot, {k: values}), held,
+                  locked._outside(robot, column, held[:, None]))
+
+
+_GRIDS: dict[tuple[int, int, bool], tuple[Any, FloatArray, _Swept]] = {}
+
+
+def _grid_fold(robot: Robot, k: int, limits: bool) -> tuple[FloatArray, _Swept]:
+    """The grid of joint k (:func:`_grid`) and its :class:`_Swept`, kept per robot."""
+    key = (id(robot), k, limits)
+    entry = _GRIDS.get(key)
+    if entry is None or entry[0]() is not robot:
+        values = _grid(robot, k, limits)
+        entry = (weakref.ref(robot), values, _swept(robot, k, values))
+        _GRIDS[key] = entry
+        weakref.finalize(robot, _GRIDS.pop, key, None)
+    return entry[1], entry[2]
+
+
+def _solve_at(robot: Robot, k: int, part: Any, targets: FloatArray, near: FloatArray,
+              held: FloatArray, outside: np.ndarray, limits: bool
+              ) -> tuple[FloatArray, np.ndarray, IKBatchResult]:
+    """Every solution of the free chain of ``part`` (end joint k folded) for ``targets``
+    (M, 4, 4), ordered by the distance to ``near`` (M, n), as the arm's: ``q`` (M, m, n)
+    NaN-padded with ``held`` (M,) in column k, ``valid`` (M, m), and the chain's batch
+    result (its labels). The free chain's solver of :mod:`dhkin.ik.locked`, without its
+    checks of the arguments and of the poses (made once by :func:`dhkin.ik.solve`)."""
+    from dhkin.ik import locked
+
+    free = list(part.free)
+    result = locked._solve_chain(part.chain, targets, near[:, free], limits, "auto", True,
+                                 POSE_TOL, None, {})
+    assert isinstance(result, IKBatchResult)
     valid = result.valid
     if limits:
-        valid = valid & ~locked._outside(robot, column, held[:, None])[:, None]
+        valid = valid & ~outside[:, None]
     q = np.full((*valid.shape, robot.n), np.nan)
     q[:, :, free] = result.q
     q[:, :, k - 1] = held[:, None]
@@ -212,6 +255,8 @@ def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
             ) -> tuple[FloatArray, FloatArray, np.ndarray, int, IKBatchResult]:
     """Steps 2 and 3 of the module: the best grid candidates refined on their branch and
     polished; (best q (N, n), its distance (N,), candidate picked, K, the refined batch)."""
+    from dhkin.ik import locked
+
     N, G, m, n = Q.shape
     K = min(CANDIDATES, G * m)
     flat = distance.reshape(N, G * m)
@@ -223,8 +268,10 @@ def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
     periodic = _periodic(robot, k, limits)
     v_star = _vertex(Q, distance, values, j, q0, periodic)
     M = N * K
-    solutions, _, refined = _at_values(robot, np.repeat(poses, K, axis=0), q0.reshape(M, n), k,
-                                       np.where(found, v_star, values[j]).reshape(M), limits)
+    at = _swept(robot, k, np.where(found, v_star, values[j]).reshape(M))
+    solutions, _, refined = _solve_at(robot, k, at.part,
+                                      locked._solve_frame(at.part, np.repeat(poses, K, axis=0)),
+                                      q0.reshape(M, n), at.held, at.outside, limits)
     # the refined solution of each candidate on its branch: the one nearest the candidate
     # (solutions are ordered by distance to the q_near given, the candidate)
     q1 = (solutions[:, 0] if solutions.shape[1] else np.full((M, n), np.nan)).reshape(N, K, n)
