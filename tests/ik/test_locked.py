@@ -199,3 +199,41 @@ def test_locked_values_must_match_the_poses():
     T = np.stack([robot.fk(np.zeros(7))] * 2)
     with pytest.raises(DHKinError, match="3 locked values for 2 poses"):
         robot.ik(T, fixed={7: np.zeros(3)})
+
+
+def test_locked_value_outside_its_limits_is_solved_without_limits():
+    """One pose, joint 4 locked outside its limits with limits=False: the arm is solved as
+    in a batch (the limits no longer empty the result), every solution holding the value."""
+    robot = models.panda()
+    q = np.array([0.1, -0.4, 0.2, 0.5, 0.3, 1.6, 0.3])  # q4 = 0.5 is outside -3.07..-0.07
+    T = robot.fk(q)
+    result = robot.ik(T, fixed={4: 0.5}, q_near=q, limits=False)
+    batch = robot.ik(np.stack([T]), fixed={4: np.array([0.5])}, q_near=q, limits=False)
+    assert len(result) == batch.count[0] >= 1
+    assert joint_gap(robot, result.q[0], q) < 1e-8
+    assert np.all(result.q[:, 3] == 0.5)
+    assert not result.within_limits.all()
+
+
+def test_repeated_and_differently_typed_values_give_the_same_result():
+    """The fold kept for one set of values serves later calls: {7: 0.3} as a float, a NumPy
+    scalar and a 0-d array, twice each, and a batch with that value, give one answer;
+    a bad value is still refused after a good one was kept (issue 18, speed)."""
+    robot = models.panda()
+    q = np.array([0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.3])
+    T = robot.fk(q)
+    first = robot.ik(T, fixed={7: 0.3}, q_near=q)
+    for value in (0.3, np.float64(0.3), np.array(0.3), 0.3):
+        again = robot.ik(T, fixed={7: value}, q_near=q)
+        np.testing.assert_array_equal(again.q, first.q)
+        assert again.branches == first.branches
+        assert again.method == first.method
+    batch = robot.ik(np.stack([T, T]), fixed={7: 0.3}, q_near=q)
+    assert isinstance(batch, IKBatchResult)
+    for i in range(2):
+        np.testing.assert_allclose(batch[i].q, first.q, atol=1e-12)
+        assert batch[i].branches == first.branches
+    with pytest.raises(DHKinError, match=r"joint numbers run 1\.\.7"):
+        robot.ik(T, fixed={8: 0.3})
+    with pytest.raises(DHKinError, match=r"fixed\[7\].*must be finite"):
+        robot.ik(T, fixed={7: float("inf")})

@@ -93,3 +93,24 @@ def test_unreachable_pose_is_an_empty_result_with_a_reason():
     assert batch.count.tolist() == [0, 1]
     assert batch.reason[0]
     assert batch.reason[1] == ""
+
+
+def test_tangent_is_the_unit_null_direction_of_the_jacobian():
+    """The tangent of the self-motion (redundant._tangent) is a unit null vector of J, the
+    last right singular vector up to sign, also where J's first six columns are singular
+    (there it comes from the SVD)."""
+    from dhkin.ik.redundant import _tangent
+
+    robot = models.panda()
+    rng = np.random.default_rng(5)
+    q = random_q(robot, rng, 3)
+    J = robot.jacobian(q)
+    J_singular = J[:1].copy()
+    J_singular[0, :, 5] = J_singular[0, :, 4]  # columns 5 and 6 equal: J6 singular
+    for jacobian in (J, J_singular, np.concatenate([J, J_singular])):
+        tangent = _tangent(jacobian)
+        reference = np.linalg.svd(jacobian)[2][:, -1]
+        np.testing.assert_allclose(np.linalg.norm(tangent, axis=-1), 1.0, atol=1e-12)
+        np.testing.assert_allclose(np.einsum("mij,mj->mi", jacobian, tangent), 0.0, atol=1e-12)
+        np.testing.assert_allclose(np.abs(np.einsum("mi,mi->m", tangent, reference)), 1.0,
+                                   atol=1e-9)
