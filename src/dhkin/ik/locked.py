@@ -433,6 +433,10 @@ class _FoldedOne:
     described_batch: str
     free: Any
     """The columns of the free chain's joints in q: a slice where they are contiguous."""
+    held: Any
+    """``columns`` as a slice where they are contiguous."""
+    prefix: str
+    """The start of the result's ``method``: the values held and how the chain is solved."""
 
 
 _ONE: dict[int, tuple[Any, OrderedDict[tuple[tuple[int, float], ...], _FoldedOne]]] = {}
@@ -480,17 +484,23 @@ def _folded_one(robot: Robot, key: tuple[tuple[int, float], ...],
     columns = np.array([k - 1 for k in locked])
     wrapped = _wrap(robot, columns, np.array([[v for _, v in key]]))[0]
     part = fold(robot, locked)
-    free = list(part.free)
-    contiguous = free == list(range(free[0], free[0] + len(free)))
+    described = _describe(locked, True)
     folded = _FoldedOne(part=part, columns=columns, wrapped=wrapped,
                         outside=bool(_outside(robot, columns, wrapped[None])[0]),
-                        described=_describe(locked, True),
-                        described_batch=_describe(locked, False),
-                        free=slice(free[0], free[0] + len(free)) if contiguous else free)
+                        described=described, described_batch=_describe(locked, False),
+                        free=_as_slice(list(part.free)), held=_as_slice(columns.tolist()),
+                        prefix=f"{described}; {_how(part)}")
     entry[1][key] = folded
     if len(entry[1]) > CACHE_SIZE:
         entry[1].popitem(last=False)
     return folded
+
+
+def _as_slice(columns: list[int]) -> Any:
+    """``columns`` (ascending) as a slice where they are contiguous, else as they are."""
+    if columns == list(range(columns[0], columns[0] + len(columns))):
+        return slice(columns[0], columns[0] + len(columns))
+    return columns
 
 
 def _solve_one(robot: Robot, T: FloatArray, folded: _FoldedOne, q_near: Any, limits: bool,
@@ -527,7 +537,7 @@ def _inverse(T: FloatArray) -> FloatArray:
     R = np.swapaxes(T[..., :3, :3], -1, -2)
     out = np.zeros(T.shape)
     out[..., :3, :3] = R
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R, T[..., :3, 3])
+    out[..., :3, 3:] = -(R @ T[..., :3, 3:])
     out[..., 3, 3] = 1.0
     return out
 
@@ -589,9 +599,8 @@ def _unfold_one(robot: Robot, folded: _FoldedOne, result: IKResult) -> IKResult:
     part = folded.part
     q = np.empty((result.q.shape[0], robot.n))
     q[:, folded.free] = result.q
-    q[:, folded.columns] = folded.wrapped
-    return IKResult(q=q, branches=result.branches,
-                    method=f"{folded.described}; {_how(part)}{result.method}",
+    q[:, folded.held] = folded.wrapped
+    return IKResult(q=q, branches=result.branches, method=folded.prefix + result.method,
                     singular=result.singular, reason=_renumbered(result.reason, part),
                     error=result.error, within_limits=result.within_limits,
                     pose_defect=result.pose_defect, owned=True)
