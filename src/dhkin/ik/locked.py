@@ -552,10 +552,12 @@ def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
             -np.pi < v <= np.pi and lo <= v <= hi
             for v, lo, hi in zip(values[0].tolist(), lower.tolist(), upper.tolist())):
         return values
+    keep = (values > -np.pi) & (values <= np.pi) & (values >= lower) & (values <= upper)
+    if keep.all():  # every value already wrapped (a grid within the limits, say)
+        return values
     full = np.zeros((*values.shape[:-1], robot.n))
     full[..., columns] = values
     wrapped = _wrap_into_limits(robot, full)[..., columns]
-    keep = (values > -np.pi) & (values <= np.pi) & (values >= lower) & (values <= upper)
     return np.where(keep, values, wrapped)  # as given where already wrapped: exact
 
 
