@@ -362,16 +362,14 @@ def _tangent(J: FloatArray) -> FloatArray:
     """The unit null direction (M, n) of Jacobians J (M, 6, n) with n = 7, the tangent of
     the self-motion: :math:`t \\propto (-J_6^{-1} j_7, 1)` from one solve with the first six
     columns where they are regular, else J's last right singular vector."""
-    square, last = J[:, :, :-1], J[:, :, -1:]
+    tangent = np.ones(J.shape[::2])  # (M, n)
     try:
-        with np.errstate(all="ignore"):
-            x = np.linalg.solve(square, -last)[..., 0]
+        tangent[:, :-1] = np.linalg.solve(J[:, :, :-1], -J[:, :, -1:])[..., 0]
     except np.linalg.LinAlgError:  # one of them exactly singular
-        x = np.full((J.shape[0], J.shape[2] - 1), np.inf)
-    tangent = np.concatenate([x, np.ones((J.shape[0], 1))], axis=-1)
-    size = np.linalg.norm(tangent, axis=-1, keepdims=True)
-    tangent = tangent / np.where(np.isfinite(size), size, 1.0)
-    delicate = ~(size[:, 0] < TANGENT_CONDITION)
+        tangent[:, :-1] = np.inf
+    size = np.sqrt(np.einsum("mi,mi->m", tangent, tangent))
+    delicate = ~(size < TANGENT_CONDITION)
+    tangent /= np.where(delicate, 1.0, size)[:, None]
     if delicate.any():
         tangent[delicate] = np.linalg.svd(J[delicate])[2][:, -1]
     return tangent
