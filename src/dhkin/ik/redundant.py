@@ -27,6 +27,7 @@ for one pose, the value and branch chosen.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import weakref
 from collections.abc import Sequence
@@ -36,8 +37,9 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin.errors import NoClosedFormError
-from dhkin.ik.polish import pose_distance, pose_error
+from dhkin.ik.polish import newton_polish, pose_distance
 from dhkin.ik.result import LIMIT_TOL, IKBatchResult, IKResult, ReasonTable, joint_distance
+from dhkin.tolerances import POSE_TOL
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -60,6 +62,16 @@ POLISH_TOL = 1e-10
 
 MAX_STEP = 0.3
 """Largest joint-space step [rad] along the self-motion per polish step."""
+
+FINISH_STEPS = 2
+"""Newton steps on the pose that end the polish."""
+
+TANGENT_CONDITION = 1e6
+"""Largest |J₆⁻¹ j₇| for which the tangent is taken from the solve, not from an SVD."""
+
+NEWTON_DAMPING = 1e-12
+"""Damping of the compiled Newton step, relative to trace(J Jᵀ): none in effect, a finite
+step at a singular J (:func:`dhkin.ik.numeric.newton_polish`)."""
 
 
 def applies(robot: Robot) -> bool:
@@ -111,7 +123,6 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     """The configuration nearest to ``q_near`` (Euclidean in joint space) among all that
     reach ``T`` (4, 4) or (N, 4, 4), checked and rigid; ``q_near`` (n,) or (N, n)."""
     from dhkin.ik import numeric
-    from dhkin.ik import solve as solve_locked
 
     single = T.ndim == 2
     poses = T[None] if single else T
@@ -119,16 +130,15 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     near = np.broadcast_to(np.asarray(q_near, dtype=float).reshape(-1, n), (N, n))
     k = sweep_joint(robot)
     assert k is not None
-    values = _grid(robot, k, limits)
+    values, swept = _grid_fold(robot, k, limits)
     G = values.size
     # 1. every solution at every grid value, one batch of N * G locked poses
-    grid = solve_locked(robot, np.repeat(poses, G, axis=0), q_near=np.repeat(near, G, axis=0),
-                        limits=limits, fixed={k: np.tile(values, N)})
-    assert isinstance(grid, IKBatchResult)
-    m = grid.q.shape[1]
-    Q = grid.q.reshape(N, G, m, n)
-    distance = np.where(grid.valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]),
-                        np.inf)
+    found, valid, grid = _solve_at(robot, k, swept.part, swept.target(poses),
+                                   np.repeat(near, G, axis=0), np.tile(swept.held, N),
+                                   np.tile(swept.outside, N), limits)
+    m = found.shape[1]
+    Q = found.reshape(N, G, m, n)
+    distance = np.where(valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]), np.inf)
     # 2. the best grid solutions, followed along their branch to the parabola's vertex
     if m == 0:  # no value of the grid reaches any pose: the numerical solver alone
         K = 1
@@ -138,7 +148,7 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         refined = grid
     else:
         best, best_distance, pick, K, refined = _refine(robot, poses, near, Q, distance, values,
-                                                        k, limits, solve_locked)
+                                                        k, limits)
     # 4. never farther than the numerical solver from the same q_near
     answer = numeric.solve(robot, poses, q_near=near, limits=limits)
     assert isinstance(answer, IKBatchResult)
@@ -173,11 +183,80 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
                          reason=ReasonTable(~ok, explain))  # type: ignore[arg-type]
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Swept:
+    """End joint k folded at M values: the fold (:func:`dhkin.ik.locked.fold`), the values
+    as the solver returns them (wrapped) and which lie outside joint k's limits."""
+
+    part: Any
+    held: FloatArray
+    outside: np.ndarray
+
+    def target(self, poses: FloatArray) -> FloatArray:
+        """The free chain's targets (N * M, 4, 4) of poses (N, 4, 4) at each of the M values."""
+        from dhkin.ik import locked
+
+        return locked._solve_frame(self.part, poses[:, None]).reshape(-1, 4, 4)
+
+
+def _swept(robot: Robot, k: int, values: FloatArray) -> _Swept:
+    """:class:`_Swept` of end joint k at ``values`` (M,)."""
+    from dhkin.ik import locked
+
+    column = np.array([k - 1])
+    lower, upper = robot.qlim[:, k - 1]
+    held = values
+    if not np.all((values > -np.pi) & (values <= np.pi) & (values >= lower) & (values <= upper)):
+        held = locked._wrap(robot, column, values[:, None])[:, 0]
+    return _Swept(locked.fold(robot, {k: values}), held,
+                  locked._outside(robot, column, held[:, None]))
+
+
+_GRIDS: dict[tuple[int, int, bool], tuple[Any, FloatArray, _Swept]] = {}
+
+
+def _grid_fold(robot: Robot, k: int, limits: bool) -> tuple[FloatArray, _Swept]:
+    """The grid of joint k (:func:`_grid`) and its :class:`_Swept`, kept per robot."""
+    key = (id(robot), k, limits)
+    entry = _GRIDS.get(key)
+    if entry is None or entry[0]() is not robot:
+        values = _grid(robot, k, limits)
+        entry = (weakref.ref(robot), values, _swept(robot, k, values))
+        _GRIDS[key] = entry
+        weakref.finalize(robot, _GRIDS.pop, key, None)
+    return entry[1], entry[2]
+
+
+def _solve_at(robot: Robot, k: int, part: Any, targets: FloatArray, near: FloatArray,
+              held: FloatArray, outside: np.ndarray, limits: bool
+              ) -> tuple[FloatArray, np.ndarray, IKBatchResult]:
+    """Every solution of the free chain of ``part`` (end joint k folded) for ``targets``
+    (M, 4, 4), ordered by the distance to ``near`` (M, n), as the arm's: ``q`` (M, m, n)
+    NaN-padded with ``held`` (M,) in column k, ``valid`` (M, m), and the chain's batch
+    result (its labels). The free chain's solver of :mod:`dhkin.ik.locked`, without its
+    checks of the arguments and of the poses (made once by :func:`dhkin.ik.solve`)."""
+    from dhkin.ik import locked
+
+    free = list(part.free)
+    result = locked._solve_chain(part.chain, targets, near[:, free], limits, "auto", True,
+                                 POSE_TOL, None, {})
+    assert isinstance(result, IKBatchResult)
+    valid = result.valid
+    if limits:
+        valid = valid & ~outside[:, None]
+    q = np.full((*valid.shape, robot.n), np.nan)
+    q[:, :, free] = result.q
+    q[:, :, k - 1] = held[:, None]
+    return np.where(valid[..., None], q, np.nan), valid, result
+
+
 def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
-            distance: FloatArray, values: FloatArray, k: int, limits: bool,
-            solve_locked: Any) -> tuple[FloatArray, FloatArray, np.ndarray, int, IKBatchResult]:
+            distance: FloatArray, values: FloatArray, k: int, limits: bool
+            ) -> tuple[FloatArray, FloatArray, np.ndarray, int, IKBatchResult]:
     """Steps 2 and 3 of the module: the best grid candidates refined on their branch and
     polished; (best q (N, n), its distance (N,), candidate picked, K, the refined batch)."""
+    from dhkin.ik import locked
+
     N, G, m, n = Q.shape
     K = min(CANDIDATES, G * m)
     flat = distance.reshape(N, G * m)
@@ -189,14 +268,13 @@ def _refine(robot: Robot, poses: FloatArray, near: FloatArray, Q: FloatArray,
     periodic = _periodic(robot, k, limits)
     v_star = _vertex(Q, distance, values, j, q0, periodic)
     M = N * K
-    refined = solve_locked(robot, np.repeat(poses, K, axis=0), q_near=q0.reshape(M, n),
-                           limits=limits, fixed={k: np.where(found, v_star, values[j])
-                                                 .reshape(M)})
-    assert isinstance(refined, IKBatchResult)
+    at = _swept(robot, k, np.where(found, v_star, values[j]).reshape(M))
+    solutions, _, refined = _solve_at(robot, k, at.part,
+                                      locked._solve_frame(at.part, np.repeat(poses, K, axis=0)),
+                                      q0.reshape(M, n), at.held, at.outside, limits)
     # the refined solution of each candidate on its branch: the one nearest the candidate
     # (solutions are ordered by distance to the q_near given, the candidate)
-    q1 = np.where((refined.count > 0)[:, None], refined.q[:, 0] if refined.q.shape[1] else
-                  np.nan, np.nan).reshape(N, K, n)
+    q1 = (solutions[:, 0] if solutions.shape[1] else np.full((M, n), np.nan)).reshape(N, K, n)
     q1 = np.where(np.isfinite(q1).all(axis=-1, keepdims=True)
                   & (joint_distance(q1, near[:, None]) < joint_distance(q0, near[:, None]))
                   [..., None], q1, q0)
@@ -256,28 +334,23 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
             ) -> FloatArray:
     r"""Configurations q (M, n) moved along the self-motion towards ``near``, kept on the pose.
 
-    Each step is :math:`\Delta q = J^{+} e + t\,t^T (q_{near} - q)`, a Newton step on the
-    pose plus the step along the curve's tangent t (the null direction of J) towards
-    ``near``, from one SVD of J; two Newton steps finish. A configuration is kept where
-    it ends nearer to ``near`` with its pose error below POLISH_TOL (and within the
-    limits), else the one given is.
+    A predictor-corrector continuation: each step moves along the curve's tangent t (the
+    null direction of J, from one SVD) by :math:`t\,t^T (q_{near} - q)` (at most MAX_STEP)
+    and returns to the pose by a Newton step :math:`\Delta q = J^{+} e`
+    (:func:`_corrected`, which also gives J at the point reached); two Newton steps
+    finish. A configuration is kept where it ends nearer to ``near`` with its pose error
+    below POLISH_TOL (and within the limits), else the one given is.
     """
     finite: np.ndarray = np.asarray(np.isfinite(q).all(axis=-1))
     start = np.where(finite[:, None], q, 0.0)
-    q = start
+    q, J = _corrected(robot, start, poses, 1)
     for _ in range(POLISH_STEPS):
-        U, S, Vt = np.linalg.svd(robot.jacobian(q))
-        e = _twist_error(robot, q, poses)
-        inverse = np.where(S[:, :1] * 1e-10 < S, 1.0 / np.where(S > 0, S, 1.0), 0.0)
-        newton = np.einsum("mji,mj->mi", Vt[:, :S.shape[1]],
-                           inverse * np.einsum("mji,mj->mi", U, e))
-        tangent = Vt[:, -1]  # (M, n): the null direction of J, the curve's tangent
+        tangent = _tangent(J)
         along = np.clip(np.einsum("mi,mi->m", tangent, near - q), -MAX_STEP, MAX_STEP)
-        q = q + newton + tangent * along[:, None]
         if np.max(np.abs(along), initial=0.0) < 1e-10:  # converged [rad]
             break
-    for _ in range(2):
-        q = q + _newton(robot, q, poses)
+        q, J = _corrected(robot, q + tangent * along[:, None], poses, 1)
+    q, _ = _corrected(robot, q, poses, FINISH_STEPS)
     good = (pose_distance(robot.fk(q), poses) < POLISH_TOL) \
         & (joint_distance(q, near) < joint_distance(start, near))
     if limits:
@@ -285,15 +358,32 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
     return np.where((good & finite)[:, None], q, np.where(finite[:, None], start, np.nan))
 
 
-def _twist_error(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
-    """(M, 6) position and rotation-vector error of the targets from fk(q), world frame."""
-    return np.concatenate(pose_error(poses, robot.fk(q)), axis=-1)
+def _tangent(J: FloatArray) -> FloatArray:
+    """The unit null direction (M, n) of Jacobians J (M, 6, n) with n = 7, the tangent of
+    the self-motion: :math:`t \\propto (-J_6^{-1} j_7, 1)` from one solve with the first six
+    columns where they are regular, else J's last right singular vector."""
+    tangent = np.ones(J.shape[::2])  # (M, n)
+    try:
+        tangent[:, :-1] = np.linalg.solve(J[:, :, :-1], -J[:, :, -1:])[..., 0]
+    except np.linalg.LinAlgError:  # one of them exactly singular
+        tangent[:, :-1] = np.inf
+    size = np.sqrt(np.einsum("mi,mi->m", tangent, tangent))
+    delicate = ~(size < TANGENT_CONDITION)
+    tangent /= np.where(delicate, 1.0, size)[:, None]
+    if delicate.any():
+        tangent[delicate] = np.linalg.svd(J[delicate])[2][:, -1]
+    return tangent
 
 
-def _newton(robot: Robot, q: FloatArray, poses: FloatArray) -> FloatArray:
-    """The step :math:`J^{+} e` that removes the pose error of q (M, n) to first order."""
-    e = _twist_error(robot, q, poses)
-    return np.einsum("mij,mj->mi", np.linalg.pinv(robot.jacobian(q), rcond=1e-10), e)
+def _corrected(robot: Robot, q: FloatArray, poses: FloatArray, steps: int
+               ) -> tuple[FloatArray, FloatArray]:
+    r"""``steps`` Newton steps :math:`\Delta q = J^{+} e` on the pose from each row of q
+    (M, n), and the Jacobians (M, 6, n) where they end: compiled
+    (:func:`dhkin.ik.polish.newton_polish`, the minimum-norm step) where its kernels
+    run, else its NumPy twin."""
+    q, _, J = newton_polish(robot, poses, q, steps=steps, converged=0.0, stall_steps=steps,
+                            stall_ratio=1.0, damping=NEWTON_DAMPING)
+    return q, J
 
 
 class _Branches(Sequence[tuple[tuple[str, ...], ...]]):
