@@ -132,7 +132,7 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
         Label(np.broadcast_to((np.sin(theta5) < 0)[..., None], shape).reshape(N, 8),
               "flip", "no-flip"),
     ]
-    reach_fail = ~roots3.valid.reshape(N, math.prod(roots3.valid.shape[1:])).any(axis=-1)
+    reach_fail = ~np.any(roots3.valid.reshape(N, math.prod(roots3.valid.shape[1:])), axis=-1)
     failures = [
         Note(~roots1.valid[:, 0], lambda k: (
             f"the point where axes 5 and 6 meet lies {roots1.high[k]:.6g} m from axis 1 across "
