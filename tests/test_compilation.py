@@ -45,9 +45,9 @@ def test_compiled_closed_form_runs_for_one_pose_afterwards():
     robot = dhkin.models.puma560()
     T = robot.fk(np.array([0.1, 0.3, -0.2, 0.4, 0.5, 0.6]))
     compiled = robot.ik(T)
-    from dhkin.ik import _run_numpy, closed_form
+    from dhkin.ik.closed_form import _run_numpy, plan_of
 
-    packed, _ = _run_numpy(robot, closed_form(robot), T[None], None, True)
+    packed, _ = _run_numpy(robot, plan_of(robot), T[None], None, True)
     expected = packed.q[0][packed.valid[0]]
     np.testing.assert_allclose(np.sort(compiled.q, axis=0), np.sort(expected, axis=0),
                                atol=1e-9)

@@ -506,18 +506,13 @@ def _good_rows(
 
 GENERAL_6R_SOLUTIONS = 16
 """The most solutions of a 6-joint arm (the general 6R, Raghavan–Roth)."""
-CLOSED_FORM_SOLUTIONS = {
-    "spherical-wrist": 8, "three-parallel": 8, "arm": 4, "wrist": 2, "planar": 2,
-}
-"""The most solutions of each closed-form family: 4 arm branches (left/right × elbow
-up/down) × 2 wrists (flip/no-flip); a positioning arm alone 4, a wrist alone 2; a
-planar chain 2 (elbow up/down)."""
 
 
 def most_solutions(robot: Robot, ik_options: dict[str, Any]) -> int:
     """The most solutions ``robot.ik`` can return for one pose: the output's m.
 
-    The closed-form family of the robot (:func:`dhkin.ik.closed_form.plan_of`) bounds it;
+    The closed-form plan of the robot (:func:`dhkin.ik.closed_form.plan_of`) bounds it
+    (:attr:`~dhkin.ik.structure.Plan.max_solutions`);
     without one, the general 6R has at most 16 and the numerical solver returns
     ``solutions`` (default 1).
     """
@@ -532,7 +527,7 @@ def most_solutions(robot: Robot, ik_options: dict[str, Any]) -> int:
         plan = plan_of(robot)
     except NoClosedFormError:
         return GENERAL_6R_SOLUTIONS if robot.n == 6 else numeric
-    return CLOSED_FORM_SOLUTIONS.get(plan.family, GENERAL_6R_SOLUTIONS)
+    return plan.max_solutions
 
 
 class _NoProgress:

@@ -244,6 +244,14 @@ class Robot:
         table.setflags(write=False)
         return table
 
+    @property
+    def packed_chain(self) -> FloatArray:
+        """Internal (for dhkin's compiled kernels, not part of the public API): the DH
+        table, base and tool packed into one flat array (:attr:`dhkin._kernels.Chain.packed`),
+        built once per robot. The compiled IK solvers check their solutions with it, by
+        the same forward kinematics as :meth:`fk`."""
+        return self._chain.packed
+
     @cached_property
     def _chain(self) -> _kernels.Chain:
         return _kernels.compile_chain(

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from dhkin import ik, models
+from dhkin.ik import closed_form
 from dhkin.ik.closed_form import compiled as _fast
 from tests.ik.arms import as_modified, elbow_arm, random_q, shoulder_arm, ur_arm
 
@@ -21,13 +22,13 @@ def test_compiled_equals_numpy(make, limits):
     rng = np.random.default_rng(21)
     robot = as_modified(make(rng))
     plan = ik.closed_form.plan_of(robot)
-    fast = ik._compiled(robot, plan)
+    fast = closed_form.compiled_plan(robot, plan)
     assert fast is not None
     q = random_q(robot, rng, 60)
     T = robot.fk(q)
     for near in (None, q + 0.05):
-        expected, names = ik._run_numpy(robot, plan, T, near, limits)
-        found, names_fast = ik._run_compiled(robot, plan, fast, T, near, limits, T)
+        expected, names = closed_form._run_numpy(robot, plan, T, near, limits)
+        found, names_fast = closed_form._run_compiled(robot, plan, fast, T, near, limits)
         assert names == names_fast
         np.testing.assert_allclose(found.q, expected.q, atol=1e-9)
         assert np.array_equal(found.valid, expected.valid)
@@ -41,7 +42,7 @@ def test_kernel_flags_singular_poses_for_the_numpy_path():
     """A wrist at s5 = 0 is handed back (delicate) so the result carries its reason."""
     robot = models.articulated()
     plan = ik.closed_form.plan_of(robot)
-    fast = ik._compiled(robot, plan)
+    fast = closed_form.compiled_plan(robot, plan)
     T = robot.fk(np.array([[0.3, 0.4, -0.5, 0.2, 0.0, 0.1], [0.3, 0.4, -0.5, 0.2, 0.6, 0.1]]))
     *_, delicate, ok = _fast.run(*fast, T, None, True)
     assert ok
@@ -51,7 +52,7 @@ def test_kernel_flags_singular_poses_for_the_numpy_path():
 def test_kernel_reports_non_rigid_pose():
     """A pose with a non-orthonormal rotation makes the kernel report failure."""
     robot = models.puma560()
-    fast = ik._compiled(robot, ik.closed_form.plan_of(robot))
+    fast = closed_form.compiled_plan(robot, ik.closed_form.plan_of(robot))
     T = robot.fk(np.zeros((2, 6)))
     T[1, 0, 0] = 1.5
     *_, ok = _fast.run(*fast, T, None, True)
@@ -67,13 +68,13 @@ def test_compiled_equals_numpy_with_joint_limits(name):
         "a": first.a, "alpha": first.alpha, "offset": first.offset, "d": first.d,
         "qlim": (0.0, 2 * np.pi)}), *robot.joints[1:]))
     plan = ik.closed_form.plan_of(robot)
-    fast = ik._compiled(robot, plan)
+    fast = closed_form.compiled_plan(robot, plan)
     rng = np.random.default_rng(22)
     q = random_q(robot, rng, 80)
     T = robot.fk(q)
     for limits in (True, False):
-        expected, _ = ik._run_numpy(robot, plan, T, q, limits)
-        found, _ = ik._run_compiled(robot, plan, fast, T, q, limits, T)
+        expected, _ = closed_form._run_numpy(robot, plan, T, q, limits)
+        found, _ = closed_form._run_compiled(robot, plan, fast, T, q, limits)
         np.testing.assert_allclose(found.q, expected.q, atol=1e-9)
         assert np.array_equal(found.within_limits, expected.within_limits)
         assert found.reason == expected.reason

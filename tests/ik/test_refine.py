@@ -37,10 +37,10 @@ def test_every_solution_of_a_tolerated_structure_is_exact_and_none_is_missed(arm
 
 def test_unrefined_closed_form_misses_by_the_deviation(arm):
     """Without the refinement the closed form of this arm misses the pose: the step matters."""
-    from dhkin.ik import _closed_form_as_is
+    from dhkin.ik.closed_form import _solve_as_is
 
     T = arm.fk(np.full(6, 0.4))
-    raw = _closed_form_as_is(arm, closed_form(arm), T, None, False, True)
+    raw = _solve_as_is(arm, closed_form.plan_of(arm), T, None, False, True)
     assert np.max(raw.error) > 1e-9
     assert np.max(arm.ik(T, limits=False).error) <= 1e-10
 

@@ -75,6 +75,7 @@ from dhkin import _kernels
 from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik import general6r
+from dhkin.ik.closed_form import label_names, plan_of
 from dhkin.ik.closed_form.assemble import pose_error
 from dhkin.ik.numeric import newton_polish
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable, joint_distance
@@ -199,8 +200,6 @@ def _setup(robot: Robot) -> _Setup | None:
 
 
 def _closed_form(robot: Robot) -> Plan | None:
-    from dhkin.ik.closed_form import plan_of
-
     try:
         return plan_of(robot)
     except NoClosedFormError:
@@ -246,12 +245,7 @@ def _build(robot: Robot) -> _Setup | None:
     bound = _worst_case(robot, table, chosen)
     margin = _perturbation(robot, candidate, bound)
     compiled = _compile(candidate, plan)
-    if compiled is not None:
-        from dhkin.ik import _LABELS
-
-        labels: tuple[tuple[str, str], ...] = _LABELS[compiled[0]]
-    else:
-        labels = _numpy_names(candidate, plan)
+    labels = label_names(plan)  # the reference's, which the kernel's branch codes follow
     size_of_tolerances = general6r._plan(robot).size
     revolute = np.array([kind == "R" for kind in robot.kinds])
     by_code = tuple(tuple(pair[(code >> bit) & 1] for bit, pair in enumerate(labels))
@@ -339,13 +333,6 @@ def _compile(arm: Robot, plan: Plan) -> tuple[int, FloatArray] | None:
     if code is None or _raw_kernel() is None:
         return None
     return code, _fast.constants(plan, np.asarray(arm.qlim))
-
-
-def _numpy_names(arm: Robot, plan: Plan) -> tuple[tuple[str, str], ...]:
-    from dhkin.ik.closed_form.reference import candidates
-
-    found = candidates(plan, arm.fk(np.zeros((1, 6))), np.zeros((1, 6)))
-    return found.label_names()
 
 
 # ---------------------------------------------------------------------- raw candidates

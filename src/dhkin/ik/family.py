@@ -123,9 +123,9 @@ def ik_family(robot: Robot, T: npt.ArrayLike, *, samples: int = DEFAULT_SAMPLES,
     extra = np.pi - np.mod(np.pi - extra, 2.0 * np.pi)
     srs = detect(robot, tol)
     intervals = arm_angle_intervals(robot, T, tol=tol)
-    from dhkin.ik import _pose_tol, _rigid
+    from dhkin.ik.poses import checked_pose_tol, rigid
 
-    pose, _ = _rigid(T, _pose_tol(None))
+    pose, _ = rigid(T, checked_pose_tol(None))
     ends = np.concatenate([span.ravel() for span in intervals.intervals] + [np.zeros(0)])
     psi = np.unique(np.concatenate([np.linspace(-np.pi, np.pi, int(samples)), ends, extra]))
     K = psi.size

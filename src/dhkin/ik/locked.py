@@ -198,21 +198,20 @@ def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]
 def _faster_reversed(chain: Robot) -> Robot | None:
     """:func:`reversed_chain` of ``chain`` where ``chain``'s closed form solves it from the
     tool (NumPy only) and the reversed chain has a compiled kernel; else None."""
-    from dhkin.ik import _compiled
-    from dhkin.ik.closed_form import plan_of
+    from dhkin.ik.closed_form import compiled_plan, plan_of
 
     try:
         plan = plan_of(chain)
     except NoClosedFormError:
         return None
-    if not plan.reversed or _compiled(chain, plan) is not None:
+    if not plan.reversed or compiled_plan(chain, plan) is not None:
         return None
     reverse = reversed_chain(chain)
     try:
         reverse_plan = plan_of(reverse)
     except NoClosedFormError:  # pragma: no cover - the reversed chain has the structure
         return None
-    return reverse if _compiled(reverse, reverse_plan) is not None else None
+    return reverse if compiled_plan(reverse, reverse_plan) is not None else None
 
 
 def reversed_chain(chain: Robot) -> Robot:

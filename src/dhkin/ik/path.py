@@ -375,17 +375,17 @@ def solve(
 
 def _all_solutions(robot: Robot, method: str) -> bool:
     """Whether robot.ik gives every solution (a closed form, calibrated, the general 6R)."""
-    from dhkin import ik
+    from dhkin.ik import general6r
     from dhkin.ik.closed_form import plan_of
 
     try:
         plan_of(robot)
     except NoClosedFormError:
         if method == "analytic":
-            if not ik._general_6r_applies(robot):
+            if not general6r.applies(robot):
                 raise
             return True
-        return robot.n == 6 and ik._general_6r_applies(robot)
+        return robot.n == 6 and bool(general6r.applies(robot))
     return True
 
 

@@ -144,9 +144,9 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
     spherical wrist: the last three axes do not meet in a point (no spherical wrist)
     (axes 4, 5 and 6 meet in a point only to 0.0067 m; the structure tolerance is 1e-06 m)
     """
-    from dhkin.ik import _structure_tol
+    from dhkin.ik.closed_form import structure_tol
 
-    tol = _structure_tol(tol)
+    tol = structure_tol(tol)
     found = survey(robot, tol)
     name = f"{robot.name!r}" if robot.name else "robot"
     label = f"{name} ({robot.n} joints, {robot.kinds})"
@@ -160,13 +160,13 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
         method = refine.method_of(chosen) if refined else f"closed-form: {chosen.description}"
         return SolverPlan(label, "closed-form", method, f"{chosen.family}/{chosen.position}",
                           tol, chosen.deviation, refined, found.findings, calibrated)
-    from dhkin.ik import _general_6r_applies
+    from dhkin.ik import general6r
 
     if calibrated is not None:
         return SolverPlan(label, "calibrated",
                           f"closed-form on the nominal arm ({calibrated.description}) + Newton",
                           None, tol, None, False, found.findings, calibrated)
-    if _general_6r_applies(robot):
+    if general6r.applies(robot):
         from dhkin.ik.general6r import METHOD
 
         return SolverPlan(label, "general-6r", METHOD, None, tol, None, False, found.findings,

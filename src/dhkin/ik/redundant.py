@@ -84,8 +84,8 @@ def sweep_joint(robot: Robot) -> int | None:
 
 
 def _choose(robot: Robot) -> int | None:
-    from dhkin.ik import _compiled, general6r
-    from dhkin.ik.closed_form import plan_of
+    from dhkin.ik import general6r
+    from dhkin.ik.closed_form import compiled_plan, plan_of
     from dhkin.ik.locked import fold
 
     best, score = None, -1
@@ -93,7 +93,7 @@ def _choose(robot: Robot) -> int | None:
         chain = fold(robot, {k: np.array(0.0)}).chain
         try:
             plan = plan_of(chain)
-            value = 3 if _compiled(chain, plan) is not None else 2
+            value = 3 if compiled_plan(chain, plan) is not None else 2
         except NoClosedFormError:
             value = 1 if general6r.applies(chain) else -1
         if value > score:

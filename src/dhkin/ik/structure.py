@@ -244,6 +244,12 @@ class _Probe:
         return max(values, default=0.0)
 
 
+MAX_SOLUTIONS = {"spherical-wrist": 8, "three-parallel": 8, "arm": 4, "wrist": 2, "planar": 2}
+"""The most solutions of one pose for each closed-form family: 4 arm branches (left/right ×
+elbow up/down, or Pieper's quartic's four roots) × 2 wrists (flip/no-flip); a positioning
+arm alone 4, a wrist alone 2; a planar chain 2 (elbow up/down)."""
+
+
 @dataclass(frozen=True, eq=False)
 class Plan:
     """A closed form chosen for a chain.
@@ -290,6 +296,11 @@ class Plan:
     tol: float = GEOMETRY_TOL
     deviation: float = 0.0
     checks: tuple[Check, ...] = ()
+
+    @property
+    def max_solutions(self) -> int:
+        """The most solutions this closed form gives for one pose (:data:`MAX_SOLUTIONS`)."""
+        return MAX_SOLUTIONS[self.family]
 
 
 def _spherical_wrist(probe: _Probe) -> tuple[Plan | None, str]:

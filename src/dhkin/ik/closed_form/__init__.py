@@ -4,17 +4,349 @@ Its NumPy reference is :mod:`~dhkin.ik.closed_form.reference` (the candidates of
 family, from the seed's formulas in :mod:`dhkin.ik.position`, :mod:`dhkin.ik.parallel` and
 :mod:`dhkin.ik.decoupling`) with :mod:`~dhkin.ik.closed_form.assemble` (checking, merging,
 ordering); its compiled twin is :mod:`~dhkin.ik.closed_form.compiled`.
+
+:func:`solve` is the one entry: :func:`dhkin.ik.solve` calls it with the plan of
+:func:`plan_of`. Each pose goes through the compiled kernel once, where one runs; the poses
+it cannot finish — near a singularity, or without a solution, whose reason needs words —
+go to the NumPy reference once, and their answers are spliced into the kernel's.
+
+Examples
+--------
+>>> from dhkin import models
+>>> puma = models.puma560()
+>>> plan = plan_of(puma)
+>>> plan.family, plan.max_solutions
+('spherical-wrist', 8)
+>>> result = solve(puma, plan, puma.fk(np.array([0.1, 0.2, -0.3, 0.4, 0.5, 0.6])))
+>>> len(result) <= plan.max_solutions, float(np.max(result.error)) < 1e-9
+(True, True)
 """
 
 from __future__ import annotations
 
-from typing import Any
+import weakref
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
-from dhkin.robot import Robot
+import numpy as np
+import numpy.typing as npt
+
+from dhkin._validate import as_near_values, as_tolerance, as_transform, check_translation
+from dhkin.errors import DHKinError, NoClosedFormError
+from dhkin.ik.poses import rigid, with_defect
+from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
+from dhkin.tolerances import EXACT_TOL, GEOMETRY_TOL
+
+if TYPE_CHECKING:
+    from dhkin.ik.closed_form.assemble import Packed
+    from dhkin.ik.closed_form.compiled import Solutions
+    from dhkin.ik.structure import Plan
+    from dhkin.robot import Robot
+
+__all__ = ["CompiledPlan", "compiled_plan", "label_names", "plan_of", "solve", "structure_tol"]
+
+FloatArray = npt.NDArray[np.float64]
+Names = tuple[tuple[str, str], ...]
+"""``(when_false, when_true)`` of each branch label, in bit order."""
 
 
-def plan_of(robot: Robot, tol: float | None = None) -> Any:
-    """The closed-form plan of ``robot`` (cached), or :class:`~dhkin.NoClosedFormError`."""
-    from dhkin.ik import _prepared, _structure_tol
+def structure_tol(tol: float | None) -> float:
+    """The structure tolerance: ``tol`` checked, or :data:`~dhkin.tolerances.GEOMETRY_TOL`."""
+    if tol is None:
+        return GEOMETRY_TOL
+    return as_tolerance(tol, "structure_tol", positive=True)
 
-    return _prepared(robot, _structure_tol(tol))[0]
+
+class CompiledPlan(NamedTuple):
+    """What the compiled kernel (:func:`dhkin.ik.closed_form.compiled.run`) needs of a robot."""
+
+    code: int
+    """The compiled family (:data:`dhkin.ik.closed_form.compiled.FAMILY_CODES`)."""
+    constants: FloatArray
+    """The plan's constants (:func:`dhkin.ik.closed_form.compiled.constants`)."""
+    packed_chain: FloatArray
+    """The robot's DH chain packed for the kernels' check (:attr:`dhkin.Robot.packed_chain`)."""
+
+
+class _Prepared:
+    """One robot's closed form at one structure tolerance: its plan (or why there is
+    none), its compiled constants and, once read, its branch labels."""
+
+    __slots__ = ("_by_code", "_names", "compiled", "plan", "robot")
+
+    def __init__(self, robot: Robot, plan: Plan | NoClosedFormError,
+                 compiled: CompiledPlan | None) -> None:
+        self.robot = weakref.ref(robot)
+        self.plan = plan
+        self.compiled = compiled
+        self._names: Names | None = None
+        self._by_code: tuple[tuple[str, ...], ...] | None = None
+
+    def names(self) -> Names:
+        if self._names is None:
+            assert not isinstance(self.plan, NoClosedFormError)
+            self._names = label_names(self.plan)
+        return self._names
+
+    def by_code(self) -> tuple[tuple[str, ...], ...]:
+        """The label tuple of every bit code of the compiled kernel."""
+        if self._by_code is None:
+            names = self.names()
+            self._by_code = tuple(tuple(pair[(bits >> j) & 1] for j, pair in enumerate(names))
+                                  for bits in range(1 << len(names)))
+        return self._by_code
+
+
+_PREPARED: dict[tuple[int, float], _Prepared] = {}
+
+
+def _prepared(robot: Robot, tol: float) -> _Prepared:
+    """The closed form of ``robot`` at structure tolerance ``tol``, cached by identity.
+
+    Hashing a Robot hashes its whole table; one IK call should not pay that, so the
+    structure found for a robot object is kept until that object is collected.
+    """
+    entry = _PREPARED.get((id(robot), tol))
+    if entry is not None and entry.robot() is robot:
+        return entry
+    from dhkin.ik.structure import closed_form as detect
+
+    try:
+        plan = detect(robot, tol)
+    except NoClosedFormError as error:
+        entry = _Prepared(robot, error, None)
+    else:
+        entry = _Prepared(robot, plan, _compile_plan(robot, plan))
+    key = (id(robot), tol)
+    _PREPARED[key] = entry
+    weakref.finalize(robot, _PREPARED.pop, key, None)
+    return entry
+
+
+def plan_of(robot: Robot, tol: float | None = None) -> Plan:
+    """The closed-form plan of ``robot`` at structure tolerance ``tol`` (cached), or
+    :class:`~dhkin.NoClosedFormError` naming the missing structure."""
+    plan = _prepared(robot, structure_tol(tol)).plan
+    if isinstance(plan, NoClosedFormError):
+        raise plan
+    return plan
+
+
+def label_names(plan: Plan) -> Names:
+    """``(when_false, when_true)`` of each branch label of ``plan``, in bit order: the
+    NumPy reference's own (:meth:`~dhkin.ik.closed_form.candidates.Candidates.label_names`),
+    which the compiled kernel's branch codes follow bit for bit."""
+    from dhkin.ik.closed_form.reference import candidates
+
+    n = plan.chain.n
+    return candidates(plan, plan.chain.M[None], np.zeros((1, n))).label_names()
+
+
+def _kernels() -> Any:
+    """:mod:`dhkin.ik.closed_form.compiled`, imported on first use (an import statement
+    per call costs a microsecond on the single-pose path)."""
+    global _KERNELS
+    if _KERNELS is None:
+        from dhkin.ik.closed_form import compiled
+
+        _KERNELS = compiled
+    return _KERNELS
+
+
+_KERNELS: Any = None
+
+
+def compiled_plan(robot: Robot, plan: Plan, count: int | None = None) -> CompiledPlan | None:
+    """The compiled family and constants of ``robot``, or None (no numba, other family, or
+    the NumPy path: a call of ``count`` poses that compiling would not pay back, see
+    :func:`dhkin._kernels.wanted`; ``count`` None: only kernels already running)."""
+    compiled = _prepared(robot, plan.tol).compiled
+    if compiled is None:
+        return None
+    kernels = _kernels()
+    if count is None:
+        return compiled if kernels._compiled is not None else None
+    return compiled if kernels.kernel_for(count) is not None else None
+
+
+def _compile_plan(robot: Robot, plan: Plan) -> CompiledPlan | None:
+    """The compiled family and constants of ``robot`` (NumPy only: nothing is compiled
+    here), or None where no compiled family fits or compiled kernels cannot run."""
+    from dhkin import _kernels as kernel_state
+
+    kernels = _kernels()
+    code = kernels.family_code(plan)
+    if code is None or kernel_state.mode() == "numpy" or not kernel_state.numba_installed():
+        return None
+    return CompiledPlan(code, kernels.constants(plan, np.asarray(robot.qlim)), robot.packed_chain)
+
+
+def solve(
+    robot: Robot, plan: Plan, T: npt.ArrayLike, q_near: npt.ArrayLike | None = None,
+    limits: bool = True, check: bool = True, *, pose_tol: float | None = None,
+) -> IKResult | IKBatchResult:
+    """Every solution of ``robot.fk(q) = T`` (4.2) by the closed form ``plan``
+    (:func:`plan_of`); the arguments are those of :func:`dhkin.ik.solve`.
+
+    ``pose_tol`` None: ``T`` is a checked (4, 4) or (N, 4, 4) float array
+    (:func:`dhkin.ik.poses.rigid`). Given: ``T`` is as the caller passed it, checked
+    here to that bound and projected where rounded; the compiled kernel checks rigidity
+    itself, so a pose it accepts pays no check in Python.
+    """
+    if pose_tol is None:
+        return _solve(robot, plan, np.asarray(T), q_near, limits, check)
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.ndim in (2, 3) \
+            and T.shape[-2:] == (4, 4):
+        entry = _PREPARED.get((id(robot), plan.tol))
+        fast = entry.compiled if entry is not None and entry.robot() is robot else None
+        if fast is not None and _kernels()._compiled is not None:
+            check_translation(T)  # the kernel checks the rotation and the bottom row
+            return _solve(robot, plan, T, q_near, limits, check, pose_tol)
+    T, defect = rigid(T, pose_tol)
+    check_translation(T)
+    if T.ndim not in (2, 3):
+        raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
+    return with_defect(_solve(robot, plan, T, q_near, limits, check), defect)
+
+
+def _solve(
+    robot: Robot, plan: Plan, T: FloatArray, q_near: Any, limits: bool, check: bool = True,
+    tol: float | None = None,
+) -> IKResult | IKBatchResult:
+    """:func:`solve`; ``tol`` given: ``T`` is unchecked, and the poses the compiled kernel
+    refuses as not rigid are checked, projected and solved."""
+    if plan.deviation > EXACT_TOL:  # a structure accepted within tolerance (refine.needed)
+        from dhkin.ik import refine
+
+        defect = None
+        if tol is not None:
+            T, defect = rigid(T, tol)
+        result = refine.refine(robot, plan, T, _solve_as_is(robot, plan, T, q_near, limits, True),
+                               q_near, limits)
+        return result if defect is None else with_defect(result, defect)
+    return _solve_as_is(robot, plan, T, q_near, limits, check, tol)
+
+
+def _solve_as_is(
+    robot: Robot, plan: Plan, T: FloatArray, q_near: Any, limits: bool, check: bool = True,
+    tol: float | None = None,
+) -> IKResult | IKBatchResult:
+    """:func:`_solve` without refinement (exact structures, or its first pass)."""
+    single = T.ndim == 2
+    poses = T[None] if single else T
+    N = poses.shape[0]
+    near = as_near_values(q_near, robot.n, N)
+    method = f"closed-form: {plan.description}"
+    fast = compiled_plan(robot, plan, N)
+    defect = None
+    if fast is None:
+        packed, names = _run_numpy(robot, plan, poses, near, limits)
+    else:
+        found = _kernels().run(*fast, poses, near, limits, check)  # the one pass of the kernel
+        if not found.ok:
+            if tol is None:
+                as_transform(T)  # raises, naming the defect
+            else:  # rounded rotations: projected, and solved (the kernel only refused them)
+                T, defect = rigid(T, tol)
+                poses = T[None] if single else T
+                found = _resolved(fast, found, poses, defect.reshape(N), near, limits, check)
+        entry = _prepared(robot, plan.tol)
+        if single and not found.delicate[0] and found.count[0] > 0:  # else NumPy says why
+            m = int(found.count[0])
+            labels = entry.by_code()
+            result = IKResult(q=found.q[0, :m], method=method, error=found.error[0, :m],
+                              branches=tuple(map(labels.__getitem__, found.codes[0, :m].tolist())),
+                              within_limits=found.within_limits[0, :m], owned=True)
+            return result if defect is None else with_defect(result, defect)
+        packed, names = _merged(robot, plan, found, poses, near, limits), entry.names()
+    if single:
+        rows = packed.valid[0]
+        table = BranchTable(packed.codes[:1], packed.valid[:1], names)
+        result = IKResult(
+            q=packed.q[0][rows], branches=table[0], method=method,
+            singular=bool(packed.singular[0]), reason=packed.reason[0],
+            error=packed.error[0][rows], within_limits=packed.within_limits[0][rows],
+        )
+    else:
+        result = IKBatchResult(
+            q=packed.q, valid=packed.valid,
+            branches=BranchTable(packed.codes, packed.valid, names), method=method,
+            singular=packed.singular, reason=packed.reason, error=packed.error,
+            within_limits=packed.within_limits, owned=True,
+        )
+    return result if defect is None else with_defect(result, defect)
+
+
+def _resolved(fast: CompiledPlan, found: Solutions, poses: FloatArray, defect: FloatArray,
+              near: FloatArray | None, limits: bool, check: bool) -> Solutions:
+    """``found`` with the poses that were projected (``defect`` > 0) solved by the kernel:
+    the only poses it refused, since :func:`~dhkin.ik.poses.rigid` accepted the rest."""
+    rows = np.flatnonzero(defect > 0)
+    if rows.size == 0:
+        return found._replace(ok=True)
+    again = _kernels().run(*fast, poses[rows], None if near is None else near[rows],
+                           limits, check)
+    for name in ("q", "codes", "error", "within_limits", "count", "delicate"):
+        getattr(found, name)[rows] = getattr(again, name)
+    return found._replace(ok=again.ok)
+
+
+def _run_numpy(robot: Robot, plan: Plan, poses: FloatArray, near: FloatArray | None,
+               limits: bool) -> tuple[Packed, Names]:
+    """The NumPy reference for ``poses`` (N, 4, 4): packed solutions and label names."""
+    from dhkin.ik.closed_form.assemble import pack
+    from dhkin.ik.closed_form.reference import candidates
+
+    q_ref = near if near is not None else np.zeros((poses.shape[0], robot.n))
+    found = candidates(plan, poses, q_ref)
+    return pack(robot, found, poses, near, limits, plan.description), found.label_names()
+
+
+def _run_compiled(robot: Robot, plan: Plan, fast: CompiledPlan, poses: FloatArray,
+                  near: FloatArray | None, limits: bool, check: bool = True
+                  ) -> tuple[Packed, Names]:
+    """The compiled kernel for checked ``poses``, merged with the reference (:func:`_merged`)."""
+    found = _kernels().run(*fast, poses, near, limits, check)
+    if not found.ok:
+        as_transform(poses)  # raises, naming the defect
+    return _merged(robot, plan, found, poses, near, limits), _prepared(robot, plan.tol).names()
+
+
+def _merged(robot: Robot, plan: Plan, found: Solutions, poses: FloatArray,
+            near: FloatArray | None, limits: bool) -> Packed:
+    """The kernel's solutions, with the poses it could not finish from the NumPy reference:
+    the delicate ones (singular, nearly so) solved there once, and those without a solution
+    explained there once, when their reason is read."""
+    from dhkin.ik.closed_form.assemble import Packed, reasons_of_subset, splice
+
+    q, codes, error, inside, count = (found.q, found.codes, found.error, found.within_limits,
+                                      found.count)
+    delicate = found.delicate
+    N = poses.shape[0]
+    singular = np.zeros(N, dtype=bool)
+    reason: Sequence[str] = ("",) * N
+    redo = np.flatnonzero(delicate)
+    width = int(count.max()) if N else 0
+    if redo.size:
+        sub, _ = _run_numpy(robot, plan, poses[redo], None if near is None else near[redo], limits)
+        width = max(width, splice(q, codes, error, inside, count, singular, redo, sub))
+        reason = reasons_of_subset(sub.reason, redo, N)
+    # poses the kernel found no solution for (unreachable, or outside the limits) are
+    # final; NumPy writes why for one of them when its reason is read
+    silent = np.flatnonzero((count == 0) & ~delicate)
+    if silent.size:
+        def explain(k: int) -> str:
+            alone, _ = _run_numpy(robot, plan, poses[k:k + 1],
+                                  None if near is None else near[k:k + 1], limits)
+            return alone.reason[0]
+
+        due = np.zeros(N, dtype=bool)
+        due[silent] = True
+        earlier = reason
+        if isinstance(earlier, ReasonTable):
+            due |= earlier.due
+        reason = ReasonTable(due, lambda k: explain(k) if count[k] == 0 and not delicate[k]
+                             else earlier[k])
+    valid = np.arange(width) < count[:, None]
+    return Packed(q[:, :width], valid, codes[:, :width], error[:, :width],
+                  inside[:, :width] & valid, singular, reason)

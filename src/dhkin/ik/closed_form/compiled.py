@@ -22,7 +22,7 @@ explains them. Set ``DHKIN_NUMBA=0`` to disable.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -772,18 +772,34 @@ def kernel() -> Any:
 _NO_NEAR = np.zeros((1, 6))
 """The kernel's ``q_near`` when there is none (it reads it only with ``has_near``)."""
 
-Outputs = tuple[FloatArray, npt.NDArray[np.int64], FloatArray, npt.NDArray[np.bool_],
-                npt.NDArray[np.int64], npt.NDArray[np.bool_], bool]
+class Solutions(NamedTuple):
+    """What :func:`run` found for N poses: up to 8 solutions each, NaN-padded past ``count``."""
+
+    q: FloatArray
+    """(N, 8, 6) joint values [rad, m]."""
+    codes: npt.NDArray[np.int64]
+    """(N, 8) branch bits: bit j set where label j of the plan takes its ``when_true``
+    name (:func:`dhkin.ik.closed_form.label_names`)."""
+    error: FloatArray
+    """(N, 8) pose error of each solution [m + rad]; NaN with ``check=False``."""
+    within_limits: npt.NDArray[np.bool_]
+    """(N, 8) the solution lies within the joint limits."""
+    count: npt.NDArray[np.int64]
+    """(N,) number of solutions."""
+    delicate: npt.NDArray[np.bool_]
+    """(N,) poses the NumPy reference must solve: singular or nearly so, or not rigid."""
+    ok: bool
+    """Every pose was a rigid transform (to :data:`POSE_TOL`)."""
 
 
 def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
-        q_near: FloatArray | None, limits: bool, check: bool = True) -> Outputs:
-    """Run the compiled family ``code`` on ``T`` (N, 4, 4): packed solutions and flags.
+        q_near: FloatArray | None, limits: bool, check: bool = True) -> Solutions:
+    """Run the compiled family ``code`` on ``T`` (N, 4, 4): its :class:`Solutions`.
 
-    Returns ``q`` (N, 8, 6) NaN-padded, ``codes``, ``error``, ``inside`` (N, 8),
-    ``count`` (N,), ``delicate`` (N,) (poses the NumPy path must redo) and whether
-    every pose was a rigid transform. ``check=False`` skips the forward-kinematics
-    check of each solution (``error`` is then NaN).
+    ``packed`` is the robot's DH chain for the check (:attr:`dhkin.Robot.packed_chain`);
+    ``check=False`` skips the forward-kinematics check of each solution (``error`` is
+    then NaN). Poses that are not rigid are ``delicate`` with no solution, and ``ok``
+    is False.
     """
     solver = kernel()
     N = T.shape[0]
@@ -798,4 +814,4 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
             out_q, out_codes, out_error, out_inside, out_count, delicate)
     parallel = N > CHUNK
     ok = solver[0](*args, packed, check) if parallel else solver[1](*args, 0, N, packed, check)
-    return out_q, out_codes, out_error, out_inside, out_count, delicate, bool(ok)
+    return Solutions(out_q, out_codes, out_error, out_inside, out_count, delicate, bool(ok))

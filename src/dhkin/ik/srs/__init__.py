@@ -442,7 +442,7 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
     IKResult or IKBatchResult
         Branches labelled ``(elbow, shoulder, wrist)``, see :data:`BRANCH_NAMES`.
     """
-    from dhkin.ik import _rigid, _with_defect
+    from dhkin.ik.poses import rigid, with_defect
     from dhkin.ik.srs import compiled as _srs_fast
 
     srs = detect(robot, tol)
@@ -456,9 +456,9 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
         found = _single(robot, consts, T, float(arm_angle), near, limits)
         if found is not None:
             return found
-    T, defect = _rigid(T, pose_tol)
+    T, defect = rigid(T, pose_tol)
     check_translation(T)
-    return _with_defect(_solve_rigid(robot, srs, T, arm_angle, q_near, limits), defect)
+    return with_defect(_solve_rigid(robot, srs, T, arm_angle, q_near, limits), defect)
 
 
 _LABELS_BY_CODE = tuple(tuple(BRANCH_NAMES[j][(code >> j) & 1] for j in range(3))
@@ -692,10 +692,10 @@ def arm_angle_intervals(robot: Robot, T: npt.ArrayLike, *, tol: float = GEOMETRY
     -------
     ArmAngleIntervals
     """
-    from dhkin.ik import _pose_tol, _rigid
+    from dhkin.ik.poses import checked_pose_tol, rigid
 
     srs = detect(robot, tol)
-    pose, _ = _rigid(T, _pose_tol(None))
+    pose, _ = rigid(T, checked_pose_tol(None))
     if pose.shape != (4, 4):
         raise DHKinError(f"`T` must be one (4, 4) pose, got shape {pose.shape}.")
     G = (pose @ srs.M_inverse)[None]
