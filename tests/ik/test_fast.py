@@ -79,3 +79,68 @@ def test_compiled_equals_numpy_with_joint_limits(name):
         assert np.array_equal(found.within_limits, expected.within_limits)
         assert found.reason == expected.reason
         assert np.all(found.q[found.valid][:, 0] >= 0.0)
+
+
+def _counting(monkeypatch):
+    """Count the compiled kernel's calls and poses, and the NumPy reference's calls."""
+    from dhkin.ik.closed_form import reference
+
+    seen = {"kernel": 0, "poses": 0, "reference": 0}
+    run, candidates = _fast.run, reference.candidates
+
+    def counted_run(*args, **kwargs):
+        seen["kernel"] += 1
+        seen["poses"] += args[3].shape[0]
+        return run(*args, **kwargs)
+
+    def counted_candidates(*args, **kwargs):
+        seen["reference"] += 1
+        return candidates(*args, **kwargs)
+
+    monkeypatch.setattr(_fast, "run", counted_run)
+    monkeypatch.setattr(reference, "candidates", counted_candidates)
+    return seen
+
+
+def test_singular_pose_goes_through_the_kernel_once_then_the_reference_once(monkeypatch):
+    """A wrist at s5 = 0: one kernel pass, one NumPy pass, and the result says why."""
+    robot = models.puma560()
+    T = robot.fk(np.array([0.3, 0.4, -0.5, 0.2, 0.0, 0.1]))
+    ik.closed_form.plan_of(robot)
+    seen = _counting(monkeypatch)
+    result = robot.ik(T, limits=False)
+    assert result.singular and "singular" in result.reason
+    assert len(result) > 0
+    assert (seen["kernel"], seen["reference"]) == (1, 1)
+
+
+def test_unreachable_pose_goes_through_the_kernel_once_then_the_reference_once(monkeypatch):
+    """A pose out of reach: one kernel pass; its reason written by one NumPy pass."""
+    robot = models.puma560()
+    T = robot.fk(np.zeros(6))
+    T[:3, 3] *= 10.0
+    ik.closed_form.plan_of(robot)
+    seen = _counting(monkeypatch)
+    result = robot.ik(T)
+    assert len(result) == 0 and result.reason
+    assert (seen["kernel"], seen["reference"]) == (1, 1)
+
+
+def test_batch_solves_each_pose_once_and_only_rounded_poses_again(monkeypatch):
+    """Four poses, one singular, one unreachable, one rounded to 6 decimals: the kernel sees
+    the four and the projected one (not the batch twice), NumPy the singular pose once."""
+    robot = models.puma560()
+    rng = np.random.default_rng(5)
+    q = random_q(robot, rng, 4)
+    q[1, 4] = 0.0
+    T = robot.fk(q)
+    T[2, :3, 3] *= 10.0
+    T[3] = np.round(T[3], 6)
+    ik.closed_form.plan_of(robot)
+    seen = _counting(monkeypatch)
+    result = robot.ik(T, limits=False)
+    assert result.count[2] == 0 and result.reason[2]
+    assert result.singular[1] and result.count[1] > 0
+    assert result.pose_defect[3] > 0 and result.error[3][result.valid[3]].max() < 1e-9
+    assert (seen["kernel"], seen["poses"]) == (2, 5)
+    assert seen["reference"] == 2  # the singular pose, and the reason of the unreachable one

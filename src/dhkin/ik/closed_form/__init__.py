@@ -70,31 +70,22 @@ class CompiledPlan(NamedTuple):
 
 class _Prepared:
     """One robot's closed form at one structure tolerance: its plan (or why there is
-    none), its compiled constants and, once read, its branch labels."""
+    none), its compiled constants and, where there are some, the branch labels that
+    the kernel's bit codes stand for (``names`` in bit order, ``by_code`` per code)."""
 
-    __slots__ = ("_by_code", "_names", "compiled", "plan", "robot")
+    __slots__ = ("by_code", "compiled", "names", "plan", "robot")
 
     def __init__(self, robot: Robot, plan: Plan | NoClosedFormError,
                  compiled: CompiledPlan | None) -> None:
         self.robot = weakref.ref(robot)
         self.plan = plan
         self.compiled = compiled
-        self._names: Names | None = None
-        self._by_code: tuple[tuple[str, ...], ...] | None = None
-
-    def names(self) -> Names:
-        if self._names is None:
-            assert not isinstance(self.plan, NoClosedFormError)
-            self._names = label_names(self.plan)
-        return self._names
-
-    def by_code(self) -> tuple[tuple[str, ...], ...]:
-        """The label tuple of every bit code of the compiled kernel."""
-        if self._by_code is None:
-            names = self.names()
-            self._by_code = tuple(tuple(pair[(bits >> j) & 1] for j, pair in enumerate(names))
-                                  for bits in range(1 << len(names)))
-        return self._by_code
+        self.names: Names = ()
+        self.by_code: tuple[tuple[str, ...], ...] = ()
+        if compiled is not None and not isinstance(plan, NoClosedFormError):
+            self.names = names = label_names(plan)
+            self.by_code = tuple(tuple(pair[(bits >> j) & 1] for j, pair in enumerate(names))
+                                 for bits in range(1 << len(names)))
 
 
 _PREPARED: dict[tuple[int, float], _Prepared] = {}
@@ -253,12 +244,12 @@ def _solve_as_is(
         entry = _prepared(robot, plan.tol)
         if single and not found.delicate[0] and found.count[0] > 0:  # else NumPy says why
             m = int(found.count[0])
-            labels = entry.by_code()
+            labels = entry.by_code
             result = IKResult(q=found.q[0, :m], method=method, error=found.error[0, :m],
                               branches=tuple(map(labels.__getitem__, found.codes[0, :m].tolist())),
                               within_limits=found.within_limits[0, :m], owned=True)
             return result if defect is None else with_defect(result, defect)
-        packed, names = _merged(robot, plan, found, poses, near, limits), entry.names()
+        packed, names = _merged(robot, plan, found, poses, near, limits), entry.names
     if single:
         rows = packed.valid[0]
         table = BranchTable(packed.codes[:1], packed.valid[:1], names)
@@ -309,7 +300,7 @@ def _run_compiled(robot: Robot, plan: Plan, fast: CompiledPlan, poses: FloatArra
     found = _kernels().run(*fast, poses, near, limits, check)
     if not found.ok:
         as_transform(poses)  # raises, naming the defect
-    return _merged(robot, plan, found, poses, near, limits), _prepared(robot, plan.tol).names()
+    return _merged(robot, plan, found, poses, near, limits), _prepared(robot, plan.tol).names
 
 
 def _merged(robot: Robot, plan: Plan, found: Solutions, poses: FloatArray,
