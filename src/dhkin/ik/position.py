@@ -16,6 +16,7 @@ so that offsets and frame choices of any DH table are covered:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,8 +113,8 @@ def stretched_note(margin: FloatArray, valid: BoolArray, coupled: str) -> Note:
     the real candidates, reshaped alike.
     """
     N = margin.shape[0]
-    near = np.abs(margin.reshape(N, -1)) < NEAR_SINGULAR
-    real = valid.reshape(N, near.shape[1], -1).any(axis=-1)
+    near = np.abs(margin.reshape(N, math.prod(margin.shape[1:]))) < NEAR_SINGULAR  # N may be 0
+    real = valid.reshape(N, near.shape[1], math.prod(valid.shape[1:]) // near.shape[1]).any(axis=-1)
     return Note(np.any(near & real, axis=1), lambda k: (
         f"the elbow is fully stretched or folded: {coupled}"))
 
