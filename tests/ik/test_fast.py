@@ -109,7 +109,8 @@ def test_singular_pose_goes_through_the_kernel_once_then_the_reference_once(monk
     ik.closed_form.plan_of(robot)
     seen = _counting(monkeypatch)
     result = robot.ik(T, limits=False)
-    assert result.singular and "singular" in result.reason
+    assert result.singular
+    assert "singular" in result.reason
     assert len(result) > 0
     assert (seen["kernel"], seen["reference"]) == (1, 1)
 
@@ -122,7 +123,8 @@ def test_unreachable_pose_goes_through_the_kernel_once_then_the_reference_once(m
     ik.closed_form.plan_of(robot)
     seen = _counting(monkeypatch)
     result = robot.ik(T)
-    assert len(result) == 0 and result.reason
+    assert len(result) == 0
+    assert result.reason
     assert (seen["kernel"], seen["reference"]) == (1, 1)
 
 
@@ -139,8 +141,11 @@ def test_batch_solves_each_pose_once_and_only_rounded_poses_again(monkeypatch):
     ik.closed_form.plan_of(robot)
     seen = _counting(monkeypatch)
     result = robot.ik(T, limits=False)
-    assert result.count[2] == 0 and result.reason[2]
-    assert result.singular[1] and result.count[1] > 0
-    assert result.pose_defect[3] > 0 and result.error[3][result.valid[3]].max() < 1e-9
+    assert result.count[2] == 0
+    assert result.reason[2]
+    assert result.singular[1]
+    assert result.count[1] > 0
+    assert result.pose_defect[3] > 0
+    assert result.error[3][result.valid[3]].max() < 1e-9
     assert (seen["kernel"], seen["poses"]) == (2, 5)
     assert seen["reference"] == 2  # the singular pose, and the reason of the unreachable one

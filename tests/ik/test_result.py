@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dhkin import models
-from dhkin.ik.result import BranchTable, IKBatchResult, ReasonTable
+from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
 
 
 def test_branch_table_builds_labels_per_pose():
@@ -82,3 +82,24 @@ def test_batch_nearest_checks_the_shape_of_q():
     single = robot.ik(robot.fk(np.full(6, 0.3)))
     with pytest.raises(DHKinError, match="`q` must be an array of numbers"):
         single.nearest("x")
+
+
+def test_result_from_a_solver_equals_the_dataclass_constructed_one():
+    """IKResult._from_solver (the compiled closed form's one-pose result) sets every field
+    as IKResult(..., owned=True) does, read-only arrays included."""
+    import dataclasses
+
+    q, error, inside = np.ones((2, 3)), np.zeros(2), np.array([True, False])
+    branches = (("left",), ("right",))
+    fast = IKResult._from_solver(q.copy(), branches, "m", error.copy(), inside.copy())
+    slow = IKResult(q=q.copy(), branches=branches, method="m", error=error.copy(),
+                    within_limits=inside.copy(), owned=True)
+    assert set(vars(fast)) == {f.name for f in dataclasses.fields(IKResult)}
+    for name in vars(fast):
+        a, b = getattr(fast, name), getattr(slow, name)
+        if isinstance(a, np.ndarray):
+            assert np.array_equal(a, b)
+            assert not a.flags.writeable
+        else:
+            assert a == b
+    assert dataclasses.replace(fast, pose_defect=1e-6).pose_defect == 1e-6

@@ -172,7 +172,7 @@ def solve(
             return with_defect(redundant.nearest(robot, T, near, limits), defect)
     if method != "numeric" and not options:
         try:
-            plan = closed_form.plan_of(robot, structure)
+            plan = closed_form.plan_of(robot, structure_tol)  # None: GEOMETRY_TOL, unchecked
         except NoClosedFormError:
             if method == "analytic" and not _general_6r_applies(robot):
                 raise

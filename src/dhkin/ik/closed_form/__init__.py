@@ -192,7 +192,7 @@ def solve(
         fast = entry.compiled if entry is not None and entry.robot() is robot else None
         if fast is not None and _kernels()._compiled is not None:
             check_translation(T)  # the kernel checks the rotation and the bottom row
-            return _solve(robot, plan, T, q_near, limits, check, pose_tol)
+            return _solve(robot, plan, T, q_near, limits, check, pose_tol, entry)
     T, defect = rigid(T, pose_tol)
     check_translation(T)
     if T.ndim not in (2, 3):
@@ -202,10 +202,11 @@ def solve(
 
 def _solve(
     robot: Robot, plan: Plan, T: FloatArray, q_near: Any, limits: bool, check: bool = True,
-    tol: float | None = None,
+    tol: float | None = None, entry: _Prepared | None = None,
 ) -> IKResult | IKBatchResult:
     """:func:`solve`; ``tol`` given: ``T`` is unchecked, and the poses the compiled kernel
-    refuses as not rigid are checked, projected and solved."""
+    refuses as not rigid are checked, projected and solved. ``entry`` given: the robot's
+    cache entry, whose compiled kernel is running."""
     if plan.deviation > EXACT_TOL:  # a structure accepted within tolerance (refine.needed)
         from dhkin.ik import refine
 
@@ -215,12 +216,12 @@ def _solve(
         result = refine.refine(robot, plan, T, _solve_as_is(robot, plan, T, q_near, limits, True),
                                q_near, limits)
         return result if defect is None else with_defect(result, defect)
-    return _solve_as_is(robot, plan, T, q_near, limits, check, tol)
+    return _solve_as_is(robot, plan, T, q_near, limits, check, tol, entry)
 
 
 def _solve_as_is(
     robot: Robot, plan: Plan, T: FloatArray, q_near: Any, limits: bool, check: bool = True,
-    tol: float | None = None,
+    tol: float | None = None, entry: _Prepared | None = None,
 ) -> IKResult | IKBatchResult:
     """:func:`_solve` without refinement (exact structures, or its first pass)."""
     single = T.ndim == 2
@@ -228,7 +229,7 @@ def _solve_as_is(
     N = poses.shape[0]
     near = as_near_values(q_near, robot.n, N)
     method = f"closed-form: {plan.description}"
-    fast = compiled_plan(robot, plan, N)
+    fast = compiled_plan(robot, plan, N) if entry is None else entry.compiled
     defect = None
     if fast is None:
         packed, names = _run_numpy(robot, plan, poses, near, limits)
@@ -241,15 +242,16 @@ def _solve_as_is(
                 T, defect = rigid(T, tol)
                 poses = T[None] if single else T
                 found = _resolved(fast, found, poses, defect.reshape(N), near, limits, check)
-        entry = _prepared(robot, plan.tol)
-        if single and not found.delicate[0] and found.count[0] > 0:  # else NumPy says why
-            m = int(found.count[0])
-            labels = entry.by_code
-            result = IKResult(q=found.q[0, :m], method=method, error=found.error[0, :m],
-                              branches=tuple(map(labels.__getitem__, found.codes[0, :m].tolist())),
-                              within_limits=found.within_limits[0, :m], owned=True)
-            return result if defect is None else with_defect(result, defect)
+        if entry is None:
+            entry = _prepared(robot, plan.tol)
+        m = found.counts.item() if single else 0
+        if m > 0 and not found.delicate.item():  # else NumPy says why
+            clear = IKResult._from_solver(
+                found.q[0, :m], tuple(map(entry.by_code.__getitem__, found.codes[0].tolist()[:m])),
+                method, found.error[0, :m], found.within_limits[0, :m])
+            return clear if defect is None else with_defect(clear, defect)
         packed, names = _merged(robot, plan, found, poses, near, limits), entry.names
+    result: IKResult | IKBatchResult
     if single:
         rows = packed.valid[0]
         table = BranchTable(packed.codes[:1], packed.valid[:1], names)
@@ -262,7 +264,8 @@ def _solve_as_is(
         result = IKBatchResult(
             q=packed.q, valid=packed.valid,
             branches=BranchTable(packed.codes, packed.valid, names), method=method,
-            singular=packed.singular, reason=packed.reason, error=packed.error,
+            singular=packed.singular, reason=packed.reason,  # type: ignore[arg-type]
+            error=packed.error,
             within_limits=packed.within_limits, owned=True,
         )
     return result if defect is None else with_defect(result, defect)
@@ -277,7 +280,7 @@ def _resolved(fast: CompiledPlan, found: Solutions, poses: FloatArray, defect: F
         return found._replace(ok=True)
     again = _kernels().run(*fast, poses[rows], None if near is None else near[rows],
                            limits, check)
-    for name in ("q", "codes", "error", "within_limits", "count", "delicate"):
+    for name in ("q", "codes", "error", "within_limits", "counts", "delicate"):
         getattr(found, name)[rows] = getattr(again, name)
     return found._replace(ok=again.ok)
 
@@ -311,7 +314,7 @@ def _merged(robot: Robot, plan: Plan, found: Solutions, poses: FloatArray,
     from dhkin.ik.closed_form.assemble import Packed, reasons_of_subset, splice
 
     q, codes, error, inside, count = (found.q, found.codes, found.error, found.within_limits,
-                                      found.count)
+                                      found.counts)
     delicate = found.delicate
     N = poses.shape[0]
     singular = np.zeros(N, dtype=bool)

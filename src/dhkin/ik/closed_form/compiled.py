@@ -773,7 +773,7 @@ _NO_NEAR = np.zeros((1, 6))
 """The kernel's ``q_near`` when there is none (it reads it only with ``has_near``)."""
 
 class Solutions(NamedTuple):
-    """What :func:`run` found for N poses: up to 8 solutions each, NaN-padded past ``count``."""
+    """What :func:`run` found for N poses: up to 8 solutions each, NaN-padded past ``counts``."""
 
     q: FloatArray
     """(N, 8, 6) joint values [rad, m]."""
@@ -784,8 +784,8 @@ class Solutions(NamedTuple):
     """(N, 8) pose error of each solution [m + rad]; NaN with ``check=False``."""
     within_limits: npt.NDArray[np.bool_]
     """(N, 8) the solution lies within the joint limits."""
-    count: npt.NDArray[np.int64]
-    """(N,) number of solutions."""
+    counts: npt.NDArray[np.int64]
+    """(N,) number of solutions of each pose."""
     delicate: npt.NDArray[np.bool_]
     """(N,) poses the NumPy reference must solve: singular or nearly so, or not rigid."""
     ok: bool
@@ -801,7 +801,7 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
     then NaN). Poses that are not rigid are ``delicate`` with no solution, and ``ok``
     is False.
     """
-    solver = kernel()
+    solver = _compiled if _compiled is not None else kernel()
     N = T.shape[0]
     out_q = np.empty((N, 8, 6))  # the kernel writes every entry, NaN past the count
     out_codes = np.empty((N, 8), dtype=np.int64)
@@ -810,8 +810,11 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
     out_count = np.zeros(N, dtype=np.int64)
     delicate = np.zeros(N, dtype=np.bool_)
     near = _NO_NEAR if q_near is None else np.ascontiguousarray(q_near, dtype=float)
-    args = (code, consts, np.ascontiguousarray(T), near, q_near is not None, limits,
-            out_q, out_codes, out_error, out_inside, out_count, delicate)
-    parallel = N > CHUNK
-    ok = solver[0](*args, packed, check) if parallel else solver[1](*args, 0, N, packed, check)
+    T = np.ascontiguousarray(T)
+    if N > CHUNK:  # in parallel chunks
+        ok = solver[0](code, consts, T, near, q_near is not None, limits, out_q, out_codes,
+                       out_error, out_inside, out_count, delicate, packed, check)
+    else:
+        ok = solver[1](code, consts, T, near, q_near is not None, limits, out_q, out_codes,
+                       out_error, out_inside, out_count, delicate, 0, N, packed, check)
     return Solutions(out_q, out_codes, out_error, out_inside, out_count, delicate, bool(ok))
