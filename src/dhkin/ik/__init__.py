@@ -1,11 +1,12 @@
 r"""Inverse kinematics (seed chapter 4): every closed-form solution, or a numerical one.
 
-:func:`solve` is what :meth:`dhkin.Robot.ik` calls. It validates the target,
-decides from the DH table which closed form applies (:mod:`dhkin.ik.structure`:
+:func:`solve` is what :meth:`dhkin.Robot.ik` calls, and it only chooses the solver.
+The DH table decides which closed form applies (:mod:`dhkin.ik.structure`:
 a spherical wrist with an elbow, a spherical or Stanford shoulder, cylindrical or
-Cartesian slides; three parallel axes; planar and SCARA chains), computes every
-branch of every pose with array operations and packs the solutions
-(:mod:`dhkin.ik.closed_form.assemble`). Calibrated arms, within calibration tolerances of a
+Cartesian slides; three parallel axes; planar and SCARA chains), and
+:func:`dhkin.ik.closed_form.solve` computes every branch of every pose (its compiled
+kernel, or its NumPy reference and :mod:`dhkin.ik.closed_form.assemble`); the targets
+are checked by :mod:`dhkin.ik.poses`. Calibrated arms, within calibration tolerances of a
 structured one, get its closed form carried onto them by Newton
 (:mod:`dhkin.ik.calibrated`); other robots without a closed form go to the solver
 of all solutions of the general 6R (``dhkin.ik.general6r``) or the numerical one
