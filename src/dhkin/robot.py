@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -423,10 +423,8 @@ class Robot:
         ``result.pose_defect`` says by how much it was off. ``arm_angle=psi`` gives every
         solution of a 7-joint S-R-S arm at that arm angle (:mod:`dhkin.ik.srs`).
         """
-        from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
-
-        return solve(self, T, q_near=q_near, limits=limits, method=method, pose_tol=pose_tol,
-                     fixed=fixed, arm_angle=arm_angle, **options)
+        return _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
+                           arm_angle=arm_angle, **options)
 
     def ik_path(
         self,
@@ -547,6 +545,16 @@ class Robot:
 
 
 _FLOAT64 = np.dtype(np.float64)
+
+
+@cache
+def _ik_solve() -> Any:
+    """:func:`dhkin.ik.solve`, imported on first use: ``dhkin.ik`` comes after this module
+    (STYLE.md's import order), and an import statement in :meth:`Robot.ik` costs 2 µs of
+    its one-pose call."""
+    from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
+
+    return solve
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:
