@@ -772,6 +772,7 @@ def kernel() -> Any:
 _NO_NEAR = np.zeros((1, 6))
 """The kernel's ``q_near`` when there is none (it reads it only with ``has_near``)."""
 
+
 class Solutions(NamedTuple):
     """What :func:`run` found for N poses: up to 8 solutions each, NaN-padded past ``counts``."""
 
