@@ -45,8 +45,7 @@ def test_compiled_closed_form_runs_for_one_pose_afterwards():
     robot = dhkin.models.puma560()
     T = robot.fk(np.array([0.1, 0.3, -0.2, 0.4, 0.5, 0.6]))
     compiled = robot.ik(T)
-    from dhkin.ik import _run_numpy
-    from dhkin.ik.closed_form import plan_of
+    from dhkin.ik.closed_form import _run_numpy, plan_of
 
     packed, _ = _run_numpy(robot, plan_of(robot), T[None], None, True)
     expected = packed.q[0][packed.valid[0]]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -244,6 +244,14 @@ class Robot:
         table.setflags(write=False)
         return table
 
+    @property
+    def packed_chain(self) -> FloatArray:
+        """Internal (for dhkin's compiled kernels, not part of the public API): the DH
+        table, base and tool packed into one flat array (:attr:`dhkin._kernels.Chain.packed`),
+        built once per robot. The compiled IK solvers check their solutions with it, by
+        the same forward kinematics as :meth:`fk`."""
+        return self._chain.packed
+
     @cached_property
     def _chain(self) -> _kernels.Chain:
         return _kernels.compile_chain(
@@ -412,10 +420,8 @@ class Robot:
         ``result.pose_defect`` says by how much it was off. ``arm_angle=psi`` gives every
         solution of a 7-joint S-R-S arm at that arm angle (:mod:`dhkin.ik.srs`).
         """
-        from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
-
-        return solve(self, T, q_near=q_near, limits=limits, method=method, pose_tol=pose_tol,
-                     fixed=fixed, arm_angle=arm_angle, **options)
+        return _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
+                           arm_angle=arm_angle, **options)
 
     def ik_path(
         self,
@@ -580,6 +586,16 @@ def pose_and_jacobian(robot: Robot, q: npt.ArrayLike) -> tuple[FloatArray, Float
     angular = np.where(revolute[:, None], z, 0.0)
     J = np.concatenate([np.swapaxes(linear, -1, -2), np.swapaxes(angular, -1, -2)], axis=-2)
     return pose, J
+
+
+@cache
+def _ik_solve() -> Any:
+    """:func:`dhkin.ik.solve`, imported on first use: ``dhkin.ik`` comes after this module
+    (STYLE.md's import order), and an import statement in :meth:`Robot.ik` costs 2 µs of
+    its one-pose call."""
+    from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
+
+    return solve
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:

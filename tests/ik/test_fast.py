@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from dhkin import ik, models
+from dhkin.ik import closed_form
 from dhkin.ik.closed_form import compiled as _fast
 from tests.ik.arms import as_modified, elbow_arm, random_q, shoulder_arm, ur_arm
 
@@ -21,13 +22,13 @@ def test_compiled_equals_numpy(make, limits):
     rng = np.random.default_rng(21)
     robot = as_modified(make(rng))
     plan = ik.closed_form.plan_of(robot)
-    fast = ik._compiled(robot, plan)
+    fast = closed_form.compiled_plan(robot, plan)
     assert fast is not None
     q = random_q(robot, rng, 60)
     T = robot.fk(q)
     for near in (None, q + 0.05):
-        expected, names = ik._run_numpy(robot, plan, T, near, limits)
-        found, names_fast = ik._run_compiled(robot, plan, fast, T, near, limits, T)
+        expected, names = closed_form._run_numpy(robot, plan, T, near, limits)
+        found, names_fast = closed_form._run_compiled(robot, plan, fast, T, near, limits)
         assert names == names_fast
         np.testing.assert_allclose(found.q, expected.q, atol=1e-9)
         assert np.array_equal(found.valid, expected.valid)
@@ -41,7 +42,7 @@ def test_kernel_flags_singular_poses_for_the_numpy_path():
     """A wrist at s5 = 0 is handed back (delicate) so the result carries its reason."""
     robot = models.articulated()
     plan = ik.closed_form.plan_of(robot)
-    fast = ik._compiled(robot, plan)
+    fast = closed_form.compiled_plan(robot, plan)
     T = robot.fk(np.array([[0.3, 0.4, -0.5, 0.2, 0.0, 0.1], [0.3, 0.4, -0.5, 0.2, 0.6, 0.1]]))
     *_, delicate, ok = _fast.run(*fast, T, None, True)
     assert ok
@@ -51,7 +52,7 @@ def test_kernel_flags_singular_poses_for_the_numpy_path():
 def test_kernel_reports_non_rigid_pose():
     """A pose with a non-orthonormal rotation makes the kernel report failure."""
     robot = models.puma560()
-    fast = ik._compiled(robot, ik.closed_form.plan_of(robot))
+    fast = closed_form.compiled_plan(robot, ik.closed_form.plan_of(robot))
     T = robot.fk(np.zeros((2, 6)))
     T[1, 0, 0] = 1.5
     *_, ok = _fast.run(*fast, T, None, True)
@@ -67,14 +68,84 @@ def test_compiled_equals_numpy_with_joint_limits(name):
         "a": first.a, "alpha": first.alpha, "offset": first.offset, "d": first.d,
         "qlim": (0.0, 2 * np.pi)}), *robot.joints[1:]))
     plan = ik.closed_form.plan_of(robot)
-    fast = ik._compiled(robot, plan)
+    fast = closed_form.compiled_plan(robot, plan)
     rng = np.random.default_rng(22)
     q = random_q(robot, rng, 80)
     T = robot.fk(q)
     for limits in (True, False):
-        expected, _ = ik._run_numpy(robot, plan, T, q, limits)
-        found, _ = ik._run_compiled(robot, plan, fast, T, q, limits, T)
+        expected, _ = closed_form._run_numpy(robot, plan, T, q, limits)
+        found, _ = closed_form._run_compiled(robot, plan, fast, T, q, limits)
         np.testing.assert_allclose(found.q, expected.q, atol=1e-9)
         assert np.array_equal(found.within_limits, expected.within_limits)
         assert found.reason == expected.reason
         assert np.all(found.q[found.valid][:, 0] >= 0.0)
+
+
+def _counting(monkeypatch):
+    """Count the compiled kernel's calls and poses, and the NumPy reference's calls."""
+    from dhkin.ik.closed_form import reference
+
+    seen = {"kernel": 0, "poses": 0, "reference": 0}
+    run, candidates = _fast.run, reference.candidates
+
+    def counted_run(*args, **kwargs):
+        seen["kernel"] += 1
+        seen["poses"] += args[3].shape[0]
+        return run(*args, **kwargs)
+
+    def counted_candidates(*args, **kwargs):
+        seen["reference"] += 1
+        return candidates(*args, **kwargs)
+
+    monkeypatch.setattr(_fast, "run", counted_run)
+    monkeypatch.setattr(reference, "candidates", counted_candidates)
+    return seen
+
+
+def test_singular_pose_goes_through_the_kernel_once_then_the_reference_once(monkeypatch):
+    """A wrist at s5 = 0: one kernel pass, one NumPy pass, and the result says why."""
+    robot = models.puma560()
+    T = robot.fk(np.array([0.3, 0.4, -0.5, 0.2, 0.0, 0.1]))
+    ik.closed_form.plan_of(robot)
+    seen = _counting(monkeypatch)
+    result = robot.ik(T, limits=False)
+    assert result.singular
+    assert "singular" in result.reason
+    assert len(result) > 0
+    assert (seen["kernel"], seen["reference"]) == (1, 1)
+
+
+def test_unreachable_pose_goes_through_the_kernel_once_then_the_reference_once(monkeypatch):
+    """A pose out of reach: one kernel pass; its reason written by one NumPy pass."""
+    robot = models.puma560()
+    T = robot.fk(np.zeros(6))
+    T[:3, 3] *= 10.0
+    ik.closed_form.plan_of(robot)
+    seen = _counting(monkeypatch)
+    result = robot.ik(T)
+    assert len(result) == 0
+    assert result.reason
+    assert (seen["kernel"], seen["reference"]) == (1, 1)
+
+
+def test_batch_solves_each_pose_once_and_only_rounded_poses_again(monkeypatch):
+    """Four poses, one singular, one unreachable, one rounded to 6 decimals: the kernel sees
+    the four and the projected one (not the batch twice), NumPy the singular pose once."""
+    robot = models.puma560()
+    rng = np.random.default_rng(5)
+    q = random_q(robot, rng, 4)
+    q[1, 4] = 0.0
+    T = robot.fk(q)
+    T[2, :3, 3] *= 10.0
+    T[3] = np.round(T[3], 6)
+    ik.closed_form.plan_of(robot)
+    seen = _counting(monkeypatch)
+    result = robot.ik(T, limits=False)
+    assert result.count[2] == 0
+    assert result.reason[2]
+    assert result.singular[1]
+    assert result.count[1] > 0
+    assert result.pose_defect[3] > 0
+    assert result.error[3][result.valid[3]].max() < 1e-9
+    assert (seen["kernel"], seen["poses"]) == (2, 5)
+    assert seen["reference"] == 2  # the singular pose, and the reason of the unreachable one

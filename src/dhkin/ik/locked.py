@@ -207,21 +207,20 @@ def _middle(robot: Robot, first: int, last: int, interior: dict[int, float]
 def _faster_reversed(chain: Robot) -> Robot | None:
     """:func:`reversed_chain` of ``chain`` where ``chain``'s closed form solves it from the
     tool (NumPy only) and the reversed chain has a compiled kernel; else None."""
-    from dhkin.ik import _compiled
-    from dhkin.ik.closed_form import plan_of
+    from dhkin.ik.closed_form import compiled_plan, plan_of
 
     try:
         plan = plan_of(chain)
     except NoClosedFormError:
         return None
-    if not plan.reversed or _compiled(chain, plan) is not None:
+    if not plan.reversed or compiled_plan(chain, plan) is not None:
         return None
     reverse = reversed_chain(chain)
     try:
         reverse_plan = plan_of(reverse)
     except NoClosedFormError:  # pragma: no cover - the reversed chain has the structure
         return None
-    return reverse if _compiled(reverse, reverse_plan) is not None else None
+    return reverse if compiled_plan(reverse, reverse_plan) is not None else None
 
 
 def reversed_chain(chain: Robot) -> Robot:
@@ -402,15 +401,15 @@ def _solve_chain(chain: Robot, target: FloatArray, near: Any, limits: bool, meth
     rigid T: rigid itself): a chain with a closed form goes straight to it (as
     :func:`dhkin.ik.solve` would, without checking the pose again), any other through
     :func:`dhkin.ik.solve`."""
-    from dhkin.ik import _closed_form, _prepared, _structure_tol
+    from dhkin.ik import closed_form
 
     if method != "numeric" and not options:
         try:
-            plan = _prepared(chain, _structure_tol(structure_tol))[0]
+            plan = closed_form.plan_of(chain, structure_tol)
         except NoClosedFormError:
             plan = None
         if plan is not None:
-            return _closed_form(chain, plan, target, near, limits, check)
+            return closed_form.solve(chain, plan, target, near, limits, check)
     from dhkin.ik import solve as solve_chain
 
     return solve_chain(chain, target, q_near=near, limits=limits, method=method, check=check,
