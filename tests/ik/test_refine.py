@@ -40,7 +40,7 @@ def test_unrefined_closed_form_misses_by_the_deviation(arm):
     from dhkin.ik import _closed_form_as_is
 
     T = arm.fk(np.full(6, 0.4))
-    raw = _closed_form_as_is(arm, closed_form(arm), T, None, False, True)
+    raw = _closed_form_as_is(arm, closed_form.plan_of(arm), T, None, False, True)
     assert np.max(raw.error) > 1e-9
     assert np.max(arm.ik(T, limits=False).error) <= 1e-10
 

@@ -22,6 +22,7 @@ from typing import Any, TypeVar, overload
 import numpy as np
 import numpy.typing as npt
 
+from dhkin import _kernels
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
 from dhkin.ik.structure import Plan, _size
 from dhkin.robot import Robot
@@ -80,6 +81,9 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
         their errors; poses where that failed solved by the general 6R.
     """
     size, method = _constants(plan)
+    kernel = _kernel(robot)
+    if kernel is not None:  # one compiled pass: polish the rough rows, say which pose failed
+        return _refine_compiled(robot, kernel, size, method, T, result, q_near, limits)
     if isinstance(result, IKResult):
         x, error = np.array(result.q), np.array(result.error)
         rough = ~(error <= SOLUTION_TOL * size)  # the closed form may be exact regardless
@@ -110,6 +114,103 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
     other = _general(robot, T[redo], near, limits)
     assert isinstance(other, IKBatchResult)
     return _merge(refined, other, redo)
+
+
+def _refine_compiled(robot: Robot, kernel: tuple[Any, Any], size: float, method: str,
+                     T: FloatArray, result: IKResult | IKBatchResult, q_near: Any,
+                     limits: bool) -> IKResult | IKBatchResult:
+    """:func:`refine` by the compiled :func:`_refine_range` (one call for every pose)."""
+    run, chain = kernel
+    single = isinstance(result, IKResult)
+    q = np.array(result.q[None] if single else result.q, dtype=float)
+    error = np.array(result.error[None] if single else result.error, dtype=float)
+    valid = (np.ones(q.shape[:2], dtype=np.bool_) if single
+             else np.ascontiguousarray(result.valid))
+    failed = np.empty(q.shape[0], dtype=np.bool_)
+    run(np.ascontiguousarray(T[None] if single else T, dtype=float), q, error, valid,
+        SOLUTION_TOL * size, chain.links, chain.kinds, chain.modified, chain.base, chain.tool,
+        NEWTON_STEPS, 1e-14 * size, failed)
+    if single:
+        if failed[0]:
+            return _general(robot, T, q_near, limits)
+        return IKResult(q=q[0], branches=result.branches, method=method,
+                        singular=result.singular, reason=result.reason, error=error[0],
+                        within_limits=result.within_limits, owned=True)
+    assert isinstance(result, IKBatchResult)
+    refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches, method=method,
+                            singular=result.singular, reason=result.reason, error=error,
+                            within_limits=result.within_limits, owned=True)
+    redo = np.flatnonzero(failed)
+    if redo.size == 0:
+        return refined
+    near = None if q_near is None else np.broadcast_to(
+        np.asarray(q_near, dtype=float).reshape(-1, robot.n), (T.shape[0], robot.n))[redo]
+    other = _general(robot, T[redo], near, limits)
+    assert isinstance(other, IKBatchResult)
+    return _merge(refined, other, redo)
+
+
+_polish: Any = None
+_state: dict[str, Any] = {}
+
+
+def _kernel(robot: Robot) -> tuple[Any, Any] | None:
+    """The compiled :func:`_refine_range` and the robot's chain constants, or None: without
+    numba, or where no compiled kernels run yet in this process (as
+    :func:`dhkin.ik.numeric.newton_polish`)."""
+    kernel = _state.get("kernel")
+    if kernel is None:
+        if not any(map(_kernels.ready, ("numeric", "general-6r", "closed-form"))):
+            return None
+        kernel = _state["kernel"] = _compile()
+    if kernel is False:
+        return None
+    return kernel, _state["numeric"]._chain(robot)
+
+
+def _compile() -> Any:
+    """Compile :func:`_refine_range` (it calls numeric's compiled polish); False without
+    numba (decided: no kernel)."""
+    global _polish
+    from dhkin.ik import numeric
+
+    _state["numeric"] = numeric
+    numba = _kernels.numba_module()
+    if numba is None or numeric._numba_solver() is None:
+        return False
+    _polish = numeric._numba_state["polish"]
+    return numba.njit(cache=True, nogil=True)(_refine_range)
+
+
+def _refine_range(T: Any, q: Any, error: Any, valid: Any, tol: float, links: Any, kinds: Any,
+                  modified: bool, base: Any, tool: Any, steps: int, converged: float,
+                  failed: Any) -> None:  # pragma: no cover - compiled by numba
+    """In place: every valid row of ``q`` (N, m, n) whose ``error`` is above ``tol`` polished
+    towards ``T`` (N, 4, 4) by :func:`dhkin.ik.numeric.newton_polish`'s compiled loop (the
+    same settings as :func:`_newton`); failed[k]: a valid row of pose k is still above it."""
+    N, m, n = q.shape
+    target = np.empty((1, 4, 4))
+    row = np.empty((1, n))
+    found = np.empty(1)
+    jacobian = np.empty((1, 6, n))
+    for k in range(N):
+        bad = False
+        for s in range(m):
+            if not valid[k, s] or error[k, s] <= tol:
+                continue
+            for i in range(4):
+                for j in range(4):
+                    target[0, i, j] = T[k, i, j]
+            for j in range(n):
+                row[0, j] = q[k, s, j]
+            _polish(target, row, links, kinds, modified, base, tool, steps, converged, 3, 0.7,
+                    1e-14, found, jacobian)
+            for j in range(n):
+                q[k, s, j] = row[0, j]
+            error[k, s] = found[0]
+            if not found[0] <= tol:
+                bad = True
+        failed[k] = bad
 
 
 def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
