@@ -84,8 +84,8 @@ if TYPE_CHECKING:
     from dhkin.ik.structure import Plan
     from dhkin.robot import Robot
 
-__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT",
-           "Nominal", "applies", "nominal", "solve", "solve_valid"]
+__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT", "WHY",
+           "Nominal", "applies", "handed_on", "nominal", "solve", "solve_valid"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -448,7 +448,8 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
     N = poses.shape[0]
     near = as_near_values(q_near, 6, N)
     cand, valid, codes, delicate = _raw(setup, poses, near)
-    x, error, certified, missed = _carry(robot, setup, poses, cand, valid, delicate)
+    x, error, why, missed = _carry(robot, setup, poses, cand, valid, delicate)
+    certified = why == 0
     handed = np.flatnonzero(~certified)
     method = f"closed-form on the nominal arm ({setup.nominal.description}) + Newton"
     if single and handed.size:
@@ -496,14 +497,69 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
         singular=singular, reason=reasons, error=error, within_limits=within, owned=True)
 
 
-def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: BoolArray,
-           delicate: BoolArray) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
-    """Newton from the nominal solutions on the true arm: x (N, m, 6), pose error (N, m),
-    certified (N,) and missed (N,).
+WHY = ("nominal pose singular", "Newton did not converge", "Newton moved too far",
+       "near-singular solution", "two solutions converged together",
+       "a missing nominal branch comes near")
+"""Why a pose is handed to the general 6R: bit k of :func:`_carry`'s ``why`` is ``WHY[k]``
+(the certificate's checks in the module docstring's order)."""
+DELICATE, UNCONVERGED, FAR, ILL, TOGETHER, NEAR_MISS = (1 << k for k in range(len(WHY)))
 
-    ``missed`` is how far the closest missing branch of the nominal arm misses the pose
-    (inf where none is missing).
+
+def handed_on(robot: Robot, T: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Why each pose of ``T`` (4, 4) or (N, 4, 4) would go to the general 6R: a bit mask
+    (N,) of :data:`WHY`, 0 where the carried nominal solutions are certified.
+
+    Raises
+    ------
+    DHKinError
+        ``robot`` is not a calibrated arm (:func:`applies`).
     """
+    setup = _setup(robot)
+    if setup is None:
+        raise DHKinError("the robot is not a calibrated arm near a structured one: "
+                         "it has an exact closed form, or no snap within the bounds gives one.")
+    poses = as_transform(T).reshape(-1, 4, 4)
+    cand, valid, _codes, delicate = _raw(setup, poses, None)
+    return _carry(robot, setup, poses, cand, valid, delicate)[2]
+
+
+def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: BoolArray,
+           delicate: BoolArray) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64],
+                                         FloatArray]:
+    """Newton from the nominal solutions on the true arm: x (N, m, 6), pose error (N, m),
+    why (N,) and missed (N,); ``valid`` loses the rows that are not finite (in place).
+
+    ``why`` is the bit mask of the failed checks (:data:`WHY`), 0 for a certified pose;
+    ``missed`` is how far the closest missing branch of the nominal arm misses the pose
+    (inf where none is missing). One compiled pass where numba is installed
+    (:func:`_carry_range`), else :func:`_carry_numpy`.
+    """
+    kernel = _carry_kernel()
+    if kernel is None:
+        return _carry_numpy(robot, setup, T, cand, valid, delicate)
+    from dhkin.ik import numeric
+
+    true, arm = numeric._chain(robot), numeric._chain(setup.nominal.robot)
+    N, m, n = cand.shape
+    x = np.empty((N, m, n))
+    errors = np.empty((N, m))
+    why = np.empty(N, dtype=np.int64)
+    missed = np.empty(N)
+    bound = SINGULAR_FACTOR * setup.margin
+    kernel(np.ascontiguousarray(T), np.ascontiguousarray(cand), valid, delicate,
+           true.links, true.kinds, true.modified, true.base, true.tool,
+           arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
+           general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size, general6r.STALL_STEPS,
+           general6r.STALL_RATIO, general6r.NEWTON_DAMPING, general6r.ACCEPT_TOL * setup.size,
+           STEP_LIMIT, bound * bound, SEPARATION, MARGIN_FACTOR * setup.margin,
+           x, errors, why, missed)
+    return x, errors, why, missed
+
+
+def _carry_numpy(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray,
+                 valid: BoolArray, delicate: BoolArray) -> tuple[
+        FloatArray, FloatArray, npt.NDArray[np.int64], FloatArray]:
+    """:func:`_carry` in NumPy (the general 6R's polish where numba is missing)."""
     N = cand.shape[0]
     finite = np.all(np.isfinite(cand), axis=-1)
     valid &= finite
@@ -520,16 +576,23 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
     else:
         moved, error, jacobians = general6r._polish_numpy(robot, target, start.copy(), size)
     step = np.max(np.abs(moved - start), axis=-1)
-    good = (error < general6r.ACCEPT_TOL * size) & (step <= STEP_LIMIT)
+    converged = error < general6r.ACCEPT_TOL * size
+    near = converged & (step <= STEP_LIMIT)
     # near-singular solutions: the true arm may have more there
-    good[good] = _well_conditioned(jacobians[good], SINGULAR_FACTOR * setup.margin)
-    certified = ~delicate & (np.bincount(pose_index[~good], minlength=N) == 0)
+    well = near.copy()
+    well[near] = _well_conditioned(jacobians[near], SINGULAR_FACTOR * setup.margin)
+
+    def some(rows: BoolArray) -> npt.NDArray[np.int64]:
+        return (np.bincount(pose_index[rows], minlength=N) > 0).astype(np.int64)
+
+    why = (delicate.astype(np.int64) * DELICATE + some(~converged) * UNCONVERGED
+           + some(converged & ~near) * FAR + some(near & ~well) * ILL)
     x = np.full_like(cand, np.nan)
     x[pose_index, slot] = moved
     errors = np.full(valid.shape, np.inf)
     errors[pose_index, slot] = error
     # two rows of one pose that converged to one solution
-    certified &= ~_converged_together(x, valid, setup.revolute)
+    why += _converged_together(x, valid, setup.revolute).astype(np.int64) * TOGETHER
     # the branches that do not exist at the nominal arm: how closely they miss the pose
     missed = np.full(N, np.inf)
     absent = ~valid & finite
@@ -539,8 +602,95 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
         miss[pose_absent, slot_absent] = _miss(setup.nominal.robot, T[pose_absent],
                                                cand[pose_absent, slot_absent])
         missed = miss.min(axis=1)
-    certified &= missed > MARGIN_FACTOR * setup.margin
-    return x, errors, certified, missed
+    why += (missed <= MARGIN_FACTOR * setup.margin).astype(np.int64) * NEAR_MISS
+    return x, errors, why, missed
+
+
+def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds: Any,
+                 modified: bool, base: Any, tool: Any, nominal_links: Any, nominal_kinds: Any,
+                 nominal_modified: bool, nominal_base: Any, nominal_tool: Any, revolute: Any,
+                 steps: int, converged: float, stall_steps: int, stall_ratio: float,
+                 damping: float, accept: float, step_limit: float, bound_sq: float,
+                 separation: float, near_miss: float, x: Any, errors: Any, why: Any,
+                 missed: Any) -> None:  # pragma: no cover - numba
+    """:func:`_carry_numpy`, pose after pose: numeric's compiled polish per row, the
+    Cholesky and duplicate tests of :func:`_psd_range` and :func:`_together_range`."""
+    N, m, n = cand.shape
+    target = np.empty((1, 4, 4))
+    row = np.empty((1, n))
+    found = np.empty(1)
+    jacobian = np.empty((1, 6, n))
+    conditioned = np.empty(1, dtype=np.bool_)
+    together = np.empty(1, dtype=np.bool_)
+    for k in range(N):
+        for i in range(4):
+            for j in range(4):
+                target[0, i, j] = T[k, i, j]
+        bits = 1 if delicate[k] else 0
+        closest = np.inf
+        for s in range(m):
+            finite = True
+            for j in range(n):
+                finite = finite and cand[k, s, j] - cand[k, s, j] == 0.0
+            valid[k, s] = valid[k, s] and finite
+            errors[k, s] = np.inf
+            for j in range(n):
+                row[0, j] = cand[k, s, j]
+                x[k, s, j] = np.nan
+            if not finite:
+                continue
+            if not valid[k, s]:  # a branch missing at the nominal arm: its closest approach
+                _polish(target, row, nominal_links, nominal_kinds, nominal_modified,
+                        nominal_base, nominal_tool, 0, 0.0, 0, 1.0, damping, found, jacobian)
+                closest = min(closest, found[0])
+                continue
+            _polish(target, row, links, kinds, modified, base, tool, steps, converged,
+                    stall_steps, stall_ratio, damping, found, jacobian)
+            step = 0.0
+            for j in range(n):
+                x[k, s, j] = row[0, j]
+                step = max(step, abs(row[0, j] - cand[k, s, j]))
+            errors[k, s] = found[0]
+            if not found[0] < accept:
+                bits |= 2
+            elif not step <= step_limit:
+                bits |= 4
+            else:
+                _psd(jacobian, bound_sq, conditioned)
+                if not conditioned[0]:
+                    bits |= 8
+        _together(x[k:k + 1], valid[k:k + 1], revolute, separation, together)
+        if together[0]:
+            bits |= 16
+        if closest <= near_miss:
+            bits |= 32
+        why[k] = bits
+        missed[k] = closest
+
+
+_psd: Any = None
+_together: Any = None
+_polish: Any = None
+
+
+def _carry_kernel() -> Any:
+    """The compiled :func:`_carry_range`, or None (no numba, or no compiled kernels yet in
+    this process: as :func:`dhkin.ik.numeric.newton_polish`)."""
+    if "carry" in _raw_state:
+        return _raw_state["carry"]
+    from dhkin.ik import numeric
+
+    if not any(map(_kernels.ready, ("numeric", "general-6r", "closed-form"))):
+        return None
+    checks = _check_kernels()
+    compiled = None
+    if checks is not None and numeric._numba_solver() is not None:
+        global _psd, _together, _polish
+        _psd, _together = checks[0], checks[1]
+        _polish = numeric._numba_state["polish"]
+        compiled = _kernels.numba_module().njit(cache=True, nogil=True)(_carry_range)
+    _raw_state["carry"] = compiled
+    return compiled
 
 
 def _miss(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
