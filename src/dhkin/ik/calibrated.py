@@ -447,10 +447,14 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
     poses = T[None] if single else T
     N = poses.shape[0]
     near = as_near_values(q_near, 6, N)
-    cand, valid, codes, delicate = _raw(setup, poses, near)
-    x, error, why, missed = _carry(robot, setup, poses, cand, valid, delicate)
-    certified = why == 0
-    handed = np.flatnonzero(~certified)
+    solved = _solved(robot, setup, poses, near, limits)
+    if solved is not None:  # the whole pass compiled: _solve_range
+        q, error, within, keep, codes, count, valid, why, missed = solved
+        handed = np.flatnonzero(why)
+    else:
+        cand, valid, codes, delicate = _raw(setup, poses, near)
+        x, error, why, missed = _carry(robot, setup, poses, cand, valid, delicate)
+        handed = np.flatnonzero(why)
     method = f"closed-form on the nominal arm ({setup.nominal.description}) + Newton"
     if single and handed.size:
         result = general6r.solve(robot, T, q_near=q_near, limits=limits)
@@ -458,9 +462,10 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
         return dataclasses.replace(
             result, method=f"{general6r.METHOD} (calibrated arm near a branch boundary of its "
                            f"nominal arm: {setup.nominal.description})")
-    q, error, within, keep, codes = _tidy(robot, setup, x, error, valid & certified[:, None],
-                                          codes, near, limits)
-    count = keep.sum(axis=1)
+    if solved is None:
+        q, error, within, keep, codes = _tidy(robot, setup, x, error, valid & (why == 0)[:, None],
+                                              codes, near, limits)
+        count = keep.sum(axis=1)
     if single:
         m = int(count[0])
         labels = tuple(map(setup.by_code.__getitem__, codes[0, :m].tolist()))
@@ -666,6 +671,87 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
             bits |= 32
         why[k] = bits
         missed[k] = closest
+
+
+def _solved(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | None,
+            limits: bool) -> tuple[Any, ...] | None:
+    """:func:`_raw`, :func:`_carry` and :func:`_tidy` (of the certified poses) in one compiled
+    call (:func:`_solve_range`): q, error, within limits, valid, codes (N, w), count (N,),
+    the nominal valid (N, 8), why (N,), missed (N,); None where a part is not compiled."""
+    kernel = _solve_kernel() if setup.compiled is not None else None
+    if kernel is None:
+        return None
+    from dhkin.ik import numeric
+
+    true, arm = numeric._chain(robot), numeric._chain(setup.nominal.robot)
+    code, constants = setup.compiled  # type: ignore[misc]
+    low, high, limited = setup.limits
+    bound = SINGULAR_FACTOR * setup.margin
+    out = kernel(code, constants, np.ascontiguousarray(T),
+                 _NO_NEAR if near is None else np.ascontiguousarray(near), near is not None,
+                 true.links, true.kinds, true.modified, true.base, true.tool,
+                 arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
+                 general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size,
+                 general6r.STALL_STEPS, general6r.STALL_RATIO, general6r.NEWTON_DAMPING,
+                 general6r.ACCEPT_TOL * setup.size, STEP_LIMIT, bound * bound, SEPARATION,
+                 MARGIN_FACTOR * setup.margin, limits, low, high, limited)
+    q, error, inside, keep, codes, count, valid, why, missed = out
+    width = int(count.max(initial=0))
+    return (q[:, :width], error[:, :width], inside[:, :width], keep[:, :width],
+            codes[:, :width], count, valid, why, missed)
+
+
+def _solve_range(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
+                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
+                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
+                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
+                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
+                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
+                 limits: bool, low: Any, high: Any,
+                 limited: bool) -> Any:  # pragma: no cover - numba
+    """:func:`_raw_range`, :func:`_carry_range` and :func:`_tidy_range` in one call."""
+    N = T.shape[0]
+    cand = np.full((N, 8, 6), np.nan)
+    valid = np.zeros((N, 8), dtype=np.bool_)
+    codes = np.zeros((N, 8), dtype=np.int64)
+    delicate = np.zeros(N, dtype=np.bool_)
+    _raw_nb(family, c, T, near, has_near, cand, valid, codes, delicate)
+    x, errors = np.empty((N, 8, 6)), np.empty((N, 8))
+    why, missed = np.empty(N, dtype=np.int64), np.empty(N)
+    _carry_nb(T, cand, valid, delicate, links, kinds, modified, base, tool, nominal_links,
+              nominal_kinds, nominal_modified, nominal_base, nominal_tool, revolute, steps,
+              converged, stall_steps, stall_ratio, damping, accept, step_limit, bound_sq,
+              separation, near_miss, x, errors, why, missed)
+    certified = valid.copy()
+    for k in range(N):
+        if why[k] != 0:
+            for s in range(8):
+                certified[k, s] = False
+    out_q, out_error = np.empty((N, 8, 6)), np.empty((N, 8))
+    out_inside, out_keep = np.empty((N, 8), dtype=np.bool_), np.empty((N, 8), dtype=np.bool_)
+    out_codes, count = np.empty((N, 8), dtype=np.int64), np.empty(N, dtype=np.int64)
+    _tidy_nb(x, errors, certified, codes, near, has_near, limits, revolute, low, high, limited,
+             out_q, out_error, out_inside, out_keep, out_codes, count)
+    return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
+
+
+_raw_nb: Any = None
+_carry_nb: Any = None
+_tidy_nb: Any = None
+
+
+def _solve_kernel() -> Any:
+    """The compiled :func:`_solve_range`, or None (as :func:`_carry_kernel`)."""
+    if "solve" in _raw_state:
+        return _raw_state["solve"]
+    carry = _carry_kernel()
+    if carry is None:
+        return None  # not decided while no compiled kernel runs yet
+    global _raw_nb, _carry_nb, _tidy_nb
+    _raw_nb, _carry_nb, _tidy_nb = _raw_kernel(), carry, _check_kernels()[2]
+    compiled = _kernels.numba_module().njit(cache=True, nogil=True)(_solve_range)
+    _raw_state["solve"] = compiled
+    return compiled
 
 
 _psd: Any = None
