@@ -12,10 +12,14 @@ form applies. Random joint values give the poses. Prints, per arm:
 - how many poses the calibrated path handed to the general 6R, and the poses whose
   solution set differs from the general 6R's (modulo 2π, 1e-6 rad), split into those the
   calibrated path answered itself and those the general 6R answered (on the subset);
-- poses whose generating q was not found.
+- poses whose generating q was not found;
+- with ``--why``, after the table: why the handed poses were handed on
+  (``dhkin.ik.calibrated.handed_on``, a pose counted under each check it failed), and
+  how many of them the general 6R gave more solutions than the nominal arm's carried
+  ones (those really needed it).
 
 Run:
-    python benchmarks/ik_calibrated.py [--poses 10000] [--single 200] [--mm 0.5] [--mrad 1]
+    python benchmarks/ik_calibrated.py [--poses 10000] [--single 200] [--mm 0.5] [--mrad 1] [--why]
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import time
 import numpy as np
 
 import dhkin
-from dhkin.ik import general6r
+from dhkin.ik import calibrated, general6r
 
 KR16 = [(0.26, -np.pi / 2, 0.675, 0.0), (0.68, 0.0, 0.0, 0.0), (0.035, np.pi / 2, 0.0, 0.0),
         (0.0, -np.pi / 2, -0.67, 0.0), (0.0, np.pi / 2, 0.0, 0.0), (0.0, np.pi, -0.158, 0.0)]
@@ -80,6 +84,21 @@ def single(robot: dhkin.Robot, T: np.ndarray, count: int) -> float:
     return float(np.median(times)) * 1e6
 
 
+def carried_counts(robot: dhkin.Robot, T: np.ndarray, why: np.ndarray) -> np.ndarray:
+    """Distinct converged solutions of the nominal arm's carried rows, per pose."""
+    setup = calibrated._setup(robot)
+    cand, valid, _, delicate = calibrated._raw(setup, T, None)
+    x, error, _, _ = calibrated._carry(robot, setup, T, cand, valid, delicate)
+    good = valid & (error < general6r.ACCEPT_TOL * setup.size)
+    counts = np.zeros(len(T), dtype=int)
+    for k in np.flatnonzero(why):
+        rows = x[k][good[k]]
+        if len(rows):
+            close = gap(rows, rows) < SAME_TOL
+            counts[k] = len({int(np.argmax(row)) for row in close})
+    return counts
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=10_000)
@@ -87,6 +106,7 @@ def main() -> None:
     parser.add_argument("--mm", type=float, default=0.5)
     parser.add_argument("--mrad", type=float, default=1.0)
     parser.add_argument("--seed", type=int, default=14)
+    parser.add_argument("--why", action="store_true", help="why poses were handed on")
     args = parser.parse_args()
     dhkin.compile(["closed-form", "general-6r", "numeric"])  # steady state: compiled kernels at every size (issue 15's rule
     # would keep small calls on NumPy in a fresh process)
@@ -98,6 +118,7 @@ def main() -> None:
     header = ("arm", "nominal batch", "nominal 1", "calib. batch", "calib. 1", "ratio batch",
               "ratio 1", "6R batch", "to 6R", "differ (own)", "differ (6R)", "q missed")
     print(" | ".join(header))
+    reasons = []
     for name, nominal in arms.items():
         robot = perturb(nominal, rng, args.mm * 1e-3, args.mrad * 1e-3)
         q = rng.uniform(-np.pi, np.pi, (args.poses, 6))
@@ -112,6 +133,7 @@ def main() -> None:
         general = general6r.solve(robot, T)
         general_batch = (time.perf_counter() - start) / len(T) * 1e6
         handed = own = theirs = missed = 0
+        why = calibrated.handed_on(robot, T)
         for k in range(len(T)):
             mine = result[k].q  # type: ignore[index]
             by_6r = any(label[0].startswith("root ")
@@ -124,11 +146,25 @@ def main() -> None:
                     own += 1
             if len(mine) == 0 or gap(mine, q[k:k + 1]).min() >= SAME_TOL:
                 missed += 1
+        reasons.append((name, why, general.count, carried_counts(robot, T, why)))
         row = (name, f"{nominal_batch:.1f}", f"{nominal_one:.1f}", f"{calibrated_batch:.1f}",
                f"{calibrated_one:.1f}", f"{calibrated_batch / nominal_batch:.1f}",
                f"{calibrated_one / nominal_one:.1f}", f"{general_batch:.1f}", str(handed),
                str(own), str(theirs), str(missed))
         print(" | ".join(row), flush=True)
+    if args.why:
+        print("\nwhy the poses were handed on (a pose under each check it failed); "
+              "'needed': the general 6R has more solutions than were carried")
+        for name, why, general_count, carried in reasons:
+            handed = why != 0
+            print(f"{name}: {int(handed.sum())} handed, "
+                  f"{int((handed & (general_count > carried)).sum())} needed")
+            for bit, text in enumerate(calibrated.WHY):
+                hit = (why >> bit) & 1 == 1
+                alone = why == 1 << bit
+                if hit.any():
+                    print(f"  {text}: {int(hit.sum())} ({int(alone.sum())} for this alone), "
+                          f"needed {int((hit & (general_count > carried)).sum())}")
 
 
 if __name__ == "__main__":

@@ -297,3 +297,55 @@ def test_compiled_tidy_equals_the_numpy_one(monkeypatch: pytest.MonkeyPatch, wit
     np.testing.assert_array_equal(code[keep], second[4][keep])
     assert keep.sum() > 0
     assert not limits or inside[keep].all()
+
+
+@pytest.mark.parametrize("with_near", [False, True])
+def test_compiled_pass_equals_the_numpy_one(monkeypatch: pytest.MonkeyPatch,
+                                            with_near: bool) -> None:
+    """The one compiled call (candidates, Newton, certificate, tidy) gives the NumPy
+    pass's solutions, labels, hand-offs and reasons, also with limits and q_near."""
+    rng = np.random.default_rng(10)
+    robot = perturb(models.puma560(), rng, 5e-4, 1e-3)  # with the PUMA's limits
+    q = rng.uniform(-np.pi, np.pi, (40, 6))
+    T = robot.fk(q)
+    near = q + 0.1 if with_near else None
+    first = robot.ik(T, q_near=near)
+    for key in ("solve", "carry"):
+        monkeypatch.setitem(calibrated._raw_state, key, None)  # the NumPy certificate
+    second = robot.ik(T, q_near=near)
+    assert isinstance(first, IKBatchResult)
+    assert isinstance(second, IKBatchResult)
+    assert first.method == second.method
+    np.testing.assert_array_equal(first.valid, second.valid)
+    np.testing.assert_allclose(first.q[first.valid], second.q[second.valid], atol=1e-12)
+    assert [first.branches[k] for k in range(len(T))] == [second.branches[k]
+                                                          for k in range(len(T))]
+    assert list(first.reason) == list(second.reason)
+    assert first.count.sum() > 0
+
+
+def test_handed_on_says_why_and_matches_the_hand_off() -> None:
+    """handed_on: a bit mask of WHY per pose, non-zero exactly for the poses that the
+    solver hands to the general 6R; the stretched elbow of test_stretched_elbow_is_handed_on
+    is near a missing branch or near-singular."""
+    rng = np.random.default_rng(5)
+    robot = perturb(arm("puma560"), rng, 5e-4, 1e-3)
+    q = rng.uniform(-np.pi, np.pi, (60, 6))
+    q[:3] = [0.3, -0.4, 0.0, 0.2, 0.9, 0.1]
+    scan = np.tile(q[0], (3601, 1))
+    scan[:, 2] = np.linspace(-np.pi, np.pi, 3601)
+    frames = robot.fk_all(scan)
+    reach = np.linalg.norm(frames[:, 4, :3, 3] - frames[:, 1, :3, 3], axis=-1)
+    q[:3, 2] = scan[int(np.argmax(reach)), 2] + np.array([-1e-3, 0.0, 1e-3])
+    T = robot.fk(q)
+    why = calibrated.handed_on(robot, T)
+    assert why.shape == (60,)
+    assert np.all((why >= 0) & (why < 1 << len(calibrated.WHY)))
+    result = robot.ik(T)
+    assert isinstance(result, IKBatchResult)
+    np.testing.assert_array_equal(why != 0, [by_general(result, k) for k in range(60)])
+    assert np.all(why[:3] & (calibrated.NEAR_MISS | calibrated.ILL))
+    assert np.count_nonzero(why == 0) > 30
+    assert calibrated.handed_on(robot, T[5]).shape == (1,)
+    with pytest.raises(DHKinError, match="not a calibrated arm"):
+        calibrated.handed_on(arm("puma560"), T)
