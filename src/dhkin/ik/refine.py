@@ -121,22 +121,24 @@ def _refine_compiled(robot: Robot, kernel: tuple[Any, Any], size: float, method:
                      limits: bool) -> IKResult | IKBatchResult:
     """:func:`refine` by the compiled :func:`_refine_range` (one call for every pose)."""
     run, chain = kernel
-    single = isinstance(result, IKResult)
-    q = np.array(result.q[None] if single else result.q, dtype=float)
-    error = np.array(result.error[None] if single else result.error, dtype=float)
-    valid = (np.ones(q.shape[:2], dtype=np.bool_) if single
-             else np.ascontiguousarray(result.valid))
+    if isinstance(result, IKResult):
+        q = np.array(result.q[None], dtype=float)
+        error = np.array(result.error[None], dtype=float)
+        valid = np.ones(q.shape[:2], dtype=np.bool_)
+    else:
+        q = np.array(result.q, dtype=float)
+        error = np.array(result.error, dtype=float)
+        valid = np.ascontiguousarray(result.valid)
     failed = np.empty(q.shape[0], dtype=np.bool_)
-    run(np.ascontiguousarray(T[None] if single else T, dtype=float), q, error, valid,
+    run(np.ascontiguousarray(T.reshape(-1, 4, 4), dtype=float), q, error, valid,
         SOLUTION_TOL * size, chain.links, chain.kinds, chain.modified, chain.base, chain.tool,
         NEWTON_STEPS, 1e-14 * size, failed)
-    if single:
+    if isinstance(result, IKResult):
         if failed[0]:
             return _general(robot, T, q_near, limits)
         return IKResult(q=q[0], branches=result.branches, method=method,
                         singular=result.singular, reason=result.reason, error=error[0],
                         within_limits=result.within_limits, owned=True)
-    assert isinstance(result, IKBatchResult)
     refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches, method=method,
                             singular=result.singular, reason=result.reason, error=error,
                             within_limits=result.within_limits, owned=True)
