@@ -349,3 +349,25 @@ def test_handed_on_says_why_and_matches_the_hand_off() -> None:
     assert calibrated.handed_on(robot, T[5]).shape == (1,)
     with pytest.raises(DHKinError, match="not a calibrated arm"):
         calibrated.handed_on(arm("puma560"), T)
+
+
+def test_parallel_batch_equals_one_pass(monkeypatch: pytest.MonkeyPatch) -> None:
+    """More than CHUNK poses run in chunks over the threads: the same outputs as one pass."""
+    rng = np.random.default_rng(11)
+    robot = perturb(arm("ur10"), rng, 5e-4, 1e-3)
+    q = rng.uniform(-np.pi, np.pi, (2 * calibrated.CHUNK + 17, 6))
+    T = robot.fk(q)
+    robot.ik(T[:2])
+    setup = calibrated._setup(robot)
+    assert setup is not None
+    kernels = calibrated._solve_kernel()
+    if kernels is None:
+        pytest.skip("numba is not installed")
+    first = calibrated._solved(robot, setup, T, q + 0.1, True)
+    monkeypatch.setitem(calibrated._raw_state, "solve", (kernels[0], kernels[0]))
+    second = calibrated._solved(robot, setup, T, q + 0.1, True)
+    assert first is not None
+    assert second is not None
+    for a, b in zip(first, second, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert first[5].sum() > 0  # solutions were found

@@ -687,7 +687,7 @@ def _solved(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | None,
     code, constants = setup.compiled  # type: ignore[misc]
     low, high, limited = setup.limits
     bound = SINGULAR_FACTOR * setup.margin
-    out = kernel(code, constants, np.ascontiguousarray(T),
+    out = kernel[T.shape[0] > CHUNK](code, constants, np.ascontiguousarray(T),
                  _NO_NEAR if near is None else np.ascontiguousarray(near), near is not None,
                  true.links, true.kinds, true.modified, true.base, true.tool,
                  arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
@@ -735,21 +735,61 @@ def _solve_range(family: int, c: Any, T: Any, near: Any, has_near: bool, links: 
     return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
 
 
+CHUNK = 256
+"""Poses per task of the parallel batch loop (:func:`_solve_batch`), as the closed form's."""
+
+
+def _solve_batch(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
+                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
+                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
+                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
+                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
+                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
+                 limits: bool, low: Any, high: Any,
+                 limited: bool) -> Any:  # pragma: no cover - numba
+    """:func:`_solve_range` in chunks of :data:`CHUNK` poses spread over the threads."""
+    N = T.shape[0]
+    out_q, out_error = np.empty((N, 8, 6)), np.empty((N, 8))
+    out_inside, out_keep = np.empty((N, 8), dtype=np.bool_), np.empty((N, 8), dtype=np.bool_)
+    out_codes, count = np.empty((N, 8), dtype=np.int64), np.empty(N, dtype=np.int64)
+    valid, why = np.empty((N, 8), dtype=np.bool_), np.empty(N, dtype=np.int64)
+    missed = np.empty(N)
+    chunks = (N + CHUNK - 1) // CHUNK
+    for k in prange(chunks):
+        a, b = k * CHUNK, min(N, (k + 1) * CHUNK)
+        part = _solve_nb(family, c, T[a:b], near[a:b] if has_near else near, has_near, links,
+                         kinds, modified, base, tool, nominal_links, nominal_kinds,
+                         nominal_modified, nominal_base, nominal_tool, revolute, steps,
+                         converged, stall_steps, stall_ratio, damping, accept, step_limit,
+                         bound_sq, separation, near_miss, limits, low, high, limited)
+        out_q[a:b], out_error[a:b], out_inside[a:b], out_keep[a:b] = part[0], part[1], part[2], \
+            part[3]
+        out_codes[a:b], count[a:b], valid[a:b], why[a:b], missed[a:b] = part[4], part[5], \
+            part[6], part[7], part[8]
+    return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
+
+
+prange = range  # numba.prange once compiled
 _raw_nb: Any = None
 _carry_nb: Any = None
 _tidy_nb: Any = None
+_solve_nb: Any = None
 
 
 def _solve_kernel() -> Any:
-    """The compiled :func:`_solve_range`, or None (as :func:`_carry_kernel`)."""
+    """The compiled :func:`_solve_range` and :func:`_solve_batch` (indexed by "more than
+    :data:`CHUNK` poses"), or None (as :func:`_carry_kernel`)."""
     if "solve" in _raw_state:
         return _raw_state["solve"]
     carry = _carry_kernel()
     if carry is None:
         return None  # not decided while no compiled kernel runs yet
-    global _raw_nb, _carry_nb, _tidy_nb
+    global _raw_nb, _carry_nb, _tidy_nb, _solve_nb, prange
+    numba = _kernels.numba_module()
     _raw_nb, _carry_nb, _tidy_nb = _raw_kernel(), carry, _check_kernels()[2]
-    compiled = _kernels.numba_module().njit(cache=True, nogil=True)(_solve_range)
+    _solve_nb = numba.njit(cache=True, nogil=True)(_solve_range)
+    prange = numba.prange
+    compiled = (_solve_nb, numba.njit(cache=True, nogil=True, parallel=True)(_solve_batch))
     _raw_state["solve"] = compiled
     return compiled
 
