@@ -35,10 +35,12 @@ closed form of the same arm. This module solves it as follows.
    lengths ℓ and angles α, which it undercuts by 1.3–1.8×). Near a branch boundary the
    nominal arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm /
    1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
-   certificate goes to the general 6R, batched on the subset: nothing is missed. The
-   checks are compiled where numba is installed (a Cholesky test of
-   :math:`J^TJ - b^2 I` instead of an SVD, and the duplicate test), and so is the
-   wrapping into the limits and ordering of the solutions.
+   certificate goes to the general 6R, batched on the subset: nothing is missed;
+   :func:`handed_on` says which checks a pose failed (:data:`WHY`). Where numba is
+   installed, steps 2–4 and the wrapping into the limits and ordering of the
+   solutions are one compiled call (:func:`_solve_range`; batches of more than
+   :data:`CHUNK` poses in chunks over the threads), with a Cholesky test of
+   :math:`J^TJ - b^2 I` instead of an SVD.
 
 The result's ``method`` says what happened; labels are the nominal arm's branch
 labels (``"root k of m"`` for the poses of the general 6R).
