@@ -89,7 +89,7 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
         rough = ~(error <= SOLUTION_TOL * size)  # the closed form may be exact regardless
         if np.any(rough):
             x[rough], error[rough] = _newton(robot, np.repeat(T[None], int(rough.sum()), axis=0),
-                                             x[rough], size)
+                                             x[rough], size, error[rough])
         if not np.all(error <= SOLUTION_TOL * size):
             return _general(robot, T, q_near, limits)
         return IKResult(q=x, branches=result.branches, method=method, singular=result.singular,
@@ -98,7 +98,8 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
     pose_index, slot = np.nonzero(result.valid & ~(result.error <= SOLUTION_TOL * size))
     q = np.array(result.q)
     errors = np.array(result.error)
-    x, error = _newton(robot, T[pose_index], q[pose_index, slot], size)
+    x, error = _newton(robot, T[pose_index], q[pose_index, slot], size,
+                       errors[pose_index, slot])
     q[pose_index, slot] = x
     errors[pose_index, slot] = error
     failed = np.zeros(result.valid.shape[0], dtype=bool)
@@ -215,9 +216,12 @@ def _refine_range(T: Any, q: Any, error: Any, valid: Any, tol: float, links: Any
         failed[k] = bad
 
 
-def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
-            ) -> tuple[FloatArray, FloatArray]:
-    """Newton steps from each row of ``q`` (K, n) to ``targets`` (K, 4, 4); rows and errors."""
+def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float,
+            error: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+    """Newton steps from each row of ``q`` (K, n) to ``targets`` (K, 4, 4); rows and errors.
+
+    ``error`` (K,): the rows' pose errors where the closed form measured them (the NumPy
+    polish then starts from them instead of measuring again)."""
     if q.shape[0] == 0:
         return q, np.zeros(0)
     from dhkin.ik.numeric import newton_polish
@@ -228,8 +232,9 @@ def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
         return compiled[0], compiled[1]
     from dhkin.ik.closed_form.assemble import polish, pose_error
 
-    x, _ = polish(robot, q, targets, pose_error(robot.fk(q), targets))
-    return x, pose_error(robot.fk(x), targets)
+    if error is None or np.isnan(error).any():  # not measured (check=False)
+        error = pose_error(robot.fk(q), targets)
+    return polish(robot, q, targets, error)  # the error of each returned row, measured
 
 
 def _general(robot: Robot, T: FloatArray, q_near: Any, limits: bool) -> IKResult | IKBatchResult:
