@@ -57,3 +57,23 @@ def test_a_pose_that_cannot_be_certified_goes_to_the_general_6r(arm, monkeypatch
     assert batch.method.endswith("3 pose(s) by the general 6R")
     assert np.array_equal(batch.count, general6r.solve(arm, T, limits=False).count)
     assert len(batch.branches[1]) == batch.count[1]
+
+
+def test_compiled_refinement_agrees_with_the_numpy_one(arm, monkeypatch):
+    """The one compiled pass (where numba runs) and the NumPy steps give the same
+    solutions to 1e-9, single and batched, each reproducing its pose to 1e-10."""
+    pytest.importorskip("numba")
+    monkeypatch.setenv("DHKIN_NUMBA", "1")  # the compiled kernels whatever the call's size
+    T = arm.fk(np.random.default_rng(3).uniform(-2, 2, size=(20, 6)))
+    first = arm.ik(T, limits=False)
+    one = arm.ik(T[4], limits=False)
+    assert refine._kernel(arm) is not None  # the compiled pass ran
+    monkeypatch.setitem(refine._state, "kernel", False)  # the NumPy refinement
+    second = arm.ik(T, limits=False)
+    other = arm.ik(T[4], limits=False)
+    assert np.array_equal(first.valid, second.valid)
+    assert np.allclose(first.q[first.valid], second.q[second.valid], atol=1e-9)
+    assert np.allclose(one.q, other.q, atol=1e-9)
+    assert np.max(first.error[first.valid]) <= 1e-10
+    assert np.max(one.error) <= 1e-10
+    assert "refined by Newton" in second.method

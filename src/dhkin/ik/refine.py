@@ -190,30 +190,34 @@ def _refine_range(T: Any, q: Any, error: Any, valid: Any, tol: float, links: Any
                   failed: Any) -> None:  # pragma: no cover - compiled by numba
     """In place: every valid row of ``q`` (N, m, n) whose ``error`` is above ``tol`` polished
     towards ``T`` (N, 4, 4) by :func:`dhkin.ik.numeric.newton_polish`'s compiled loop (the
-    same settings as :func:`_newton`); failed[k]: a valid row of pose k is still above it."""
+    same settings as :func:`_newton`, one call for all those rows); failed[k]: a valid row
+    of pose k is still above it."""
     N, m, n = q.shape
-    target = np.empty((1, 4, 4))
-    row = np.empty((1, n))
-    found = np.empty(1)
-    jacobian = np.empty((1, 6, n))
+    rows = 0
     for k in range(N):
-        bad = False
         for s in range(m):
-            if not valid[k, s] or error[k, s] <= tol:
-                continue
-            for i in range(4):
-                for j in range(4):
-                    target[0, i, j] = T[k, i, j]
-            for j in range(n):
-                row[0, j] = q[k, s, j]
-            _polish(target, row, links, kinds, modified, base, tool, steps, converged, 3, 0.7,
-                    1e-14, found, jacobian)
-            for j in range(n):
-                q[k, s, j] = row[0, j]
-            error[k, s] = found[0]
-            if not found[0] <= tol:
-                bad = True
-        failed[k] = bad
+            if valid[k, s] and not error[k, s] <= tol:
+                rows += 1
+    targets, x = np.empty((rows, 4, 4)), np.empty((rows, n))
+    owners, slots = np.empty(rows, dtype=np.int64), np.empty(rows, dtype=np.int64)
+    r = 0
+    for k in range(N):
+        failed[k] = False
+        for s in range(m):
+            if valid[k, s] and not error[k, s] <= tol:
+                targets[r] = T[k]
+                x[r] = q[k, s]
+                owners[r], slots[r] = k, s
+                r += 1
+    found, jacobians = np.empty(rows), np.empty((rows, 6, n))
+    _polish(targets, x, links, kinds, modified, base, tool, steps, converged, 3, 0.7, 1e-14,
+            found, jacobians)
+    for r in range(rows):
+        k, s = owners[r], slots[r]
+        q[k, s] = x[r]
+        error[k, s] = found[r]
+        if not found[r] <= tol:
+            failed[k] = True
 
 
 def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float,
