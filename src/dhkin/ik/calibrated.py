@@ -35,10 +35,12 @@ closed form of the same arm. This module solves it as follows.
    lengths ℓ and angles α, which it undercuts by 1.3–1.8×). Near a branch boundary the
    nominal arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm /
    1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
-   certificate goes to the general 6R, batched on the subset: nothing is missed. The
-   checks are compiled where numba is installed (a Cholesky test of
-   :math:`J^TJ - b^2 I` instead of an SVD, and the duplicate test), and so is the
-   wrapping into the limits and ordering of the solutions.
+   certificate goes to the general 6R, batched on the subset: nothing is missed;
+   :func:`handed_on` says which checks a pose failed (:data:`WHY`). Where numba is
+   installed, steps 2–4 and the wrapping into the limits and ordering of the
+   solutions are one compiled call (:func:`_solve_range`; batches of more than
+   :data:`CHUNK` poses in chunks over the threads), with a Cholesky test of
+   :math:`J^TJ - b^2 I` instead of an SVD.
 
 The result's ``method`` says what happened; labels are the nominal arm's branch
 labels (``"root k of m"`` for the poses of the general 6R).
@@ -76,7 +78,13 @@ from dhkin._validate import as_near_values, as_transform
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik import general6r
 from dhkin.ik.closed_form import label_names, plan_of
-from dhkin.ik.polish import compiled_running, newton_polish, pose_distance
+from dhkin.ik.polish import (
+    compiled_running,
+    newton_polish,
+    polish_constants,
+    polish_kernel,
+    pose_distance,
+)
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable, joint_distance
 from dhkin.joints import Convention
 
@@ -84,8 +92,8 @@ if TYPE_CHECKING:
     from dhkin.ik.structure import Plan
     from dhkin.robot import Robot
 
-__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT",
-           "Nominal", "applies", "nominal", "solve", "solve_valid"]
+__all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT", "WHY",
+           "Nominal", "applies", "handed_on", "nominal", "solve", "solve_valid"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -433,9 +441,14 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
     poses = T[None] if single else T
     N = poses.shape[0]
     near = as_near_values(q_near, 6, N)
-    cand, valid, codes, delicate = _raw(setup, poses, near)
-    x, error, certified, missed = _carry(robot, setup, poses, cand, valid, delicate)
-    handed = np.flatnonzero(~certified)
+    solved = _solved(robot, setup, poses, near, limits)
+    if solved is not None:  # the whole pass compiled: _solve_range
+        q, error, within, keep, codes, count, valid, why, missed = solved
+        handed = np.flatnonzero(why)
+    else:
+        cand, valid, codes, delicate = _raw(setup, poses, near)
+        x, error, why, missed = _carry(robot, setup, poses, cand, valid, delicate)
+        handed = np.flatnonzero(why)
     method = f"closed-form on the nominal arm ({setup.nominal.description}) + Newton"
     if single and handed.size:
         result = general6r.solve(robot, T, q_near=q_near, limits=limits)
@@ -443,9 +456,10 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
         return dataclasses.replace(
             result, method=f"{general6r.METHOD} (calibrated arm near a branch boundary of its "
                            f"nominal arm: {setup.nominal.description})")
-    q, error, within, keep, codes = _tidy(robot, setup, x, error, valid & certified[:, None],
-                                          codes, near, limits)
-    count = keep.sum(axis=1)
+    if solved is None:
+        q, error, within, keep, codes = _tidy(robot, setup, x, error, valid & (why == 0)[:, None],
+                                              codes, near, limits)
+        count = keep.sum(axis=1)
     if single:
         m = int(count[0])
         labels = tuple(map(setup.by_code.__getitem__, codes[0, :m].tolist()))
@@ -482,14 +496,67 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
         singular=singular, reason=reasons, error=error, within_limits=within, owned=True)
 
 
-def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: BoolArray,
-           delicate: BoolArray) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
-    """Newton from the nominal solutions on the true arm: x (N, m, 6), pose error (N, m),
-    certified (N,) and missed (N,).
+WHY = ("nominal pose singular", "Newton did not converge", "Newton moved too far",
+       "near-singular solution", "two solutions converged together",
+       "a missing nominal branch comes near")
+"""Why a pose is handed to the general 6R: bit k of :func:`_carry`'s ``why`` is ``WHY[k]``
+(the certificate's checks in the module docstring's order)."""
+DELICATE, UNCONVERGED, FAR, ILL, TOGETHER, NEAR_MISS = (1 << k for k in range(len(WHY)))
 
-    ``missed`` is how far the closest missing branch of the nominal arm misses the pose
-    (inf where none is missing).
+
+def handed_on(robot: Robot, T: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Why each pose of ``T`` (4, 4) or (N, 4, 4) would go to the general 6R: a bit mask
+    (N,) of :data:`WHY`, 0 where the carried nominal solutions are certified.
+
+    Raises
+    ------
+    DHKinError
+        ``robot`` is not a calibrated arm (:func:`applies`).
     """
+    setup = _setup(robot)
+    if setup is None:
+        raise DHKinError("the robot is not a calibrated arm near a structured one: "
+                         "it has an exact closed form, or no snap within the bounds gives one.")
+    poses = as_transform(T).reshape(-1, 4, 4)
+    cand, valid, _codes, delicate = _raw(setup, poses, None)
+    return _carry(robot, setup, poses, cand, valid, delicate)[2]
+
+
+def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: BoolArray,
+           delicate: BoolArray) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64],
+                                         FloatArray]:
+    """Newton from the nominal solutions on the true arm: x (N, m, 6), pose error (N, m),
+    why (N,) and missed (N,); ``valid`` loses the rows that are not finite (in place).
+
+    ``why`` is the bit mask of the failed checks (:data:`WHY`), 0 for a certified pose;
+    ``missed`` is how far the closest missing branch of the nominal arm misses the pose
+    (inf where none is missing). One compiled pass where numba is installed
+    (:func:`_carry_range`), else :func:`_carry_numpy`.
+    """
+    kernel = _carry_kernel()
+    if kernel is None:
+        return _carry_numpy(robot, setup, T, cand, valid, delicate)
+    true, arm = polish_constants(robot), polish_constants(setup.nominal.robot)
+    N, m, n = cand.shape
+    x = np.empty((N, m, n))
+    errors = np.empty((N, m))
+    why = np.empty(N, dtype=np.int64)
+    missed = np.empty(N)
+    bound = SINGULAR_FACTOR * setup.margin
+    kernel(np.ascontiguousarray(T), np.ascontiguousarray(cand), valid, delicate,
+           true.links, true.kinds, true.modified, true.base, true.tool,
+           arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
+           general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size, general6r.STALL_STEPS,
+           general6r.STALL_RATIO, general6r.NEWTON_DAMPING, general6r.ACCEPT_TOL * setup.size,
+           STEP_LIMIT, bound * bound, SEPARATION, MARGIN_FACTOR * setup.margin,
+           x, errors, why, missed)
+    return x, errors, why, missed
+
+
+def _carry_numpy(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray,
+                 valid: BoolArray, delicate: BoolArray) -> tuple[
+        FloatArray, FloatArray, npt.NDArray[np.int64], FloatArray]:
+    """:func:`_carry` in NumPy (the general 6R's polish where numba is missing)."""
     N = cand.shape[0]
     finite = np.all(np.isfinite(cand), axis=-1)
     valid &= finite
@@ -502,16 +569,23 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
         converged=general6r.CONVERGED_TOL * size, stall_steps=general6r.STALL_STEPS,
         stall_ratio=general6r.STALL_RATIO, damping=general6r.NEWTON_DAMPING)
     step = np.max(np.abs(moved - start), axis=-1)
-    good = (error < general6r.ACCEPT_TOL * size) & (step <= STEP_LIMIT)
+    converged = error < general6r.ACCEPT_TOL * size
+    near = converged & (step <= STEP_LIMIT)
     # near-singular solutions: the true arm may have more there
-    good[good] = _well_conditioned(jacobians[good], SINGULAR_FACTOR * setup.margin)
-    certified = ~delicate & (np.bincount(pose_index[~good], minlength=N) == 0)
+    well = near.copy()
+    well[near] = _well_conditioned(jacobians[near], SINGULAR_FACTOR * setup.margin)
+
+    def some(rows: BoolArray) -> npt.NDArray[np.int64]:
+        return (np.bincount(pose_index[rows], minlength=N) > 0).astype(np.int64)
+
+    why = (delicate.astype(np.int64) * DELICATE + some(~converged) * UNCONVERGED
+           + some(converged & ~near) * FAR + some(near & ~well) * ILL)
     x = np.full_like(cand, np.nan)
     x[pose_index, slot] = moved
     errors = np.full(valid.shape, np.inf)
     errors[pose_index, slot] = error
     # two rows of one pose that converged to one solution
-    certified &= ~_converged_together(x, valid, setup.revolute)
+    why += _converged_together(x, valid, setup.revolute).astype(np.int64) * TOGETHER
     # the branches that do not exist at the nominal arm: how closely they miss the pose
     missed = np.full(N, np.inf)
     absent = ~valid & finite
@@ -521,8 +595,212 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
         miss[pose_absent, slot_absent] = _miss(setup.nominal.robot, T[pose_absent],
                                                cand[pose_absent, slot_absent])
         missed = miss.min(axis=1)
-    certified &= missed > MARGIN_FACTOR * setup.margin
-    return x, errors, certified, missed
+    why += (missed <= MARGIN_FACTOR * setup.margin).astype(np.int64) * NEAR_MISS
+    return x, errors, why, missed
+
+
+def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds: Any,
+                 modified: bool, base: Any, tool: Any, nominal_links: Any, nominal_kinds: Any,
+                 nominal_modified: bool, nominal_base: Any, nominal_tool: Any, revolute: Any,
+                 steps: int, converged: float, stall_steps: int, stall_ratio: float,
+                 damping: float, accept: float, step_limit: float, bound_sq: float,
+                 separation: float, near_miss: float, x: Any, errors: Any, why: Any,
+                 missed: Any) -> None:  # pragma: no cover - numba
+    """:func:`_carry_numpy`, pose after pose: numeric's compiled polish per row, the
+    Cholesky and duplicate tests of :func:`_psd_range` and :func:`_together_range`."""
+    N, m, n = cand.shape
+    target = np.empty((1, 4, 4))
+    row = np.empty((1, n))
+    found = np.empty(1)
+    jacobian = np.empty((1, 6, n))
+    conditioned = np.empty(1, dtype=np.bool_)
+    together = np.empty(1, dtype=np.bool_)
+    for k in range(N):
+        for i in range(4):
+            for j in range(4):
+                target[0, i, j] = T[k, i, j]
+        bits = 1 if delicate[k] else 0
+        closest = np.inf
+        for s in range(m):
+            finite = True
+            for j in range(n):
+                finite = finite and cand[k, s, j] - cand[k, s, j] == 0.0
+            valid[k, s] = valid[k, s] and finite
+            errors[k, s] = np.inf
+            for j in range(n):
+                row[0, j] = cand[k, s, j]
+                x[k, s, j] = np.nan
+            if not finite:
+                continue
+            if not valid[k, s]:  # a branch missing at the nominal arm: its closest approach
+                _polish(target, row, nominal_links, nominal_kinds, nominal_modified,
+                        nominal_base, nominal_tool, 0, 0.0, 0, 1.0, damping, found, jacobian)
+                closest = min(closest, found[0])
+                continue
+            _polish(target, row, links, kinds, modified, base, tool, steps, converged,
+                    stall_steps, stall_ratio, damping, found, jacobian)
+            step = 0.0
+            for j in range(n):
+                x[k, s, j] = row[0, j]
+                step = max(step, abs(row[0, j] - cand[k, s, j]))
+            errors[k, s] = found[0]
+            if not found[0] < accept:
+                bits |= 2
+            elif not step <= step_limit:
+                bits |= 4
+            else:
+                _psd(jacobian, bound_sq, conditioned)
+                if not conditioned[0]:
+                    bits |= 8
+        _together(x[k:k + 1], valid[k:k + 1], revolute, separation, together)
+        if together[0]:
+            bits |= 16
+        if closest <= near_miss:
+            bits |= 32
+        why[k] = bits
+        missed[k] = closest
+
+
+def _solved(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | None,
+            limits: bool) -> tuple[Any, ...] | None:
+    """:func:`_raw`, :func:`_carry` and :func:`_tidy` (of the certified poses) in one compiled
+    call (:func:`_solve_range`): q, error, within limits, valid, codes (N, w), count (N,),
+    the nominal valid (N, 8), why (N,), missed (N,); None where a part is not compiled."""
+    kernel = _solve_kernel() if setup.compiled is not None else None
+    if kernel is None:
+        return None
+    true, arm = polish_constants(robot), polish_constants(setup.nominal.robot)
+    code, constants = setup.compiled  # type: ignore[misc]
+    low, high, limited = setup.limits
+    bound = SINGULAR_FACTOR * setup.margin
+    out = kernel[T.shape[0] > CHUNK](code, constants, np.ascontiguousarray(T),
+                 _NO_NEAR if near is None else np.ascontiguousarray(near), near is not None,
+                 true.links, true.kinds, true.modified, true.base, true.tool,
+                 arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
+                 general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size,
+                 general6r.STALL_STEPS, general6r.STALL_RATIO, general6r.NEWTON_DAMPING,
+                 general6r.ACCEPT_TOL * setup.size, STEP_LIMIT, bound * bound, SEPARATION,
+                 MARGIN_FACTOR * setup.margin, limits, low, high, limited)
+    q, error, inside, keep, codes, count, valid, why, missed = out
+    width = int(count.max(initial=0))
+    return (q[:, :width], error[:, :width], inside[:, :width], keep[:, :width],
+            codes[:, :width], count, valid, why, missed)
+
+
+def _solve_range(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
+                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
+                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
+                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
+                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
+                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
+                 limits: bool, low: Any, high: Any,
+                 limited: bool) -> Any:  # pragma: no cover - numba
+    """:func:`_raw_range`, :func:`_carry_range` and :func:`_tidy_range` in one call."""
+    N = T.shape[0]
+    cand = np.full((N, 8, 6), np.nan)
+    valid = np.zeros((N, 8), dtype=np.bool_)
+    codes = np.zeros((N, 8), dtype=np.int64)
+    delicate = np.zeros(N, dtype=np.bool_)
+    _raw_nb(family, c, T, near, has_near, cand, valid, codes, delicate)
+    x, errors = np.empty((N, 8, 6)), np.empty((N, 8))
+    why, missed = np.empty(N, dtype=np.int64), np.empty(N)
+    _carry_nb(T, cand, valid, delicate, links, kinds, modified, base, tool, nominal_links,
+              nominal_kinds, nominal_modified, nominal_base, nominal_tool, revolute, steps,
+              converged, stall_steps, stall_ratio, damping, accept, step_limit, bound_sq,
+              separation, near_miss, x, errors, why, missed)
+    certified = valid.copy()
+    for k in range(N):
+        if why[k] != 0:
+            for s in range(8):
+                certified[k, s] = False
+    out_q, out_error = np.empty((N, 8, 6)), np.empty((N, 8))
+    out_inside, out_keep = np.empty((N, 8), dtype=np.bool_), np.empty((N, 8), dtype=np.bool_)
+    out_codes, count = np.empty((N, 8), dtype=np.int64), np.empty(N, dtype=np.int64)
+    _tidy_nb(x, errors, certified, codes, near, has_near, limits, revolute, low, high, limited,
+             out_q, out_error, out_inside, out_keep, out_codes, count)
+    return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
+
+
+CHUNK = 256
+"""Poses per task of the parallel batch loop (:func:`_solve_batch`), as the closed form's."""
+
+
+def _solve_batch(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
+                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
+                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
+                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
+                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
+                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
+                 limits: bool, low: Any, high: Any,
+                 limited: bool) -> Any:  # pragma: no cover - numba
+    """:func:`_solve_range` in chunks of :data:`CHUNK` poses spread over the threads."""
+    N = T.shape[0]
+    out_q, out_error = np.empty((N, 8, 6)), np.empty((N, 8))
+    out_inside, out_keep = np.empty((N, 8), dtype=np.bool_), np.empty((N, 8), dtype=np.bool_)
+    out_codes, count = np.empty((N, 8), dtype=np.int64), np.empty(N, dtype=np.int64)
+    valid, why = np.empty((N, 8), dtype=np.bool_), np.empty(N, dtype=np.int64)
+    missed = np.empty(N)
+    chunks = (N + CHUNK - 1) // CHUNK
+    for k in prange(chunks):
+        a, b = k * CHUNK, min(N, (k + 1) * CHUNK)
+        part = _solve_nb(family, c, T[a:b], near[a:b] if has_near else near, has_near, links,
+                         kinds, modified, base, tool, nominal_links, nominal_kinds,
+                         nominal_modified, nominal_base, nominal_tool, revolute, steps,
+                         converged, stall_steps, stall_ratio, damping, accept, step_limit,
+                         bound_sq, separation, near_miss, limits, low, high, limited)
+        out_q[a:b], out_error[a:b], out_inside[a:b], out_keep[a:b] = part[0], part[1], part[2], \
+            part[3]
+        out_codes[a:b], count[a:b], valid[a:b], why[a:b], missed[a:b] = part[4], part[5], \
+            part[6], part[7], part[8]
+    return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
+
+
+prange = range  # numba.prange once compiled
+_raw_nb: Any = None
+_carry_nb: Any = None
+_tidy_nb: Any = None
+_solve_nb: Any = None
+
+
+def _solve_kernel() -> Any:
+    """The compiled :func:`_solve_range` and :func:`_solve_batch` (indexed by "more than
+    :data:`CHUNK` poses"), or None (as :func:`_carry_kernel`)."""
+    if "solve" in _raw_state:
+        return _raw_state["solve"]
+    carry = _carry_kernel()
+    if carry is None:
+        return None  # not decided while no compiled kernel runs yet
+    global _raw_nb, _carry_nb, _tidy_nb, _solve_nb, prange
+    numba = _kernels.numba_module()
+    _raw_nb, _carry_nb, _tidy_nb = _raw_kernel(), carry, _check_kernels()[2]
+    _solve_nb = numba.njit(cache=True, nogil=True)(_solve_range)
+    prange = numba.prange
+    compiled = (_solve_nb, numba.njit(cache=True, nogil=True, parallel=True)(_solve_batch))
+    _raw_state["solve"] = compiled
+    return compiled
+
+
+_psd: Any = None
+_together: Any = None
+_polish: Any = None
+
+
+def _carry_kernel() -> Any:
+    """The compiled :func:`_carry_range`, or None (no numba, or no compiled kernels yet in
+    this process: as :func:`dhkin.ik.numeric.newton_polish`)."""
+    if "carry" in _raw_state:
+        return _raw_state["carry"]
+    if not any(map(_kernels.ready, ("numeric", "general-6r", "closed-form"))):
+        return None
+    checks = _check_kernels()
+    compiled = None
+    if checks is not None and polish_kernel() is not None:
+        global _psd, _together, _polish
+        _psd, _together = checks[0], checks[1]
+        _polish = polish_kernel()
+        compiled = _kernels.numba_module().njit(cache=True, nogil=True)(_carry_range)
+    _raw_state["carry"] = compiled
+    return compiled
 
 
 def _miss(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:

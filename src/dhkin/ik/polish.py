@@ -30,7 +30,7 @@ kept only where it lowers the error.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -43,7 +43,8 @@ if TYPE_CHECKING:
     from dhkin.robot import Robot
 
 __all__ = [
-    "POLISH_STEPS", "compiled_running", "newton_polish", "polish", "pose_distance", "pose_error",
+    "POLISH_STEPS", "compiled_running", "newton_polish", "polish", "polish_constants",
+    "polish_kernel", "pose_distance", "pose_error",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -226,3 +227,20 @@ def _newton_numpy(
         moved = x[active] + step
         x[active] = np.where(np.all(np.isfinite(moved), axis=-1)[:, None], moved, x[active])
     return x, np.where(np.isfinite(error), error, np.inf), jacobians
+
+
+def polish_kernel() -> Any:
+    """The compiled loop of :func:`newton_polish`, for compiled kernels to call (the
+    refinement of :mod:`dhkin.ik.refine`, the carry of :mod:`dhkin.ik.calibrated`), with
+    the arguments of :func:`polish_constants`; None where numba is missing or disabled."""
+    from dhkin.ik.numeric import compiled
+
+    return compiled.polish_kernel()
+
+
+def polish_constants(robot: Robot) -> Any:
+    """The constants of ``robot`` that :func:`polish_kernel` reads: ``links``, ``kinds``,
+    ``modified``, ``base``, ``tool`` (cached per robot)."""
+    from dhkin.ik.numeric import reference
+
+    return reference._chain(robot)

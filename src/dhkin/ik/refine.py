@@ -22,7 +22,15 @@ from typing import Any, TypeVar, overload
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.ik.polish import compiled_running, newton_polish, polish, pose_distance
+from dhkin import _kernels
+from dhkin.ik.polish import (
+    compiled_running,
+    newton_polish,
+    polish,
+    polish_constants,
+    polish_kernel,
+    pose_distance,
+)
 from dhkin.ik.result import IKBatchResult, IKResult, ReasonTable
 from dhkin.ik.structure import Plan, _size
 from dhkin.robot import Robot
@@ -81,12 +89,15 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
         their errors; poses where that failed solved by the general 6R.
     """
     size, method = _constants(plan)
+    kernel = _kernel(robot)
+    if kernel is not None:  # one compiled pass: polish the rough rows, say which pose failed
+        return _refine_compiled(robot, kernel, size, method, T, result, q_near, limits)
     if isinstance(result, IKResult):
         x, error = np.array(result.q), np.array(result.error)
         rough = ~(error <= SOLUTION_TOL * size)  # the closed form may be exact regardless
         if np.any(rough):
             x[rough], error[rough] = _newton(robot, np.repeat(T[None], int(rough.sum()), axis=0),
-                                             x[rough], size)
+                                             x[rough], size, error[rough])
         if not np.all(error <= SOLUTION_TOL * size):
             return _general(robot, T, q_near, limits)
         return IKResult(q=x, branches=result.branches, method=method, singular=result.singular,
@@ -95,7 +106,8 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
     pose_index, slot = np.nonzero(result.valid & ~(result.error <= SOLUTION_TOL * size))
     q = np.array(result.q)
     errors = np.array(result.error)
-    x, error = _newton(robot, T[pose_index], q[pose_index, slot], size)
+    x, error = _newton(robot, T[pose_index], q[pose_index, slot], size,
+                       errors[pose_index, slot])
     q[pose_index, slot] = x
     errors[pose_index, slot] = error
     failed = np.zeros(result.valid.shape[0], dtype=bool)
@@ -113,9 +125,112 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
     return _merge(refined, other, redo)
 
 
-def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
-            ) -> tuple[FloatArray, FloatArray]:
-    """Newton steps from each row of ``q`` (K, n) to ``targets`` (K, 4, 4); rows and errors."""
+def _refine_compiled(robot: Robot, kernel: tuple[Any, Any], size: float, method: str,
+                     T: FloatArray, result: IKResult | IKBatchResult, q_near: Any,
+                     limits: bool) -> IKResult | IKBatchResult:
+    """:func:`refine` by the compiled :func:`_refine_range` (one call for every pose)."""
+    run, chain = kernel
+    if isinstance(result, IKResult):
+        q = np.array(result.q[None], dtype=float)
+        error = np.array(result.error[None], dtype=float)
+        valid = np.ones(q.shape[:2], dtype=np.bool_)
+    else:
+        q = np.array(result.q, dtype=float)
+        error = np.array(result.error, dtype=float)
+        valid = np.ascontiguousarray(result.valid)
+    failed = np.empty(q.shape[0], dtype=np.bool_)
+    run(np.ascontiguousarray(T.reshape(-1, 4, 4), dtype=float), q, error, valid,
+        SOLUTION_TOL * size, chain.links, chain.kinds, chain.modified, chain.base, chain.tool,
+        NEWTON_STEPS, 1e-14 * size, failed)
+    if isinstance(result, IKResult):
+        if failed[0]:
+            return _general(robot, T, q_near, limits)
+        return IKResult(q=q[0], branches=result.branches, method=method,
+                        singular=result.singular, reason=result.reason, error=error[0],
+                        within_limits=result.within_limits, owned=True)
+    refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches, method=method,
+                            singular=result.singular, reason=result.reason, error=error,
+                            within_limits=result.within_limits, owned=True)
+    redo = np.flatnonzero(failed)
+    if redo.size == 0:
+        return refined
+    near = None if q_near is None else np.broadcast_to(
+        np.asarray(q_near, dtype=float).reshape(-1, robot.n), (T.shape[0], robot.n))[redo]
+    other = _general(robot, T[redo], near, limits)
+    assert isinstance(other, IKBatchResult)
+    return _merge(refined, other, redo)
+
+
+_polish: Any = None
+_state: dict[str, Any] = {}
+
+
+def _kernel(robot: Robot) -> tuple[Any, Any] | None:
+    """The compiled :func:`_refine_range` and the robot's chain constants, or None: without
+    numba, or where no compiled kernels run yet in this process (as
+    :func:`dhkin.ik.numeric.newton_polish`)."""
+    kernel = _state.get("kernel")
+    if kernel is None:
+        if not any(map(_kernels.ready, ("numeric", "general-6r", "closed-form"))):
+            return None
+        kernel = _state["kernel"] = _compile()
+    if kernel is False:
+        return None
+    return kernel, polish_constants(robot)
+
+
+def _compile() -> Any:
+    """Compile :func:`_refine_range` (it calls numeric's compiled polish); False without
+    numba (decided: no kernel)."""
+    global _polish
+    numba = _kernels.numba_module()
+    _polish = polish_kernel()
+    if numba is None or _polish is None:
+        return False
+    return numba.njit(cache=True, nogil=True)(_refine_range)
+
+
+def _refine_range(T: Any, q: Any, error: Any, valid: Any, tol: float, links: Any, kinds: Any,
+                  modified: bool, base: Any, tool: Any, steps: int, converged: float,
+                  failed: Any) -> None:  # pragma: no cover - compiled by numba
+    """In place: every valid row of ``q`` (N, m, n) whose ``error`` is above ``tol`` polished
+    towards ``T`` (N, 4, 4) by :func:`dhkin.ik.numeric.newton_polish`'s compiled loop (the
+    same settings as :func:`_newton`, one call for all those rows); failed[k]: a valid row
+    of pose k is still above it."""
+    N, m, n = q.shape
+    rows = 0
+    for k in range(N):
+        for s in range(m):
+            if valid[k, s] and not error[k, s] <= tol:
+                rows += 1
+    targets, x = np.empty((rows, 4, 4)), np.empty((rows, n))
+    owners, slots = np.empty(rows, dtype=np.int64), np.empty(rows, dtype=np.int64)
+    r = 0
+    for k in range(N):
+        failed[k] = False
+        for s in range(m):
+            if valid[k, s] and not error[k, s] <= tol:
+                targets[r] = T[k]
+                x[r] = q[k, s]
+                owners[r], slots[r] = k, s
+                r += 1
+    found, jacobians = np.empty(rows), np.empty((rows, 6, n))
+    _polish(targets, x, links, kinds, modified, base, tool, steps, converged, 3, 0.7, 1e-14,
+            found, jacobians)
+    for r in range(rows):
+        k, s = owners[r], slots[r]
+        q[k, s] = x[r]
+        error[k, s] = found[r]
+        if not found[r] <= tol:
+            failed[k] = True
+
+
+def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float,
+            error: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+    """Newton steps from each row of ``q`` (K, n) to ``targets`` (K, 4, 4); rows and errors.
+
+    ``error`` (K,): the rows' pose errors where the closed form measured them (the NumPy
+    polish then starts from them instead of measuring again)."""
     if q.shape[0] == 0:
         return q, np.zeros(0)
     if compiled_running():
@@ -123,8 +238,9 @@ def _newton(robot: Robot, targets: FloatArray, q: FloatArray, size: float
                                     converged=1e-14 * size, stall_steps=3, stall_ratio=0.7,
                                     damping=1e-14)
         return x, error
-    x, _ = polish(robot, q, targets, pose_distance(robot.fk(q), targets))
-    return x, pose_distance(robot.fk(x), targets)
+    if error is None or np.isnan(error).any():  # not measured (check=False)
+        error = pose_distance(robot.fk(q), targets)
+    return polish(robot, q, targets, error)  # the error of each returned row, measured
 
 
 def _general(robot: Robot, T: FloatArray, q_near: Any, limits: bool) -> IKResult | IKBatchResult:

@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from dhkin.ik.numeric import _Options
     from dhkin.robot import Robot
 
-__all__ = ["kernel", "newton_polish", "run"]
+__all__ = ["kernel", "newton_polish", "polish_kernel", "run"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -65,6 +65,13 @@ def kernel() -> Any:
     if solver is not None:
         _kernels.acquired("numeric")
     return solver
+
+
+def polish_kernel() -> Any:
+    """The compiled loop of :func:`newton_polish` (``_nb_polish``), for compiled kernels of
+    other solvers to call; None where numba is missing or disabled."""
+    kernel()
+    return _numba_state["polish"]
 
 
 def newton_polish(
