@@ -8,6 +8,7 @@ import pytest
 from dhkin import Robot, models
 from dhkin.ik import general6r, refine
 from dhkin.ik.closed_form import plan_of
+from dhkin.ik.polish import polish_kernel
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +70,8 @@ def test_compiled_refinement_agrees_with_the_numpy_one(arm, monkeypatch):
     """The one compiled pass (where numba runs) and the NumPy steps give the same
     solutions to 1e-9, single and batched, each reproducing its pose to 1e-10."""
     pytest.importorskip("numba")
+    if polish_kernel() is None:  # DHKIN_NUMBA=0: the reference is tested as itself
+        pytest.skip("the compiled kernels are disabled")
     monkeypatch.setenv("DHKIN_NUMBA", "1")  # the compiled kernels whatever the call's size
     T = arm.fk(np.random.default_rng(3).uniform(-2, 2, size=(20, 6)))
     first = arm.ik(T, limits=False)
