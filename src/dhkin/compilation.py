@@ -97,7 +97,7 @@ def _fk() -> None:
         robot.fk(q)
         robot.fk_all(q)
         out = np.empty((2, 1, 4, 4))
-        kernels[2](np.ascontiguousarray(q), robot._chain.packed, out)  # the parallel batch
+        kernels[2](np.ascontiguousarray(q), robot.packed_chain, out)  # the parallel batch
 
 
 def _closed_form() -> None:

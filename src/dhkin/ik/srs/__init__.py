@@ -465,7 +465,7 @@ def _single(robot: Robot, consts: FloatArray, T: FloatArray, psi: float,
     from dhkin.ik.srs import compiled as _srs_fast
 
     q, codes, error, inside, count, delicate, ok = _srs_fast.run(
-        consts, robot._chain.packed, T[None], np.array([psi]), near, limits)
+        consts, robot.packed_chain, T[None], np.array([psi]), near, limits)
     if not ok or delicate[0]:
         return None
     m = int(count[0])
@@ -518,7 +518,7 @@ def _compiled(robot: Robot, srs: SRS, consts: FloatArray, poses: FloatArray, psi
     from dhkin.ik.srs import compiled as _srs_fast
 
     q, codes, error, inside, count, delicate, ok = _srs_fast.run(
-        consts, robot._chain.packed, poses, psi, near, limits)
+        consts, robot.packed_chain, poses, psi, near, limits)
     N = poses.shape[0]
     redo = np.flatnonzero(delicate) if ok else np.arange(N)
     singular = np.zeros(N, dtype=bool)
