@@ -7,8 +7,9 @@ Two implementations of one computation, which give the same numbers:
   are taken once per joint, and twists of 0 and ±π/2, zero lengths and zero
   offsets are folded away when the chain is compiled (:func:`compile_chain`).
 - numba (optional, ``pip install dhkin[fast]``): the same recurrence on scalars,
-  one configuration at a time, compiled to machine code. Used when numba imports
-  and ``DHKIN_NUMBA`` is not ``0``.
+  one configuration at a time, compiled to machine code (the primitives of
+  :mod:`dhkin._compiled.chain`, the drivers below). Used when numba imports and
+  ``DHKIN_NUMBA`` is not ``0``.
 
 Recurrence for a standard-DH link with columns x, y, z and origin p:
 
@@ -19,6 +20,9 @@ Recurrence for a standard-DH link with columns x, y, z and origin p:
 
 and for a modified-DH link, first :math:`R_x(\alpha_{i-1}) T_x(a_{i-1})`, then
 :math:`R_z(\theta_i) T_z(d_i)`.
+
+This module also decides when compiling pays (:func:`wanted`) and says when it
+happens (:func:`announce`), for every kernel family of :data:`USES`.
 """
 
 from __future__ import annotations
@@ -37,11 +41,23 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-FloatArray = npt.NDArray[np.float64]
+from dhkin._compiled import compile_functions, numba_module
+from dhkin._compiled.chain import (
+    COS_ALPHA,
+    KIND,
+    PRISMATIC,
+    SIN_ALPHA,
+    THETA,
+    A,
+    D,
+    apply_joint,
+    apply_tool,
+    base_frame,
+    write_frame,
+    write_pose,
+)
 
-# columns of a compiled link row
-KIND, A, COS_ALPHA, SIN_ALPHA, D, THETA = range(6)
-PRISMATIC = 1.0
+FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -196,17 +212,6 @@ prange = range  # numba.prange once numba is imported (a plain range for Python)
 _numba_failed = False
 
 
-def numba_module() -> Any:
-    """The numba module, or None where it is not installed or ``DHKIN_NUMBA=0``."""
-    if os.environ.get("DHKIN_NUMBA", "") == "0":
-        return None
-    try:
-        import numba
-    except ImportError:
-        return None
-    return numba
-
-
 def fk_kernels(count: int) -> tuple[Any, Any, Any] | None:
     """The compiled FK kernels for a call of ``count`` configurations, or None: the NumPy
     path (see :func:`wanted`)."""
@@ -223,24 +228,18 @@ def numba_kernels() -> tuple[Any, Any, Any] | None:
     global compiled, _numba_failed
     if compiled is not None or _numba_failed:
         return compiled
-    numba = numba_module()
-    if numba is None:
+    if numba_module() is None:
         _numba_failed = True
         return None
     announce("fk")
-    # The scalar helpers are compiled first and replace their Python versions in
-    # this module's namespace, where the drivers look them up when they compile.
-    helpers = (
-        "_link_step", "_start", "_write", "_write_pose", "_with_tool", "_advance", "_chain_row",
-    )
-    for helper in helpers:
-        globals()[helper] = numba.njit(cache=True)(globals()[helper])
-    globals()["prange"] = numba.prange
-    compiled = (
-        numba.njit(cache=True, nogil=True)(_chain_batch),
-        numba.njit(cache=True, nogil=True)(_chain_single),
-        numba.njit(cache=True, nogil=True, parallel=True)(_chain_batch_parallel),
-    )
+    namespace = globals()
+    compile_functions(namespace, ("_chain_row",))
+    batch = compile_functions(namespace, ("_chain_batch", "_chain_single"), nogil=True)
+    parallel = compile_functions(namespace, ("_chain_batch_parallel",), nogil=True, parallel=True)
+    if batch is None or parallel is None:  # numba cannot be imported
+        _numba_failed = True
+        return None
+    compiled = (batch[0], batch[1], parallel[0])
     acquired("fk")
     return compiled
 
@@ -414,161 +413,18 @@ def listening(listener: Callable[[str], None]) -> Iterator[None]:
         _listeners.remove(listener)
 
 
-def _link_step(
-    state: tuple[float, ...],
-    modified: bool,
-    a: float,
-    ca: float,
-    sa: float,
-    d: float,
-    ct: float,
-    st: float,
-) -> tuple[float, ...]:  # pragma: no cover - compiled by numba
-    """One A-matrix applied to the pose ``state`` = (x, y, z, p) as 12 scalars."""
-    x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = state
-    if modified:
-        p0 += a * x0
-        p1 += a * x1
-        p2 += a * x2
-        w0 = y0 * ca + z0 * sa
-        w1 = y1 * ca + z1 * sa
-        w2 = y2 * ca + z2 * sa
-        z0 = z0 * ca - y0 * sa
-        z1 = z1 * ca - y1 * sa
-        z2 = z2 * ca - y2 * sa
-        u0 = x0 * ct + w0 * st
-        u1 = x1 * ct + w1 * st
-        u2 = x2 * ct + w2 * st
-        y0 = w0 * ct - x0 * st
-        y1 = w1 * ct - x1 * st
-        y2 = w2 * ct - x2 * st
-        p0 += d * z0
-        p1 += d * z1
-        p2 += d * z2
-        return (u0, u1, u2, y0, y1, y2, z0, z1, z2, p0, p1, p2)
-    u0 = x0 * ct + y0 * st
-    u1 = x1 * ct + y1 * st
-    u2 = x2 * ct + y2 * st
-    w0 = y0 * ct - x0 * st
-    w1 = y1 * ct - x1 * st
-    w2 = y2 * ct - x2 * st
-    p0 = (p0 + d * z0) + a * u0
-    p1 = (p1 + d * z1) + a * u1
-    p2 = (p2 + d * z2) + a * u2
-    return (
-        u0,
-        u1,
-        u2,
-        w0 * ca + z0 * sa,
-        w1 * ca + z1 * sa,
-        w2 * ca + z2 * sa,
-        z0 * ca - w0 * sa,
-        z1 * ca - w1 * sa,
-        z2 * ca - w2 * sa,
-        p0,
-        p1,
-        p2,
-    )
-
-
-BASE, TOOL, LINKS = 2, 18, 34
-"""Offsets of the base, the tool and the links in :attr:`Chain.packed`."""
-
-
-def _start(packed: FloatArray) -> tuple[float, ...]:  # pragma: no cover - compiled by numba
-    """The base frame as the 12 scalars (x, y, z, p)."""
-    b = BASE
-    return (
-        packed[b + 0],
-        packed[b + 4],
-        packed[b + 8],
-        packed[b + 1],
-        packed[b + 5],
-        packed[b + 9],
-        packed[b + 2],
-        packed[b + 6],
-        packed[b + 10],
-        packed[b + 3],
-        packed[b + 7],
-        packed[b + 11],
-    )
-
-
-def _write(out: FloatArray, k: int, m: int, state: tuple[float, ...]) -> None:  # pragma: no cover
-    """Frame ``state`` into ``out[k, m]`` of an (N, M, 4, 4) array."""
-    x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = state
-    out[k, m, 0, 0], out[k, m, 0, 1], out[k, m, 0, 2], out[k, m, 0, 3] = x0, y0, z0, p0
-    out[k, m, 1, 0], out[k, m, 1, 1], out[k, m, 1, 2], out[k, m, 1, 3] = x1, y1, z1, p1
-    out[k, m, 2, 0], out[k, m, 2, 1], out[k, m, 2, 2], out[k, m, 2, 3] = x2, y2, z2, p2
-    out[k, m, 3, 0], out[k, m, 3, 1], out[k, m, 3, 2], out[k, m, 3, 3] = 0.0, 0.0, 0.0, 1.0
-
-
-def _write_pose(pose: FloatArray, state: tuple[float, ...]) -> None:  # pragma: no cover
-    """Frame ``state`` into the (4, 4) array ``pose``."""
-    x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = state
-    pose[0, 0], pose[0, 1], pose[0, 2], pose[0, 3] = x0, y0, z0, p0
-    pose[1, 0], pose[1, 1], pose[1, 2], pose[1, 3] = x1, y1, z1, p1
-    pose[2, 0], pose[2, 1], pose[2, 2], pose[2, 3] = x2, y2, z2, p2
-    pose[3, 0], pose[3, 1], pose[3, 2], pose[3, 3] = 0.0, 0.0, 0.0, 1.0
-
-
-def _with_tool(
-    state: tuple[float, ...], packed: FloatArray
-) -> tuple[float, ...]:  # pragma: no cover
-    """``state`` composed with the tool transform."""
-    x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = state
-    t = packed[TOOL : TOOL + 16]
-    return (
-        x0 * t[0] + y0 * t[4] + z0 * t[8],
-        x1 * t[0] + y1 * t[4] + z1 * t[8],
-        x2 * t[0] + y2 * t[4] + z2 * t[8],
-        x0 * t[1] + y0 * t[5] + z0 * t[9],
-        x1 * t[1] + y1 * t[5] + z1 * t[9],
-        x2 * t[1] + y2 * t[5] + z2 * t[9],
-        x0 * t[2] + y0 * t[6] + z0 * t[10],
-        x1 * t[2] + y1 * t[6] + z1 * t[10],
-        x2 * t[2] + y2 * t[6] + z2 * t[10],
-        p0 + x0 * t[3] + y0 * t[7] + z0 * t[11],
-        p1 + x1 * t[3] + y1 * t[7] + z1 * t[11],
-        p2 + x2 * t[3] + y2 * t[7] + z2 * t[11],
-    )
-
-
-def _advance(
-    state: tuple[float, ...], packed: FloatArray, j: int, value: float
-) -> tuple[float, ...]:  # pragma: no cover - compiled by numba
-    """Apply joint j's A-matrix at joint value ``value``."""
-    row = LINKS + 6 * j
-    if packed[row] == 1.0:
-        d = value + packed[row + 4]
-        theta = packed[row + 5]
-    else:
-        d = packed[row + 4]
-        theta = value + packed[row + 5]
-    return _link_step(
-        state,
-        packed[0] == 1.0,
-        packed[row + 1],
-        packed[row + 2],
-        packed[row + 3],
-        d,
-        np.cos(theta),
-        np.sin(theta),
-    )
-
-
 def _chain_single(q: FloatArray, packed: FloatArray, pose: FloatArray) -> bool:  # pragma: no cover
     """Tool pose of one configuration ``q`` (n,) into ``pose`` (4, 4); False if q is not
     finite. The caller allocates ``pose``: an array made and returned here costs more
     than the whole chain."""
-    state = _start(packed)
+    state = base_frame(packed)
     finite = True
     for j in range(q.shape[0]):
         finite = finite and q[j] - q[j] == 0.0
-        state = _advance(state, packed, j, q[j])
+        state = apply_joint(state, packed, j, q[j])
     if packed[1] == 1.0:
-        state = _with_tool(state, packed)
-    _write_pose(pose, state)
+        state = apply_tool(state, packed)
+    write_pose(pose, state)
     return finite
 
 
@@ -579,19 +435,19 @@ def _chain_row(
     n = q.shape[1]
     all_frames = out.shape[1] == n + 1
     bad = 0
-    state = _start(packed)
+    state = base_frame(packed)
     if all_frames:
-        _write(out, k, 0, state)
+        write_frame(out, k, 0, state)
     for j in range(n):
         if q[k, j] - q[k, j] != 0.0:  # NaN or inf
             bad += 1
-        state = _advance(state, packed, j, q[k, j])
+        state = apply_joint(state, packed, j, q[k, j])
         if all_frames:
-            _write(out, k, j + 1, state)
+            write_frame(out, k, j + 1, state)
     if not all_frames:
         if packed[1] == 1.0:
-            state = _with_tool(state, packed)
-        _write(out, k, 0, state)
+            state = apply_tool(state, packed)
+        write_frame(out, k, 0, state)
     return bad
 
 

@@ -31,6 +31,9 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
+from dhkin._compiled import compile_functions
+from dhkin._compiled.chain import dh_transform
+from dhkin._compiled.transforms import inverse, transform_product
 
 __all__ = ["kernel", "loop_links", "rank", "regular_roots", "right_side", "tidy"]
 
@@ -53,17 +56,17 @@ def kernel() -> Any:
     global _compiled, _failed
     if _compiled is not None or _failed:
         return _compiled
-    numba = _kernels.numba_module()
-    if numba is None:
+    if _kernels.numba_module() is None:
         _failed = True
         return None
     _kernels.announce("general-6r")
-    for helper in ("_link", "_product", "_inverse", "_fourteen", "_null_vectors",
-                   "_back_substitute", "_wrap", "_precedes"):
-        globals()[helper] = numba.njit(cache=True)(globals()[helper])
-    jit = numba.njit(cache=True, nogil=True)
-    _compiled = (jit(_solve_roots), jit(_close_loops), jit(_right_side), jit(_tidy),
-                 jit(_rank))
+    compile_functions(globals(), ("_fourteen", "_null_vectors", "_back_substitute", "_wrap",
+                                  "_precedes"))
+    _compiled = compile_functions(globals(), ("_solve_roots", "_close_loops", "_right_side",
+                                              "_tidy", "_rank"), nogil=True)
+    if _compiled is None:  # numba cannot be imported
+        _failed = True
+        return None
     _kernels.acquired("general-6r")
     from dhkin.ik import numeric
 
@@ -247,32 +250,26 @@ def right_side(links: FloatArray, prismatic: BoolArray, order: tuple[int, ...],
     return out
 
 
-def _inverse(T: Any) -> Any:  # pragma: no cover - numba
-    """Inverse of a rigid transform given as its top three rows: (Rᵀ, −Rᵀ p)."""
-    return (T[0], T[4], T[8], -(T[0] * T[3] + T[4] * T[7] + T[8] * T[11]),
-            T[1], T[5], T[9], -(T[1] * T[3] + T[5] * T[7] + T[9] * T[11]),
-            T[2], T[6], T[10], -(T[2] * T[3] + T[6] * T[7] + T[10] * T[11]))
-
-
 def _right_side(links: FloatArray, prismatic: Any, order: Any, samples: FloatArray,
                 out: FloatArray) -> None:  # pragma: no cover - numba
     """:func:`right_side`, pose after pose."""
     j1, j2, j6 = order[0], order[1], order[5]
     for n in range(links.shape[1]):
-        last = _inverse(_link(links[0, n, j6], links[1, n, j6], links[2, n, j6],
-                              links[3, n, j6]))
+        last = inverse(dh_transform(links[0, n, j6], links[1, n, j6], links[2, n, j6],
+                                    links[3, n, j6]))
         for a in range(3):
             slide = samples[0, a] if prismatic[j1] else 0.0
             turn = 0.0 if prismatic[j1] else samples[0, a]
-            first = _product(_inverse(_link(links[0, n, j1], links[1, n, j1],
-                                            links[2, n, j1] + slide, links[3, n, j1] + turn)),
-                             last)
+            first = transform_product(
+                inverse(dh_transform(links[0, n, j1], links[1, n, j1], links[2, n, j1] + slide,
+                                     links[3, n, j1] + turn)),
+                last)
             for b in range(3):
                 slide = samples[1, b] if prismatic[j2] else 0.0
                 turn = 0.0 if prismatic[j2] else samples[1, b]
-                second = _inverse(_link(links[0, n, j2], links[1, n, j2],
-                                        links[2, n, j2] + slide, links[3, n, j2] + turn))
-                _fourteen(_product(second, first), out[n, 3 * a + b])
+                second = inverse(dh_transform(links[0, n, j2], links[1, n, j2],
+                                              links[2, n, j2] + slide, links[3, n, j2] + turn))
+                _fourteen(transform_product(second, first), out[n, 3 * a + b])
 
 
 def loop_links(K: FloatArray, a: FloatArray, alpha: FloatArray, d: FloatArray,
@@ -348,31 +345,6 @@ def regular_roots(
     return (joints, planar) if ok else None
 
 
-def _link(a: float, alpha: float, d: float, theta: float) -> Any:  # pragma: no cover - numba
-    """Standard DH A-matrix (3.10) as its top three rows, 12 scalars row-major."""
-    ct, st = math.cos(theta), math.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    return (ct, -st * ca, st * sa, a * ct,
-            st, ct * ca, -ct * sa, a * st,
-            0.0, sa, ca, d)
-
-
-def _product(A: Any, B: Any) -> Any:  # pragma: no cover - numba
-    """Product of two rigid transforms given as their top three rows (12-tuples)."""
-    return (A[0] * B[0] + A[1] * B[4] + A[2] * B[8],
-            A[0] * B[1] + A[1] * B[5] + A[2] * B[9],
-            A[0] * B[2] + A[1] * B[6] + A[2] * B[10],
-            A[0] * B[3] + A[1] * B[7] + A[2] * B[11] + A[3],
-            A[4] * B[0] + A[5] * B[4] + A[6] * B[8],
-            A[4] * B[1] + A[5] * B[5] + A[6] * B[9],
-            A[4] * B[2] + A[5] * B[6] + A[6] * B[10],
-            A[4] * B[3] + A[5] * B[7] + A[6] * B[11] + A[7],
-            A[8] * B[0] + A[9] * B[4] + A[10] * B[8],
-            A[8] * B[1] + A[9] * B[5] + A[10] * B[9],
-            A[8] * B[2] + A[9] * B[6] + A[10] * B[10],
-            A[8] * B[3] + A[9] * B[7] + A[10] * B[11] + A[11])
-
-
 def _fourteen(T: Any, out: FloatArray) -> None:  # pragma: no cover - numba
     """Raghavan and Roth's 14 quantities of l = T's z column and p = its origin."""
     l1, l2, l3 = T[2], T[6], T[10]
@@ -445,8 +417,8 @@ def _back_substitute(
         j = joint[k]
         slide = values[k] if prismatic[j] else 0.0
         turn = 0.0 if prismatic[j] else values[k]
-        left = _product(left, _link(links[0, j], links[1, j], links[2, j] + slide,
-                                    links[3, j] + turn))
+        left = transform_product(left, dh_transform(links[0, j], links[1, j],
+                                                    links[2, j] + slide, links[3, j] + turn))
     _fourteen(left, weights)
     for e in range(14):
         weights[e] -= b0[e]
@@ -463,8 +435,8 @@ def _back_substitute(
     for j, v in ((j2, v2), (j1, v1)):
         slide = v if prismatic[j] else 0.0
         turn = 0.0 if prismatic[j] else v
-        head = _product(_link(links[0, j], links[1, j], links[2, j] + slide, links[3, j] + turn),
-                        head)
+        head = transform_product(dh_transform(links[0, j], links[1, j], links[2, j] + slide,
+                                              links[3, j] + turn), head)
     # A_j6 = head^{-1}: its rotation R_z(θ) R_x(α) has first column (cos θ, sin θ, 0)
     joints[j1], joints[j2], joints[j3], joints[j4], joints[j5] = v1, v2, hidden, x4, x5
     joints[j6] = math.atan2(head[1], head[0]) - links[3, j6]

@@ -3,11 +3,12 @@ r"""The S-R-S closed form at an arm angle, compiled (numba, optional): one pose 
 The same mathematics as :mod:`dhkin.ik.srs` — the elbow by subproblem 3, the
 shoulder rotation :math:`\mathrm{rot}(\hat v, \psi) R_{03}(0)`, the ZYZ angles of the
 shoulder and the wrist — with the same branch order, labels, wrapping into the
-limits, forward-kinematics check and ordering as :func:`dhkin.ik.closed_form.assemble.pack`, as
-scalar code per pose (the compiled 6-joint families of :mod:`dhkin.ik.closed_form.compiled`, whose
-scalar helpers it calls). Poses that need words or care — out of reach, stretched,
-singular, on axis 1, a solution that misses the pose by more than rounding — are
-flagged and solved again by the NumPy path, which explains them.
+limits, forward-kinematics check and ordering as
+:func:`dhkin.ik.closed_form.assemble.pack`, as scalar code per pose, on the primitives
+of the compiled core (:mod:`dhkin._compiled`) that the compiled 6-joint families of
+:mod:`dhkin.ik.closed_form.compiled` use too. Poses that need words or care — out of
+reach, stretched, singular, on axis 1, a solution that misses the pose by more than
+rounding — are flagged and solved again by the NumPy path, which explains them.
 """
 
 from __future__ import annotations
@@ -19,19 +20,38 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin.ik.closed_form import compiled as _fast
+from dhkin._compiled import compile_functions
+from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_error
+from dhkin._compiled.ordering import (
+    clear_rows,
+    distance,
+    has_near_duplicate,
+    order_solutions,
+    row_into_limits,
+    within_limits,
+)
+from dhkin._compiled.subproblems import rotation_at_distance
+from dhkin._compiled.transforms import (
+    is_rigid,
+    product_transposed,
+    rotate_vector,
+    rotation_at,
+    rotation_product,
+    transposed_product,
+    unit_axis_rotation,
+    wrap_angle,
+    zyz_from_rotation,
+)
+from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
+from dhkin.ik.closed_form import compiled as closed_form_compiled
 from dhkin.ik.closed_form.assemble import LIMIT_TOL, NEAR_DUPLICATE_TOL, POLISH_TOL
+from dhkin.ik.decoupling import FREE_TOL
 from dhkin.ik.position import NEAR_SINGULAR
+from dhkin.transforms import DEFAULT_TOL
 
 __all__ = ["constants", "kernel", "run"]
 
 FloatArray = npt.NDArray[np.float64]
-
-NEAR = NEAR_SINGULAR
-LIMIT = LIMIT_TOL
-NEAR_SAME = NEAR_DUPLICATE_TOL
-EXACT = POLISH_TOL
-TWO_PI = 2.0 * math.pi
 
 # layout of the constants vector
 _AXES, _POINTS, _S, _W, _E, _REF, _F1, _F1Y, _B1, _F2, _F2Y, _B2, _MINV, _LO, _HI, _TOL = (
@@ -66,23 +86,23 @@ def constants(srs: Any, qlim: FloatArray, line_tol: float) -> FloatArray:
 
 def _frame(a: Any, b: Any) -> Any:
     """Row-major rotation with columns â, (b ⟂ â) normalised, and their cross product."""
-    na = math.sqrt(_fast._dot(a, a))
-    x = _fast._scale(1.0 / na, a)
-    y = _fast._sub(b, _fast._scale(_fast._dot(b, x), x))
-    y = _fast._scale(1.0 / math.sqrt(_fast._dot(y, y)), y)
-    z = _fast._cross(x, y)
+    na = math.sqrt(dot(a, a))
+    x = scale(1.0 / na, a)
+    y = subtract(b, scale(dot(b, x), x))
+    y = scale(1.0 / math.sqrt(dot(y, y)), y)
+    z = cross(x, y)
     return (x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
 
 
 def _euler(X: Any, beta: float, phi_free: float, out: Any, row: int, first: int) -> float:
     """Both ZYZ rows of X into out[row], out[row + 1] at columns first..first+2; sin θ."""
-    phi, theta, psi, sin_t = _fast._zyz(X, phi_free)
-    out[row, first] = _fast._wrap(phi)
-    out[row, first + 1] = _fast._wrap(theta) - beta
-    out[row, first + 2] = _fast._wrap(psi)
-    out[row + 1, first] = _fast._wrap(phi + math.pi)
-    out[row + 1, first + 1] = _fast._wrap(-theta) - beta
-    out[row + 1, first + 2] = _fast._wrap(psi + math.pi)
+    phi, theta, psi, sin_t = zyz_from_rotation(X, phi_free, FREE_TOL)
+    out[row, first] = wrap_angle(phi)
+    out[row, first + 1] = wrap_angle(theta) - beta
+    out[row, first + 2] = wrap_angle(psi)
+    out[row + 1, first] = wrap_angle(phi + math.pi)
+    out[row + 1, first + 1] = wrap_angle(-theta) - beta
+    out[row + 1, first + 2] = wrap_angle(psi + math.pi)
     return sin_t
 
 
@@ -99,47 +119,47 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
             g[4 * i + j] = x
     RG = (g[0], g[1], g[2], g[4], g[5], g[6], g[8], g[9], g[10])
     pG = (g[3], g[7], g[11])
-    S = _fast._v(c, _S)
-    W0 = _fast._v(c, _W)
-    w = _fast._add(_fast._mv(RG, W0), pG)
-    v = _fast._sub(w, S)
-    dist = math.sqrt(_fast._dot(v, v))
+    S = vector_at(c, _S)
+    W0 = vector_at(c, _W)
+    w = add(rotate_vector(RG, W0), pG)
+    v = subtract(w, S)
+    dist = math.sqrt(dot(v, v))
     if not dist > 0.0:
         return True
-    vh = _fast._scale(1.0 / dist, v)
-    h4 = _fast._v(c, _AXES + 9)
-    p4 = _fast._v(c, _POINTS + 9)
-    plus, minus, real, margin = _fast._sp3(h4, _fast._sub(W0, p4), _fast._sub(S, p4), dist)
-    if not real or margin < NEAR:
+    vh = scale(1.0 / dist, v)
+    h4 = vector_at(c, _AXES + 9)
+    p4 = vector_at(c, _POINTS + 9)
+    plus, minus, real, margin = rotation_at_distance(h4, subtract(W0, p4), subtract(S, p4), dist)
+    if not real or margin < NEAR_SINGULAR:
         return True
-    ref = _fast._v(c, _REF)
-    along = _fast._sub(ref, _fast._scale(_fast._dot(ref, vh), vh))
-    size = math.sqrt(_fast._dot(along, along))
+    ref = vector_at(c, _REF)
+    along = subtract(ref, scale(dot(ref, vh), vh))
+    size = math.sqrt(dot(along, along))
     if size < line_tol:
         return True
-    r = _fast._scale(1.0 / size, along)
-    turn = _fast._rot(vh, psi)
-    e0 = _fast._sub(_fast._v(c, _E), S)
-    ne0 = math.sqrt(_fast._dot(e0, e0))
+    r = scale(1.0 / size, along)
+    turn = unit_axis_rotation(vh, psi)
+    e0 = subtract(vector_at(c, _E), S)
+    ne0 = math.sqrt(dot(e0, e0))
     for e in range(2):
         q4 = plus if e == 0 else minus
-        R4 = _fast._rot(h4, q4)
-        u = _fast._sub(_fast._add(_fast._mv(R4, _fast._sub(W0, p4)), p4), S)
-        nu = math.sqrt(_fast._dot(u, u))
-        s = _fast._cross(u, e0)
-        if math.sqrt(_fast._dot(s, s)) < line_tol * nu * ne0:
+        R4 = unit_axis_rotation(h4, q4)
+        u = subtract(add(rotate_vector(R4, subtract(W0, p4)), p4), S)
+        nu = math.sqrt(dot(u, u))
+        s = cross(u, e0)
+        if math.sqrt(dot(s, s)) < line_tol * nu * ne0:
             return True  # stretched: the NumPy path measures ψ from a second point
-        a = _fast._dot(e0, u) / dist
-        b = math.sqrt(max(_fast._dot(e0, e0) - a * a, 0.0))
-        target = _fast._add(_fast._scale(a, vh), _fast._scale(b, r))
-        R_ref = _fast._matmult(_frame(v, target), _frame(u, e0))
-        R03 = _fast._matmul(turn, R_ref)
-        X1 = _fast._tmatmul(_fast._m(c, _F1), _fast._matmul(R03, _fast._m(c, _F1Y)))
-        if _euler(X1, c[_B1], q_ref[0], shoulder, 0, 0) < NEAR:
+        a = dot(e0, u) / dist
+        b = math.sqrt(max(dot(e0, e0) - a * a, 0.0))
+        target = add(scale(a, vh), scale(b, r))
+        R_ref = product_transposed(_frame(v, target), _frame(u, e0))
+        R03 = rotation_product(turn, R_ref)
+        X1 = transposed_product(rotation_at(c, _F1), rotation_product(R03, rotation_at(c, _F1Y)))
+        if _euler(X1, c[_B1], q_ref[0], shoulder, 0, 0) < NEAR_SINGULAR:
             return True
-        R47 = _fast._tmatmul(_fast._matmul(R03, R4), RG)
-        X2 = _fast._tmatmul(_fast._m(c, _F2), _fast._matmul(R47, _fast._m(c, _F2Y)))
-        if _euler(X2, c[_B2], q_ref[4], wrist, 0, 0) < NEAR:
+        R47 = transposed_product(rotation_product(R03, R4), RG)
+        X2 = transposed_product(rotation_at(c, _F2), rotation_product(R47, rotation_at(c, _F2Y)))
+        if _euler(X2, c[_B2], q_ref[4], wrist, 0, 0) < NEAR_SINGULAR:
             return True
         for sh in range(2):
             for wr in range(2):
@@ -161,17 +181,16 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     key = np.empty(8)
     inside = np.empty(8, dtype=np.bool_)
     error = np.empty(8)
+    codes = np.empty(8, dtype=np.int64)  # row 4e + 2s + w: elbow e, shoulder s, wrist w
+    for s in range(8):
+        codes[s] = ((s >> 2) & 1) | (((s >> 1) & 1) << 1) | ((s & 1) << 2)
+    revolute = np.ones(7, dtype=np.bool_)
     q_ref = np.zeros(7)
     all_ok = True
     for n in range(start, stop):
         out_count[n] = 0
-        for s in range(8):
-            for j in range(7):
-                out_q[n, s, j] = np.nan
-            out_codes[n, s] = 0
-            out_error[n, s] = np.nan
-            out_inside[n, s] = False
-        if not _fast._pose_ok(T, n):
+        clear_rows(n, 0, out_q, out_codes, out_error, out_inside)
+        if not is_rigid(T, n, DEFAULT_TOL):
             all_ok = False
             delicate[n] = True
             continue
@@ -184,62 +203,27 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
             continue
         for s in range(8):
             key[s] = np.inf
-            for j in range(7):
-                lo, hi = c[_LO + j], c[_HI + j]
-                x = _fast._wrap(cand[s, j])
-                if x < lo and x + TWO_PI <= hi + LIMIT:
-                    x += TWO_PI
-                elif x > hi and x - TWO_PI >= lo - LIMIT:
-                    x -= TWO_PI
-                if has_near:  # the turn nearest q_near within the limits, as assemble.pack
-                    x = _fast._nearest_turn(x, q_ref[j], lo - LIMIT, hi + LIMIT)
-                cand[s, j] = x
-            ins = True
-            for j in range(7):
-                if cand[s, j] < c[_LO + j] - LIMIT or cand[s, j] > c[_HI + j] + LIMIT:
-                    ins = False
+            # the turn nearest q_near within the limits, as assemble.pack
+            row_into_limits(cand, s, c, _LO, _HI, revolute, q_ref, has_near, LIMIT_TOL)
+            ins = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
             inside[s] = ins
-            state = _kernels._start(packed)
+            state = base_frame(packed)
             for j in range(7):
-                state = _kernels._advance(state, packed, j, cand[s, j])
+                state = apply_joint(state, packed, j, cand[s, j])
             if packed[1] == 1.0:
-                state = _kernels._with_tool(state, packed)
-            err = _fast._state_error(state, T, n)
+                state = apply_tool(state, packed)
+            err = pose_error(state, T, n)
             error[s] = err
-            if not err <= EXACT:
+            if not err <= POLISH_TOL:
                 flag = True  # rounding-damaged: NumPy polishes it
             if limits and not ins:
                 continue
-            if has_near:
-                dist = 0.0
-                for j in range(7):
-                    dist += (cand[s, j] - q_ref[j]) ** 2
-                key[s] = math.sqrt(dist)
-            else:
-                key[s] = s
-        count = 0
-        for _ in range(8):
-            best = -1
-            for s in range(8):
-                if key[s] < np.inf and (best < 0 or key[s] < key[best]):
-                    best = s
-            if best < 0:
-                break
-            for j in range(7):
-                out_q[n, count, j] = cand[best, j]
-            out_codes[n, count] = ((best >> 2) & 1) | (((best >> 1) & 1) << 1) | ((best & 1) << 2)
-            out_error[n, count] = error[best]
-            out_inside[n, count] = inside[best]
-            key[best] = np.inf
-            count += 1
+            key[s] = distance(cand, s, q_ref) if has_near else s
+        count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
+                                out_inside)
         out_count[n] = count
-        for i in range(count):  # two nearly equal solutions: a singular pose, for NumPy
-            for k in range(i + 1, count):
-                gap = 0.0
-                for j in range(7):
-                    gap = max(gap, abs(_fast._wrap(out_q[n, i, j] - out_q[n, k, j])))
-                if gap < NEAR_SAME:
-                    flag = True
+        if has_near_duplicate(out_q, n, count, revolute, NEAR_DUPLICATE_TOL):
+            flag = True  # two nearly equal solutions: a singular pose, for NumPy
         delicate[n] = flag or count == 0
     return all_ok
 
@@ -273,7 +257,7 @@ def kernel_for(count: int) -> Any:
     compiling pays back only for large batches or many calls)."""
     if _compiled is not None:
         return _compiled
-    return kernel() if _fast.kernel_for(count) is not None else None
+    return kernel() if closed_form_compiled.kernel_for(count) is not None else None
 
 
 def kernel() -> Any:
@@ -281,16 +265,18 @@ def kernel() -> Any:
     global _compiled, _failed
     if _compiled is not None or _failed:
         return _compiled
-    numba = _kernels.numba_module()
-    if numba is None or _fast.kernel() is None:  # compiles the helpers called here
+    # the family of the closed forms: announced, compiled and running with them
+    if _kernels.numba_module() is None or closed_form_compiled.kernel() is None:
         _failed = True
         return None
-    for helper in ("_frame", "_euler", "_candidates"):
-        globals()[helper] = numba.njit(cache=True)(globals()[helper])
-    globals()["_solve_range"] = numba.njit(cache=True, nogil=True)(_solve_range)
-    globals()["prange"] = numba.prange
-    _compiled = (numba.njit(cache=True, nogil=True, parallel=True)(_solve_batch),
-                 globals()["_solve_range"])
+    namespace = globals()
+    helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates"))
+    single = compile_functions(namespace, ("_solve_range",), nogil=True)
+    batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
+    if helpers is None or single is None or batch is None:  # numba cannot be imported
+        _failed = True
+        return None
+    _compiled = (batch[0], single[0])
     return _compiled
 
 
