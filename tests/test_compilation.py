@@ -47,7 +47,7 @@ def test_compiled_closed_form_runs_for_one_pose_afterwards():
     compiled = robot.ik(T)
     from dhkin.ik import _run_numpy, closed_form
 
-    packed, _ = _run_numpy(robot, closed_form(robot), T[None], None, True)
+    packed, _ = _run_numpy(robot, closed_form.plan_of(robot), T[None], None, True)
     expected = packed.q[0][packed.valid[0]]
     np.testing.assert_allclose(np.sort(compiled.q, axis=0), np.sort(expected, axis=0),
                                atol=1e-9)

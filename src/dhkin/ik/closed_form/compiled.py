@@ -463,7 +463,7 @@ def kernel() -> Any:
     global _compiled, _failed
     if _compiled is not None or _failed:
         return _compiled
-    if _kernels.numba_module() is None:
+    if _kernels.numba_kernels() is None:  # the FK kernels run with the closed forms
         _failed = True
         return None
     _kernels.announce("closed-form")
