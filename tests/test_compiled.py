@@ -130,7 +130,8 @@ def test_is_rigid_matches_check_pose():
     missing = poses[3].copy()
     missing[1, 3] = np.nan
     for T in [*poses, skewed, bottom, mirrored, missing]:
-        assert compiled_transforms.is_rigid(T[None], 0, tol) == transforms._is_rigid(T.tolist(), tol)
+        expected = transforms._is_rigid(T.tolist(), tol)
+        assert compiled_transforms.is_rigid(T[None], 0, tol) == expected
     assert not compiled_transforms.is_rigid(skewed[None], 0, tol)
 
 
