@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 import dhkin
+import dhkin.ik.closed_form  # dhkin.ik.closed_form.plan_of below
 from dhkin.ik.structure import chain_of
 
 
