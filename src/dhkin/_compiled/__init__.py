@@ -92,13 +92,16 @@ def _jit(namespace: MutableMapping[str, Any], name: str, numba: Any,
 
 
 def _compile_core(numba: Any) -> None:
-    """Compile every primitive of :data:`CORE` and link the core's modules to each other."""
+    """Compile every primitive of :data:`CORE` (those its module lists in ``INLINE`` to be
+    inlined into their callers) and link the core's modules to each other."""
     modules = [importlib.import_module(f"{__name__}.{name}") for name in CORE]
     for module in modules:
+        inline = getattr(module, "INLINE", ())
         for name in module.__all__:
             function = getattr(module, name)
             if isinstance(function, types.FunctionType):
-                _compiled[function] = _jit(vars(module), name, numba, {})
+                options = {"inline": "always"} if name in inline else {}
+                _compiled[function] = _jit(vars(module), name, numba, options)
     for module in modules:
         _link(vars(module), numba)
 

@@ -31,6 +31,11 @@ __all__ = [
 
 TWO_PI = 2.0 * math.pi
 
+INLINE = tuple(__all__)
+"""Functions that :func:`dhkin._compiled.compile_functions` inlines into their callers
+(at numba's level): each call passing arrays would cost reference counting (atomic)
+on each of them, once per candidate."""
+
 
 def nearest_turn(x: float, reference: float, low: float, high: float) -> float:
     """x moved by whole turns to the value nearest ``reference`` in [low, high], else x
