@@ -59,7 +59,7 @@ def numba_module() -> Any:
 
 
 def compile_functions(namespace: MutableMapping[str, Any], names: Iterable[str],
-                      **options: bool) -> tuple[Any, ...] | None:
+                      **options: Any) -> tuple[Any, ...] | None:
     """Compile the functions ``names`` of a module's ``namespace`` (its ``globals()``) in place.
 
     Each becomes ``numba.njit(cache=True, **options)`` of itself (``nogil=True`` for a
@@ -82,7 +82,7 @@ def compile_functions(namespace: MutableMapping[str, Any], names: Iterable[str],
 
 
 def _jit(namespace: MutableMapping[str, Any], name: str, numba: Any,
-         options: dict[str, bool]) -> Any:
+         options: dict[str, Any]) -> Any:
     """``namespace[name]`` compiled (once: a dispatcher is returned as it is)."""
     function = namespace[name]
     if isinstance(function, types.FunctionType):
