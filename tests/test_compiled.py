@@ -13,9 +13,9 @@ from dhkin import _compiled, joints, transforms
 from dhkin._compiled import chain, ordering, subproblems, vectors
 from dhkin._compiled import transforms as compiled_transforms
 from dhkin.ik import subproblems as reference_subproblems
-from dhkin.ik.closed_form.assemble import pose_error as reference_pose_error
-from dhkin.ik.numeric import _rotation_vector
+from dhkin.ik.polish import pose_distance as reference_pose_distance
 from dhkin.ik.result import nearest_turns
+from dhkin.transforms import rotation_log as reference_rotation_log
 from tests.test_robot import random_pose, random_robot
 
 
@@ -112,7 +112,7 @@ def test_rotation_log_matches_the_numpy_rotation_vector(angle):
                  "small": 10.0 ** rng.uniform(-14, -6)}[angle]
         R = transforms.unit_axis_rotation(k, theta)
         found = np.array(compiled_transforms.rotation_log(as_tuple(R)))
-        assert_allclose(found, _rotation_vector(R), atol=1e-12)
+        assert_allclose(found, reference_rotation_log(R), atol=1e-12)
         assert_allclose(found, theta * k, atol=1e-7 if angle == "near pi" else 1e-12)
 
 
@@ -173,7 +173,7 @@ def test_chain_and_jacobian_match_the_robot(convention):
             assert_allclose(out[0, 0], robot.fk_all(q)[-1], atol=1e-12)
 
 
-def test_pose_error_matches_assemble():
+def test_pose_distance_matches_the_reference():
     """|p - p*| + angle(Rᵀ R*) of a frame, tiny angles (the series) and large ones."""
     rng = np.random.default_rng(168)
     robot = random_robot(rng, 6, "standard")
@@ -187,8 +187,8 @@ def test_pose_error_matches_assemble():
         for j in range(6):
             frame = chain.apply_joint(frame, robot._chain.packed, j, float(q[j]))
         frame = chain.apply_tool(frame, robot._chain.packed)
-        assert_allclose(chain.pose_error(frame, target[None], 0),
-                        reference_pose_error(T, target), atol=1e-12, rtol=1e-9)
+        assert_allclose(chain.pose_distance(frame, target[None], 0),
+                        reference_pose_distance(T, target), atol=1e-12, rtol=1e-9)
 
 
 def test_rotation_to_and_rotate_match_subproblems():

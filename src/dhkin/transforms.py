@@ -392,6 +392,9 @@ def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
 NEAR_HALF_TURN = -0.99
 r"""Below this :math:`\cos\theta` :func:`rotation_log` takes the axis from the symmetric part."""
 
+SMALL_SINE = 1e-12
+"""sin θ below which :func:`rotation_log` takes the series θ / sin θ ≈ 1 + θ²/6."""
+
 
 def _sine_axis_and_cosine(R: FloatArray) -> tuple[FloatArray, FloatArray]:
     r""":math:`\tfrac12 (R - R^T)^\vee = \sin\theta\, u` (..., 3) and :math:`\cos\theta` (...)."""
@@ -466,7 +469,8 @@ def rotation_log(R: npt.ArrayLike) -> FloatArray:
     sine = np.linalg.norm(sine_axis, axis=-1)
     angle = np.arctan2(sine, cosine)
     # away from π: sine_axis = sin(angle) * axis
-    scale = np.where(sine > 1e-12, angle / np.where(sine > 1e-12, sine, 1.0), 1.0 + angle**2 / 6)
+    small = sine <= SMALL_SINE
+    scale = np.where(small, 1.0 + angle**2 / 6, angle / np.where(small, 1.0, sine))
     vector = sine_axis * scale[..., None]
     near_pi = cosine < NEAR_HALF_TURN
     if np.any(near_pi):

@@ -12,7 +12,7 @@ finds ``rotation_to`` here:
                                    ``zyz_from_rotation``, ``rotation_log``,
                                    ``is_rigid`` (twins of :mod:`dhkin.transforms`)
 :mod:`dhkin._compiled.chain`       the DH recurrence (3.5) on a pose carried as 12
-                                   scalars, its geometric Jacobian, ``pose_error``
+                                   scalars, its geometric Jacobian, ``pose_distance``
 :mod:`dhkin._compiled.subproblems` subproblems 1–4 (twins of :mod:`dhkin.ik.subproblems`)
 :mod:`dhkin._compiled.ordering`    wrapping into the limits, the turn nearest a
                                    reference, the ordering of a pose's solutions

@@ -35,7 +35,7 @@ __all__ = [
     "base_frame",
     "dh_transform",
     "jacobian",
-    "pose_error",
+    "pose_distance",
     "write_frame",
     "write_pose",
 ]
@@ -216,9 +216,9 @@ def jacobian(q: Any, packed: Any, J: Any, work: Any) -> Frame:  # pragma: no cov
     return frame
 
 
-def pose_error(frame: Any, T: Any, n: int) -> float:  # pragma: no cover - compiled by numba
+def pose_distance(frame: Any, T: Any, n: int) -> float:  # pragma: no cover - compiled by numba
     """Pose error |p - p*| + angle(Rᵀ R*) of ``frame`` against ``T[n]`` (4, 4), as
-    :func:`dhkin.ik.closed_form.assemble.pose_error`; the angle by its series where it
+    :func:`dhkin.ik.polish.pose_distance`; the angle by its series where it
     is small (below 1e-4 rad: exact)."""
     x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = frame
     dp = math.sqrt((p0 - T[n, 0, 3]) ** 2 + (p1 - T[n, 1, 3]) ** 2 + (p2 - T[n, 2, 3]) ** 2)

@@ -13,9 +13,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from dhkin.transforms import NEAR_HALF_TURN, SMALL_SINE
+
 __all__ = [
-    "NEAR_PI_COSINE",
-    "SMALL_SINE",
     "inverse",
     "inverse_rotate_vector",
     "is_rigid",
@@ -37,12 +37,6 @@ Rows = tuple[float, float, float, float, float, float, float, float, float, floa
 
 TWO_PI = 2.0 * math.pi
 
-NEAR_PI_COSINE = -0.99
-"""cos θ below which :func:`rotation_log` takes the axis from the symmetric part of R
-(the skew part, sin θ times the axis, has lost its digits near θ = π)."""
-
-SMALL_SINE = 1e-12
-"""sin θ below which :func:`rotation_log` uses the series θ / sin θ ≈ 1 + θ²/6."""
 
 
 def rotation_at(c: Any, i: int) -> Matrix:
@@ -142,7 +136,7 @@ def rotation_log(M: Any) -> Vector:
     r"""The rotation vector :math:`\log(M)^\vee` of a rotation M, angle in [0, π].
 
     Away from π from the skew part, :math:`(M - M^T)^\vee / 2 = \sin\theta\,\hat k`;
-    below :data:`NEAR_PI_COSINE` the axis from the symmetric part,
+    below :data:`NEAR_HALF_TURN` the axis from the symmetric part,
     :math:`M + M^T - 2\cos\theta\, I = 2(1 - \cos\theta)\,\hat k \hat k^T` (its largest
     diagonal column), signed by the skew part.
     """
@@ -152,7 +146,7 @@ def rotation_log(M: Any) -> Vector:
     sine = math.sqrt(vx * vx + vy * vy + vz * vz)
     cosine = 0.5 * (M[0] + M[4] + M[8] - 1.0)
     angle = math.atan2(sine, cosine)
-    if cosine >= NEAR_PI_COSINE:
+    if cosine >= NEAR_HALF_TURN:
         factor = angle / sine if sine > SMALL_SINE else 1.0 + angle * angle / 6.0
         return (vx * factor, vy * factor, vz * factor)
     denominator = 2.0 * (1.0 - cosine)

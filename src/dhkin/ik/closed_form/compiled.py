@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
-from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_error
+from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_distance
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
@@ -407,7 +407,7 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                     state = apply_joint(state, packed, j, cand[s, j])
                 if packed[1] == 1.0:
                     state = apply_tool(state, packed)
-                err = pose_error(state, T, n)
+                err = pose_distance(state, T, n)
             else:
                 err = np.nan  # not measured; the 6-joint closed forms are exact by construction
             error[s] = err

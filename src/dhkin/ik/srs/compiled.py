@@ -21,7 +21,7 @@ import numpy.typing as npt
 
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
-from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_error
+from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_distance
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
@@ -213,7 +213,7 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
                 state = apply_joint(state, packed, j, cand[s, j])
             if packed[1] == 1.0:
                 state = apply_tool(state, packed)
-            err = pose_error(state, T, n)
+            err = pose_distance(state, T, n)
             error[s] = err
             if not err <= POLISH_TOL:
                 flag = True  # rounding-damaged: NumPy polishes it
