@@ -259,8 +259,20 @@ def _constant_left_tensor(key: tuple[Any, ...]) -> FloatArray:
     return tensor
 
 
-def _eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Elimination:
-    """Form the 12×12 matrix polynomial of the cyclic relabelling that hides joint ``shift + 3``."""
+class _Sides(NamedTuple):
+    """Both sides of a cyclic relabelling, sampled: what the elimination starts from."""
+
+    order: tuple[int, ...]  # loop joints j1 .. j6
+    slides: tuple[bool, ...]  # which of j1 .. j6 are prismatic
+    shifts: tuple[float, float]  # the dialytic joints' angle shifts
+    L: FloatArray  # (1 or N, 14, 27): the left side's coefficients (1: the same for every pose)
+    f_right: FloatArray  # (N, 9, 14): the right side's 14 quantities on its 3×3 grid
+    Q_right: FloatArray  # (9, 9): the right side's coefficients from its samples
+    weight: FloatArray  # (27,): the factor (1 + x²) of each revolute left joint
+
+
+def _sides(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Sides:
+    """The sampled sides of the relabelling that hides joint ``shift + 3``."""
     order = tuple((shift + i) % 6 for i in range(6))
     j1, j2, j3, j4, j5, j6 = order
     N = loop.a.shape[0]
@@ -273,7 +285,7 @@ def _eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Eliminatio
     else:  # the same for every pose: computed once per chain
         constants = tuple(tuple(float(field[0, j]) for j in (j3, j4, j5)) for field in loop)
         key = (constants, slides[2:5], shifts)
-        L = np.broadcast_to(_constant_left_tensor(key), (N, 14, 27))
+        L = _constant_left_tensor(key)[None]
     # right side A_j2^{-1} A_j1^{-1} A_j6^{-1} on the 3×3 grid
     samples = _right_samples(slides[0], slides[1])
     f_right = _rr_kernels.right_side(np.stack(loop), prismatic, order, samples)
@@ -281,6 +293,13 @@ def _eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Eliminatio
         A = inverse(_links(loop, prismatic, (j1, j2, j6), np.broadcast_to(samples, (N, 3, 3))))
         right = A[:, 1, None, :] @ A[:, 0, :, None] @ A[:, 2, None, None, 0]
         f_right = _fourteen(right[..., :3, 2], right[..., :3, 3]).reshape(N, 9, 14)
+    return _Sides(order, slides, shifts, L, f_right, Q_right, weight)
+
+
+def _eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Elimination:
+    """Form the 12×12 matrix polynomial of the cyclic relabelling that hides joint ``shift + 3``."""
+    order, slides, shifts, L, f_right, Q_right, weight = _sides(loop, prismatic, shift)
+    N = loop.a.shape[0]
     B = np.swapaxes(Q_right @ f_right, -1, -2)  # (N, 14, 9): monomials of j1 (a) × j2 (b)
     b0, others = B[:, :, 0], B[:, :, 1:]
     U, sigma, Vt = np.linalg.svd(others)
@@ -293,6 +312,28 @@ def _eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Eliminatio
     Sigma = Sigma.reshape(N, 6, 3, 3, 3).transpose(0, 2, 1, 3, 4)  # (N, power of x3, 6, b, c)
     M, grid = _dialytic(Sigma, slides[3], slides[4])
     return _Elimination(order, M, grid, b0, pinv, right_cond, shifts)
+
+
+def _pencil_roots(loop: LoopLinks, prismatic: BoolArray, shift: int) -> tuple[
+        _Elimination, FloatArray, BoolArray, FloatArray] | None:
+    """:func:`_eliminate` and :func:`_hidden_roots` compiled in one loop over the poses, with
+    the spurious roots tan(θ/2) = ±i deflated before the eigenproblem
+    (:func:`dhkin.ik.general6r.compiled.pencil`); None without numba or where a dialytic
+    joint is prismatic (the NumPy forms then run)."""
+    if _rr_kernels.running() is None:
+        return None
+    order = tuple((shift + i) % 6 for i in range(6))
+    if prismatic[order[3]] or prismatic[order[4]]:
+        return None
+    sides = _sides(loop, prismatic, shift)
+    out = _rr_kernels.pencil(sides.L, sides.f_right, sides.Q_right, sides.weight,
+                             bool(prismatic[order[2]]), MOBIUS_ANGLES, GOOD_CONDITION,
+                             IMAGINARY_TOL)
+    if out is None:
+        return None
+    M, b0, pinv, right_cond, cond, hidden, real = out
+    elimination = _Elimination(order, M, (4, 3), b0, pinv, right_cond, sides.shifts)
+    return elimination, hidden, real, cond
 
 
 def _dialytic(Sigma: FloatArray, slide4: bool, slide5: bool) -> tuple[
@@ -461,11 +502,15 @@ def candidates(loop: LoopLinks, prismatic: BoolArray, shift: int, missing: int =
     (``missing`` > 0) its rank is completed first and every eigenpair of the shift
     structure on the null space gives a candidate.
     """
-    elimination = _eliminate(loop, prismatic, shift)
-    if missing:
-        elimination = elimination._replace(M=_complete_rank(elimination.M, missing))
+    compiled_pencil = None if missing else _pencil_roots(loop, prismatic, shift)
+    if compiled_pencil is not None:
+        elimination, hidden, real, cond = compiled_pencil
+    else:
+        elimination = _eliminate(loop, prismatic, shift)
+        if missing:
+            elimination = elimination._replace(M=_complete_rank(elimination.M, missing))
+        hidden, real, cond = _hidden_roots(elimination, bool(prismatic[elimination.order[2]]))
     _j1, _j2, j3, j4, j5, _j6 = elimination.order
-    hidden, real, cond = _hidden_roots(elimination, bool(prismatic[j3]))
     cond = np.maximum(cond, elimination.right_cond)
     N, roots = hidden.shape
     width = 2 * (missing + 2) if missing else 1 + 2 * WIDE_NULL
