@@ -403,16 +403,23 @@ def _null_vectors(
     matrix: FloatArray, probe: FloatArray, z: FloatArray
 ) -> bool:  # pragma: no cover - numba
     """z (S, 2) = matrix⁻¹ probe by LU with partial pivoting, columns normalised; False
-    if a pivot is exactly zero or a value not finite."""
+    if a value is not finite. A pivot exactly zero (a matrix exactly singular in floating
+    point, at a root) is replaced by ε times the largest entry, as LAPACK's inverse
+    iteration (dlaein) does: the solution is then a null vector."""
     S = matrix.shape[0]
+    largest = 0.0
     for i in range(S):
         z[i, 0], z[i, 1] = probe[i, 0], probe[i, 1]
+        for j in range(S):
+            largest = max(largest, abs(matrix[i, j]))
     for c in range(S):
         pivot, best = c, abs(matrix[c, c])
         for r in range(c + 1, S):
             if abs(matrix[r, c]) > best:
                 pivot, best = r, abs(matrix[r, c])
-        if not best > 0.0:
+        if best == 0.0 and largest > 0.0:
+            matrix[c, c] = 2.220446049250313e-16 * largest
+        elif not best > 0.0:
             return False
         if pivot != c:
             for k in range(S):
