@@ -291,8 +291,9 @@ def _plan(robot: Robot) -> _Setup:
         free = (shift + 5) % 6
         if chain.prismatic[free]:
             continue
-        missing = rr.deficiency(loop, chain.prismatic, shift)
-        lead, right = rr.shift_quality(loop, chain.prismatic, shift, missing)
+        elimination = rr.eliminate(loop, chain.prismatic, shift)  # formed once for both
+        missing = rr.deficiency(loop, chain.prismatic, shift, elimination)
+        lead, right = rr.shift_quality(loop, chain.prismatic, shift, missing, elimination)
         worst = float(np.max(np.maximum(lead, right)))
         # shifts 0 and 5 keep the pose out of the left side (computed once): worth a
         # factor PREFER_CONSTANT_LEFT in conditioning

@@ -653,9 +653,10 @@ def _spurious_null(constant: FloatArray, middle: FloatArray, lead: FloatArray,
         pr, pc, best = c, c, 0.0
         for r in range(c, S):
             for k in range(c, S):
-                if abs(work[r, k]) > best:
-                    pr, pc, best = r, k, abs(work[r, k])
-        if not best > rank_tol * scale:
+                size = work[r, k].real ** 2 + work[r, k].imag ** 2  # |·|², no square root
+                if size > best:
+                    pr, pc, best = r, k, size
+        if not best > (rank_tol * scale) ** 2:
             rank = c
             break
         for k in range(S):
@@ -682,16 +683,18 @@ def _spurious_null(constant: FloatArray, middle: FloatArray, lead: FloatArray,
             x[r] = -total / work[r, r]
         norm = 0.0
         for i in range(S):
-            norm += abs(x[i]) ** 2
+            norm += x[i].real ** 2 + x[i].imag ** 2
         norm = math.sqrt(norm)
         for i in range(S):
             null[perm[i], v] = x[i] / norm
         residual = 0.0  # |P(i) v| with the matrix rebuilt (the elimination overwrote it)
         for i in range(S):
-            total = 0.0j
+            re = im = 0.0
             for j in range(S):
-                total += complex(constant[i, j] - lead[i, j], middle[i, j]) * null[j, v]
-            residual += abs(total) ** 2
+                p, q = constant[i, j] - lead[i, j], middle[i, j]
+                re += p * null[j, v].real - q * null[j, v].imag
+                im += p * null[j, v].imag + q * null[j, v].real
+            residual += re * re + im * im
         if not math.sqrt(residual) <= residual_tol * scale * S:
             return 0
     return nullity

@@ -61,7 +61,7 @@ from dhkin.joints import dh_transform
 from dhkin.transforms import inverse
 
 __all__ = ["LoopLinks", "StandardChain", "candidates", "closed_loop", "closing", "deficiency",
-           "loop_of_closing", "shift_quality"]
+           "eliminate", "loop_of_closing", "shift_quality"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -336,6 +336,12 @@ def _pencil_roots(loop: LoopLinks, prismatic: BoolArray, shift: int) -> tuple[
     return elimination, hidden, real, cond
 
 
+def eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Elimination:
+    """The elimination of the relabelling ``shift`` (its matrix polynomial and right side),
+    to share between :func:`deficiency` and :func:`shift_quality`."""
+    return _eliminate(loop, prismatic, shift)
+
+
 def _dialytic(Sigma: FloatArray, slide4: bool, slide5: bool) -> tuple[
         FloatArray, tuple[int, int]]:
     """Square matrix polynomial from the six equations ``Sigma`` (N, 3, 6, 3, 3).
@@ -380,9 +386,14 @@ def _mobius(M: FloatArray, psi: FloatArray) -> tuple[FloatArray, FloatArray, Flo
 
 
 def shift_quality(loop: LoopLinks, prismatic: BoolArray, shift: int,
-                  missing: int = 0) -> tuple[FloatArray, FloatArray]:
-    """Condition of the best leading coefficient and of the eliminated block, per pose ``(N,)``."""
-    elimination = _eliminate(loop, prismatic, shift)
+                  missing: int = 0, elimination: _Elimination | None = None) -> tuple[
+                      FloatArray, FloatArray]:
+    """Condition of the best leading coefficient and of the eliminated block, per pose ``(N,)``.
+
+    ``elimination``: that of ``loop`` and ``shift`` where already formed (:func:`eliminate`).
+    """
+    if elimination is None:
+        elimination = _eliminate(loop, prismatic, shift)
     if missing:
         elimination = elimination._replace(M=_complete_rank(elimination.M, missing))
     return _leading_condition(elimination)[0], elimination.right_cond
@@ -463,12 +474,14 @@ def _angle_from_tangent(x: npt.NDArray[Any], prismatic: bool, shift: float) -> F
     return x.real if prismatic else 2.0 * np.arctan(x.real) + shift
 
 
-def deficiency(loop: LoopLinks, prismatic: BoolArray, shift: int) -> int:
+def deficiency(loop: LoopLinks, prismatic: BoolArray, shift: int,
+               elimination: _Elimination | None = None) -> int:
     """How far the matrix polynomial of ``shift`` falls short of full rank (0: a regular pencil).
 
     Chains with several prismatic joints can make it singular for every hidden value.
+    ``elimination``: that of ``loop`` and ``shift`` where already formed (:func:`eliminate`).
     """
-    M = _eliminate(loop, prismatic, shift).M
+    M = (_eliminate(loop, prismatic, shift) if elimination is None else elimination).M
     x = np.array([0.4142, -1.7321])
     values = (M[:, None, 0] + x[:, None, None] * M[:, None, 1]
               + (x * x)[:, None, None] * M[:, None, 2])
