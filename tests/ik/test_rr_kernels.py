@@ -126,3 +126,86 @@ def test_solve_matches_numpy(arm, limits, near, numpy_only):
     np.testing.assert_array_equal(got.singular, want.singular)
     assert tuple(got.reason) == tuple(want.reason)
     assert got.count.sum() >= 60  # the comparison is not of empty results
+
+
+@pytest.mark.parametrize(("seed", "joints"), [(0, "RRRRRR"), (5, "RRRRRR"), (2, "RRPRRR"),
+                                              (4, "PRRRRR")])
+def test_pencil_matches_numpy(seed, joints, numpy_only):
+    """The compiled elimination and eigenproblem (spurious roots deflated) against
+    _eliminate and _hidden_roots in NumPy: the same right side, leading condition and
+    real roots of the hidden joint, pose by pose (a prismatic hidden joint included)."""
+    _, chain, _, K = loop_and_chain(seed, joints)
+    loop = rr.loop_of_closing(chain, K)
+    checked = 0
+    for shift in range(6):
+        compiled = rr._pencil_roots(loop, chain.prismatic, shift)
+        order = [(shift + i) % 6 for i in range(6)]
+        if chain.prismatic[order[3]] or chain.prismatic[order[4]]:
+            assert compiled is None  # a prismatic dialytic joint: the NumPy forms
+            continue
+        assert compiled is not None
+        elimination, hidden, real, cond = compiled
+        want = numpy_only(rr._eliminate, loop, chain.prismatic, shift)
+        want_hidden, want_real, want_cond = numpy_only(rr._hidden_roots, want,
+                                                       bool(chain.prismatic[order[2]]))
+        np.testing.assert_allclose(elimination.b0, want.b0, rtol=0,
+                                   atol=1e-12 * np.abs(want.b0).max())
+        np.testing.assert_allclose(elimination.right_cond, want.right_cond, rtol=1e-6)
+        np.testing.assert_allclose(cond, want_cond, rtol=1e-6)
+        for n in np.nonzero(want_cond < general6r.CONDITION_LIMIT)[0]:
+            got = np.sort(hidden[n][real[n]])
+            ref = np.sort(want_hidden[n][want_real[n]])
+            if chain.prismatic[order[2]]:  # slides of the arm's size (the rest: at infinity)
+                got, ref = got[np.abs(got) < 100], ref[np.abs(ref) < 100]
+                assert got.shape == ref.shape
+                assert np.all(np.abs(got - ref) <= 1e-6 * (1 + np.abs(ref))), (got, ref)
+            else:  # angles: compare on the circle
+                assert got.shape == ref.shape
+                gap = np.abs(np.angle(np.exp(1j * (got[:, None] - ref[None, :]))))
+                assert np.all(gap.min(axis=1, initial=np.inf) < 1e-6)
+                assert np.all(gap.min(axis=0, initial=np.inf) < 1e-6)
+            checked += 1
+    assert checked >= 20
+
+
+def test_spurious_roots_are_deflated_exactly():
+    """At y = ±i the matrix polynomial loses rank 4 (the half-angle's spurious roots); the
+    deflated companion keeps every other eigenvalue of the 24×24 one."""
+    _, chain, _, K = loop_and_chain(3, "RRRRRR", poses=6)
+    loop = rr.loop_of_closing(chain, K)
+    elimination = rr._eliminate(loop, chain.prismatic, 0)
+    _, psi = rr._leading_condition(elimination)
+    constant, middle, lead = rr._mobius(elimination.M, psi)
+    for n in range(6):
+        companion = np.zeros((24, 24))
+        companion[:12, 12:] = np.eye(12)
+        companion[12:] = -np.linalg.solve(lead[n], np.concatenate([constant[n], middle[n]], -1))
+        full = np.linalg.eigvals(companion)
+        null = np.empty((12, 12), complex)
+        k = _rr_kernels._spurious_null(constant[n], middle[n], lead[n], np.empty((12, 12), complex),
+                                       np.empty(12, np.int64), null, 1e-11, 1e-10)
+        assert k == 4
+        P = constant[n] + 1j * middle[n] - lead[n]
+        assert np.linalg.norm(P @ null[:, :k]) < 1e-10 * np.linalg.norm(P)
+        turned = companion.copy()
+        gone = _rr_kernels._deflate(turned, null, k, np.empty((24, 24)), np.empty((24, 24)))
+        assert gone == 8
+        assert np.abs(turned[gone:, :gone]).max() < 1e-10 * np.abs(companion).max()
+        kept = np.linalg.eigvals(turned[gone:, gone:])
+        spurious = np.abs(np.abs(full.imag) - 1) + np.abs(full.real) < 1e-8
+        assert np.count_nonzero(spurious) == 8
+        others = full[~spurious]
+        assert np.abs(others[:, None] - kept[None, :]).min(axis=1).max() < 1e-8 * np.abs(others).max()
+        assert np.abs(others[:, None] - kept[None, :]).min(axis=0).max() < 1e-8 * np.abs(others).max()
+
+
+def test_inverse_iteration_through_an_exactly_zero_pivot():
+    """A matrix exactly singular in floating point (a zero pivot) still gives its null
+    vector, as LAPACK's inverse iteration does, instead of sending a batch to NumPy."""
+    rng = np.random.default_rng(4)
+    B = rng.integers(-3, 4, (12, 11)).astype(float)
+    matrix = np.column_stack([B, B[:, 0] + B[:, 1]])  # exactly: column 12 = column 1 + 2
+    z = np.empty((12, 2))
+    assert _rr_kernels._null_vectors(matrix.copy(), rng.normal(size=(12, 2)), z)
+    assert np.all(np.isfinite(z))
+    assert np.linalg.norm(matrix @ z[:, 0]) < 1e-12 * np.linalg.norm(matrix)
