@@ -8,13 +8,22 @@ For the Kinova Jaco (60° wrist, no closed form) and for random 6R arms (a, d un
   approximate roots), poses whose generating q was missed, largest pose error;
 
 for dhkin (``dhkin.ik.general6r``), ik-geo's general 6-DOF 2D search
-(``ik_geo.Robot.gen_six_dof``) and roboticstoolbox-python 1.5's ``analytic_ik``
-(Raghavan–Roth, derived symbolically once per arm), each where installed. Then a
-no-miss run: ``--poses`` random poses (default 10,000) over random arms, batched.
+(``ik_geo.Robot.gen_six_dof``), roboticstoolbox-python 1.5's ``analytic_ik``
+(Raghavan–Roth, derived symbolically once per arm) and, with ``--ssik``, ssik's
+general 6R (``ssik.Manipulator.from_dh``, Raghavan–Roth; its per-arm preparation, a
+symbolic derivation, is timed apart), each where installed. dhkin's time for the
+first pose of a new arm (its set-up included) follows the table. Then a no-miss run:
+``--poses`` random poses (default 10,000) over random arms, batched.
+
+Every time is printed beside its ratio to EAIK's C++ call for the PUMA 560
+(``eaik.IK_HP.HPRobot.IK``, one pose per call, as in ``benchmarks/ik.py``) measured in
+the same run, before and after the table (the smaller of the two), so that figures
+from different machines, or from one shared machine at different loads, compare.
 
 Run with the reference libraries installed (``pip install ".[compare]"``; ik-geo and
 roboticstoolbox-python 1.5 with SymPy), or dhkin alone:
-    python benchmarks/ik_general6r.py [--poses 10000] [--single 100] [--arms 2]
+    python benchmarks/ik_general6r.py [--poses 10000] [--single 100] [--arms 2] [--ssik]
+                                      [--no-rtb]
 """
 
 from __future__ import annotations
@@ -31,6 +40,9 @@ import numpy as np
 
 import dhkin
 from dhkin.ik import general6r
+from ik import eaik_robot
+from ik import poses as random_poses
+from ik import unlimited as without_limits
 
 FOUND_TOL = 1e-6
 """Joint distance [rad] at which the generating q counts as found."""
@@ -75,6 +87,25 @@ def timed(function: Callable[[], Any], repeat: int = 1) -> tuple[Any, float]:
     return out, best
 
 
+def yardstick(count: int = 500) -> float:
+    """EAIK's C++ call for the PUMA 560, one pose per call [s] (best of five runs), or NaN
+    where EAIK is not installed."""
+    robot = without_limits(dhkin.models.puma560())
+    try:
+        solver, M = eaik_robot(robot)
+    except ImportError:
+        return float("nan")
+    _, T = random_poses(robot, count)
+    T[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T  # EAIK's tool frame, as benchmarks/ik.py
+    _, seconds = timed(lambda: [solver.IK(T[k]) for k in range(count)], repeat=5)
+    return seconds / count
+
+
+def ratio(seconds: float, reference: float) -> str:
+    """``seconds`` as a multiple of the yardstick, or "-" without one."""
+    return "-" if not np.isfinite(reference) else f"{seconds / reference:,.0f}x"
+
+
 # ---------------------------------------------------------------------- solvers
 
 
@@ -103,6 +134,35 @@ def ikgeo_solver(robot: dhkin.Robot) -> Callable[[np.ndarray], np.ndarray] | Non
     return solve
 
 
+def ssik_solver(robot: dhkin.Robot) -> tuple[Callable[[np.ndarray], np.ndarray], float] | None:
+    """ssik's solver for a revolute standard-DH robot (``Manipulator.from_dh``; its joint
+    variable is θ, so dhkin's offsets are subtracted, and base and tool are taken off the
+    target) and the time of its per-arm preparation [s]; None where ssik is missing or
+    refuses the arm."""
+    try:
+        import ssik
+    except ImportError:
+        return None
+    if robot.kinds != "RRRRRR" or robot.convention.value != "standard":
+        return None
+    table = np.asarray(robot.table, dtype=float)
+    offsets = table[:, 3]
+    try:
+        arm = ssik.Manipulator.from_dh(table[:, 1], table[:, 0], table[:, 2])
+        start = time.perf_counter()
+        arm.prepare()  # the symbolic derivation, once per arm
+        prepared = time.perf_counter() - start
+    except Exception as error:  # report any refusal
+        print(f"  ssik unavailable for {robot.name}: {error}")
+        return None
+    base_inverse, tool_inverse = np.linalg.inv(robot.base), np.linalg.inv(robot.tool)
+
+    def solve(T: np.ndarray) -> np.ndarray:
+        found = arm.solve(base_inverse @ T @ tool_inverse, respect_limits=False)
+        return np.array([s.q for s in found], dtype=float).reshape(-1, 6) - offsets
+    return solve, prepared
+
+
 def rtb_solver(robot: dhkin.Robot) -> Callable[[np.ndarray], np.ndarray] | None:
     """roboticstoolbox-python 1.5's analytic_ik (Raghavan–Roth) for a standard-DH robot."""
     try:
@@ -125,12 +185,15 @@ def rtb_solver(robot: dhkin.Robot) -> Callable[[np.ndarray], np.ndarray] | None:
 # ---------------------------------------------------------------------- benchmark
 
 
-def compare(robot: dhkin.Robot, poses: int, rng: np.random.Generator) -> list[tuple[Any, ...]]:
+def compare(robot: dhkin.Robot, poses: int, rng: np.random.Generator,
+            with_ssik: bool = False, with_rtb: bool = True) -> tuple[list[tuple[Any, ...]], float]:
+    """The table's rows for one arm, and dhkin's time for its first pose (set-up included)."""
     q = rng.uniform(-np.pi, np.pi, (poses, 6))
     T = robot.fk(q)
     rows = []
     if os.environ.get("DHKIN_NUMBA") != "0":
         dhkin.compile(["general-6r"])  # steady state: the compiled stages, at every size
+    _, first = timed(lambda: general6r.solve(robot, T[0], limits=False))  # plan included
     general6r.solve(robot, T[:2], limits=False)  # warm up: per-robot plan, compiled kernels
     batch, batch_time = timed(lambda: general6r.solve(robot, T, limits=False), repeat=3)
     errors = pose_error(robot, batch.q[batch.valid], np.repeat(T, batch.count, axis=0))
@@ -138,8 +201,11 @@ def compare(robot: dhkin.Robot, poses: int, rng: np.random.Generator) -> list[tu
     solvers: list[tuple[str, Callable[[np.ndarray], np.ndarray] | None]] = [
         ("dhkin general6r", lambda pose: dhkin_single(robot, pose)),
         ("ik-geo gen_six_dof", ikgeo_solver(robot)),
-        ("rtb 1.5 analytic_ik", rtb_solver(robot)),
+        ("rtb 1.5 analytic_ik", rtb_solver(robot) if with_rtb else None),
     ]
+    ssik = ssik_solver(robot) if with_ssik else None
+    if ssik is not None:
+        solvers.append((f"ssik general_6r (set-up {ssik[1]:.1f} s)", ssik[0]))
     # rtb's symbolic derivation leaves millions of SymPy objects alive; frozen, the
     # garbage collector stops walking them during every library's timings below
     gc.collect()
@@ -159,14 +225,15 @@ def compare(robot: dhkin.Robot, poses: int, rng: np.random.Generator) -> list[tu
             misses += gap(good, q[k]) > FOUND_TOL
             if len(good):
                 worst = max(worst, float(errors_k[errors_k < POSE_TOL].max()))
-        per_batch = f"{batch_time / poses * 1e3:.3f}" if name.startswith("dhkin") else "-"
+        per_batch = batch_time / poses if name.startswith("dhkin") else np.nan
         if name.startswith("dhkin"):
             worst = max(worst, float(errors.max(initial=0.0)))
             misses = max(misses, missed)
-        rows.append((robot.name, name, f"{np.median(times) * 1e3:.3f}", per_batch,
+        # times [s] stay numbers until main() knows the yardstick
+        rows.append((robot.name, name, float(np.median(times)), per_batch,
                      f"{np.mean(exact):.2f}", f"{max(exact)}", f"{np.mean(approximate):.2f}",
                      f"{misses}/{poses}", f"{worst:.1e}"))
-    return rows
+    return rows, first
 
 
 def no_miss(total: int, rng: np.random.Generator) -> tuple[int, int, float, np.ndarray]:
@@ -193,21 +260,40 @@ def main() -> None:
     parser.add_argument("--single", type=int, default=100, help="poses per arm for the table")
     parser.add_argument("--arms", type=int, default=2, help="random arms in the table")
     parser.add_argument("--poses", type=int, default=10_000, help="poses of the no-miss run")
+    parser.add_argument("--no-rtb", action="store_true",
+                        help="leave out rtb (its symbolic derivation takes minutes per arm)")
+    parser.add_argument("--ssik", action="store_true",
+                        help="add ssik's general 6R (its per-arm symbolic set-up takes minutes)")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     rng = np.random.default_rng(2024)
     robots = [unlimited(dhkin.models.jaco())] + [random_arm(rng) for _ in range(args.arms)]
-    rows = []
+    before = yardstick()
+    measured, firsts = [], []
     for robot in robots:
-        rows.extend(compare(robot, args.single, rng))
-    header = ("arm", "solver", "ms/pose (1 per call, median)", "ms/pose (batch)",
+        rows_of_arm, first = compare(robot, args.single, rng, args.ssik, not args.no_rtb)
+        measured.extend(rows_of_arm)
+        firsts.append(first)
+    after = yardstick()
+    eaik = min(before, after)
+    print(f"yardstick: EAIK's PUMA 560 call, one pose per call: {eaik * 1e6:.2f} µs "
+          f"(before the table {before * 1e6:.2f}, after {after * 1e6:.2f}; the smaller is used)\n")
+
+    def cell(seconds: float) -> str:
+        return "-" if not np.isfinite(seconds) else f"{seconds * 1e3:.3f} ({ratio(seconds, eaik)})"
+
+    rows = [(*row[:2], cell(row[2]), cell(row[3]), *row[4:]) for row in measured]
+    header = ("arm", "solver", "ms/pose, 1 per call, median (× EAIK)", "ms/pose, batch (× EAIK)",
               "solutions/pose (err<1e-6)", "max", "within 1e-3", "missed q", "max pose error")
     widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
     for row in [header, *rows]:
         print("  ".join(str(cell).ljust(width) for cell, width in zip(row, widths)))
+    first = float(np.median(firsts))
+    print(f"\ndhkin general6r, first pose of a new arm (set-up included), median of "
+          f"{len(firsts)} arms: {first * 1e3:.2f} ms ({ratio(first, eaik)})")
     n, missed, per_pose, histogram = no_miss(args.poses, rng)
     print(f"\nno-miss run: {n} random poses over {n // 500} random 6R arms, batched: "
-          f"{missed} generating q missed, {per_pose * 1e3:.3f} ms/pose")
+          f"{missed} generating q missed, {per_pose * 1e3:.3f} ms/pose ({ratio(per_pose, eaik)})")
     print("solutions per pose (count: poses): "
           + ", ".join(f"{k}: {v}" for k, v in enumerate(histogram) if v))
     gc.unfreeze()  # let the interpreter's shutdown see rtb's objects again

@@ -195,8 +195,10 @@ def test_spurious_roots_are_deflated_exactly():
         spurious = np.abs(np.abs(full.imag) - 1) + np.abs(full.real) < 1e-8
         assert np.count_nonzero(spurious) == 8
         others = full[~spurious]
-        assert np.abs(others[:, None] - kept[None, :]).min(axis=1).max() < 1e-8 * np.abs(others).max()
-        assert np.abs(others[:, None] - kept[None, :]).min(axis=0).max() < 1e-8 * np.abs(others).max()
+        distance = np.abs(others[:, None] - kept[None, :])
+        tol = 1e-8 * np.abs(others).max()
+        assert distance.min(axis=1).max() < tol
+        assert distance.min(axis=0).max() < tol
 
 
 def test_inverse_iteration_through_an_exactly_zero_pivot():

@@ -571,9 +571,12 @@ def _lapack() -> tuple[Any, Any]:
     return _LAPACK().numba_ez_rgeev(numba.float64), _LAPACK().numba_ez_gesdd(numba.float64)
 
 
+Pencil = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]
+
+
 def pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: FloatArray,
            hidden_prismatic: bool, angles: FloatArray, good_condition: float,
-           imaginary_tol: float) -> tuple[FloatArray, ...] | None:
+           imaginary_tol: float) -> Pencil | None:
     """The elimination and the eigenproblem of
     :func:`~dhkin.ik.general6r.reference._eliminate` and ``_hidden_roots`` in one
     compiled loop over the poses, for two revolute dialytic joints (12×12) and a regular
