@@ -17,12 +17,13 @@ loop, ranks the six cyclic choices per robot by the conditioning of their
 eigenproblems and, per pose, falls back to the next choice where the first is
 ill conditioned; so special arms get the same (8) solutions as their closed forms.
 
-Speed. The eigenproblem and the SVDs run in LAPACK through NumPy; where numba is
-installed the small steps between them (the closing of the loop, the right side's
-samples, each root's null vector and back-substitution, the Newton polish, the
-sorting-out of the solutions) are compiled (:mod:`dhkin.ik.general6r.compiled`,
-:func:`dhkin.ik.numeric.newton_polish`), with the NumPy forms, which give the same
-solutions, where it is not.
+Speed. Where numba is installed every stage is compiled
+(:mod:`dhkin.ik.general6r.compiled`, :func:`dhkin.ik.numeric.newton_polish`): the
+closing of the loop, the right side's samples, the elimination and eigenproblem of
+each pose in one loop (LAPACK through numba's entry points, the spurious roots
+tan(θ/2) = ±i deflated first), each root's null vector and back-substitution, the
+Newton polish and the sorting-out of the solutions; elsewhere the NumPy forms, which
+give the same solutions, run with LAPACK through NumPy.
 
 Certainty. Every solution's hidden joint value is an eigenvalue of the pencil
 (its monomial vector is a null vector), so a regular, well-conditioned pencil

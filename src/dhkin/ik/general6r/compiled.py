@@ -8,13 +8,17 @@ they run as loops with the same arithmetic:
 - :func:`loop_links`, the closing of the loop
   (:func:`~dhkin.ik.general6r.reference.loop_of_closing`);
 - :func:`right_side`, the 14 quantities of the right side on its 3×3 grid of samples;
+- :func:`pencil`, the elimination and the eigenproblem
+  (:func:`~dhkin.ik.general6r.reference._eliminate` and ``_hidden_roots``) pose after
+  pose, LAPACK called through numba's own entry points, the spurious roots
+  tan(θ/2) = ±i deflated before the eigenproblem;
 - :func:`regular_roots`, per real root of the hidden joint: the null vector of the
   matrix polynomial there (one step of inverse iteration from two fixed vectors, an
   LU solve with partial pivoting as LAPACK's, as
   :func:`~dhkin.ik.general6r.reference._null_space`), the two dialytic joints from the
   ratios of its monomials and the other three by back-substitution. Regular pencils
-  only (``missing`` = 0); a matrix exactly singular at some root sends the whole
-  call back to NumPy, which falls back to an SVD;
+  only (``missing`` = 0); a zero pivot is replaced by ε times the largest entry, and
+  only a value not finite sends the whole call back to NumPy, which falls back to an SVD;
 - :func:`tidy` and :func:`rank`, the sorting-out of the polished solutions in
   :mod:`dhkin.ik.general6r` (wrapping, duplicates, limits, order).
 
@@ -33,7 +37,7 @@ import numpy.typing as npt
 
 from dhkin import _kernels
 
-__all__ = ["kernel", "loop_links", "rank", "regular_roots", "right_side", "tidy"]
+__all__ = ["kernel", "loop_links", "pencil", "rank", "regular_roots", "right_side", "tidy"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
