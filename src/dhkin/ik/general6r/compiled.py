@@ -580,7 +580,7 @@ Pencil = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, Float
 
 def pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: FloatArray,
            hidden_prismatic: bool, angles: FloatArray, good_condition: float,
-           imaginary_tol: float) -> Pencil | None:
+           imaginary_tol: float, roots: bool = True) -> Pencil | None:
     """The elimination and the eigenproblem of
     :func:`~dhkin.ik.general6r.reference._eliminate` and ``_hidden_roots`` in one
     compiled loop over the poses, for two revolute dialytic joints (12×12) and a regular
@@ -596,7 +596,8 @@ def pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: F
 
     Returns M (N, 3, 12, 12), b0 (N, 14), pinv (N, 8, 14), right_cond (N,), the
     leading condition (N,), the hidden roots (N, R) with their mask (N, R): real roots
-    first, R the most real roots of any pose (at least 1).
+    first, R the most real roots of any pose (at least 1). ``roots=False`` stops before
+    the companion matrix (the set-up's ranking needs the conditions only): no roots.
     """
     compiled = running()
     if compiled is None or len(compiled) < 6:
@@ -609,8 +610,8 @@ def pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: F
     compiled[5](np.ascontiguousarray(left), np.ascontiguousarray(f_right),
                 np.ascontiguousarray(Q_right), np.ascontiguousarray(weight), hidden_prismatic,
                 np.ascontiguousarray(angles, dtype=float), good_condition, imaginary_tol,
-                SPURIOUS_RANK_TOL, SPURIOUS_RESIDUAL_TOL, M, b0, pinv, right_cond, cond, value,
-                real)
+                SPURIOUS_RANK_TOL, SPURIOUS_RESIDUAL_TOL, roots, M, b0, pinv, right_cond, cond,
+                value, real)
     width = max(int(real.sum(axis=1).max(initial=0)), 1)
     return M, b0, pinv, right_cond, cond, value[:, :width], real[:, :width]
 
@@ -761,7 +762,8 @@ def _deflate(companion: FloatArray, null: Any, nullity: int, basis: FloatArray,
 
 def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: FloatArray,
             hidden_prismatic: bool, angles: FloatArray, good_condition: float,
-            imaginary_tol: float, rank_tol: float, residual_tol: float, M: FloatArray,
+            imaginary_tol: float, rank_tol: float, residual_tol: float, roots: bool,
+            M: FloatArray,
             b0: FloatArray, pinv: FloatArray, right_cond: FloatArray, cond: FloatArray,
             value: FloatArray, real: BoolArray) -> None:  # pragma: no cover - numba
     """:func:`pencil`, pose after pose."""
@@ -833,7 +835,7 @@ def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: 
         cond[n] = best
         for r in range(2 * S):
             value[n, r], real[n, r] = 0.0, False
-        if not best < 1e15:  # a structurally singular pencil: no roots from this elimination
+        if not roots or not best < 1e15:  # structurally singular: no roots from this one
             continue
         co, si = math.cos(psi), math.sin(psi)
         for i in range(S):

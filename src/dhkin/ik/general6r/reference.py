@@ -205,6 +205,7 @@ class _Elimination(NamedTuple):
     pinv: FloatArray  # (N, 8, 14) pseudo-inverse of the right side's other 8 columns
     right_cond: FloatArray  # (N,) condition of those 8 columns
     dialytic_shift: tuple[float, float]
+    lead_cond: FloatArray | None = None  # (N,) best leading condition, where already known
 
 
 def _links(loop: LoopLinks, prismatic: BoolArray, joints: tuple[int, ...],
@@ -314,7 +315,7 @@ def _eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Eliminatio
     return _Elimination(order, M, grid, b0, pinv, right_cond, shifts)
 
 
-def _pencil_roots(loop: LoopLinks, prismatic: BoolArray, shift: int) -> tuple[
+def _pencil_roots(loop: LoopLinks, prismatic: BoolArray, shift: int, roots: bool = True) -> tuple[
         _Elimination, FloatArray, BoolArray, FloatArray] | None:
     """:func:`_eliminate` and :func:`_hidden_roots` compiled in one loop over the poses, with
     the spurious roots tan(θ/2) = ±i deflated before the eigenproblem
@@ -328,7 +329,7 @@ def _pencil_roots(loop: LoopLinks, prismatic: BoolArray, shift: int) -> tuple[
     sides = _sides(loop, prismatic, shift)
     out = _rr_kernels.pencil(sides.L, sides.f_right, sides.Q_right, sides.weight,
                              bool(prismatic[order[2]]), MOBIUS_ANGLES, GOOD_CONDITION,
-                             IMAGINARY_TOL)
+                             IMAGINARY_TOL, roots)
     if out is None:
         return None
     M, b0, pinv, right_cond, cond, hidden, real = out
@@ -338,7 +339,12 @@ def _pencil_roots(loop: LoopLinks, prismatic: BoolArray, shift: int) -> tuple[
 
 def eliminate(loop: LoopLinks, prismatic: BoolArray, shift: int) -> _Elimination:
     """The elimination of the relabelling ``shift`` (its matrix polynomial and right side),
-    to share between :func:`deficiency` and :func:`shift_quality`."""
+    to share between :func:`deficiency` and :func:`shift_quality`; compiled where
+    :func:`_pencil_roots` is (with its leading condition then), without the roots."""
+    compiled = _pencil_roots(loop, prismatic, shift, roots=False)
+    if compiled is not None:
+        elimination, _, _, cond = compiled
+        return elimination._replace(lead_cond=cond)
     return _eliminate(loop, prismatic, shift)
 
 
@@ -394,6 +400,8 @@ def shift_quality(loop: LoopLinks, prismatic: BoolArray, shift: int,
     """
     if elimination is None:
         elimination = _eliminate(loop, prismatic, shift)
+    if not missing and elimination.lead_cond is not None:
+        return elimination.lead_cond, elimination.right_cond
     if missing:
         elimination = elimination._replace(M=_complete_rank(elimination.M, missing))
     return _leading_condition(elimination)[0], elimination.right_cond
