@@ -45,6 +45,7 @@ Examples
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -238,8 +239,14 @@ def _joint_values(compat: Any, xp: Any, q: Any, n: int, name: str = "q") -> Any:
 
 def _check_finite(compat: Any, xp: Any, values: Any, name: str, what: str) -> None:
     """A DHKinError naming the first non-finite column of ``values`` (..., m); nothing is
-    read from a lazy array (a tracer of ``jax.jit``), whose NaN then propagates."""
-    if compat.is_lazy_array(values) or compat.size(values) == 0:
+    read from a lazy array (a tracer of ``jax.jit`` or ``jax.grad``, a dask array), whose
+    NaN then propagates."""
+    if compat.is_jax_array(values):  # is_lazy_array says True of every JAX array
+        if isinstance(values, sys.modules["jax"].core.Tracer):
+            return
+    elif compat.is_lazy_array(values):
+        return
+    if compat.size(values) == 0:
         return
     finite = xp.isfinite(values)
     if bool(xp.all(finite)):
