@@ -444,11 +444,11 @@ def _evaluate(
 ) -> Any:
     """``fk``, ``fk_all`` or ``jacobian`` of the chain on ``q`` (..., n)."""
     if output == "fk":
-        columns = _frames(xp, where, q, links, modified, base, every=False)[0]
-        return _matrix(xp, where, columns if tool is None else _with_tool(columns, tool))
+        tip = _frames(xp, where, q, links, modified, base, every=False)[0]
+        return _matrix(xp, where, tip if tool is None else _with_tool(tip, tool))
     frames = _frames(xp, where, q, links, modified, base, every=True)
     if output == "fk_all":
-        return xp.stack([_matrix(xp, where, columns) for columns in frames], axis=-3)
+        return xp.stack([_matrix(xp, where, frame) for frame in frames], axis=-3)
     tool_origin = (frames[-1] if tool is None else _with_tool(frames[-1], tool))[3]
     axes = frames[1:] if modified else frames[:-1]  # the frame that joint i turns
     zero = xp.zeros(tool_origin.shape, dtype=q.dtype, device=where)
