@@ -331,13 +331,13 @@ class Robot:
             if not kernels[1](q, self._chain.packed, pose):
                 as_joint_values(q, self.n)  # raises, naming the joint
             return pose
-        if _xp.handles(q):  # PyTorch, JAX, CuPy, ...: the array-API backend (issue 21)
+        if type(q) is not np.ndarray and _xp.handles(q):  # PyTorch, JAX, CuPy: issue 21
             return _xp.fk(self, q)
         return self._evaluate(q, all_frames=False)
 
     def fk_all(self, q: npt.ArrayLike) -> FloatArray:
         """Frames 0..n in world coordinates, ``(..., n+1, 4, 4)``: base @ T_i^0 (no tool)."""
-        if _xp.handles(q):  # PyTorch, JAX, CuPy, ...: the array-API backend (issue 21)
+        if type(q) is not np.ndarray and _xp.handles(q):  # PyTorch, JAX, CuPy: issue 21
             return _xp.fk_all(self, q)
         return self._evaluate(q, all_frames=True)
 
@@ -372,7 +372,7 @@ class Robot:
         a prismatic one :math:`[z_{i-1};\ 0]`. Modified DH uses :math:`z_i, o_i`, the
         frame that joint i turns. :math:`o_e` is the tool origin (after ``tool``).
         """
-        if _xp.handles(q):  # PyTorch, JAX, CuPy, ...: the array-API backend (issue 21)
+        if type(q) is not np.ndarray and _xp.handles(q):  # PyTorch, JAX, CuPy: issue 21
             return _xp.jacobian(self, q)
         frames = self.fk_all(q)
         tool_origin = (frames[..., -1, :, :] @ self.tool)[..., :3, 3]
