@@ -1,6 +1,6 @@
 r"""Forward kinematics and the Jacobian on any array library: PyTorch, JAX, CuPy (issue 21).
 
-The same recurrence as the NumPy reference (:func:`dhkin._kernels.chain_numpy`), written
+The same recurrence as the NumPy reference (``dhkin._kernels.chain_numpy``), written
 once against the `array API standard <https://data-apis.org/array-api/>`_ through
 ``array_api_compat``: given joint values of shape ``(..., n)`` from any namespace
 (``array_namespace(q)``), float32 or float64, it returns the same kind of array on the
