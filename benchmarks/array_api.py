@@ -19,6 +19,12 @@ Run:  python benchmarks/array_api.py                        (float64, 10^3 ... 1
 10^7 configurations take 1.3 GB per float64 pose array and several more for the temporaries
 of every library; it is left out of the default run for that reason (and for the seconds that
 pytorch_kinematics takes there on a CPU).
+
+Measured 2026-12-18 on the shared 2-core CPU development machine (load ~7, so every figure
+is noisy by a factor of up to 3; ratios are of back-to-back runs), float64: PUMA 560 FK at
+batch 100,000, torch eager 67-200 ms against pytorch_kinematics 4,400 ms (22x or more);
+``torch.compile`` does not help on this CPU (133 ms against 67 ms eager: the finiteness check
+of ``q`` breaks the graph). No GPU was available; the GPU rows are untested.
 """
 
 from __future__ import annotations
