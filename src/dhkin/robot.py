@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
+from dhkin import xp as _xp
 from dhkin._validate import (
     as_dh_row,
     as_float_array,
@@ -346,10 +347,14 @@ class Robot:
             if not kernels[1](q, self._chain.packed, pose):
                 as_joint_values(q, self.n)  # raises, naming the joint
             return pose
+        if type(q) is not np.ndarray and _xp.handles(q):  # PyTorch, JAX, CuPy: issue 21
+            return _xp.fk(self, q)
         return self._evaluate(q, all_frames=False)
 
     def fk_all(self, q: npt.ArrayLike) -> FloatArray:
         """Frames 0..n in world coordinates, ``(..., n+1, 4, 4)``: base @ T_i^0 (no tool)."""
+        if type(q) is not np.ndarray and _xp.handles(q):  # PyTorch, JAX, CuPy: issue 21
+            return _xp.fk_all(self, q)
         return self._evaluate(q, all_frames=True)
 
     def _evaluate(self, q: Any, all_frames: bool) -> FloatArray:
@@ -384,6 +389,8 @@ class Robot:
         frame that joint i turns. :math:`o_e` is the tool origin (after ``tool``).
         See :func:`pose_and_jacobian`, which gives the tool pose with it.
         """
+        if type(q) is not np.ndarray and _xp.handles(q):  # PyTorch, JAX, CuPy: issue 21
+            return _xp.jacobian(self, q)
         return pose_and_jacobian(self, q)[1]
 
     def manipulability(self, q: npt.ArrayLike, *, rows: str = "all") -> FloatArray:
