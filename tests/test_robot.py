@@ -29,7 +29,7 @@ def random_robot(rng, n, convention, kinds=None, frames=True):
     kinds = kinds or "".join(rng.choice(["R", "P"], n))
     twists = rng.choice([0.0, np.pi / 2, -np.pi / 2, np.pi, 0.0], n) + (
         rng.random(n) < 0.4
-    ) * rng.normal(size=n)
+    ) * np.clip(rng.normal(size=n), -2.0, 2.0)  # |α| < 2π: beyond it from_table suspects degrees
     rows = np.column_stack([rng.normal(size=n), twists, rng.normal(size=n), rng.normal(size=n)])
     rows[rng.random(n) < 0.3, 0] = 0.0
     base, tool = (random_pose(rng), random_pose(rng)) if frames else (None, None)
