@@ -287,7 +287,7 @@ def test_compiled_tidy_equals_the_numpy_one(monkeypatch: pytest.MonkeyPatch, wit
     codes = rng.integers(0, 8, (50, 8))
     near = rng.uniform(-np.pi, np.pi, (50, 6)) if with_near else None
     first = calibrated._tidy(robot, setup, x, error, valid, codes, near, limits)
-    monkeypatch.setitem(calibrated._raw_state, "checks", None)  # the NumPy pass
+    monkeypatch.setitem(calibrated.compiled._raw_state, "checks", None)  # the NumPy pass
     second = calibrated._tidy(robot, setup, x, error, valid, codes, near, limits)
     q, err, inside, keep, code = first
     np.testing.assert_array_equal(keep, second[3])
@@ -311,7 +311,7 @@ def test_compiled_pass_equals_the_numpy_one(monkeypatch: pytest.MonkeyPatch,
     near = q + 0.1 if with_near else None
     first = robot.ik(T, q_near=near)
     for key in ("solve", "carry"):
-        monkeypatch.setitem(calibrated._raw_state, key, None)  # the NumPy certificate
+        monkeypatch.setitem(calibrated.compiled._raw_state, key, None)  # the NumPy certificate
     second = robot.ik(T, q_near=near)
     assert isinstance(first, IKBatchResult)
     assert isinstance(second, IKBatchResult)
@@ -355,16 +355,16 @@ def test_parallel_batch_equals_one_pass(monkeypatch: pytest.MonkeyPatch) -> None
     """More than CHUNK poses run in chunks over the threads: the same outputs as one pass."""
     rng = np.random.default_rng(11)
     robot = perturb(arm("ur10"), rng, 5e-4, 1e-3)
-    q = rng.uniform(-np.pi, np.pi, (2 * calibrated.CHUNK + 17, 6))
+    q = rng.uniform(-np.pi, np.pi, (2 * calibrated.compiled.CHUNK + 17, 6))
     T = robot.fk(q)
     robot.ik(T[:2])
     setup = calibrated._setup(robot)
     assert setup is not None
-    kernels = calibrated._solve_kernel()
+    kernels = calibrated.compiled._solve_kernel()
     if kernels is None:
         pytest.skip("numba is not installed")
     first = calibrated._solved(robot, setup, T, q + 0.1, True)
-    monkeypatch.setitem(calibrated._raw_state, "solve", (kernels[0], kernels[0]))
+    monkeypatch.setitem(calibrated.compiled._raw_state, "solve", (kernels[0], kernels[0]))
     second = calibrated._solved(robot, setup, T, q + 0.1, True)
     assert first is not None
     assert second is not None

@@ -1,0 +1,528 @@
+r"""The calibrated solver's compiled twin (numba, optional) of :mod:`dhkin.ik.calibrated.reference`.
+
+The same functions with the same signatures — :func:`nominal_candidates`, :func:`carry`,
+:func:`well_conditioned`, :func:`converged_together`, :func:`tidy` — run pose after pose
+in compiled loops (``*_range``), with a Cholesky test of :math:`J^TJ - b^2 I` instead of
+an SVD. :func:`solve_pass` runs the three stages of a batch in one compiled call
+(:func:`_solve_range`; more than :data:`CHUNK` poses in chunks over the threads); the
+reference has no such function: there the stages run one after the other. The
+tolerances and the bits of :data:`~dhkin.ik.calibrated.reference.WHY` are the
+reference's. :func:`runs` says which stage is compiled in this process, and
+:mod:`dhkin.ik.calibrated` (``_backend``) picks between the twins by it.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from dhkin import _kernels
+from dhkin.ik import general6r
+from dhkin.ik.calibrated.reference import (
+    DELICATE,
+    FAR,
+    ILL,
+    MARGIN_FACTOR,
+    NEAR_MISS,
+    SEPARATION,
+    SINGULAR_FACTOR,
+    STEP_LIMIT,
+    TOGETHER,
+    UNCONVERGED,
+)
+from dhkin.ik.closed_form import compiled as closed_form_compiled
+from dhkin.ik.closed_form.compiled import CHUNK
+from dhkin.ik.polish import polish_constants, polish_kernel
+
+if TYPE_CHECKING:
+    from dhkin.ik.calibrated import _Setup
+    from dhkin.ik.structure import Plan
+    from dhkin.robot import Robot
+
+__all__ = ["CHUNK", "carry", "converged_together", "family_constants", "nominal_candidates",
+           "runs", "solve_pass", "tidy", "well_conditioned"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+_NO_NEAR = np.zeros((1, 6))
+"""The compiled tidy's ``near`` when there is none (read only with ``has_near``)."""
+
+
+def runs(stage: str) -> bool:
+    """Whether the compiled ``stage`` runs in this process: ``"candidates"``,
+    ``"carry"``, ``"checks"`` (:func:`well_conditioned`, :func:`converged_together`,
+    :func:`tidy`) or ``"solve"`` (:func:`solve_pass`); compiles it on first use."""
+    kernel = {"candidates": _raw_kernel, "carry": _carry_kernel, "checks": _check_kernels,
+              "solve": _solve_kernel}[stage]
+    return kernel() is not None
+
+
+def family_constants(arm: Robot, plan: Plan) -> tuple[int, FloatArray] | None:
+    """The compiled family and constants of the nominal arm, or None (NumPy path)."""
+    code = closed_form_compiled.family_code(plan)
+    if code is None or _raw_kernel() is None:
+        return None
+    return code, closed_form_compiled.constants(plan, np.asarray(arm.qlim))
+
+
+# ---------------------------------------------------------------------- raw candidates
+
+
+def _raw_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, cand: Any,
+               valid: Any, codes: Any, delicate: Any) -> None:  # pragma: no cover - numba
+    """Every branch of every pose, also those that do not exist (clamped): the closed
+    form's compiled candidates."""
+    q_ref = np.zeros(6)
+    for n in range(T.shape[0]):
+        if has_near:
+            for j in range(6):
+                q_ref[j] = q_near[n, j]
+        delicate[n] = _candidates(family, c, T, n, q_ref, cand[n], valid[n], codes[n])
+
+
+_candidates: Any = None
+_raw_state: dict[str, Any] = {}
+
+
+def _raw_kernel() -> Any:
+    """The compiled raw-candidate loop, or None without numba."""
+    if "kernel" in _raw_state:
+        return _raw_state["kernel"]
+    numba = _kernels.numba_module()
+    compiled = None
+    if numba is not None and closed_form_compiled.kernel() is not None:
+        global _candidates
+        _candidates = closed_form_compiled._candidates  # compiled by its kernel()
+        compiled = numba.njit(cache=True, nogil=True)(_raw_range)
+    _raw_state["kernel"] = compiled
+    return compiled
+
+
+def nominal_candidates(setup: _Setup, T: FloatArray, near: FloatArray | None) -> tuple[
+        FloatArray, BoolArray, npt.NDArray[np.int64], BoolArray]:
+    """:func:`dhkin.ik.calibrated.reference.nominal_candidates`, compiled (:func:`_raw_range`;
+    the nominal arm's family must be compiled: ``setup.compiled``)."""
+    assert setup.compiled is not None
+    N = T.shape[0]
+    code, constants = setup.compiled
+    cand = np.full((N, 8, 6), np.nan)
+    valid = np.zeros((N, 8), dtype=np.bool_)
+    codes = np.zeros((N, 8), dtype=np.int64)
+    delicate = np.zeros(N, dtype=np.bool_)
+    has_near = near is not None
+    _raw_kernel()(code, constants, np.ascontiguousarray(T),
+                  np.ascontiguousarray(near) if has_near else np.zeros((1, 6)), has_near,
+                  cand, valid, codes, delicate)
+    return cand, valid, codes, delicate
+
+
+# ---------------------------------------------------------------------- carrying and certifying
+
+
+def carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: BoolArray,
+          delicate: BoolArray) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64],
+                                        FloatArray]:
+    """:func:`dhkin.ik.calibrated.reference.carry`, compiled: one pass (:func:`_carry_range`)."""
+    kernel = _carry_kernel()
+    true, arm = polish_constants(robot), polish_constants(setup.nominal.robot)
+    N, m, n = cand.shape
+    x = np.empty((N, m, n))
+    errors = np.empty((N, m))
+    why = np.empty(N, dtype=np.int64)
+    missed = np.empty(N)
+    bound = SINGULAR_FACTOR * setup.margin
+    kernel(np.ascontiguousarray(T), np.ascontiguousarray(cand), valid, delicate,
+           true.links, true.kinds, true.modified, true.base, true.tool,
+           arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
+           general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size, general6r.STALL_STEPS,
+           general6r.STALL_RATIO, general6r.NEWTON_DAMPING, general6r.ACCEPT_TOL * setup.size,
+           STEP_LIMIT, bound * bound, SEPARATION, MARGIN_FACTOR * setup.margin,
+           x, errors, why, missed)
+    return x, errors, why, missed
+
+
+def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds: Any,
+                 modified: bool, base: Any, tool: Any, nominal_links: Any, nominal_kinds: Any,
+                 nominal_modified: bool, nominal_base: Any, nominal_tool: Any, revolute: Any,
+                 steps: int, converged: float, stall_steps: int, stall_ratio: float,
+                 damping: float, accept: float, step_limit: float, bound_sq: float,
+                 separation: float, near_miss: float, x: Any, errors: Any, why: Any,
+                 missed: Any) -> None:  # pragma: no cover - numba
+    """:func:`~dhkin.ik.calibrated.reference.carry`, pose after pose: the compiled polish
+    (:func:`dhkin.ik.polish.polish_kernel`) per row, the Cholesky and duplicate tests of
+    :func:`_psd_range` and :func:`_together_range`."""
+    N, m, n = cand.shape
+    target = np.empty((1, 4, 4))
+    row = np.empty((1, n))
+    found = np.empty(1)
+    jacobian = np.empty((1, 6, n))
+    conditioned = np.empty(1, dtype=np.bool_)
+    together = np.empty(1, dtype=np.bool_)
+    for k in range(N):
+        for i in range(4):
+            for j in range(4):
+                target[0, i, j] = T[k, i, j]
+        bits = DELICATE if delicate[k] else 0
+        closest = np.inf
+        for s in range(m):
+            finite = True
+            for j in range(n):
+                finite = finite and cand[k, s, j] - cand[k, s, j] == 0.0
+            valid[k, s] = valid[k, s] and finite
+            errors[k, s] = np.inf
+            for j in range(n):
+                row[0, j] = cand[k, s, j]
+                x[k, s, j] = np.nan
+            if not finite:
+                continue
+            if not valid[k, s]:  # a branch missing at the nominal arm: its closest approach
+                _polish(target, row, nominal_links, nominal_kinds, nominal_modified,
+                        nominal_base, nominal_tool, 0, 0.0, 0, 1.0, damping, found, jacobian)
+                closest = min(closest, found[0])
+                continue
+            _polish(target, row, links, kinds, modified, base, tool, steps, converged,
+                    stall_steps, stall_ratio, damping, found, jacobian)
+            step = 0.0
+            for j in range(n):
+                x[k, s, j] = row[0, j]
+                step = max(step, abs(row[0, j] - cand[k, s, j]))
+            errors[k, s] = found[0]
+            if not found[0] < accept:
+                bits |= UNCONVERGED
+            elif not step <= step_limit:
+                bits |= FAR
+            else:
+                _psd(jacobian, bound_sq, conditioned)
+                if not conditioned[0]:
+                    bits |= ILL
+        _together(x[k:k + 1], valid[k:k + 1], revolute, separation, together)
+        if together[0]:
+            bits |= TOGETHER
+        if closest <= near_miss:
+            bits |= NEAR_MISS
+        why[k] = bits
+        missed[k] = closest
+
+
+
+_psd: Any = None
+_together: Any = None
+_polish: Any = None
+
+
+def _carry_kernel() -> Any:
+    """The compiled :func:`_carry_range`, or None (no numba, or no compiled kernels yet in
+    this process: as :func:`dhkin.ik.polish.newton_polish`)."""
+    if "carry" in _raw_state:
+        return _raw_state["carry"]
+    if not any(map(_kernels.ready, ("numeric", "general-6r", "closed-form"))):
+        return None
+    checks = _check_kernels()
+    compiled = None
+    if checks is not None and polish_kernel() is not None:
+        global _psd, _together, _polish
+        _psd, _together = checks[0], checks[1]
+        _polish = polish_kernel()
+        compiled = _kernels.numba_module().njit(cache=True, nogil=True)(_carry_range)
+    _raw_state["carry"] = compiled
+    return compiled
+
+
+def well_conditioned(J: FloatArray, bound: float) -> BoolArray:
+    """:func:`dhkin.ik.calibrated.reference.well_conditioned`, compiled: σ_min(J) ≥ b
+    exactly when JᵀJ − b²I is positive semidefinite, a Cholesky factorization per matrix
+    (:func:`_psd_range`), not an SVD."""
+    if J.shape[0] == 0:
+        return np.ones(0, dtype=bool)
+    out = np.empty(J.shape[0], dtype=np.bool_)
+    _check_kernels()[0](np.ascontiguousarray(J), bound * bound, out)
+    return out
+
+
+def converged_together(x: FloatArray, valid: BoolArray, revolute: BoolArray) -> BoolArray:
+    """:func:`dhkin.ik.calibrated.reference.converged_together`, compiled
+    (:func:`_together_range`)."""
+    out = np.empty(x.shape[0], dtype=np.bool_)
+    _check_kernels()[1](np.ascontiguousarray(x), np.ascontiguousarray(valid), revolute,
+                        SEPARATION, out)
+    return out
+
+
+def _psd_range(J: Any, bound_sq: float, out: Any) -> None:  # pragma: no cover - numba
+    """out[k]: JᵀJ − bound_sq·I of J[k] is positive semidefinite (Cholesky, in place)."""
+    n = J.shape[2]
+    A = np.empty((n, n))
+    for k in range(J.shape[0]):
+        for i in range(n):
+            for j in range(i + 1):
+                total = 0.0
+                for r in range(J.shape[1]):
+                    total += J[k, r, i] * J[k, r, j]
+                A[i, j] = total
+            A[i, i] -= bound_sq
+        ok = True
+        for j in range(n):
+            diagonal = A[j, j]
+            for p in range(j):
+                diagonal -= A[j, p] * A[j, p]
+            if not diagonal > 0.0:
+                ok = False
+                break
+            A[j, j] = np.sqrt(diagonal)
+            for i in range(j + 1, n):
+                total = A[i, j]
+                for p in range(j):
+                    total -= A[i, p] * A[j, p]
+                A[i, j] = total / A[j, j]
+        out[k] = ok
+
+
+def _together_range(x: Any, valid: Any, revolute: Any, separation: float,
+                    out: Any) -> None:  # pragma: no cover - numba
+    """out[n]: two valid rows of x[n] closer than ``separation`` in every joint."""
+    N, m, n = x.shape
+    two_pi = 2.0 * np.pi
+    for k in range(N):
+        found = False
+        for a in range(m):
+            if not valid[k, a] or found:
+                continue
+            for b in range(a + 1, m):
+                if not valid[k, b]:
+                    continue
+                close = True
+                for j in range(n):
+                    d = x[k, a, j] - x[k, b, j]
+                    if revolute[j]:
+                        d -= two_pi * np.round(d / two_pi)
+                    if not abs(d) < separation:
+                        close = False
+                        break
+                if close:
+                    found = True
+                    break
+        out[k] = found
+
+
+def _tidy_range(x: Any, error: Any, valid: Any, codes: Any, near: Any, has_near: bool,
+                limits: bool, revolute: Any, low: Any, high: Any, limited: bool, out_q: Any,
+                out_error: Any, out_inside: Any, out_keep: Any, out_codes: Any,
+                count: Any) -> None:  # pragma: no cover - numba
+    """:func:`~dhkin.ik.calibrated.reference.tidy`, pose after pose: general6r._wrap, the
+    limits, a stable sort by key."""
+    N, m, n = x.shape
+    two_pi = 2.0 * np.pi
+    q = np.empty((m, n))
+    key = np.empty(m)
+    inside = np.empty(m, dtype=np.bool_)
+    for k in range(N):
+        for s in range(m):
+            ins = True
+            for j in range(n):
+                value = x[k, s, j] if valid[k, s] else 0.0
+                if revolute[j]:
+                    wrapped = np.pi - (np.pi - value) % two_pi
+                    best = wrapped
+                    if limited:
+                        for turn in (0.0, two_pi, -two_pi):
+                            shifted = wrapped + turn
+                            if low[j] <= shifted <= high[j]:
+                                best = shifted
+                                break
+                    value = best
+                q[s, j] = value
+                if not (low[j] <= value <= high[j]):
+                    ins = False
+            inside[s] = valid[k, s] and ins
+            kept = inside[s] if limits else valid[k, s]
+            if not kept:
+                key[s] = np.inf
+            elif has_near:
+                total = 0.0
+                for j in range(n):
+                    total += (q[s, j] - near[k, j]) ** 2
+                key[s] = np.sqrt(total)
+            else:
+                key[s] = s
+        used = 0
+        for _ in range(m):
+            chosen = -1
+            for s in range(m):  # the smallest key, the first of equal ones (stable)
+                if key[s] < np.inf and (chosen < 0 or key[s] < key[chosen]):
+                    chosen = s
+            if chosen < 0:
+                break
+            for j in range(n):
+                out_q[k, used, j] = q[chosen, j]
+            out_error[k, used] = error[k, chosen]
+            out_inside[k, used] = inside[chosen]
+            out_keep[k, used] = True
+            out_codes[k, used] = codes[k, chosen]
+            key[chosen] = np.inf
+            used += 1
+        count[k] = used
+        for s in range(used, m):
+            for j in range(n):
+                out_q[k, s, j] = np.nan
+            out_error[k, s] = np.nan
+            out_inside[k, s] = False
+            out_keep[k, s] = False
+            out_codes[k, s] = codes[k, s]
+
+
+def _check_kernels() -> Any:
+    """The compiled certificate checks (Cholesky test, duplicate test) and :func:`tidy`,
+    or None."""
+    if "checks" in _raw_state:
+        return _raw_state["checks"]
+    numba = _kernels.numba_module() if _raw_kernel() is not None else None
+    compiled = None
+    if numba is not None:
+        compiled = (numba.njit(cache=True, nogil=True)(_psd_range),
+                    numba.njit(cache=True, nogil=True)(_together_range),
+                    numba.njit(cache=True, nogil=True)(_tidy_range))
+    _raw_state["checks"] = compiled
+    return compiled
+
+
+def tidy(robot: Robot, setup: _Setup, x: FloatArray, error: FloatArray, valid: BoolArray,
+         codes: npt.NDArray[np.int64], near: FloatArray | None, limits: bool) -> tuple[
+        FloatArray, FloatArray, BoolArray, BoolArray, npt.NDArray[np.int64]]:
+    """:func:`dhkin.ik.calibrated.reference.tidy`, compiled: one pass per pose
+    (:func:`_tidy_range`)."""
+    N, m, n = x.shape
+    low, high, limited = setup.limits
+    out_q, out_error = np.empty((N, m, n)), np.empty((N, m))
+    out_inside, out_keep = np.empty((N, m), dtype=np.bool_), np.empty((N, m), dtype=np.bool_)
+    out_codes = np.empty((N, m), dtype=np.int64)
+    count = np.empty(N, dtype=np.int64)
+    _check_kernels()[2](x, error, valid, codes,
+                        _NO_NEAR if near is None else np.ascontiguousarray(near),
+                        near is not None, limits, setup.revolute, low, high, limited, out_q,
+                        out_error, out_inside, out_keep, out_codes, count)
+    width = int(count.max(initial=0))
+    return (out_q[:, :width], out_error[:, :width], out_inside[:, :width],
+            out_keep[:, :width], out_codes[:, :width])
+
+
+# ---------------------------------------------------------------------- the whole pass
+
+
+def solve_pass(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | None,
+               limits: bool) -> tuple[Any, ...]:
+    """:func:`nominal_candidates`, :func:`carry` and :func:`tidy` (of the certified poses) in
+    one compiled call (:func:`_solve_range`): q, error, within limits, valid, codes (N, w),
+    count (N,), the nominal valid (N, 8), why (N,), missed (N,). The nominal arm's family
+    must be compiled (``setup.compiled``) and :func:`runs` ``("solve")``."""
+    kernel = _solve_kernel()
+    true, arm = polish_constants(robot), polish_constants(setup.nominal.robot)
+    code, constants = setup.compiled  # type: ignore[misc]
+    low, high, limited = setup.limits
+    bound = SINGULAR_FACTOR * setup.margin
+    out = kernel[T.shape[0] > CHUNK](code, constants, np.ascontiguousarray(T),
+                 _NO_NEAR if near is None else np.ascontiguousarray(near), near is not None,
+                 true.links, true.kinds, true.modified, true.base, true.tool,
+                 arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
+                 general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size,
+                 general6r.STALL_STEPS, general6r.STALL_RATIO, general6r.NEWTON_DAMPING,
+                 general6r.ACCEPT_TOL * setup.size, STEP_LIMIT, bound * bound, SEPARATION,
+                 MARGIN_FACTOR * setup.margin, limits, low, high, limited)
+    q, error, inside, keep, codes, count, valid, why, missed = out
+    width = int(count.max(initial=0))
+    return (q[:, :width], error[:, :width], inside[:, :width], keep[:, :width],
+            codes[:, :width], count, valid, why, missed)
+
+
+def _solve_range(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
+                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
+                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
+                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
+                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
+                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
+                 limits: bool, low: Any, high: Any,
+                 limited: bool) -> Any:  # pragma: no cover - numba
+    """:func:`_raw_range`, :func:`_carry_range` and :func:`_tidy_range` in one call."""
+    N = T.shape[0]
+    cand = np.full((N, 8, 6), np.nan)
+    valid = np.zeros((N, 8), dtype=np.bool_)
+    codes = np.zeros((N, 8), dtype=np.int64)
+    delicate = np.zeros(N, dtype=np.bool_)
+    _raw_nb(family, c, T, near, has_near, cand, valid, codes, delicate)
+    x, errors = np.empty((N, 8, 6)), np.empty((N, 8))
+    why, missed = np.empty(N, dtype=np.int64), np.empty(N)
+    _carry_nb(T, cand, valid, delicate, links, kinds, modified, base, tool, nominal_links,
+              nominal_kinds, nominal_modified, nominal_base, nominal_tool, revolute, steps,
+              converged, stall_steps, stall_ratio, damping, accept, step_limit, bound_sq,
+              separation, near_miss, x, errors, why, missed)
+    certified = valid.copy()
+    for k in range(N):
+        if why[k] != 0:
+            for s in range(8):
+                certified[k, s] = False
+    out_q, out_error = np.empty((N, 8, 6)), np.empty((N, 8))
+    out_inside, out_keep = np.empty((N, 8), dtype=np.bool_), np.empty((N, 8), dtype=np.bool_)
+    out_codes, count = np.empty((N, 8), dtype=np.int64), np.empty(N, dtype=np.int64)
+    _tidy_nb(x, errors, certified, codes, near, has_near, limits, revolute, low, high, limited,
+             out_q, out_error, out_inside, out_keep, out_codes, count)
+    return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
+
+
+
+def _solve_batch(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
+                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
+                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
+                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
+                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
+                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
+                 limits: bool, low: Any, high: Any,
+                 limited: bool) -> Any:  # pragma: no cover - numba
+    """:func:`_solve_range` in chunks of :data:`CHUNK` poses spread over the threads."""
+    N = T.shape[0]
+    out_q, out_error = np.empty((N, 8, 6)), np.empty((N, 8))
+    out_inside, out_keep = np.empty((N, 8), dtype=np.bool_), np.empty((N, 8), dtype=np.bool_)
+    out_codes, count = np.empty((N, 8), dtype=np.int64), np.empty(N, dtype=np.int64)
+    valid, why = np.empty((N, 8), dtype=np.bool_), np.empty(N, dtype=np.int64)
+    missed = np.empty(N)
+    chunks = (N + CHUNK - 1) // CHUNK
+    for k in prange(chunks):
+        a, b = k * CHUNK, min(N, (k + 1) * CHUNK)
+        part = _solve_nb(family, c, T[a:b], near[a:b] if has_near else near, has_near, links,
+                         kinds, modified, base, tool, nominal_links, nominal_kinds,
+                         nominal_modified, nominal_base, nominal_tool, revolute, steps,
+                         converged, stall_steps, stall_ratio, damping, accept, step_limit,
+                         bound_sq, separation, near_miss, limits, low, high, limited)
+        out_q[a:b], out_error[a:b], out_inside[a:b], out_keep[a:b] = part[0], part[1], part[2], \
+            part[3]
+        out_codes[a:b], count[a:b], valid[a:b], why[a:b], missed[a:b] = part[4], part[5], \
+            part[6], part[7], part[8]
+    return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
+
+
+prange = range  # numba.prange once compiled
+_raw_nb: Any = None
+_carry_nb: Any = None
+_tidy_nb: Any = None
+_solve_nb: Any = None
+
+
+def _solve_kernel() -> Any:
+    """The compiled :func:`_solve_range` and :func:`_solve_batch` (indexed by "more than
+    :data:`CHUNK` poses"), or None (as :func:`_carry_kernel`)."""
+    if "solve" in _raw_state:
+        return _raw_state["solve"]
+    carry_kernel = _carry_kernel()
+    if carry_kernel is None:
+        return None  # not decided while no compiled kernel runs yet
+    global _raw_nb, _carry_nb, _tidy_nb, _solve_nb, prange
+    numba = _kernels.numba_module()
+    _raw_nb, _carry_nb, _tidy_nb = _raw_kernel(), carry_kernel, _check_kernels()[2]
+    _solve_nb = numba.njit(cache=True, nogil=True)(_solve_range)
+    prange = numba.prange
+    compiled = (_solve_nb, numba.njit(cache=True, nogil=True, parallel=True)(_solve_batch))
+    _raw_state["solve"] = compiled
+    return compiled
+
+
