@@ -451,7 +451,7 @@ def _raw(setup: _Setup, T: FloatArray, near: FloatArray | None) -> tuple[
         FloatArray, BoolArray, npt.NDArray[np.int64], BoolArray]:
     """Nominal candidates (N, m, 6), valid (N, m), codes (N, m), delicate (N,):
     ``nominal_candidates`` of the selected twin."""
-    return _backend("candidates", setup).nominal_candidates(setup, T, near)  # type: ignore[no-any-return]
+    return _backend("candidates", setup).nominal_candidates(setup, T, near)
 
 
 def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: BoolArray,
@@ -459,18 +459,18 @@ def _carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: 
                                          FloatArray]:
     """Newton and the certificate (:func:`dhkin.ik.calibrated.reference.carry`): x (N, m, 6),
     pose error (N, m), why (N,), missed (N,); one compiled pass where numba is installed."""
-    return _backend("carry").carry(robot, setup, T, cand, valid, delicate)  # type: ignore[no-any-return]
+    return _backend("carry").carry(robot, setup, T, cand, valid, delicate)
 
 
 def _well_conditioned(J: FloatArray, bound: float) -> BoolArray:
     """Whether σ_min of each J (K, 6, 6) is at least ``bound`` (Cholesky where compiled)."""
-    return _backend("checks").well_conditioned(J, bound)  # type: ignore[no-any-return]
+    return _backend("checks").well_conditioned(J, bound)
 
 
 def _converged_together(x: FloatArray, valid: BoolArray, revolute: BoolArray) -> BoolArray:
     """Poses (N,) with two valid rows of ``x`` (N, m, 6) within
     :data:`~dhkin.ik.calibrated.reference.SEPARATION` in every joint."""
-    return _backend("checks").converged_together(x, valid, revolute)  # type: ignore[no-any-return]
+    return _backend("checks").converged_together(x, valid, revolute)
 
 
 def _tidy(robot: Robot, setup: _Setup, x: FloatArray, error: FloatArray, valid: BoolArray,
@@ -478,8 +478,7 @@ def _tidy(robot: Robot, setup: _Setup, x: FloatArray, error: FloatArray, valid: 
         FloatArray, FloatArray, BoolArray, BoolArray, npt.NDArray[np.int64]]:
     """Wrap into the limits, drop (``limits``) and order (by ``near``, else by branch):
     q (N, w, 6), error (N, w), within limits (N, w), valid (N, w), codes (N, w)."""
-    return _backend("checks").tidy(  # type: ignore[no-any-return]
-        robot, setup, x, error, valid, codes, near, limits)
+    return _backend("checks").tidy(robot, setup, x, error, valid, codes, near, limits)
 
 
 def _solved(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | None,
