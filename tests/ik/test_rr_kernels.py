@@ -9,6 +9,7 @@ import pytest
 from dhkin import models
 from dhkin.ik import general6r
 from dhkin.ik.general6r import compiled as _rr_kernels
+from dhkin.ik.general6r import pencil
 from dhkin.ik.general6r import reference as rr
 from dhkin.transforms import inverse
 
@@ -182,13 +183,13 @@ def test_spurious_roots_are_deflated_exactly():
         companion[12:] = -np.linalg.solve(lead[n], np.concatenate([constant[n], middle[n]], -1))
         full = np.linalg.eigvals(companion)
         null = np.empty((12, 12), complex)
-        k = _rr_kernels._spurious_null(constant[n], middle[n], lead[n], np.empty((12, 12), complex),
+        k = pencil._spurious_null(constant[n], middle[n], lead[n], np.empty((12, 12), complex),
                                        np.empty(12, np.int64), null, 1e-11, 1e-10)
         assert k == 4
         P = constant[n] + 1j * middle[n] - lead[n]
         assert np.linalg.norm(P @ null[:, :k]) < 1e-10 * np.linalg.norm(P)
         turned = companion.copy()
-        gone = _rr_kernels._deflate(turned, null, k, np.empty((24, 24)), np.empty((24, 24)))
+        gone = pencil._deflate(turned, null, k, np.empty((24, 24)), np.empty((24, 24)))
         assert gone == 8
         assert np.abs(turned[gone:, :gone]).max() < 1e-10 * np.abs(companion).max()
         kept = np.linalg.eigvals(turned[gone:, gone:])

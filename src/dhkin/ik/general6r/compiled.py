@@ -8,7 +8,7 @@ they run as loops with the same arithmetic:
 - :func:`loop_links`, the closing of the loop
   (:func:`~dhkin.ik.general6r.reference.loop_of_closing`);
 - :func:`right_side`, the 14 quantities of the right side on its 3×3 grid of samples;
-- :func:`pencil`, the elimination and the eigenproblem
+- :func:`~dhkin.ik.general6r.pencil.pencil` (its own module), the elimination and the eigenproblem
   (:func:`~dhkin.ik.general6r.reference._eliminate` and ``_hidden_roots``) pose after
   pose, LAPACK called through numba's own entry points, the spurious roots
   tan(θ/2) = ±i deflated before the eigenproblem;
@@ -28,7 +28,6 @@ the NumPy forms, which give the same solutions.
 
 from __future__ import annotations
 
-import cmath
 import math
 from typing import Any
 
@@ -40,7 +39,7 @@ from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import dh_transform
 from dhkin._compiled.transforms import inverse, transform_product
 
-__all__ = ["kernel", "loop_links", "pencil", "rank", "regular_roots", "right_side", "tidy"]
+__all__ = ["kernel", "loop_links", "rank", "regular_roots", "right_side", "running", "tidy"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -72,7 +71,9 @@ def kernel() -> Any:
     if stages is None:  # numba cannot be imported
         _failed = True
         return None
-    _compiled = (*stages, _pencil_kernel())
+    from dhkin.ik.general6r import pencil
+
+    _compiled = (*stages, pencil.kernel())
     _kernels.acquired("general-6r")
     from dhkin.ik.numeric import compiled
 
@@ -80,19 +81,6 @@ def kernel() -> Any:
     return _compiled
 
 
-def _pencil_kernel() -> Any:
-    """The compiled :func:`pencil` (numba's LAPACK entry points bound as globals first)."""
-    global _GEEV, _GESDD
-    _GEEV, _GESDD = _lapack()
-    compile_functions(globals(), ("_singular_values", "_eigenvalues", "_keep_alive",
-                                  "_spurious_null", "_deflate"))
-    compiled = compile_functions(globals(), ("_pencil",), nogil=True)
-    assert compiled is not None  # numba imported: the other stages compiled
-    return compiled[0]
-
-
-_GEEV: Any = None
-_GESDD: Any = None
 TWO_PI = 2.0 * math.pi
 
 
@@ -530,320 +518,3 @@ def _solve_roots(
         _back_substitute(links[k], prismatic, order, value[k], x4, x5, b0[k], pinv[k], weights,
                          joints[k])
     return True
-
-
-# ---------------------------------------------------------------------- the pencil
-
-SPURIOUS_RANK_TOL = 1e-11
-"""Pivot (relative to the largest entry) below which the matrix polynomial at y = i counts as
-singular: the spurious roots tan(θ/2) = ±i that the half-angle substitution brings in."""
-SPURIOUS_RESIDUAL_TOL = 1e-10
-"""Largest relative residual |P(i) v| / (|P(i)| |v|) of a null vector that is deflated."""
-
-
-def _lapack() -> tuple[Any, Any]:
-    """numba's own LAPACK entry points (dgeev, dgesdd; workspace handled), cacheable."""
-    import numba
-    from numba.np.linalg import _LAPACK
-
-    return _LAPACK().numba_ez_rgeev(numba.float64), _LAPACK().numba_ez_gesdd(numba.float64)
-
-
-Pencil = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]
-
-
-def pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: FloatArray,
-           hidden_prismatic: bool, angles: FloatArray, good_condition: float,
-           imaginary_tol: float, roots: bool = True) -> Pencil | None:
-    """The elimination and the eigenproblem of
-    :func:`~dhkin.ik.general6r.reference._eliminate` and ``_hidden_roots`` in one
-    compiled loop over the poses, for two revolute dialytic joints (12×12) and a regular
-    pencil; None without numba.
-
-    ``left`` (1 or N, 14, 27) is the left side's tensor, ``f_right`` (N, 9, 14) the right
-    side's samples (:func:`right_side`). Per pose: the right side's coefficients and the
-    SVD of its 8 non-constant columns (left null space, pseudo-inverse, condition), the
-    matrix polynomial M (3, 12, 12), the best conditioned Möbius rotation of
-    ``angles``, the companion matrix, its spurious eigenvalues y = ±i deflated (the null
-    space of the polynomial at y = i spans an invariant subspace, removed by an
-    orthogonal similarity: 16×16 left of 24×24), then LAPACK's dgeev on the rest.
-
-    Returns M (N, 3, 12, 12), b0 (N, 14), pinv (N, 8, 14), right_cond (N,), the
-    leading condition (N,), the hidden roots (N, R) with their mask (N, R): real roots
-    first, R the most real roots of any pose (at least 1). ``roots=False`` stops before
-    the companion matrix (the set-up's ranking needs the conditions only): no roots.
-    """
-    compiled = running()
-    if compiled is None or len(compiled) < 6:
-        return None
-    N = f_right.shape[0]
-    M = np.empty((N, 3, 12, 12))
-    b0, pinv = np.empty((N, 14)), np.empty((N, 8, 14))
-    right_cond, cond = np.empty(N), np.empty(N)
-    value, real = np.zeros((N, 24)), np.zeros((N, 24), dtype=np.bool_)
-    compiled[5](np.ascontiguousarray(left), np.ascontiguousarray(f_right),
-                np.ascontiguousarray(Q_right), np.ascontiguousarray(weight), hidden_prismatic,
-                np.ascontiguousarray(angles, dtype=float), good_condition, imaginary_tol,
-                SPURIOUS_RANK_TOL, SPURIOUS_RESIDUAL_TOL, roots, M, b0, pinv, right_cond, cond,
-                value, real)
-    width = max(int(real.sum(axis=1).max(initial=0)), 1)
-    return M, b0, pinv, right_cond, cond, value[:, :width], real[:, :width]
-
-
-def _singular_values(matrix: FloatArray, sigma: FloatArray) -> None:  # pragma: no cover
-    """Singular values (descending) of a real matrix, by LAPACK's dgesdd (no vectors)."""
-    m, n = matrix.shape
-    a = np.asfortranarray(matrix)
-    u, vt = np.empty(1), np.empty(1)
-    _GESDD(ord("d"), ord("N"), m, n, a.ctypes, m, sigma.ctypes, u.ctypes, 1, vt.ctypes, 1)
-    _keep_alive(a.size + u.size + vt.size)
-
-
-def _eigenvalues(matrix: FloatArray, wr: FloatArray, wi: FloatArray) -> int:  # pragma: no cover
-    """Eigenvalues wr + i wi of a real square matrix by LAPACK's dgeev; LAPACK's info."""
-    n = matrix.shape[0]
-    a = np.asfortranarray(matrix)
-    vl, vr = np.empty(1), np.empty(1)
-    info = _GEEV(ord("d"), ord("N"), ord("N"), n, a.ctypes, n, wr.ctypes, wi.ctypes,
-                 vl.ctypes, 1, vr.ctypes, 1)
-    _keep_alive(a.size + vl.size + vr.size)
-    return int(info)
-
-
-def _keep_alive(size: int) -> int:  # pragma: no cover - numba
-    """Uses the arrays whose ``.ctypes`` pointers LAPACK took (``.ctypes`` keeps none alive)."""
-    return size
-
-
-def _spurious_null(constant: FloatArray, middle: FloatArray, lead: FloatArray,
-                   work: Any, perm: Any, null: Any, rank_tol: float,
-                   residual_tol: float) -> int:  # pragma: no cover - numba
-    """Null vectors ``null[:, :k]`` of P(i) = constant + i middle − lead (complex S×S) by
-    Gaussian elimination with complete pivoting; returns k, or 0 where a null vector fails
-    its residual check (nothing is deflated then)."""
-    S = constant.shape[0]
-    scale = 0.0
-    for i in range(S):
-        perm[i] = i
-        for j in range(S):
-            work[i, j] = complex(constant[i, j] - lead[i, j], middle[i, j])
-            scale = max(scale, abs(work[i, j]))
-    if not scale > 0.0:
-        return 0
-    rank = S
-    for c in range(S):
-        pr, pc, best = c, c, 0.0
-        for r in range(c, S):
-            for k in range(c, S):
-                size = work[r, k].real ** 2 + work[r, k].imag ** 2  # |·|², no square root
-                if size > best:
-                    pr, pc, best = r, k, size
-        if not best > (rank_tol * scale) ** 2:
-            rank = c
-            break
-        for k in range(S):
-            work[c, k], work[pr, k] = work[pr, k], work[c, k]
-        for r in range(S):
-            work[r, c], work[r, pc] = work[r, pc], work[r, c]
-        perm[c], perm[pc] = perm[pc], perm[c]
-        for r in range(c + 1, S):
-            factor = work[r, c] / work[c, c]
-            work[r, c] = 0.0
-            for k in range(c + 1, S):
-                work[r, k] -= factor * work[c, k]
-    nullity = S - rank
-    if nullity == 0 or nullity == S:
-        return 0
-    x = np.empty(S, dtype=np.complex128)
-    for v in range(nullity):
-        for i in range(rank, S):
-            x[i] = 1.0 if i == rank + v else 0.0
-        for r in range(rank - 1, -1, -1):
-            total = 0.0j
-            for k in range(r + 1, S):
-                total += work[r, k] * x[k]
-            x[r] = -total / work[r, r]
-        norm = 0.0
-        for i in range(S):
-            norm += x[i].real ** 2 + x[i].imag ** 2
-        norm = math.sqrt(norm)
-        for i in range(S):
-            null[perm[i], v] = x[i] / norm
-        residual = 0.0  # |P(i) v| with the matrix rebuilt (the elimination overwrote it)
-        for i in range(S):
-            re = im = 0.0
-            for j in range(S):
-                p, q = constant[i, j] - lead[i, j], middle[i, j]
-                re += p * null[j, v].real - q * null[j, v].imag
-                im += p * null[j, v].imag + q * null[j, v].real
-            residual += re * re + im * im
-        if not math.sqrt(residual) <= residual_tol * scale * S:
-            return 0
-    return nullity
-
-
-def _deflate(companion: FloatArray, null: Any, nullity: int, basis: FloatArray,
-             reflector: FloatArray) -> int:  # pragma: no cover - numba
-    """Turn ``companion`` (2S×2S) by an orthogonal similarity whose first 2k columns span
-    the real invariant subspace of the eigenvalues ±i, [v; i v] for the k null vectors v of
-    P(i); the eigenvalues of the trailing block are then the others. Returns 2k, or 0
-    where the subspace is numerically rank-deficient (``companion`` is then untouched)."""
-    S = null.shape[0]
-    n, width = 2 * S, 2 * nullity
-    for v in range(nullity):  # [v; i v] = [a; −b] + i [b; a]
-        for i in range(S):
-            a, b = null[i, v].real, null[i, v].imag
-            basis[i, 2 * v], basis[S + i, 2 * v] = a, -b
-            basis[i, 2 * v + 1], basis[S + i, 2 * v + 1] = b, a
-    for j in range(width):  # Householder QR of the basis first: all or nothing
-        norm = 0.0
-        for i in range(j, n):
-            norm += basis[i, j] * basis[i, j]
-        norm = math.sqrt(norm)
-        if not norm > 1e-6:  # columns of unit size (|v| = 1): a dependent one is lost
-            return 0
-        alpha = -norm if basis[j, j] >= 0.0 else norm
-        size = 0.0
-        for i in range(n):
-            reflector[i, j] = 0.0 if i < j else basis[i, j]
-        reflector[j, j] -= alpha
-        for i in range(j, n):
-            size += reflector[i, j] * reflector[i, j]
-        size = math.sqrt(size)
-        for i in range(j, n):
-            reflector[i, j] /= size
-        for k in range(j, width):  # H = I − 2 u uᵀ on the remaining columns
-            dot = 0.0
-            for i in range(j, n):
-                dot += reflector[i, j] * basis[i, k]
-            for i in range(j, n):
-                basis[i, k] -= 2.0 * dot * reflector[i, j]
-    for j in range(width):  # companion ← H companion H, reflector after reflector
-        for k in range(n):
-            dot = 0.0
-            for i in range(j, n):
-                dot += reflector[i, j] * companion[i, k]
-            for i in range(j, n):
-                companion[i, k] -= 2.0 * dot * reflector[i, j]
-        for i in range(n):
-            dot = 0.0
-            for k in range(j, n):
-                dot += companion[i, k] * reflector[k, j]
-            for k in range(j, n):
-                companion[i, k] -= 2.0 * dot * reflector[k, j]
-    return width
-
-
-def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: FloatArray,
-            hidden_prismatic: bool, angles: FloatArray, good_condition: float,
-            imaginary_tol: float, rank_tol: float, residual_tol: float, roots: bool,
-            M: FloatArray,
-            b0: FloatArray, pinv: FloatArray, right_cond: FloatArray, cond: FloatArray,
-            value: FloatArray, real: BoolArray) -> None:  # pragma: no cover - numba
-    """:func:`pencil`, pose after pose."""
-    N, S = f_right.shape[0], 12
-    others = np.empty((14, 8))
-    lead, constant, middle = np.empty((S, S)), np.empty((S, S)), np.empty((S, S))
-    right = np.empty((S, 2 * S))
-    companion = np.empty((2 * S, 2 * S))
-    sigma = np.empty(S)
-    wr, wi = np.empty(2 * S), np.empty(2 * S)
-    work = np.empty((S, S), dtype=np.complex128)
-    null = np.empty((S, S), dtype=np.complex128)
-    perm = np.empty(S, dtype=np.int64)
-    basis, reflector = np.empty((2 * S, 2 * S)), np.empty((2 * S, 2 * S))
-    shared = left.shape[0] == 1
-    for n in range(N):
-        L = left[0] if shared else left[n]
-        # the right side's coefficients B (14, 9) = (Q_right @ samples)ᵀ
-        for e in range(14):
-            for m in range(9):
-                total = 0.0
-                for k in range(9):
-                    total += Q_right[m, k] * f_right[n, k, e]
-                if m == 0:
-                    b0[n, e] = total
-                else:
-                    others[e, m - 1] = total
-        U, s, Vt = np.linalg.svd(others)
-        for i in range(8):
-            for e in range(14):
-                total = 0.0
-                for j in range(8):
-                    if s[j] > 1e-14 * s[0]:
-                        total += Vt[j, i] / s[j] * U[e, j]
-                pinv[n, i, e] = total
-        right_cond[n] = s[0] / max(s[7], 1e-300)
-        # six equations null (6, 14) @ (L − b0 w) in x3^a x4^b x5^c, times 1 and x4
-        for a in range(3):
-            for i in range(S):
-                for j in range(S):
-                    M[n, a, i, j] = 0.0
-        for e in range(6):
-            for index in range(27):
-                total = 0.0
-                for t in range(14):
-                    total += U[t, 8 + e] * (L[t, index] - b0[n, t] * weight[index])
-                a, b, c = index // 9, (index // 3) % 3, index % 3
-                M[n, a, e, 3 * b + c] = total
-                M[n, a, 6 + e, 3 * (b + 1) + c] = total
-        # the Möbius rotation with the best conditioned leading coefficient
-        best, psi = np.inf, angles[0]
-        alternative, alternative_psi = np.inf, angles[0]
-        for trial in range(angles.size):
-            co, si = math.cos(angles[trial]), math.sin(angles[trial])
-            for i in range(S):
-                for j in range(S):
-                    lead[i, j] = si * si * M[n, 0, i, j] - co * si * M[n, 1, i, j] \
-                        + co * co * M[n, 2, i, j]
-            _singular_values(lead, sigma)
-            ratio = sigma[0] / max(sigma[S - 1], 1e-300)
-            if trial == 0:
-                best = ratio if sigma[0] > 0.0 else np.inf
-                if best < good_condition:
-                    break
-            elif ratio < alternative:
-                alternative, alternative_psi = ratio, angles[trial]
-        if alternative < best:
-            best, psi = alternative, alternative_psi
-        cond[n] = best
-        for r in range(2 * S):
-            value[n, r], real[n, r] = 0.0, False
-        if not roots or not best < 1e15:  # structurally singular: no roots from this one
-            continue
-        co, si = math.cos(psi), math.sin(psi)
-        for i in range(S):
-            for j in range(S):
-                m0, m1, m2 = M[n, 0, i, j], M[n, 1, i, j], M[n, 2, i, j]
-                lead[i, j] = si * si * m0 - co * si * m1 + co * co * m2
-                middle[i, j] = -2.0 * si * co * m0 + (co * co - si * si) * m1 + 2.0 * co * si * m2
-                constant[i, j] = co * co * m0 + si * co * m1 + si * si * m2
-                right[i, j], right[i, S + j] = constant[i, j], middle[i, j]
-        solved = np.linalg.solve(lead, right)
-        for i in range(2 * S):
-            for j in range(2 * S):
-                if i < S:
-                    companion[i, j] = 1.0 if j == S + i else 0.0
-                else:
-                    companion[i, j] = -solved[i - S, j]
-        nullity = _spurious_null(constant, middle, lead, work, perm, null, rank_tol, residual_tol)
-        gone = _deflate(companion, null, nullity, basis, reflector) if nullity else 0
-        size = 2 * S - gone
-        if _eigenvalues(companion[gone:, gone:], wr[:size], wi[:size]) != 0:
-            cond[n] = np.inf  # LAPACK did not converge: as a hopeless pencil
-            continue
-        count = 0
-        for r in range(size):
-            y = complex(wr[r], wi[r])
-            if hidden_prismatic:
-                denominator = co - si * y
-                if not abs(denominator) > 1e-12:
-                    continue
-                root = (co * y + si) / denominator
-            elif wi[r] == 0.0:
-                root = complex(2.0 * math.atan(wr[r]) + 2.0 * psi, 0.0)
-            else:
-                root = 2.0 * cmath.atan(y) + 2.0 * psi
-            if abs(root.imag) < imaginary_tol and math.isfinite(root.real):
-                value[n, count], real[n, count] = root.real, True
-                count += 1

@@ -319,17 +319,18 @@ def _pencil_roots(loop: LoopLinks, prismatic: BoolArray, shift: int, roots: bool
         _Elimination, FloatArray, BoolArray, FloatArray] | None:
     """:func:`_eliminate` and :func:`_hidden_roots` compiled in one loop over the poses, with
     the spurious roots tan(θ/2) = ±i deflated before the eigenproblem
-    (:func:`dhkin.ik.general6r.compiled.pencil`); None without numba or where a dialytic
+    (:func:`dhkin.ik.general6r.pencil.pencil`); None without numba or where a dialytic
     joint is prismatic (the NumPy forms then run)."""
     if _rr_kernels.running() is None:
         return None
     order = tuple((shift + i) % 6 for i in range(6))
     if prismatic[order[3]] or prismatic[order[4]]:
         return None
+    from dhkin.ik.general6r.pencil import pencil
+
     sides = _sides(loop, prismatic, shift)
-    out = _rr_kernels.pencil(sides.L, sides.f_right, sides.Q_right, sides.weight,
-                             bool(prismatic[order[2]]), MOBIUS_ANGLES, GOOD_CONDITION,
-                             IMAGINARY_TOL, roots)
+    out = pencil(sides.L, sides.f_right, sides.Q_right, sides.weight, bool(prismatic[order[2]]),
+                 MOBIUS_ANGLES, GOOD_CONDITION, IMAGINARY_TOL, roots)
     if out is None:
         return None
     M, b0, pinv, right_cond, cond, hidden, real = out
