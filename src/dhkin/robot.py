@@ -245,6 +245,11 @@ class Robot:
         table.setflags(write=False)
         return table
 
+    @cached_property
+    def _revolute(self) -> tuple[bool, ...]:
+        """Which joints are revolute, one bool per joint."""
+        return tuple(kind == "R" for kind in self.kinds)
+
     @property
     def packed_chain(self) -> FloatArray:
         """Internal (for dhkin's compiled kernels, not part of the public API): the DH
@@ -427,8 +432,10 @@ class Robot:
         ``result.pose_defect`` says by how much it was off. ``arm_angle=psi`` gives every
         solution of a 7-joint S-R-S arm at that arm angle (:mod:`dhkin.ik.srs`).
         """
-        return _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
-                           arm_angle=arm_angle, **options)
+        result = _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
+                             arm_angle=arm_angle, **options)
+        object.__setattr__(result, "revolute", self._revolute)  # for result.nearest
+        return result
 
     def ik_path(
         self,

@@ -103,3 +103,15 @@ def test_result_from_a_solver_equals_the_dataclass_constructed_one():
         else:
             assert a == b
     assert dataclasses.replace(fast, pose_defect=1e-6).pose_defect == 1e-6
+
+
+def test_nearest_compares_revolute_angles_modulo_a_turn():
+    """A solution stored as q6 − 2π is the configuration q: nearest(q) picks its branch
+    (raw angle differences chose the other shoulder of the PUMA here)."""
+    robot = models.puma560()
+    q = np.array([0.0, 0.3, -0.2, 0.0, 0.5, 4.0])  # q6 within its limits, past π
+    T = robot.fk(q)
+    chosen = robot.ik(T).nearest(q)
+    assert np.allclose(np.angle(np.exp(1j * (chosen - q))), 0.0, atol=1e-9)
+    batch = robot.ik(np.stack([T, T])).nearest(q)
+    assert np.allclose(np.angle(np.exp(1j * (batch - q))), 0.0, atol=1e-9)

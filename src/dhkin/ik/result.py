@@ -34,6 +34,23 @@ def joint_distance(q: FloatArray, q_ref: FloatArray) -> FloatArray:
     return np.sqrt(np.sum((q - q_ref) ** 2, axis=-1))
 
 
+def configuration_distance(q: FloatArray, q_ref: FloatArray,
+                           revolute: tuple[bool, ...] | None) -> FloatArray:
+    """:func:`joint_distance` with the revolute joints' differences taken modulo 2π (into
+    (-π, π]): q and q + 2π are one configuration. ``revolute`` None: every joint as given.
+
+    >>> configuration_distance(np.array([0.0, 0.1 - 2 * np.pi]), np.array([0.0, 0.1]),
+    ...                        (True, True)).round(12)
+    np.float64(0.0)
+    """
+    difference = q - q_ref
+    if revolute is not None and any(revolute):
+        with np.errstate(invalid="ignore"):
+            wrapped = np.pi - np.mod(np.pi - difference, 2.0 * np.pi)
+        difference = np.where(np.asarray(revolute, dtype=bool), wrapped, difference)
+    return np.sqrt(np.sum(difference**2, axis=-1))
+
+
 def nearest_turns(q: FloatArray, q_ref: FloatArray, revolute: npt.ArrayLike,
                   lower: npt.ArrayLike, upper: npt.ArrayLike, slack: float = 0.0) -> FloatArray:
     """``q`` (..., n) with each revolute angle moved by whole turns (2π) to the value
@@ -215,6 +232,9 @@ class IKResult:
     owned: bool = field(default=False, repr=False)
     """The arrays were made for this result by a solver, with the right shapes and
     dtypes, and the labels as tuples: keep them instead of copying and checking."""
+    revolute: tuple[bool, ...] | None = field(default=None, repr=False)
+    """Which joints are revolute (set by :meth:`dhkin.Robot.ik`): :meth:`nearest` compares
+    their angles modulo 2π. None: every joint as given."""
 
     def __post_init__(self) -> None:
         if self.owned:
@@ -250,7 +270,7 @@ class IKResult:
         result = object.__new__(cls)
         result.__dict__.update(q=q, branches=branches, method=method, singular=False, reason="",
                                error=error, within_limits=within_limits, pose_defect=0.0,
-                               owned=True)
+                               owned=True, revolute=None)
         return result
 
     @property
@@ -271,7 +291,9 @@ class IKResult:
         return self.q[index]
 
     def nearest(self, q: npt.ArrayLike) -> FloatArray:
-        """The solution nearest to ``q`` (n,) in joint space.
+        """The solution nearest to ``q`` (n,) in joint space: revolute angles compared
+        modulo 2π where the result knows its joints (a result of :meth:`dhkin.Robot.ik`), so
+        that a solution stored as q6 − 2π is the configuration q.
 
         Raises
         ------
@@ -284,7 +306,7 @@ class IKResult:
         q = as_joint_values(q, self.n)
         if len(self) == 0:
             raise DHKinError(f"no IK solution to choose from: {self.reason}")
-        return self.q[int(np.argmin(joint_distance(self.q, q)))].copy()
+        return self.q[int(np.argmin(configuration_distance(self.q, q, self.revolute)))].copy()
 
     def __repr__(self) -> str:
         lines = [
@@ -347,6 +369,9 @@ class IKBatchResult:
     pose_defect: FloatArray = None  # type: ignore[assignment]
     owned: bool = field(default=False, repr=False)
     """The arrays were made for this result (by a solver): keep them instead of copying."""
+    revolute: tuple[bool, ...] | None = field(default=None, repr=False)
+    """Which joints are revolute (set by :meth:`dhkin.Robot.ik`): :meth:`nearest` compares
+    their angles modulo 2π. None: every joint as given."""
 
     def __post_init__(self) -> None:
         copy = not self.owned
@@ -406,6 +431,7 @@ class IKBatchResult:
 
     def nearest(self, q: npt.ArrayLike) -> FloatArray:
         """For each pose, the solution nearest to ``q`` ((n,) or (N, n)); NaN rows where none.
+        Revolute angles are compared modulo 2π as in :meth:`IKResult.nearest`.
 
         Raises
         ------
@@ -421,7 +447,8 @@ class IKBatchResult:
         q = np.broadcast_to(q, (N, n))
         if self.q.shape[1] == 0:
             return np.full((N, n), np.nan)
-        distance = np.where(self.valid, joint_distance(self.q, q[:, None, :]), np.inf)
+        distance = np.where(self.valid, configuration_distance(self.q, q[:, None, :],
+                                                               self.revolute), np.inf)
         best = np.argmin(distance, axis=1)
         chosen = self.q[np.arange(len(self)), best].copy()
         chosen[self.count == 0] = np.nan
