@@ -605,3 +605,12 @@ def test_fuzzed_urdfs_give_a_robot_or_a_named_error(text, kwargs):
         except RobotDefinitionError:
             return
     assert np.isfinite(robot.fk(np.zeros(robot.n))).all()
+
+
+def test_a_xacro_argument_left_in_a_comment_is_plain_urdf():
+    """Generated URDFs keep their xacro arguments in comments (pybullet_data's
+    xarm6_with_gripper.urdf): not a xacro file."""
+    text = ARM.format(type="continuous", extra="", parent="b").replace(
+        "<link name=\"a\"/>", "<!-- namespace=\"${ns}\" --><link name=\"a\"/>")
+    assert "${ns}" in text
+    assert from_urdf(text).n == 2

@@ -223,7 +223,11 @@ def _parse(text: str, label: str) -> tuple[str, list[_Joint], set[str]]:
         element = ElementTree.fromstring(text)
     except ElementTree.ParseError as error:
         raise RobotDefinitionError(f"{label}: not XML ({error}).", file=label) from None
-    if any("xacro" in node.tag for node in element.iter()) or "${" in text:
+    # ${...} in an attribute or element text (the parser drops comments, where generated
+    # URDFs keep their xacro arguments: pybullet_data's xarm6_with_gripper.urdf)
+    expression = any("${" in value for node in element.iter()
+                     for value in (*node.attrib.values(), node.text or ""))
+    if any("xacro" in node.tag for node in element.iter()) or expression:
         raise RobotDefinitionError(
             f"{label}: this is a xacro file (macros or ${{...}} expressions); expand it to "
             "plain URDF first, for example with the `xacro` command.",
