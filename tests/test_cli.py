@@ -972,3 +972,20 @@ def test_json_keeps_compile_notes_off_stderr(capsys, monkeypatch):
     code, _, err = run(capsys, "bench", "planar_elbow", "--n", 5)
     assert code == 0
     assert "dhkin: note: compiling the kernels of a test family" in err
+
+
+def test_a_library_warning_is_one_line_of_the_command(capsys, tmp_path):
+    """A robot file in millimetres under length_unit = "m" warns once, as the command's
+    one-line warning (not Python's two-line warning with its source line); --json keeps
+    stderr empty."""
+    path = tmp_path / "mm.toml"
+    path.write_text('name = "mm arm"\nlength_unit = "m"\n'
+                    '[[joint]]\ntype = "revolute"\nalpha = 1.5708\nd = 660\n'
+                    '[[joint]]\ntype = "revolute"\na = 432\n')
+    code, _, err = run(capsys, "show", path)
+    assert code == 0
+    assert err.splitlines() == [line for line in err.splitlines()
+                                if line.startswith("dhkin show: warning: ")]
+    assert len(err.splitlines()) == 1 and 'length_unit = "mm"' in err
+    code, _, err = run(capsys, "show", path, "--json")
+    assert (code, err) == (0, "")

@@ -45,6 +45,7 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 import click
@@ -55,7 +56,7 @@ from dhkin.cli import args as parse
 from dhkin.cli import batches, kinematics, pictures, robots, speed  # noqa: F401
 from dhkin.cli import output as fmt
 from dhkin.cli.group import _error, _StdoutClosed, cli
-from dhkin.errors import DHKinError
+from dhkin.errors import DHKinError, DHKinWarning
 
 __all__ = ["main"]
 
@@ -75,6 +76,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args:
         args = ["--help"]
     _say_compiling()
+    with warnings.catch_warnings():
+        # the library's warnings (a unit slip in a robot file, ...) as one line each
+        warnings.simplefilter("always", DHKinWarning)
+        warnings.showwarning = _show_warning
+        return _run(args)
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str,
+                  lineno: int, file: object = None, line: str | None = None) -> None:
+    """A Python warning as the command's one-line warning (:func:`dhkin.cli.args.warn`)."""
+    parse.warn(str(message))
+
+
+def _run(args: list[str]) -> int:
+    """:func:`main` for the arguments ``args``, its library warnings already redirected."""
     try:
         result = cli.main(args=parse.gather_numbers(args), prog_name="dhkin", standalone_mode=False)
     except click.UsageError as error:
