@@ -986,6 +986,7 @@ def test_a_library_warning_is_one_line_of_the_command(capsys, tmp_path):
     assert code == 0
     assert err.splitlines() == [line for line in err.splitlines()
                                 if line.startswith("dhkin show: warning: ")]
-    assert len(err.splitlines()) == 1 and 'length_unit = "mm"' in err
+    assert len(err.splitlines()) == 1
+    assert 'length_unit = "mm"' in err
     code, _, err = run(capsys, "show", path, "--json")
     assert (code, err) == (0, "")
