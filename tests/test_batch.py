@@ -107,6 +107,20 @@ def test_non_rigid_poses_are_bad_rows(tmp_path, puma):
         run("ik", puma, tmp_path / "T.npy", tmp_path / "q.npz", nearest=np.zeros(6))
 
 
+def test_rounded_poses_are_projected_as_robot_ik_does(tmp_path, puma, joints):
+    """Poses printed to 6 decimals (|RᵀR − I| ~ 1e-6) are solved, as by robot.ik (its
+    pose_tol, default POSE_TOL); with pose_tol=1e-9 they are bad rows that say so."""
+    poses = np.round(puma.fk(joints[:5]), 6)
+    np.save(tmp_path / "T.npy", poses)
+    summary = run("ik", puma, tmp_path / "T.npy", tmp_path / "q.npz")
+    assert not summary.bad_rows
+    expected = puma.ik(poses)
+    with np.load(tmp_path / "q.npz") as out:
+        assert_array_equal(out["count"], expected.count)
+    with pytest.raises(BadRowsError, match="a larger pose_tol accepts it"):
+        run("ik", puma, tmp_path / "T.npy", tmp_path / "q2.npz", pose_tol=1e-9)
+
+
 def test_chunked_ik_equals_one_shot(tmp_path, puma, joints):
     """Every IK solution in chunks equals robot.ik of the whole batch."""
     poses = puma.fk(joints[:200])

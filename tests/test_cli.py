@@ -990,3 +990,23 @@ def test_a_library_warning_is_one_line_of_the_command(capsys, tmp_path):
     assert 'length_unit = "mm"' in err
     code, _, err = run(capsys, "show", path, "--json")
     assert (code, err) == (0, "")
+
+
+def test_batch_ik_takes_pose_tol(capsys, tmp_path):
+    """dhkin batch ik solves poses rounded to 6 decimals; --pose-tol 1e-9 refuses them,
+    naming the row; --pose-tol is refused for fk."""
+    robot = dhkin.models.puma560()
+    q = np.random.default_rng(4).uniform(-0.5, 0.5, (3, 6))
+    np.save(tmp_path / "T.npy", np.round(robot.fk(q), 6))
+    code, _, err = run(capsys, "batch", "ik", "puma560", tmp_path / "T.npy", "-o",
+                       tmp_path / "q.npz")
+    assert (code, err) == (0, "")
+    code, _, err = run(capsys, "batch", "ik", "puma560", tmp_path / "T.npy", "-o",
+                       tmp_path / "q2.npz", "--pose-tol", "1e-9")
+    assert code == 1
+    assert "row 0" in err
+    assert "pose_tol" in err
+    np.save(tmp_path / "q.npy", q)
+    code, _, err = run(capsys, "batch", "fk", "puma560", tmp_path / "q.npy", "--pose-tol", "1e-3")
+    assert code == 2
+    assert "--pose-tol" in err

@@ -35,6 +35,7 @@ from dhkin.batch_io import Chunk, Column, open_reader, open_writer
 from dhkin.errors import DHKinError
 from dhkin.ik.result import BranchTable, IKBatchResult
 from dhkin.robot import Robot
+from dhkin.tolerances import POSE_TOL
 from dhkin.transforms import DEFAULT_TOL, pose_defects
 
 __all__ = ["DEFAULT_CHUNK", "BadRowsError", "BatchSummary", "Job", "run"]
@@ -89,8 +90,11 @@ def describe_bad_rows(rows: dict[int, str], limit: int = 10) -> str:
     return "; ".join(shown) + (f"; and {more} more" if more > 0 else "")
 
 
-def _row_problems(job: Job, values: FloatArray, tol: float) -> dict[int, str]:
-    """Rows of a parsed chunk that cannot be evaluated, with the reason."""
+def _row_problems(job: Job, values: FloatArray, tol: float,
+                  rotation_tol: float) -> dict[int, str]:
+    """Rows of a parsed chunk that cannot be evaluated, with the reason: a pose's bottom row
+    off by more than ``tol``, its rotation off orthonormal by more than ``rotation_tol``
+    (below it robot.ik projects it, as for one pose)."""
     problems: dict[int, str] = {}
     finite: npt.NDArray[np.bool_] = np.isfinite(values)
     for row in np.flatnonzero(~np.all(finite, axis=1)):
@@ -101,10 +105,11 @@ def _row_problems(job: Job, values: FloatArray, tol: float) -> dict[int, str]:
         defects = pose_defects(values.reshape(-1, 4, 4))
         for row in np.flatnonzero(defects.bottom_error > tol):
             problems[int(row)] = "bottom row of the pose is not [0, 0, 0, 1]"
-        for row in np.flatnonzero(defects.gram_error > tol):
+        for row in np.flatnonzero(defects.gram_error > rotation_tol):
             gram = defects.gram_error[row]
-            problems[int(row)] = f"rotation part is not orthonormal (|RᵀR − I| = {gram:.2g})"
-        for row in np.flatnonzero((defects.gram_error <= tol) & (defects.determinant < 0)):
+            problems[int(row)] = (f"rotation part is not orthonormal (|RᵀR − I| = {gram:.2g} > "
+                                  f"{rotation_tol:.2g}; a larger pose_tol accepts it)")
+        for row in np.flatnonzero((defects.gram_error <= rotation_tol) & (defects.determinant < 0)):
             problems[int(row)] = "rotation part has determinant −1"
     return problems
 
@@ -261,7 +266,10 @@ def run(
     progress : bool, optional
         Show a progress bar on stderr; by default only when stderr is a terminal.
     tol : float
-        Tolerance of the rigidity check of input poses.
+        Tolerance of the rigidity check of input poses: their bottom row, and their
+        rotation where it is larger than ``pose_tol`` (an ik option: rotations rounded
+        within it are projected by ``robot.ik``, default
+        :data:`dhkin.tolerances.POSE_TOL`, which covers 6 printed decimals).
     on_chunk : callable, optional
         Called with the number of rows done after each chunk (for tests and callers).
     dask : str, optional
@@ -316,16 +324,20 @@ def run(
     if max_solutions is None:
         max_solutions = most_solutions(robot, ik_options)
     names = ("T", "poses") if job is Job.IK else ("q",)
+    pose_tol = ik_options.get("pose_tol")  # robot.ik projects rotations rounded within it
+    rotation_tol = max(tol, POSE_TOL if pose_tol is None else float(pose_tol))
     with _terminate_as_exit():
         return _run(job, robot, input_path, output_path, width, names, chunk, skip_bad, near,
-                    max_solutions, progress, tol, on_chunk, dask, degrees, ik_options)
+                    max_solutions, progress, tol, rotation_tol, on_chunk, dask, degrees,
+                    ik_options)
 
 
 def _run(
     job: Job, robot: Robot, input_path: str | os.PathLike[str],
     output_path: str | os.PathLike[str], width: int, names: tuple[str, ...], chunk: int,
     skip_bad: bool, near: FloatArray | None, max_solutions: int, progress: bool | None,
-    tol: float, on_chunk: Callable[[int], None] | None, dask: str | None, degrees: bool,
+    tol: float, rotation_tol: float, on_chunk: Callable[[int], None] | None, dask: str | None,
+    degrees: bool,
     ik_options: dict[str, Any],
 ) -> BatchSummary:
     """The body of :func:`run`, its arguments checked."""
@@ -364,7 +376,7 @@ def _run(
                 for part in reader.chunks(chunk):
                     if revolute is not None:
                         part.values[:, revolute] = np.radians(part.values[:, revolute])
-                    good = _good_rows(job, part, skip_bad, tol, summary)
+                    good = _good_rows(job, part, skip_bad, tol, rotation_tol, summary)
                     arguments = (job, robot, part.values, good, near, max_solutions, ik_options)
                     pending.append((part.start, len(part.values), submit(_evaluate, *arguments)))
                     drain(keep=_IN_FLIGHT if dask is not None else 0)
@@ -483,11 +495,12 @@ def _count_solutions(summary: BatchSummary, results: dict[str, npt.NDArray[Any]]
 
 
 def _good_rows(
-    job: Job, part: Chunk, skip_bad: bool, tol: float, summary: BatchSummary
+    job: Job, part: Chunk, skip_bad: bool, tol: float, rotation_tol: float,
+    summary: BatchSummary,
 ) -> npt.NDArray[np.bool_]:
     """Which rows of a chunk can be evaluated; raises on bad rows unless ``skip_bad``."""
     problems = dict(part.problems)
-    for row, problem in _row_problems(job, part.values, tol).items():
+    for row, problem in _row_problems(job, part.values, tol, rotation_tol).items():
         if part.start + row not in problems:
             line = f"line {part.lines[row]}: " if part.lines is not None else ""
             problems[part.start + row] = line + problem

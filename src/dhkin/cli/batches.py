@@ -11,6 +11,7 @@ import numpy as np
 from dhkin.cli import args as parse
 from dhkin.cli import output as fmt
 from dhkin.cli.group import cli, deg_option, json_option, robot_argument
+from dhkin.tolerances import POSE_TOL
 
 
 @cli.command()
@@ -27,6 +28,10 @@ from dhkin.cli.group import cli, deg_option, json_option, robot_argument
 @click.option("--method", type=click.Choice(["auto", "analytic", "numeric"]), default="auto",
               show_default=True, help="ik: which solver.")
 @click.option("--no-limits", is_flag=True, help="ik: keep solutions outside the joint limits.")
+@click.option("--pose-tol", "pose_tol", type=click.FloatRange(0.0, 1.0, max_open=True),
+              metavar="TOL", help="ik: accept poses whose rotation is orthonormal to within TOL "
+              "(largest entry of abs(RᵀR − I)) and solve for the nearest rotation "
+              f"[default: {POSE_TOL:g}, which covers 6 printed decimals].")
 @click.option("--progress/--no-progress", default=None,
               help="A progress bar on stderr (default: when stderr is a terminal).")
 @click.option("--dask", metavar="[ADDRESS]", is_flag=False, flag_value="local", default=None,
@@ -36,8 +41,8 @@ from dhkin.cli.group import cli, deg_option, json_option, robot_argument
 @json_option
 def batch(job: str, robot: str, constants: tuple[str, ...], input_path: str,
           output: str | None, chunk: int | None, skip_bad: bool, near: str | None,
-          max_solutions: int | None, method: str, no_limits: bool, progress: bool | None,
-          dask: str | None, degrees: bool, as_json: bool) -> int:
+          max_solutions: int | None, method: str, no_limits: bool, pose_tol: float | None,
+          progress: bool | None, dask: str | None, degrees: bool, as_json: bool) -> int:
     """Run JOB (fk, jacobian, ik) of ROBOT on every row of INPUT, chunk by chunk.
 
     Rows of INPUT are n joint values (fk, jacobian; radians, or degrees with --deg)
@@ -56,10 +61,12 @@ def batch(job: str, robot: str, constants: tuple[str, ...], input_path: str,
                                    "in degrees); ik rows are poses, and --nearest and the "
                                    "solutions are in radians.")
         options |= {"method": method, "limits": not no_limits, "max_solutions": max_solutions}
+        if pose_tol is not None:
+            options["pose_tol"] = pose_tol
         if near is not None:
             options["nearest"] = parse.joint_values(arm, near, "--nearest", False)
-    elif near is not None or max_solutions is not None:
-        raise click.UsageError("--nearest and --max-solutions go with the ik job.")
+    elif near is not None or max_solutions is not None or pose_tol is not None:
+        raise click.UsageError("--nearest, --max-solutions and --pose-tol go with the ik job.")
     else:
         options["degrees"] = degrees
     summary = module.run(job, arm, input_path, target, **options)
