@@ -371,3 +371,17 @@ def test_parallel_batch_equals_one_pass(monkeypatch: pytest.MonkeyPatch) -> None
     for a, b in zip(first, second, strict=True):
         np.testing.assert_array_equal(a, b)
     assert first[5].sum() > 0  # solutions were found
+
+
+def test_q_near_picks_the_turn_of_each_angle() -> None:
+    """A calibrated arm's solutions are moved by whole turns to the copy nearest q_near, as
+    the closed forms' are: q with q6 = 5.2 comes back as q, not q6 − 2π (a newcomer's
+    rtb-data IRB 140 URDF did, on 31 of 40 poses)."""
+    rng = np.random.default_rng(5)
+    robot = perturb(arm("puma560"), rng, 5e-4, 1e-3)
+    q = np.array([0.4, -0.7, 0.9, 0.5, 1.1, 5.2])
+    T = robot.fk(q)
+    assert "nominal" in robot.ik(T).method
+    np.testing.assert_allclose(robot.ik(T, q_near=q).q[0], q, atol=1e-9)
+    batch = robot.ik(np.stack([T, T]), q_near=q)
+    np.testing.assert_allclose(batch.q[:, 0], [q, q], atol=1e-9)

@@ -19,6 +19,8 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
+from dhkin._compiled import compile_functions
+from dhkin._compiled.ordering import nearest_turn
 from dhkin.ik import general6r
 from dhkin.ik.calibrated.reference import (
     DELICATE,
@@ -312,7 +314,7 @@ def _tidy_range(x: Any, error: Any, valid: Any, codes: Any, near: Any, has_near:
                 out_error: Any, out_inside: Any, out_keep: Any, out_codes: Any,
                 count: Any) -> None:  # pragma: no cover - numba
     """:func:`~dhkin.ik.calibrated.reference.tidy`, pose after pose: general6r._wrap, the
-    limits, a stable sort by key."""
+    turn nearest q_near, the limits, a stable sort by key."""
     N, m, n = x.shape
     two_pi = 2.0 * np.pi
     q = np.empty((m, n))
@@ -333,6 +335,8 @@ def _tidy_range(x: Any, error: Any, valid: Any, codes: Any, near: Any, has_near:
                                 best = shifted
                                 break
                     value = best
+                    if has_near:  # the turn nearest q_near within the limits
+                        value = nearest_turn(value, near[k, j], low[j], high[j])
                 q[s, j] = value
                 if not (low[j] <= value <= high[j]):
                     ins = False
@@ -381,9 +385,8 @@ def _check_kernels() -> Any:
     numba = _kernels.numba_module() if _raw_kernel() is not None else None
     compiled = None
     if numba is not None:
-        compiled = (numba.njit(cache=True, nogil=True)(_psd_range),
-                    numba.njit(cache=True, nogil=True)(_together_range),
-                    numba.njit(cache=True, nogil=True)(_tidy_range))
+        compiled = compile_functions(globals(), ("_psd_range", "_together_range", "_tidy_range"),
+                                     nogil=True)
     _raw_state["checks"] = compiled
     return compiled
 

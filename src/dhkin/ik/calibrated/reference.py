@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from dhkin.ik import general6r
 from dhkin.ik.polish import compiled_running, newton_polish, pose_distance
-from dhkin.ik.result import joint_distance
+from dhkin.ik.result import joint_distance, nearest_turns
 
 if TYPE_CHECKING:
     from dhkin.ik.calibrated import _Setup
@@ -158,11 +158,14 @@ def converged_together(x: FloatArray, valid: BoolArray, revolute: BoolArray) -> 
 def tidy(robot: Robot, setup: _Setup, x: FloatArray, error: FloatArray, valid: BoolArray,
          codes: npt.NDArray[np.int64], near: FloatArray | None, limits: bool) -> tuple[
         FloatArray, FloatArray, BoolArray, BoolArray, npt.NDArray[np.int64]]:
-    """Wrap into the limits, drop (``limits``) and order (by ``near``, else by branch):
+    """Wrap into the limits (to the turn nearest ``near`` where given), drop (``limits``)
+    and order (by ``near``, else by branch):
     q (N, w, 6), error (N, w), within limits (N, w), valid (N, w), codes (N, w)."""
     m = x.shape[1]
     q = general6r._wrap(robot, np.where(valid[..., None], x, 0.0))
     low, high = robot.qlim
+    if near is not None:  # the turn of each revolute angle nearest q_near, as the closed forms
+        q = nearest_turns(q, near[:, None, :], [kind == "R" for kind in robot.kinds], low, high)
     within = valid & np.all((q >= low) & (q <= high), axis=-1)
     keep = within if limits else valid
     if near is not None:
