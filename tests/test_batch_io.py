@@ -222,6 +222,8 @@ def test_csv_quoted_fields_are_numbers(tmp_path, rows):
         ("1 2 3\n", "line 1: values separated by spaces"),
         ("q1,q2\n1,2\n", r"line 1: the header names 2 column\(s\) \(q1, q2\); the rows of "
                          "this job have 3 values"),
+        ("row,q1,q2,q3\n0,1,2,3\n", r"have 3 values\. Its first column, 'row', numbers the "
+                                    "rows of a dhkin batch output: drop it"),
         ("1,2,3\n4,5,\"6\n7,8,9\n", r"q\.csv line 2: not CSV"),
         ("1,2,3\n4,\"5\"x,6\n", "line 2: not CSV"),
         ("1,2,3\n#,\"open\n4,5,6\"\n7,8,9\n", "line 2: the comment runs on to line 3"),

@@ -331,9 +331,13 @@ class _CsvReader(Reader):
         if len(fields) != self.width:
             names = ", ".join(field.strip() for field in fields[:8])
             more = ", ..." if len(fields) > 8 else ""
+            hint = ""
+            if len(fields) == self.width + 1 and fields[0].strip() == "row":
+                hint = (" Its first column, 'row', numbers the rows of a dhkin batch output: "
+                        "drop it to read the file back (for example `cut -d, -f2-`).")
             raise DHKinError(
                 f"{self.path} line {line}: the header names {len(fields)} column(s) "
-                f"({names}{more}); the rows of this job have {self.width} values."
+                f"({names}{more}); the rows of this job have {self.width} values.{hint}"
             )
 
     def chunks(self, size: int) -> Iterator[Chunk]:
