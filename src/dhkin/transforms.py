@@ -384,8 +384,10 @@ def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
     >>> float(wrap_angle(-np.pi)) == float(np.pi)
     True
     """
-    angle = np.asarray(angle, dtype=float)
-    wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
+    from dhkin.ik.subproblems import _inputs
+
+    xp, angle = _inputs(angle)  # NumPy, or the angle's array library (issue 21)
+    wrapped = np.pi - xp.remainder(np.pi - angle, 2.0 * np.pi)
     return wrapped
 
 
@@ -495,8 +497,11 @@ def rotation_from_zyz(phi: npt.ArrayLike, theta: npt.ArrayLike, psi: npt.ArrayLi
     :math:`(\phi, \theta, \psi) = (\theta_4, \theta_5, \theta_6)`.
     """
     phi, theta, psi = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (phi, theta, psi)))
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
+    from dhkin.ik.subproblems import namespace
+
+    xp = namespace(R)
+    cf, sf = xp.cos(phi), xp.sin(phi)
+    ct, st = xp.cos(theta), xp.sin(theta)
     cp, sp = np.cos(psi), np.sin(psi)
     rows = [
         [cf * ct * cp - sf * sp, -cf * ct * sp - sf * cp, cf * st],
@@ -604,15 +609,24 @@ def unit_axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
     The formula of :func:`rotation_from_axis_angle` for callers that hold unit axes
     (the IK solvers: :func:`dhkin.ik.decoupling.axis_rotation`).
     """
-    k = np.asarray(k, dtype=float)
-    theta = np.asarray(theta, dtype=float)
-    c = np.cos(theta)[..., None, None]
-    s = np.sin(theta)[..., None, None]
-    K = np.zeros((*k.shape[:-1], 3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    from dhkin.ik.subproblems import _inputs
+
+    xp, k, theta = _inputs(k, theta)  # NumPy, or theta's array library (issue 21)
+    c = xp.cos(theta)[..., None, None]
+    s = xp.sin(theta)[..., None, None]
+    if xp is np:
+        K = np.zeros((*k.shape[:-1], 3, 3))
+        K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+        K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+        eye = np.eye(3)
+    else:
+        zero = xp.zeros_like(k[..., 0])
+        K = xp.stack([xp.stack([zero, -k[..., 2], k[..., 1]], axis=-1),
+                      xp.stack([k[..., 2], zero, -k[..., 0]], axis=-1),
+                      xp.stack([-k[..., 1], k[..., 0], zero], axis=-1)], axis=-2)
+        eye = xp.eye(3, dtype=k.dtype, device=k.device)
     outer = k[..., :, None] * k[..., None, :]
-    return c * np.eye(3) + s * K + (1.0 - c) * outer
+    return c * eye + s * K + (1.0 - c) * outer
 
 
 def _numbers(value: npt.ArrayLike, name: str, size: int) -> FloatArray:
@@ -678,31 +692,36 @@ def zyz_from_rotation(
     >>> zyz_from_rotation(R).angles[0].round(12)
     array([0.1, 0.2, 0.3])
     """
-    R = np.asarray(R, dtype=float)
-    sin_theta = np.hypot(R[..., 0, 2], R[..., 1, 2])
+    from dhkin.ik.subproblems import _inputs
+
+    xp, R, phi_singular = _inputs(R, phi_singular)  # NumPy, or R's array library (issue 21)
+    sin_theta = xp.hypot(R[..., 0, 2], R[..., 1, 2])
     singular = sin_theta < tol
-    theta = np.arctan2(sin_theta, R[..., 2, 2])
-    phi = np.where(
+    theta = xp.atan2(sin_theta, R[..., 2, 2])
+    phi = xp.where(
         singular,
-        np.broadcast_to(np.asarray(phi_singular, dtype=float), singular.shape),
-        np.arctan2(R[..., 1, 2], R[..., 0, 2]),
+        xp.broadcast_to(phi_singular, singular.shape),
+        xp.atan2(R[..., 1, 2], R[..., 0, 2]),
     )
     psi = _residual_psi(R, phi, theta)
-    first = np.stack([phi, theta, psi], axis=-1)
-    second = np.where(
-        singular[..., None], first, np.stack([phi + np.pi, -theta, psi + np.pi], axis=-1)
+    first = xp.stack([phi, theta, psi], axis=-1)
+    second = xp.where(
+        singular[..., None], first, xp.stack([phi + np.pi, -theta, psi + np.pi], axis=-1)
     )
-    return ZYZAngles(wrap_angle(np.stack([first, second], axis=-2)), singular)
+    return ZYZAngles(wrap_angle(xp.stack([first, second], axis=-2)), singular)
 
 
 def _residual_psi(R: FloatArray, phi: FloatArray, theta: FloatArray) -> FloatArray:
     r"""ψ with :math:`R_{z,\psi} = R_{y,\theta}^T R_{z,\phi}^T R`: atan2 of its (1,0), (0,0)."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
+    from dhkin.ik.subproblems import namespace
+
+    xp = namespace(R)
+    cf, sf = xp.cos(phi), xp.sin(phi)
+    ct, st = xp.cos(theta), xp.sin(theta)
     # rows 0 and 1 of R_z(phi)^T R
     m0 = cf[..., None] * R[..., 0, :] + sf[..., None] * R[..., 1, :]
     m1 = -sf[..., None] * R[..., 0, :] + cf[..., None] * R[..., 1, :]
     # row 0 of R_y(theta)^T M is ct*m0 - st*m2; row 1 is m1
     m2 = R[..., 2, :]
     n0 = ct[..., None] * m0 - st[..., None] * m2
-    return np.arctan2(m1[..., 0], n0[..., 0])
+    return xp.atan2(m1[..., 0], n0[..., 0])

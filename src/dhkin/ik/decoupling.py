@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from dhkin.ik.subproblems import constant, namespace
 from dhkin.transforms import unit_axis_rotation, zyz_from_rotation
 
 __all__ = ["FREE_TOL", "axis_rotation", "wrist_angles", "wrist_centre", "wrist_frame"]
@@ -63,7 +64,10 @@ def wrist_centre(G: FloatArray, centre: FloatArray) -> FloatArray:
     (N, 3) ndarray
         The wrist centre of the target [m].
     """
-    return np.einsum("nij,j->ni", G[:, :3, :3], centre) + G[:, :3, 3]
+    xp = namespace(G)
+    if xp is np:
+        return np.einsum("nij,j->ni", G[:, :3, :3], centre) + G[:, :3, 3]
+    return G[:, :3, :3] @ constant(xp, centre, G) + G[:, :3, 3]
 
 
 def wrist_frame(h4: FloatArray, h5: FloatArray, h6: FloatArray) -> tuple[FloatArray, float]:
@@ -104,11 +108,16 @@ def wrist_angles(
     sin5 : (...) ndarray
         ``|sin|`` of the middle Euler angle, to flag nearly singular wrists.
     """
+    xp = namespace(R_wrist)
     c, s = np.cos(beta), np.sin(beta)
     Ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-    X = F.T @ R_wrist @ (F @ Ry)
+    X = constant(xp, F.T, R_wrist) @ R_wrist @ constant(xp, F @ Ry, R_wrist)
     zyz = zyz_from_rotation(X, phi_singular=phi_free, tol=FREE_TOL)
-    angles = zyz.angles.copy()
-    angles[..., 1] -= beta
-    sin5 = np.hypot(X[..., 0, 2], X[..., 1, 2])
+    if xp is np:
+        angles = zyz.angles.copy()
+        angles[..., 1] -= beta
+    else:
+        shift = constant(xp, [0.0, beta, 0.0], R_wrist)
+        angles = zyz.angles - shift
+    sin5 = xp.hypot(X[..., 0, 2], X[..., 1, 2])
     return angles, zyz.singular, sin5

@@ -32,6 +32,10 @@ from dhkin.ik.position import (
 from dhkin.ik.structure import Plan
 from dhkin.ik.subproblems import (
     MARGIN_NOISE,
+    constant,
+    cross,
+    dot,
+    namespace,
     rotate,
     rotation_at_distance,
     rotation_in_plane,
@@ -44,7 +48,13 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def _norm(v: FloatArray) -> FloatArray:
-    return np.sqrt(np.einsum("...i,...i->...", v, v))
+    xp = namespace(v)
+    return xp.sqrt(dot(xp, v, v))
+
+
+def _wrapped(xp: object, angle: FloatArray) -> FloatArray:
+    """``angle`` into [-π, π]: the argument of :math:`e^{i\,angle}`."""
+    return xp.atan2(xp.sin(angle), xp.cos(angle))  # type: ignore[attr-defined]
 
 
 def _perpendicular(h: FloatArray) -> FloatArray:
@@ -74,70 +84,92 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     p1, p2, p3, p4 = chain.points[:4]
     w = plan.point
     N = G.shape[0]
+    xp = namespace(G)
     R_G = G[:, :3, :3]
-    pt = np.einsum("nij,j->ni", R_G, w) + G[:, :3, 3]
-    roots1 = rotation_in_plane(h2, h1, pt - p1, h2 @ (w - p1))
-    theta1 = np.where(roots1.degenerate[:, None], q_ref[:, :1], -roots1.theta)  # (N, 2)
+    if xp is np:
+        pt = np.einsum("nij,j->ni", R_G, w) + G[:, :3, 3]
+    else:
+        pt = R_G @ constant(xp, w, G) + G[:, :3, 3]
+    p1_ = constant(xp, p1, G)
+    roots1 = rotation_in_plane(h2, h1, pt - p1_, h2 @ (w - p1))
+    theta1 = xp.where(roots1.degenerate[:, None], q_ref[:, :1], -roots1.theta)  # (N, 2)
     R1 = axis_rotation(h1, theta1)  # (N, 2, 3, 3)
-    h2_in_G = np.einsum("nij,nbi->nbj", R_G, np.einsum("nbij,j->nbi", R1, h2))  # R_G^T R1 h2
-    d5 = np.einsum("nbi,i->nb", h2_in_G, h6)
+    if xp is np:
+        h2_in_G = np.einsum("nij,nbi->nbj", R_G, np.einsum("nbij,j->nbi", R1, h2))  # R_G^T R1 h2
+        d5 = np.einsum("nbi,i->nb", h2_in_G, h6)
+    else:
+        h2_in_G = (xp.matrix_transpose(R_G)[:, None, ...] @ (R1 @ constant(xp, h2, G))[..., None])[..., 0]
+        d5 = h2_in_G @ constant(xp, h6, G)
     roots5 = rotation_in_plane(h2, h5, h6, d5)  # (N, 2, 2)
     theta5 = _accurate_theta5(roots5, h2, h5, h6, h2_in_G, d5)
     R5 = axis_rotation(h5, theta5)  # (N, 2, 2, 3, 3)
-    source = np.einsum("nbcji,j->nbci", R5, h2)  # R5^T h2
-    target6 = np.broadcast_to(h2_in_G[:, :, None, :], source.shape)
-    off_axis = _norm(source - (source @ h6)[..., None] * h6)
+    if xp is np:
+        source = np.einsum("nbcji,j->nbci", R5, h2)  # R5^T h2
+    else:
+        source = xp.matrix_transpose(R5) @ constant(xp, h2, G)
+    target6 = xp.broadcast_to(h2_in_G[:, :, None, :], source.shape)
+    h6_ = constant(xp, h6, G)
+    off_axis = _norm(source - (source @ h6_)[..., None] * h6_)
     free6 = off_axis < FREE_TOL
     theta6 = -rotation_to(h6, source, target6)
     # nearly aligned (s5 below NEAR_SINGULAR): θ6 is known only to rounding / s5, so it is
     # moved, where needed, to the nearest value at which the elbow reaches; aligned
-    # (below FREE_TOL): θ6 is free and taken from q_ref
+    # (below FREE_TOL): θ6 is free and taken from q_ref. Other libraries than NumPy always
+    # take this step (no branch on the data, so that jax.jit traces it).
     near6 = off_axis < NEAR_SINGULAR
-    if np.any(near6):
-        reference = np.where(free6, q_ref[:, None, None, 5], theta6)
+    if xp is not np or np.any(near6):
+        reference = xp.where(free6, q_ref[:, None, None, 5], theta6)
         moved = _free_theta6(chain, plan.point, G, pt, theta1, theta5, reference)
         # a computed θ6 is moved only within its own uncertainty (rounding / s5): a
         # larger move would make a solution of a branch that does not reach the pose
-        within = np.abs(np.angle(np.exp(1j * (moved - theta6)))) \
-            <= MARGIN_NOISE / np.maximum(off_axis, 1e-300)
-        theta6 = np.where(free6 | (near6 & within), moved, theta6)
+        within = xp.abs(_wrapped(xp, moved - theta6)) \
+            <= MARGIN_NOISE / xp.maximum(off_axis, 1e-300)
+        theta6 = xp.where(free6 | (near6 & within), moved, theta6)
     R6 = axis_rotation(h6, theta6)
-    R14 = np.swapaxes(R1, -1, -2)[:, :, None] @ R_G[:, None, None] @ np.swapaxes(R6, -1, -2) \
-        @ np.swapaxes(R5, -1, -2)
+    R14 = xp.matrix_transpose(R1)[:, :, None, ...] @ R_G[:, None, None, ...] @ xp.matrix_transpose(R6) \
+        @ xp.matrix_transpose(R5)
     v = _perpendicular(h2)
-    theta234 = rotation_to(h2, v, np.einsum("nbcij,j->nbci", R14, v))
-    x = p1 + rotate(h1, -theta1, (pt - p1)[:, None, :])  # (N, 2, 3)
-    z = x[:, :, None, :] - np.einsum("nbcij,j->nbci", R14, w - p4)  # (N, 2, 2, 3)
-    roots3 = rotation_at_distance(h3, p4 - p3, p2 - p3, _norm(z - p2))  # (N, 2, 2, 2)
+    x = p1_ + rotate(h1, -theta1, (pt - p1_)[:, None, :])  # (N, 2, 3)
+    if xp is np:
+        theta234 = rotation_to(h2, v, np.einsum("nbcij,j->nbci", R14, v))
+        z = x[:, :, None, :] - np.einsum("nbcij,j->nbci", R14, w - p4)  # (N, 2, 2, 3)
+    else:
+        theta234 = rotation_to(h2, v, R14 @ constant(xp, v, G))
+        z = x[:, :, None, :] - R14 @ constant(xp, w - p4, G)
+    p2_ = constant(xp, p2, G)
+    roots3 = rotation_at_distance(h3, p4 - p3, p2 - p3, _norm(z - p2_))  # (N, 2, 2, 2)
     theta3 = roots3.theta
-    elbow_arm = p3 + rotate(h3, theta3, p4 - p3)
-    theta2 = rotation_to(h2, elbow_arm - p2, (z - p2)[:, :, :, None, :])
+    elbow_arm = constant(xp, p3, G) + rotate(h3, theta3, p4 - p3)
+    theta2 = rotation_to(h2, elbow_arm - p2_, (z - p2_)[:, :, :, None, :])
     theta4 = theta234[..., None] - theta2 - theta3
     shape = theta3.shape
-    q = np.stack([
-        np.broadcast_to(theta1[:, :, None, None], shape), theta2, theta3, theta4,
-        np.broadcast_to(theta5[:, :, :, None], shape), np.broadcast_to(theta6[..., None], shape),
-    ], axis=-1).reshape(N, 8, 6)
+    q = xp.reshape(xp.stack([
+        xp.broadcast_to(theta1[:, :, None, None], shape), theta2, theta3, theta4,
+        xp.broadcast_to(theta5[:, :, :, None], shape), xp.broadcast_to(theta6[..., None], shape),
+    ], axis=-1), (N, 8, 6))
     valid = (roots1.valid[:, :, None, None] & roots5.valid[..., None] & roots3.valid)
-    t1 = np.broadcast_to(theta1[:, :, None, None], shape)
-    shoulder_world = p1 + rotate(h1, t1, p2 - p1)
+    t1 = xp.broadcast_to(theta1[:, :, None, None], shape)
+    shoulder_world = p1_ + rotate(h1, t1, p2 - p1)
     h2_world = rotate(h1, t1, h2)
     elbow_world = shoulder_world + rotate(h1, t1, rotate(h2, theta2, p3 - p2))
-    z_arm = np.broadcast_to((z - p1)[:, :, :, None, :], elbow_world.shape)
-    wrist_world = p1 + rotate(h1, t1, z_arm)
+    z_arm = xp.broadcast_to((z - p1_)[:, :, :, None, :], elbow_world.shape)
+    wrist_world = p1_ + rotate(h1, t1, z_arm)
+    h1_ = constant(xp, h1, G)
     labels = [
-        Label(arm_side(h1, h2_world, shoulder_world, wrist_world).reshape(N, 8), "right", "left"),
-        Label(elbow_up(h1, shoulder_world, elbow_world, wrist_world).reshape(N, 8),
+        Label(xp.reshape(arm_side(h1_, h2_world, shoulder_world, wrist_world), (N, 8)),
+              "right", "left"),
+        Label(xp.reshape(elbow_up(h1_, shoulder_world, elbow_world, wrist_world), (N, 8)),
               "elbow-up", "elbow-down"),
-        Label(np.broadcast_to((np.sin(theta5) < 0)[..., None], shape).reshape(N, 8),
+        Label(xp.reshape(xp.broadcast_to((xp.sin(theta5) < 0)[..., None], shape), (N, 8)),
               "flip", "no-flip"),
     ]
-    reach_fail = ~np.any(roots3.valid.reshape(N, math.prod(roots3.valid.shape[1:])), axis=-1)
+    reach_fail = ~xp.any(xp.reshape(roots3.valid, (N, math.prod(roots3.valid.shape[1:]))),
+                         axis=-1)
     failures = [
         Note(~roots1.valid[:, 0], lambda k: (
             f"the point where axes 5 and 6 meet lies {roots1.high[k]:.6g} m from axis 1 across "
             f"the arm, less than the offset {roots1.value[k]:.6g} m along axis 2")),
-        Note(~np.any(roots5.valid, axis=(-1, -2)), lambda k: (
+        Note(~xp.any(roots5.valid, axis=(-1, -2)), lambda k: (
             "the tool's axis cannot be oriented: axis 6 would need a tilt the wrist lacks")),
         Note(reach_fail, lambda k: (
             f"the wrist is {float(np.min(roots3.value[k])):.6g} m from the shoulder (axis 2); "
@@ -147,7 +179,8 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     singular = [
         Note(roots1.high < NEAR_SINGULAR, lambda k: (
             "the wrist point is on axis 1: θ1 is free; θ1 set to its value in q_near")),
-        Note(np.any((off_axis < NEAR_SINGULAR) & valid.any(axis=-1), axis=(-1, -2)), lambda k: (
+        Note(xp.any((off_axis < NEAR_SINGULAR) & xp.any(valid, axis=-1), axis=(-1, -2)),
+             lambda k: (
             f"axis 6 is parallel to axes 2–4 (s5 = {float(np.min(off_axis[k])):.2g}): θ6 and "
             "θ2 + θ3 + θ4 are coupled"
             + ("; θ6 set to its value in q_near (or the nearest value at which the elbow "
@@ -155,7 +188,7 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
         shoulder_offset_note(roots1, "the point where axes 5 and 6 meet"),
         stretched_note(roots3.margin, valid, "θ2, θ3, θ4 are coupled"),
     ]
-    return Candidates(q, valid.reshape(N, 8), labels, singular, failures)
+    return Candidates(q, xp.reshape(valid, (N, 8)), labels, singular, failures)
 
 
 def _accurate_theta5(roots: object, h2: FloatArray, h5: FloatArray, h6: FloatArray,
@@ -182,15 +215,21 @@ def _accurate_theta5(roots: object, h2: FloatArray, h5: FloatArray, h6: FloatArr
     kappa = 0.0 if abs(kappa) < 1e-12 else kappa  # the arm can align axis 6 with axis 2
     kappa_back = 1.0 - r + C
     kappa_back = 0.0 if abs(kappa_back) < 1e-12 else kappa_back  # ... or against it
-    gamma = np.arctan2(np.linalg.norm(np.cross(v, h6), axis=-1), d5)
-    half = (2.0 * np.sin(0.5 * gamma) ** 2 - kappa) / (2.0 * r)
-    half_back = (2.0 * np.cos(0.5 * gamma) ** 2 - kappa_back) / (2.0 * r)
-    delta = np.where(
-        half < 0.25, 2.0 * np.arcsin(np.sqrt(np.clip(half, 0.0, 1.0))),
-        np.where(half_back < 0.25, np.pi - 2.0 * np.arcsin(np.sqrt(np.clip(half_back, 0.0, 1.0))),
+    xp = namespace(v)
+    if xp is np:
+        sine = np.linalg.norm(np.cross(v, h6), axis=-1)
+    else:
+        normal = cross(xp, v, constant(xp, h6, v))
+        sine = xp.sqrt(xp.sum(normal * normal, axis=-1))
+    gamma = xp.atan2(sine, d5)
+    half = (2.0 * xp.sin(0.5 * gamma) ** 2 - kappa) / (2.0 * r)
+    half_back = (2.0 * xp.cos(0.5 * gamma) ** 2 - kappa_back) / (2.0 * r)
+    delta = xp.where(
+        half < 0.25, 2.0 * xp.asin(xp.sqrt(xp.clip(half, 0.0, 1.0))),
+        xp.where(half_back < 0.25, np.pi - 2.0 * xp.asin(xp.sqrt(xp.clip(half_back, 0.0, 1.0))),
                  0.5 * (theta[..., 0] - theta[..., 1])))
     phi = 0.5 * (theta[..., 0] + theta[..., 1])
-    return np.stack([phi + delta, phi - delta], axis=-1)
+    return xp.stack([phi + delta, phi - delta], axis=-1)
 
 
 def _free_theta6(chain: object, w: FloatArray, G: FloatArray, pt: FloatArray, theta1: FloatArray,
@@ -206,21 +245,29 @@ def _free_theta6(chain: object, w: FloatArray, G: FloatArray, pt: FloatArray, th
     axes, points = chain.axes, chain.points  # type: ignore[attr-defined]
     h1, h3, h5, h6 = axes[0], axes[2], axes[4], axes[5]
     p1, p2, p3, p4 = points[:4]
-    R1 = axis_rotation(h1, theta1)[:, :, None]  # (N, 2, 1, 3, 3)
-    A = np.swapaxes(R1, -1, -2) @ G[:, None, None, :3, :3]
-    b = np.einsum("nbcji,j->nbci", axis_rotation(h5, theta5), w - p4)
-    x = p1 + rotate(h1, -theta1, (pt - p1)[:, None, :])
-    target = np.einsum("nbcji,nbcj->nbci", A, np.broadcast_to((x - p2)[:, :, None, :], b.shape))
+    xp = namespace(G)
+    R1 = axis_rotation(h1, theta1)[:, :, None, ...]  # (N, 2, 1, 3, 3)
+    A = xp.matrix_transpose(R1) @ G[:, None, None, :3, :3]
+    p1_, p2_ = constant(xp, p1, G), constant(xp, p2, G)
+    x = p1_ + rotate(h1, -theta1, (pt - p1_)[:, None, :])
+    if xp is np:
+        b = np.einsum("nbcji,j->nbci", axis_rotation(h5, theta5), w - p4)
+        target = np.einsum("nbcji,nbcj->nbci", A,
+                           np.broadcast_to((x - p2)[:, :, None, :], b.shape))
+    else:
+        b = xp.matrix_transpose(axis_rotation(h5, theta5)) @ constant(xp, w - p4, G)
+        target = (xp.matrix_transpose(A) @ (x - p2_)[:, :, None, :, None])[..., 0]
     reach = rotation_at_distance(h3, p4 - p3, p2 - p3, 0.0)
     low, high = float(np.max(reach.low)), float(np.min(reach.high))
     distance = _norm(rotate(h6, -reference, b) - target)
     inside = (distance >= low) & (distance <= high)
-    edge = np.clip(distance, low + 1e-9 * (high - low), high - 1e-9 * (high - low))
+    edge = xp.clip(distance, low + 1e-9 * (high - low), high - 1e-9 * (high - low))
     roots = rotation_at_distance(h6, b, target, edge)
     choices = -roots.theta
-    gap = np.abs(np.angle(np.exp(1j * (choices - reference[..., None]))))
-    nearest = np.take_along_axis(choices, np.argmin(gap, axis=-1)[..., None], axis=-1)[..., 0]
-    return np.where(inside, reference, nearest)
+    gap = xp.abs(_wrapped(xp, choices - reference[..., None]))
+    # the root nearer to the reference (the first where both are as near, as argmin)
+    nearest = xp.where(gap[..., 1] < gap[..., 0], choices[..., 1], choices[..., 0])
+    return xp.where(inside, reference, nearest)
 
 
 def planar(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:

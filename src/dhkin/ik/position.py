@@ -29,6 +29,10 @@ from dhkin.ik.subproblems import (
     DOUBLE_ROOT_TOL,
     MARGIN_NOISE,
     Roots,
+    constant,
+    cross,
+    dot,
+    namespace,
     rotate,
     rotation_at_distance,
     rotation_in_plane,
@@ -58,11 +62,12 @@ class ArmSolution:
 
 
 def _norm(v: FloatArray) -> FloatArray:
-    return np.sqrt(np.einsum("...i,...i->...", v, v))
+    xp = namespace(v)
+    return xp.sqrt(dot(xp, v, v))
 
 
 def _dot(u: FloatArray, v: FloatArray) -> FloatArray:
-    return np.einsum("...i,...i->...", u, v)
+    return dot(namespace(u, v), u, v)
 
 
 def arm_side(
@@ -73,16 +78,18 @@ def arm_side(
     ``h2_world`` is axis 2 after θ1 and ``shoulder`` a point on it; the two θ1
     branches of (4.16)/(4.18) and (4.22)/(4.28) lie on opposite sides.
     """
-    return _dot(np.cross(h2_world, wrist - shoulder), h1) > 0.0
+    xp = namespace(h2_world, wrist)
+    return dot(xp, cross(xp, h2_world, wrist - shoulder), h1) > 0.0
 
 
 def elbow_up(
     up: FloatArray, shoulder: FloatArray, elbow_point: FloatArray, wrist: FloatArray
 ) -> BoolArray:
     """The elbow lies above (along ``up``) the line from the shoulder to the wrist."""
+    xp = namespace(wrist, elbow_point)
     line = wrist - shoulder
     arm = elbow_point - shoulder
-    length_sq = np.maximum(_dot(line, line), 1e-300)
+    length_sq = xp.maximum(_dot(line, line), 1e-300)
     off = arm - (_dot(arm, line) / length_sq)[..., None] * line
     return _dot(off, up) > 0.0
 
@@ -100,7 +107,8 @@ def _reach_note(stage: str, roots_value: FloatArray, low: FloatArray, high: Floa
 
 def shoulder_offset_note(roots1: Roots, what: str) -> Note:
     """Left = right: ``what`` lies at exactly the shoulder offset from axis 1 (a double θ1)."""
-    mask = (np.abs(roots1.margin) < NEAR_SINGULAR) & (roots1.high >= NEAR_SINGULAR)
+    xp = namespace(roots1.margin)
+    mask = (xp.abs(roots1.margin) < NEAR_SINGULAR) & (roots1.high >= NEAR_SINGULAR)
     return Note(mask, lambda k: (
         f"{what} is at the shoulder offset's distance from axis 1 (to {roots1.margin[k]:.2g} m): "
         "the left and right arms coincide"))
@@ -112,10 +120,12 @@ def stretched_note(margin: FloatArray, valid: BoolArray, coupled: str) -> Note:
     ``margin`` (N, ..., 2) of subproblem 3 per shoulder branch, ``valid`` (N, ...)
     the real candidates, reshaped alike.
     """
+    xp = namespace(margin)
     N, width = margin.shape[0], math.prod(margin.shape[1:])  # explicit: N may be 0
-    near = np.abs(margin.reshape(N, width)) < NEAR_SINGULAR
-    real = valid.reshape(N, width, math.prod(valid.shape[1:]) // max(width, 1)).any(axis=-1)
-    return Note(np.any(near & real, axis=1), lambda k: (
+    near = xp.abs(xp.reshape(margin, (N, width))) < NEAR_SINGULAR
+    real = xp.any(xp.reshape(valid, (N, width, math.prod(valid.shape[1:]) // max(width, 1))),
+                  axis=-1)
+    return Note(xp.any(near & real, axis=1), lambda k: (
         f"the elbow is fully stretched or folded: {coupled}"))
 
 
@@ -137,30 +147,33 @@ def elbow(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     p1, p2, p3 = chain.points[:3]
     c = plan.point
     N = pw.shape[0]
-    roots1 = rotation_in_plane(h2, h1, pw - p1, h2 @ (c - p1))
-    theta1 = np.where(roots1.degenerate[:, None], q_ref[:, :1], -roots1.theta)  # (N, 2)
+    xp = namespace(pw)
+    p1, p2, p3, c = (constant(xp, point, pw) for point in (p1, p2, p3, c))
+    roots1 = rotation_in_plane(h2, h1, pw - p1, float(chain.axes[1] @ (plan.point - chain.points[0])))
+    theta1 = xp.where(roots1.degenerate[:, None], q_ref[:, :1], -roots1.theta)  # (N, 2)
     x = p1 + rotate(h1, -theta1, (pw - p1)[:, None, :])  # (N, 2, 3)
     distance = _norm(x - p2)
     roots3 = rotation_at_distance(h3, c - p3, p2 - p3, distance)  # (N, 2) -> (N, 2, 2)
     theta3 = roots3.theta
     y = p3 + rotate(h3, theta3, c - p3)  # (N, 2, 2, 3)
     theta2 = rotation_to(h2, y - p2, (x - p2)[:, :, None, :])
-    theta1 = np.broadcast_to(theta1[:, :, None], theta3.shape)
+    theta1 = xp.broadcast_to(theta1[:, :, None], theta3.shape)
     valid = roots1.valid[:, :, None] & roots3.valid
-    q = np.stack([theta1, theta2, theta3], axis=-1).reshape(N, 4, 3)
+    q = xp.reshape(xp.stack([theta1, theta2, theta3], axis=-1), (N, 4, 3))
     R1 = axis_rotation(h1, theta1)
     R = R1 @ axis_rotation(h2, theta2) @ axis_rotation(h3, theta3)
     shoulder_world = p1 + rotate(h1, theta1, p2 - p1)
     h2_world = rotate(h1, theta1, h2)
     elbow_world = shoulder_world + rotate(h1, theta1, rotate(h2, theta2, p3 - p2))
-    wrist = np.broadcast_to(pw[:, None, None, :], elbow_world.shape)
+    wrist = xp.broadcast_to(pw[:, None, None, :], elbow_world.shape)
+    h1 = constant(xp, h1, pw)
     labels = [
-        Label(arm_side(h1, h2_world, shoulder_world, wrist).reshape(N, 4), "right", "left"),
-        Label(elbow_up(h1, shoulder_world, elbow_world, wrist).reshape(N, 4),
+        Label(xp.reshape(arm_side(h1, h2_world, shoulder_world, wrist), (N, 4)), "right", "left"),
+        Label(xp.reshape(elbow_up(h1, shoulder_world, elbow_world, wrist), (N, 4)),
               "elbow-up", "elbow-down"),
     ]
     offset_fail = roots1.margin < 0
-    reach_fail = ~np.any(roots3.valid & roots1.valid[:, :, None], axis=(-1, -2))
+    reach_fail = ~xp.any(roots3.valid & roots1.valid[:, :, None], axis=(-1, -2))
     failures = [
         Note(offset_fail & ~roots1.valid[:, 0], lambda k: (
             f"the wrist centre lies {roots1.high[k]:.6g} m from axis 1 across the arm, "
@@ -175,7 +188,8 @@ def elbow(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
         shoulder_offset_note(roots1, "the wrist centre"),
         stretched_note(roots3.margin, valid, "θ2 and θ3 are coupled (elbow-up = elbow-down)"),
     ]
-    return ArmSolution(q, valid.reshape(N, 4), R.reshape(N, 4, 3, 3), labels, singular, failures)
+    return ArmSolution(q, xp.reshape(valid, (N, 4)), xp.reshape(R, (N, 4, 3, 3)), labels,
+                       singular, failures)
 
 
 def shoulder(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:

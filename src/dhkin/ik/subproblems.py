@@ -25,10 +25,12 @@ References
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+
+from dhkin.xp import handles as _handles
 
 __all__ = [
     "DOUBLE_ROOT_TOL",
@@ -60,19 +62,77 @@ within the margin (≲ 4e-15 of the arm's size), and the two equal solutions are
 merged by :mod:`dhkin.ik.closed_form.assemble` on a pose flagged singular.
 """
 
-MARGIN_NOISE = 16 * np.finfo(float).eps
+MARGIN_NOISE = float(16 * np.finfo(float).eps)
 """Relative size of a subproblem's margin that is rounding, not geometry (3.6e-15)."""
 
 SPLIT_TOL = 3e-7
 """Largest half-split [rad] that a margin within rounding of zero may close."""
 
 
+# ------------------------------------------------ the array namespace (issue 21)
+# The closed forms run on NumPy arrays (the reference) and on any array-API array
+# (PyTorch, JAX, CuPy, array-api-strict: :mod:`dhkin.xp.ik`). ``xp`` is NumPy itself for
+# NumPy input, so that NumPy keeps its numbers and speed bit for bit; the few NumPy calls
+# outside the standard (``einsum``, ``cross``) keep their NumPy spelling there.
+
+
+def namespace(*arrays: Any) -> Any:
+    """``numpy`` for NumPy arrays and Python numbers, else the array-API namespace
+    (``array_api_compat.array_namespace``) of the arrays of other libraries among them."""
+    others = [a for a in arrays if _handles(a)]
+    if not others:
+        return np
+    from dhkin.xp import _compat
+
+    return _compat().array_namespace(*others)
+
+
+def constant(xp: Any, value: npt.ArrayLike, like: Any) -> Any:
+    """A NumPy constant (an axis, a point) as an array of ``xp`` in ``like``'s dtype and
+    device; NumPy's own float array for NumPy."""
+    if xp is np:
+        return np.asarray(value, dtype=float)
+    from dhkin.xp import _compat
+
+    return xp.asarray(np.asarray(value, dtype=float).tolist(), dtype=like.dtype,
+                      device=_compat().device(like))
+
+
+def cross(xp: Any, u: Any, v: Any) -> Any:
+    """``u × v`` over the last axis (length 3); shapes broadcast."""
+    if xp is np:
+        return np.cross(u, v)
+    return xp.stack([u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
+                     u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
+                     u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]], axis=-1)
+
+
+def dot(xp: Any, u: Any, v: Any) -> Any:
+    """``u · v`` over the last axis; shapes broadcast."""
+    if xp is np:
+        return np.einsum("...i,...i->...", u, v)
+    return xp.sum(u * v, axis=-1)
+
+
+def divide_where(xp: Any, top: Any, bottom: Any, where: Any, otherwise: float) -> Any:
+    """``top / bottom`` where ``where`` holds, else ``otherwise`` (no division there)."""
+    if xp is np:
+        return np.divide(top, bottom, out=np.full_like(bottom, otherwise), where=where)
+    return xp.where(where, top / xp.where(where, bottom, 1.0), otherwise)
+
+
+def owned(xp: Any, mask: Any) -> Any:
+    """A writable copy of a broadcast NumPy array (other libraries never write into it)."""
+    return mask.copy() if xp is np else mask
+
+
 def _snap_double(delta: FloatArray, margin: FloatArray, scale: FloatArray) -> FloatArray:
     """δ of two roots φ ± δ, with a double root (see :data:`DOUBLE_ROOT_TOL`) set to 0 or π."""
-    noise = np.abs(margin) <= MARGIN_NOISE * scale
-    delta = np.where((delta < DOUBLE_ROOT_TOL) | (noise & (delta < SPLIT_TOL)), 0.0, delta)
+    xp = namespace(delta, margin, scale)
+    noise = xp.abs(margin) <= MARGIN_NOISE * scale
+    delta = xp.where((delta < DOUBLE_ROOT_TOL) | (noise & (delta < SPLIT_TOL)), 0.0, delta)
     back = np.pi - delta
-    return np.where((back < DOUBLE_ROOT_TOL) | (noise & (back < SPLIT_TOL)), np.pi, delta)
+    return xp.where((back < DOUBLE_ROOT_TOL) | (noise & (back < SPLIT_TOL)), np.pi, delta)
 
 
 class Roots(NamedTuple):
@@ -96,7 +156,17 @@ class Roots(NamedTuple):
 
 
 def _dot(u: FloatArray, v: FloatArray) -> FloatArray:
-    return np.einsum("...i,...i->...", u, v)
+    return dot(namespace(u, v), u, v)
+
+
+def _inputs(*values: Any) -> tuple[Any, ...]:
+    """The namespace of ``values`` and each of them as its float array (NumPy constants
+    in the dtype and device of the first array of another library)."""
+    xp = namespace(*values)
+    if xp is np:
+        return (np, *(np.asarray(x, dtype=float) for x in values))
+    like = next(x for x in values if _handles(x))
+    return (xp, *(x if _handles(x) else constant(xp, x, like) for x in values))
 
 
 def rotate(k: npt.ArrayLike, theta: npt.ArrayLike, p: npt.ArrayLike) -> FloatArray:
@@ -105,12 +175,11 @@ def rotate(k: npt.ArrayLike, theta: npt.ArrayLike, p: npt.ArrayLike) -> FloatArr
     >>> rotate([0.0, 0.0, 1.0], np.pi / 2, [1.0, 0.0, 0.0]).round(12)
     array([0., 1., 0.])
     """
-    k = np.asarray(k, dtype=float)
-    p = np.asarray(p, dtype=float)
-    theta = np.asarray(theta, dtype=float)[..., None]
-    c, s = np.cos(theta), np.sin(theta)
-    along = _dot(k, p)[..., None] * k
-    return along + c * (p - along) + s * np.cross(k, p)
+    xp, k, theta, p = _inputs(k, theta, p)
+    theta = theta[..., None]
+    c, s = xp.cos(theta), xp.sin(theta)
+    along = dot(xp, k, p)[..., None] * k
+    return along + c * (p - along) + s * cross(xp, k, p)
 
 
 def rotation_to(k: npt.ArrayLike, p: npt.ArrayLike, q: npt.ArrayLike) -> FloatArray:
@@ -136,13 +205,11 @@ def rotation_to(k: npt.ArrayLike, p: npt.ArrayLike, q: npt.ArrayLike) -> FloatAr
     >>> float(rotation_to([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]))
     1.5707963267948966
     """
-    k = np.asarray(k, dtype=float)
-    p = np.asarray(p, dtype=float)
-    q = np.asarray(q, dtype=float)
+    xp, k, p, q = _inputs(k, p, q)
     # project first: for p, q nearly along k, p·q - (k·p)(k·q) cancels every digit
-    p_perp = p - _dot(k, p)[..., None] * k
-    q_perp = q - _dot(k, q)[..., None] * k
-    return np.arctan2(_dot(k, np.cross(p_perp, q_perp)), _dot(p_perp, q_perp))
+    p_perp = p - dot(xp, k, p)[..., None] * k
+    q_perp = q - dot(xp, k, q)[..., None] * k
+    return xp.atan2(dot(xp, k, cross(xp, p_perp, q_perp)), dot(xp, p_perp, q_perp))
 
 
 def rotation_in_plane(
@@ -162,24 +229,24 @@ def rotation_in_plane(
     ``tol`` every θ solves the equation (``degenerate``, if also :math:`|e|` is) and
     both roots are returned as φ = 0 for the caller to replace.
     """
-    h, k, p = (np.asarray(x, dtype=float) for x in (h, k, p))
-    kp = _dot(k, p)
+    xp, h, k, p, d = _inputs(h, k, p, d)
+    kp = dot(xp, k, p)
     perp = p - kp[..., None] * k
-    A = _dot(h, perp)
-    B = _dot(h, np.cross(k, p))
-    e = np.asarray(d, dtype=float) - _dot(h, k) * kp
-    r = np.hypot(A, B)
-    scale = np.maximum(np.maximum(np.abs(e), r), 1.0)
-    margin = r - np.abs(e)
-    degenerate = (r <= 1e-14 * scale) & (np.abs(e) <= tol * scale)
+    A = dot(xp, h, perp)
+    B = dot(xp, h, cross(xp, k, p))
+    e = d - dot(xp, h, k) * kp
+    r = xp.hypot(A, B)
+    scale = xp.maximum(xp.maximum(xp.abs(e), r), 1.0)
+    margin = r - xp.abs(e)
+    degenerate = (r <= 1e-14 * scale) & (xp.abs(e) <= tol * scale)
     ok = margin >= -tol * scale
-    e, r = np.broadcast_arrays(e, r)
-    cosine = np.clip(np.divide(e, r, out=np.zeros_like(r), where=r > 0), -1.0, 1.0)
-    phi = np.arctan2(B, A)
-    delta = _snap_double(np.arccos(cosine), margin, scale)
-    theta = np.stack([phi + delta, phi - delta], axis=-1)
-    valid = np.broadcast_to((ok | degenerate)[..., None], theta.shape).copy()
-    return Roots(theta, valid, margin, degenerate, np.abs(e), np.zeros_like(r), r)
+    e, r = xp.broadcast_arrays(e, r)
+    cosine = xp.clip(divide_where(xp, e, r, r > 0, 0.0), -1.0, 1.0)
+    phi = xp.atan2(B, A)
+    delta = _snap_double(xp.acos(cosine), margin, scale)
+    theta = xp.stack([phi + delta, phi - delta], axis=-1)
+    valid = owned(xp, xp.broadcast_to((ok | degenerate)[..., None], theta.shape))
+    return Roots(theta, valid, margin, degenerate, xp.abs(e), xp.zeros_like(r), r)
 
 
 def rotation_at_distance(
@@ -199,34 +266,31 @@ def rotation_at_distance(
     ``margin`` is the distance by which ``d'`` lies inside
     :math:`[\,||p'|-|q'||,\ |p'|+|q'|\,]` (negative: out of reach).
     """
-    k, p, q = (np.asarray(x, dtype=float) for x in (k, p, q))
-    d = np.asarray(d, dtype=float)
-    p_perp = p - _dot(k, p)[..., None] * k
-    q_perp = q - _dot(k, q)[..., None] * k
-    height = _dot(k, p - q)
+    xp, k, p, q, d = _inputs(k, p, q, d)
+    p_perp = p - dot(xp, k, p)[..., None] * k
+    q_perp = q - dot(xp, k, q)[..., None] * k
+    height = dot(xp, k, p - q)
     d_perp_sq = d * d - height * height
-    norm_p = np.sqrt(_dot(p_perp, p_perp))
-    norm_q = np.sqrt(_dot(q_perp, q_perp))
-    scale = np.maximum(np.maximum(norm_p + norm_q, np.abs(d)), 1.0)
-    d_perp = np.sqrt(np.maximum(d_perp_sq, 0.0))
-    low, high = np.abs(norm_p - norm_q), norm_p + norm_q
-    margin = np.minimum(d_perp - low, high - d_perp)
-    margin = np.where(d_perp_sq < 0.0, -np.sqrt(np.maximum(-d_perp_sq, 0.0)), margin)
-    degenerate = (norm_p * norm_q <= 1e-14 * scale * scale) & (np.abs(margin) <= tol * scale)
+    norm_p = xp.sqrt(dot(xp, p_perp, p_perp))
+    norm_q = xp.sqrt(dot(xp, q_perp, q_perp))
+    scale = xp.maximum(xp.maximum(norm_p + norm_q, xp.abs(d)), 1.0)
+    d_perp = xp.sqrt(xp.maximum(d_perp_sq, 0.0))
+    low, high = xp.abs(norm_p - norm_q), norm_p + norm_q
+    margin = xp.minimum(d_perp - low, high - d_perp)
+    margin = xp.where(d_perp_sq < 0.0, -xp.sqrt(xp.maximum(-d_perp_sq, 0.0)), margin)
+    degenerate = (norm_p * norm_q <= 1e-14 * scale * scale) & (xp.abs(margin) <= tol * scale)
     ok = margin >= -tol * scale
-    norm_p, norm_q, d_perp = np.broadcast_arrays(norm_p, norm_q, d_perp)
+    norm_p, norm_q, d_perp = xp.broadcast_arrays(norm_p, norm_q, d_perp)
     denominator = 2.0 * norm_p * norm_q
-    cosine = np.divide(
-        norm_p * norm_p + norm_q * norm_q - d_perp * d_perp, denominator,
-        out=np.ones_like(denominator), where=denominator > 0,
-    )
+    cosine = divide_where(xp, norm_p * norm_p + norm_q * norm_q - d_perp * d_perp, denominator,
+                          denominator > 0, 1.0)
     phi = rotation_to(k, p_perp, q_perp)
-    delta = _snap_double(np.arccos(np.clip(cosine, -1.0, 1.0)), margin, scale)
-    theta = np.stack([phi + delta, phi - delta], axis=-1)
-    valid = np.broadcast_to((ok | degenerate)[..., None], theta.shape).copy()
-    low3 = np.broadcast_to(np.sqrt(low * low + height * height), margin.shape)
-    high3 = np.broadcast_to(np.sqrt(high * high + height * height), margin.shape)
-    return Roots(theta, valid, margin, degenerate, np.broadcast_to(d, margin.shape), low3, high3)
+    delta = _snap_double(xp.acos(xp.clip(cosine, -1.0, 1.0)), margin, scale)
+    theta = xp.stack([phi + delta, phi - delta], axis=-1)
+    valid = owned(xp, xp.broadcast_to((ok | degenerate)[..., None], theta.shape))
+    low3 = xp.broadcast_to(xp.sqrt(low * low + height * height), margin.shape)
+    high3 = xp.broadcast_to(xp.sqrt(high * high + height * height), margin.shape)
+    return Roots(theta, valid, margin, degenerate, xp.broadcast_to(d, margin.shape), low3, high3)
 
 
 def two_rotations(
@@ -259,34 +323,34 @@ def two_rotations(
     degenerate : (...) ndarray of bool
         ``q`` lies on ``k1``: θ1 was set to ``theta1_free``.
     """
-    k1, k2, p, q = (np.asarray(x, dtype=float) for x in (k1, k2, p, q))
-    k12 = _dot(k1, k2)
-    cross = np.cross(k1, k2)
+    xp, k1, k2, p, q, theta1_free = _inputs(k1, k2, p, q, theta1_free)
+    k12 = dot(xp, k1, k2)
+    normal = cross(xp, k1, k2)
     sin_sq = 1.0 - k12 * k12
-    a_target = _dot(k1, q)
-    b_target = _dot(k2, p)
+    a_target = dot(xp, k1, q)
+    b_target = dot(xp, k2, p)
     alpha = (a_target - k12 * b_target) / sin_sq
     beta = (b_target - k12 * a_target) / sin_sq
-    length_sq = 0.5 * (_dot(p, p) + _dot(q, q))
+    length_sq = 0.5 * (dot(xp, p, p) + dot(xp, q, q))
     rest = length_sq - alpha * alpha - beta * beta - 2.0 * alpha * beta * k12
-    scale = np.maximum(length_sq, 1.0)
+    scale = xp.maximum(length_sq, 1.0)
     ok = rest >= -tol * scale
-    gamma = np.sqrt(np.maximum(rest, 0.0) / sin_sq)
+    gamma = xp.sqrt(xp.maximum(rest, 0.0) / sin_sq)
     # the roots ±γ differ by about 2γ|k1 × k2| / |q ⊥ k1| in θ1 and / |p ⊥ k2| in θ2
-    lever = np.minimum(np.sqrt(np.maximum(_dot(q, q) - a_target * a_target, 0.0)),
-                       np.sqrt(np.maximum(_dot(p, p) - b_target * b_target, 0.0)))
-    split = np.arctan2(gamma * np.sqrt(sin_sq), lever)
-    gamma = np.where(_snap_double(split, rest, scale) == 0.0, 0.0, gamma)
-    signs = np.array([1.0, -1.0])
+    lever = xp.minimum(xp.sqrt(xp.maximum(dot(xp, q, q) - a_target * a_target, 0.0)),
+                       xp.sqrt(xp.maximum(dot(xp, p, p) - b_target * b_target, 0.0)))
+    split = xp.atan2(gamma * xp.sqrt(sin_sq), lever)
+    gamma = xp.where(_snap_double(split, rest, scale) == 0.0, 0.0, gamma)
+    signs = constant(xp, [1.0, -1.0], gamma)
     c = (alpha[..., None, None] * k1[..., None, :] + beta[..., None, None] * k2[..., None, :]
-         + (signs[:, None] * gamma[..., None, None]) * cross[..., None, :])
+         + (signs[:, None] * gamma[..., None, None]) * normal[..., None, :])
     q_off_axis = q - a_target[..., None] * k1
-    degenerate = np.sqrt(_dot(q_off_axis, q_off_axis)) <= tol * np.sqrt(scale)
-    free = np.broadcast_to(np.asarray(theta1_free, dtype=float), degenerate.shape)
-    theta1 = np.where(degenerate[..., None], free[..., None],
+    degenerate = xp.sqrt(dot(xp, q_off_axis, q_off_axis)) <= tol * xp.sqrt(scale)
+    free = xp.broadcast_to(theta1_free, degenerate.shape)
+    theta1 = xp.where(degenerate[..., None], free[..., None],
                       rotation_to(k1[..., None, :], c, q[..., None, :]))
     c_free = rotate(k1[..., None, :], -theta1, q[..., None, :])
-    target = np.where(degenerate[..., None, None], c_free, c)
+    target = xp.where(degenerate[..., None, None], c_free, c)
     theta2 = rotation_to(k2[..., None, :], p[..., None, :], target)
-    valid = np.broadcast_to(ok[..., None], theta1.shape).copy()
+    valid = owned(xp, xp.broadcast_to(ok[..., None], theta1.shape))
     return theta1, theta2, valid, rest, degenerate

@@ -62,9 +62,12 @@ class Candidates:
 
     def branch_codes(self) -> npt.NDArray[np.int64]:
         """Bit code per candidate (N, m): bit j set where label j takes ``when_true``."""
-        codes = np.zeros(self.valid.shape, dtype=np.int64)
+        from dhkin.ik.subproblems import namespace
+
+        xp = namespace(self.valid)  # NumPy, or the array library of dhkin.xp.ik (issue 21)
+        codes = xp.zeros(self.valid.shape, dtype=xp.int64)
         for bit, label in enumerate(self.labels):
-            codes |= np.broadcast_to(label.mask, self.valid.shape).astype(np.int64) << bit
+            codes = codes | xp.astype(xp.broadcast_to(label.mask, self.valid.shape), xp.int64) << bit
         return codes
 
     def label_names(self) -> tuple[tuple[str, str], ...]:

@@ -17,6 +17,7 @@ from dhkin.ik.decoupling import FREE_TOL, wrist_angles, wrist_centre, wrist_fram
 from dhkin.ik.parallel import planar, three_parallel
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.structure import Plan
+from dhkin.ik.subproblems import constant, namespace, owned
 from dhkin.transforms import inverse
 
 __all__ = ["candidates", "spherical_wrist"]
@@ -31,22 +32,24 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     """
     chain = plan.chain
     N = G.shape[0]
+    xp = namespace(G)
     pw = wrist_centre(G, plan.point)
     arm = position.solve(plan, pw, q_ref)
     m = arm.q.shape[1]
-    R_wrist = np.swapaxes(arm.R, -1, -2) @ G[:, None, :3, :3]  # (N, m, 3, 3), (4.13)
+    R_wrist = xp.matrix_transpose(arm.R) @ G[:, None, :3, :3]  # (N, m, 3, 3), (4.13)
     F, beta = wrist_frame(*chain.axes[3:])
-    angles, _, sin5 = wrist_angles(R_wrist, F, beta, np.broadcast_to(q_ref[:, None, 3], (N, m)))
-    q = np.concatenate([
-        np.broadcast_to(arm.q[:, :, None, :], (N, m, 2, 3)), angles], axis=-1).reshape(N, 2 * m, 6)
-    valid = np.broadcast_to(arm.valid[:, :, None], (N, m, 2)).reshape(N, 2 * m)
-    labels = [Label(np.broadcast_to(label.mask[:, :, None], (N, m, 2)).reshape(N, 2 * m),
+    angles, _, sin5 = wrist_angles(R_wrist, F, beta, xp.broadcast_to(q_ref[:, None, 3], (N, m)))
+    q = xp.reshape(xp.concat([
+        xp.broadcast_to(arm.q[:, :, None, :], (N, m, 2, 3)), angles], axis=-1), (N, 2 * m, 6))
+    valid = xp.reshape(xp.broadcast_to(arm.valid[:, :, None], (N, m, 2)), (N, 2 * m))
+    labels = [Label(xp.reshape(xp.broadcast_to(label.mask[:, :, None], (N, m, 2)), (N, 2 * m)),
                     label.when_true, label.when_false) for label in arm.labels]
-    labels.append(Label(np.broadcast_to(np.array([False, True]), (N, m, 2)).reshape(N, 2 * m),
+    flip = constant(xp, [0.0, 1.0], G) > 0.5
+    labels.append(Label(xp.reshape(xp.broadcast_to(flip, (N, m, 2)), (N, 2 * m)),
                         "flip", "no-flip"))
-    near = np.any((sin5 < NEAR_SINGULAR) & arm.valid, axis=1)
+    near = xp.any((sin5 < NEAR_SINGULAR) & arm.valid, axis=1)
     singular = [*arm.singular, Note(near, lambda k: _wrist_text(float(np.min(sin5[k])), "5"))]
-    return Candidates(q, valid.copy(), labels, singular, arm.failures)
+    return Candidates(q, owned(xp, valid), labels, singular, arm.failures)
 
 
 def positioning_arm(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
@@ -82,11 +85,13 @@ _FAMILIES = {"spherical-wrist": spherical_wrist, "three-parallel": three_paralle
 def candidates(plan: Plan, T: FloatArray, q_ref: FloatArray) -> Candidates:
     """Every branch for targets ``T`` (N, 4, 4) (world); ``q_ref`` (N, n) sets free joints."""
     solver = _FAMILIES[plan.family]
+    xp = namespace(T)
+    M_inverse = constant(xp, inverse(plan.chain.M), T)
     if not plan.reversed:
-        G = T @ inverse(plan.chain.M)
+        G = T @ M_inverse
         return solver(plan, G, q_ref)
     # reversed chain: T^-1 = E'_n(-q_n) ... E'_1(-q_1) M^-1, with plan.chain.M = M^-1
-    G = inverse(T) @ inverse(plan.chain.M)
-    found = solver(plan, G, -q_ref[:, ::-1])
-    found.q = -found.q[..., ::-1]
+    G = inverse(T) @ M_inverse
+    found = solver(plan, G, -xp.flip(q_ref, axis=-1))
+    found.q = -xp.flip(found.q, axis=-1)
     return found
