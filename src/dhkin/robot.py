@@ -426,7 +426,13 @@ class Robot:
         6 printed decimals] and projects it onto the nearest rotation first;
         ``result.pose_defect`` says by how much it was off. ``arm_angle=psi`` gives every
         solution of a 7-joint S-R-S arm at that arm angle (:mod:`dhkin.ik.srs`).
+
+        ``T`` of another array library than NumPy (PyTorch, JAX, CuPy) gives every
+        closed-form branch with masks in that library, differentiable:
+        :func:`dhkin.xp.ik` (its ``method`` and keyword options are not taken).
         """
+        if type(T) is not np.ndarray and _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
+            return _xp.ik(self, T, q_near, limits=limits)  # type: ignore[return-value]
         return _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
                            arm_angle=arm_angle, **options)
 

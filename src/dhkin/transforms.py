@@ -400,7 +400,9 @@ SMALL_SINE = 1e-12
 
 def _sine_axis_and_cosine(R: FloatArray) -> tuple[FloatArray, FloatArray]:
     r""":math:`\tfrac12 (R - R^T)^\vee = \sin\theta\, u` (..., 3) and :math:`\cos\theta` (...)."""
-    sine_axis = 0.5 * np.stack(
+    from dhkin.ik.subproblems import namespace
+
+    sine_axis = 0.5 * namespace(R).stack(
         [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
         axis=-1,
     )
@@ -408,7 +410,9 @@ def _sine_axis_and_cosine(R: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def _as_matrices(R: npt.ArrayLike) -> FloatArray:
-    R = np.asarray(R, dtype=float)
+    from dhkin.ik.subproblems import _inputs
+
+    R = _inputs(R)[1]  # NumPy's float array, or an array of another library (issue 21)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise InvalidPoseError(f"`R` must have shape (..., 3, 3), got {R.shape}.")
     return R
@@ -426,8 +430,13 @@ def rotation_angle(R: npt.ArrayLike) -> FloatArray:
     >>> round(float(rotation_angle(rot_z(0.3)[:3, :3])), 15)
     0.3
     """
+    from dhkin.ik.subproblems import namespace
+
     sine_axis, cosine = _sine_axis_and_cosine(_as_matrices(R))
-    return np.arctan2(np.linalg.norm(sine_axis, axis=-1), cosine)
+    xp = namespace(sine_axis)
+    if xp is np:
+        return np.arctan2(np.linalg.norm(sine_axis, axis=-1), cosine)
+    return xp.atan2(xp.sqrt(xp.sum(sine_axis * sine_axis, axis=-1)), cosine)
 
 
 def rotation_log(R: npt.ArrayLike) -> FloatArray:
@@ -497,11 +506,8 @@ def rotation_from_zyz(phi: npt.ArrayLike, theta: npt.ArrayLike, psi: npt.ArrayLi
     :math:`(\phi, \theta, \psi) = (\theta_4, \theta_5, \theta_6)`.
     """
     phi, theta, psi = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (phi, theta, psi)))
-    from dhkin.ik.subproblems import namespace
-
-    xp = namespace(R)
-    cf, sf = xp.cos(phi), xp.sin(phi)
-    ct, st = xp.cos(theta), xp.sin(theta)
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
     cp, sp = np.cos(psi), np.sin(psi)
     rows = [
         [cf * ct * cp - sf * sp, -cf * ct * sp - sf * cp, cf * st],

@@ -102,10 +102,16 @@ def pose_distance(T_found: npt.ArrayLike, T_target: npt.ArrayLike) -> FloatArray
     >>> round(float(pose_distance(trans_x(0.5) @ rot_z(0.25), np.eye(4))), 12)
     0.75
     """
-    T_found = np.asarray(T_found, dtype=float)
-    T_target = np.asarray(T_target, dtype=float)
-    position = np.linalg.norm(T_found[..., :3, 3] - T_target[..., :3, 3], axis=-1)
-    E = np.einsum("...ji,...jk->...ik", T_found[..., :3, :3], T_target[..., :3, :3])
+    from dhkin.ik.subproblems import _inputs
+
+    xp, T_found, T_target = _inputs(T_found, T_target)  # NumPy, or dhkin.xp.ik's (issue 21)
+    if xp is np:
+        position = np.linalg.norm(T_found[..., :3, 3] - T_target[..., :3, 3], axis=-1)
+        E = np.einsum("...ji,...jk->...ik", T_found[..., :3, :3], T_target[..., :3, :3])
+    else:
+        offset = T_found[..., :3, 3] - T_target[..., :3, 3]
+        position = xp.sqrt(xp.sum(offset * offset, axis=-1))
+        E = xp.matrix_transpose(T_found[..., :3, :3]) @ T_target[..., :3, :3]
     return position + rotation_angle(E)
 
 

@@ -73,15 +73,20 @@ def wrap_into_limits(robot: Robot, q: FloatArray) -> FloatArray:
     >>> wrap_into_limits(arm, np.array([[7.0], [-0.5]])).round(4).tolist()
     [[0.7168], [5.7832]]
     """
+    from dhkin.ik.subproblems import constant, namespace
+
+    xp = namespace(q)  # NumPy, or the array library of dhkin.xp.ik (issue 21)
     revolute = np.array([kind == "R" for kind in robot.kinds])
-    lower, upper = robot.qlim
+    lower, upper = (constant(xp, limit, q) for limit in robot.qlim)
+    if xp is not np:
+        revolute = constant(xp, revolute, q) > 0.5
     turn = 2.0 * np.pi
-    wrapped = np.pi - np.mod(np.pi - q, turn)
+    wrapped = np.pi - xp.remainder(np.pi - q, turn)
     up = wrapped + turn
     down = wrapped - turn
-    shifted = np.where((wrapped < lower) & (up <= upper + LIMIT_TOL), up,
-                       np.where((wrapped > upper) & (down >= lower - LIMIT_TOL), down, wrapped))
-    return np.where(revolute, shifted, q)
+    shifted = xp.where((wrapped < lower) & (up <= upper + LIMIT_TOL), up,
+                       xp.where((wrapped > upper) & (down >= lower - LIMIT_TOL), down, wrapped))
+    return xp.where(revolute, shifted, q)
 
 
 def _readonly(array: npt.ArrayLike, dtype: type = float, copy: bool = True) -> npt.NDArray[Any]:

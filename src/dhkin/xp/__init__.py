@@ -62,6 +62,7 @@ __all__ = [
     "fk_all_from_table",
     "fk_from_table",
     "handles",
+    "ik",
     "jacobian",
     "jacobian_from_table",
 ]
@@ -459,3 +460,6 @@ def _evaluate(
         else:
             columns.append(xp.concat([_cross(z, tool_origin - o, xp), z], axis=-1))
     return xp.stack(columns, axis=-1)
+
+
+from dhkin.xp.ik import Solutions, ik  # noqa: E402  (the closed-form IK, issue 21 part 2)
