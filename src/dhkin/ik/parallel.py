@@ -33,6 +33,7 @@ from dhkin.ik.structure import Plan
 from dhkin.ik.subproblems import (
     MARGIN_NOISE,
     constant,
+    owned,
     cross,
     dot,
     namespace,
@@ -53,7 +54,7 @@ def _norm(v: FloatArray) -> FloatArray:
 
 
 def _wrapped(xp: object, angle: FloatArray) -> FloatArray:
-    """``angle`` into [-π, π]: the argument of :math:`e^{i\,angle}`."""
+    """``angle`` into [-π, π]: the argument of exp(i angle), as ``np.angle(np.exp(1j * angle))``."""
     return xp.atan2(xp.sin(angle), xp.cos(angle))  # type: ignore[attr-defined]
 
 
@@ -285,45 +286,50 @@ def planar(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     N = G.shape[0]
     revolute = [i for i, kind in enumerate(chain.kinds) if kind == "R"]
     prismatic = [i for i, kind in enumerate(chain.kinds) if kind == "P"]
-    sign = np.sign(chain.axes @ h)  # axes may point along -h: θ about -h is -θ about h
+    sign = [float(x) for x in np.sign(chain.axes @ h)]  # axes may point along -h: θ about
+    # -h is -θ about h
+    xp = namespace(G)
     R_G = G[:, :3, :3]
     v = _perpendicular(h)
-    total = rotation_to(h, v, R_G @ v)  # (N,)
+    total = rotation_to(h, v, R_G @ constant(xp, v, G))  # (N,)
     w = plan.point
-    pt = R_G @ w + G[:, :3, 3]
+    pt = R_G @ constant(xp, w, G) + G[:, :3, 3]
     P = np.eye(3) - np.outer(h, h)
-    q = np.zeros((N, 2, chain.n))
-    valid = np.ones((N, 2), dtype=bool)
+    zero = xp.zeros_like(G[:, :2, 0])
+    columns = [zero] * chain.n  # q (N, 2, n), one column per joint
+    valid = np.ones((N, 2), dtype=bool) if xp is np else zero == 0.0
     labels: list[Label] = []
     failures: list[Note] = []
     singular: list[Note] = []
     if len(revolute) >= 2:
         r1, r2 = revolute[:2]
         p_r1, p_r2 = chain.points[r1], chain.points[r2]
-        target = (pt - p_r1) @ P
+        target = (pt - constant(xp, p_r1, G)) @ constant(xp, P, G)
         roots = rotation_at_distance(h, P @ (w - p_r2), P @ (p_r1 - p_r2), _norm(target))
         theta2 = roots.theta
-        arm = rotate(h, theta2, P @ (w - p_r2)) + P @ (p_r2 - p_r1)
+        arm = rotate(h, theta2, P @ (w - p_r2)) + constant(xp, P @ (p_r2 - p_r1), G)
         theta1 = rotation_to(h, arm, target[:, None, :])
         free = _norm(target) < 1e-14
-        theta1 = np.where(free[:, None], sign[r1] * q_ref[:, r1:r1 + 1], theta1)
-        q[:, :, r1], q[:, :, r2] = sign[r1] * theta1, sign[r2] * theta2
+        theta1 = xp.where(free[:, None], sign[r1] * q_ref[:, r1:r1 + 1], theta1)
+        columns[r1], columns[r2] = sign[r1] * theta1, sign[r2] * theta2
         if len(revolute) == 3:
-            q[:, :, revolute[2]] = sign[revolute[2]] * (total[:, None] - theta1 - theta2)
-        valid = roots.valid.copy()
-        labels.append(Label(np.sin(theta2) > 0,
+            columns[revolute[2]] = sign[revolute[2]] * (total[:, None] - theta1 - theta2)
+        valid = owned(xp, roots.valid)
+        labels.append(Label(xp.sin(theta2) > 0,
                             "elbow-up", "elbow-down"))
         reach_fail = ~roots.valid[:, 0]
         failures.append(Note(reach_fail, lambda k: (
             f"the point to place is {roots.value[k]:.6g} m from axis {r1 + 1} in the plane; "
             f"the arm reaches only {roots.low[k]:.6g} to {roots.high[k]:.6g} m")))
-        singular.append(Note((np.abs(roots.margin) < NEAR_SINGULAR) & ~reach_fail, lambda k: (
+        singular.append(Note((xp.abs(roots.margin) < NEAR_SINGULAR) & ~reach_fail, lambda k: (
             "the arm is fully stretched or folded: both elbow branches coincide")))
         singular.append(Note(free, lambda k: (
             f"the point is on axis {r1 + 1}: θ{r1 + 1} is free; set to its value in q_near")))
     else:
-        q[:, :, revolute[0]] = sign[revolute[0]] * total[:, None]
+        columns[revolute[0]] = sign[revolute[0]] * xp.broadcast_to(total[:, None], (N, 2))
     if prismatic:
-        q[:, :, prismatic[0]] = sign[prismatic[0]] * ((pt - w) @ h)[:, None]
+        height = (pt - constant(xp, w, G)) @ constant(xp, h, G)
+        columns[prismatic[0]] = sign[prismatic[0]] * xp.broadcast_to(height[:, None], (N, 2))
+    q = xp.stack(columns, axis=-1)
     return Candidates(q, valid, labels, singular, failures,
                       may_repeat=np.full(N, len(revolute) < 2))

@@ -30,6 +30,7 @@ from dhkin.ik.subproblems import (
     MARGIN_NOISE,
     Roots,
     constant,
+    owned,
     cross,
     dot,
     namespace,
@@ -207,64 +208,69 @@ def shoulder(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     s = plan.shoulder
     assert s is not None
     N = pw.shape[0]
-    distance = _norm(pw - s)
+    xp = namespace(pw)
+    S = constant(xp, s, pw)
+    distance = _norm(pw - S)
     if chain.kinds[2] == "R":
         roots3 = rotation_at_distance(h3, c - p3, s - p3, distance)
         joint3 = roots3.theta  # (N, 2)
-        y = p3 + rotate(h3, joint3, c - p3)
+        y = constant(xp, p3, pw) + rotate(h3, joint3, c - p3)
         valid3 = roots3.valid
-        margin3 = np.broadcast_to(roots3.margin[:, None], joint3.shape)
+        margin3 = xp.broadcast_to(roots3.margin[:, None], joint3.shape)
         value3, low3, high3 = roots3.value, roots3.low, roots3.high
         R3 = axis_rotation(h3, joint3)
         third = ("elbow-up", "elbow-down")
     else:
-        b = h3 @ (c - s)
-        disc = b * b - (c - s) @ (c - s) + distance * distance
-        scale = np.maximum(distance * distance, 1.0)
-        root = np.sqrt(np.maximum(disc, 0.0))
+        b = float(h3 @ (c - s))
+        disc = (b * b - float((c - s) @ (c - s))) + distance * distance
+        scale = xp.maximum(distance * distance, 1.0)
+        root = xp.sqrt(xp.maximum(disc, 0.0))
         # one double root (subproblems.DOUBLE_ROOT_TOL, in metres of slide)
-        root = np.where((root < DOUBLE_ROOT_TOL * np.sqrt(scale))
-                        | (np.abs(disc) <= MARGIN_NOISE * scale), 0.0, root)
-        joint3 = np.stack([-b + root, -b - root], axis=-1)
-        y = c + joint3[..., None] * h3
-        valid3 = np.broadcast_to((disc >= -1e-9 * scale)[:, None], joint3.shape)
-        margin3 = np.broadcast_to(disc[:, None], joint3.shape)
+        root = xp.where((root < DOUBLE_ROOT_TOL * xp.sqrt(scale))
+                        | (xp.abs(disc) <= MARGIN_NOISE * scale), 0.0, root)
+        joint3 = xp.stack([-b + root, -b - root], axis=-1)
+        y = constant(xp, c, pw) + joint3[..., None] * constant(xp, h3, pw)
+        valid3 = xp.broadcast_to((disc >= -1e-9 * scale)[:, None], joint3.shape)
+        margin3 = xp.broadcast_to(disc[:, None], joint3.shape)
         closest = float(np.sqrt(max((c - s) @ (c - s) - b * b, 0.0)))
         value3, low3, high3 = distance, np.full(N, closest), np.full(N, np.inf)
-        R3 = np.broadcast_to(np.eye(3), (*joint3.shape, 3, 3))
+        R3 = xp.broadcast_to(constant(xp, np.eye(3), pw), (*joint3.shape, 3, 3))
         third = ("extended", "reversed")
     theta1, theta2, valid12, rest, degenerate = two_rotations(
-        h1, h2, y - s, (pw - s)[:, None, :], theta1_free=q_ref[:, :1])
-    joint3 = np.broadcast_to(joint3[:, :, None], theta1.shape)
+        h1, h2, y - S, (pw - S)[:, None, :], theta1_free=q_ref[:, :1])
+    joint3 = xp.broadcast_to(joint3[:, :, None], theta1.shape)
     valid = valid3[:, :, None] & valid12
-    q = np.stack([theta1, theta2, joint3], axis=-1).reshape(N, 4, 3)
-    R = axis_rotation(h1, theta1) @ axis_rotation(h2, theta2) @ R3[:, :, None]
+    q = xp.reshape(xp.stack([theta1, theta2, joint3], axis=-1), (N, 4, 3))
+    R = axis_rotation(h1, theta1) @ axis_rotation(h2, theta2) @ R3[:, :, None, ...]
     h2_world = rotate(h1, theta1, h2)
-    wrist = np.broadcast_to(pw[:, None, None, :], (N, 2, 2, 3))
-    right = arm_side(h1, h2_world, np.broadcast_to(s, wrist.shape), wrist)
-    labels = [Label(right.reshape(N, 4), "right", "left")]
+    wrist = xp.broadcast_to(pw[:, None, None, :], (N, 2, 2, 3))
+    H1 = constant(xp, h1, pw)
+    right = arm_side(H1, h2_world, xp.broadcast_to(S, wrist.shape), wrist)
+    labels = [Label(xp.reshape(right, (N, 4)), "right", "left")]
     if chain.kinds[2] == "R":
-        elbow_world = s + rotate(h1, theta1, rotate(h2, theta2, chain.points[2] - s))
-        labels.append(Label(elbow_up(h1, np.broadcast_to(s, wrist.shape), elbow_world, wrist)
-                            .reshape(N, 4), *third))
+        elbow_world = S + rotate(h1, theta1, rotate(h2, theta2, chain.points[2] - s))
+        labels.append(Label(xp.reshape(elbow_up(H1, xp.broadcast_to(S, wrist.shape),
+                                                elbow_world, wrist), (N, 4)), *third))
     else:
-        labels.append(Label(np.broadcast_to(np.array([True, False])[None, :, None], (N, 2, 2))
-                            .reshape(N, 4), *third))
-    reach_fail = ~np.any(valid3, axis=-1)
+        extended = constant(xp, [1.0, 0.0], pw) > 0.5
+        labels.append(Label(xp.reshape(xp.broadcast_to(extended[None, :, None], (N, 2, 2)),
+                                       (N, 4)), *third))
+    reach_fail = ~xp.any(valid3, axis=-1)
     failures = [_reach_note("the shoulder (where axes 1 and 2 meet)", value3, low3, high3,
                             reach_fail, "the wrist centre")]
-    real = valid.reshape(N, 2, 2)
+    real = xp.any(xp.reshape(valid, (N, 2, 2)), axis=-1)
     singular = [
-        Note(np.any(degenerate & real.any(axis=-1), axis=-1), lambda k: (
+        Note(xp.any(degenerate & real, axis=-1), lambda k: (
             "the wrist centre is on axis 1: θ1 is free; θ1 set to its value in q_near")),
-        Note(np.any((np.abs(margin3) < NEAR_SINGULAR) & real.any(axis=-1), axis=-1),
+        Note(xp.any((xp.abs(margin3) < NEAR_SINGULAR) & real, axis=-1),
              lambda k: "joint 3 is at the limit of reach: its two roots coincide"),
-        Note(np.any((np.abs(rest) < NEAR_SINGULAR) & ~degenerate & real.any(axis=-1), axis=-1),
+        Note(xp.any((xp.abs(rest) < NEAR_SINGULAR) & ~degenerate & real, axis=-1),
              lambda k: (
             "the arm from the shoulder to the wrist centre lies in the plane of axes 1 and 2: "
             "the left and right arms coincide")),
     ]
-    return ArmSolution(q, valid.reshape(N, 4), R.reshape(N, 4, 3, 3), labels, singular, failures)
+    return ArmSolution(q, xp.reshape(valid, (N, 4)), xp.reshape(R, (N, 4, 3, 3)), labels,
+                       singular, failures)
 
 
 def cylindrical(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
@@ -280,37 +286,41 @@ def cylindrical(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     p1 = chain.points[0]
     c = plan.point
     N = pw.shape[0]
+    xp = namespace(pw)
     a2, a3 = float(h1 @ h2), float(h1 @ h3)
     swap = abs(a3) > abs(a2)
     u, v_dir, a_u, a_v = (h3, h2, a3, a2) if swap else (h2, h3, a2, a3)
-    b = (pw - c) @ h1
+    b = (pw - constant(xp, c, pw)) @ constant(xp, h1, pw)
     P = np.eye(3) - np.outer(h1, h1)
-    w0 = (P @ (c - p1))[None, :] + (b / a_u)[:, None] * (P @ u)
+    w0 = constant(xp, P @ (c - p1), pw)[None, :] + (b / a_u)[:, None] * constant(xp, P @ u, pw)
     v = P @ v_dir - (a_v / a_u) * (P @ u)
-    target = _norm((pw - p1) @ P)
-    A = v @ v
-    B = w0 @ v
-    C = np.einsum("ni,ni->n", w0, w0) - target * target
+    target = _norm((pw - constant(xp, p1, pw)) @ constant(xp, P, pw))
+    A = float(v @ v)
+    B = w0 @ constant(xp, v, pw)
+    C = dot(xp, w0, w0) - target * target
     disc = B * B - A * C
-    root = np.sqrt(np.maximum(disc, 0.0))
-    t = np.stack([(-B + root) / A, (-B - root) / A], axis=-1)  # (N, 2) along v_dir
+    root = xp.sqrt(xp.maximum(disc, 0.0))
+    t = xp.stack([(-B + root) / A, (-B - root) / A], axis=-1)  # (N, 2) along v_dir
     s_u = (b[:, None] - a_v * t) / a_u
     d2, d3 = (t, s_u) if swap else (s_u, t)
-    y = c + d2[..., None] * h2 + d3[..., None] * h3
-    theta1 = rotation_to(h1, y - p1, (pw - p1)[:, None, :])
+    y = constant(xp, c, pw) + d2[..., None] * constant(xp, h2, pw) \
+        + d3[..., None] * constant(xp, h3, pw)
+    p1_ = constant(xp, p1, pw)
+    theta1 = rotation_to(h1, y - p1_, (pw - p1_)[:, None, :])
     degenerate = target < 1e-14
-    theta1 = np.where(degenerate[:, None], q_ref[:, :1], theta1)
-    valid = np.broadcast_to((disc >= -1e-9 * np.maximum(target * target, 1.0))[:, None], t.shape)
-    q = np.stack([theta1, d2, d3], axis=-1)
+    theta1 = xp.where(degenerate[:, None], q_ref[:, :1], theta1)
+    valid = xp.broadcast_to((disc >= -1e-9 * xp.maximum(target * target, 1.0))[:, None], t.shape)
+    q = xp.stack([theta1, d2, d3], axis=-1)
     R = axis_rotation(h1, theta1)
-    labels = [Label(np.broadcast_to(np.array([True, False]), (N, 2)), "extended", "reversed")]
+    extended = constant(xp, [1.0, 0.0], pw) > 0.5
+    labels = [Label(xp.broadcast_to(extended, (N, 2)), "extended", "reversed")]
     failures = [Note(disc < -1e-9, lambda k: (
         f"the wrist centre is {target[k]:.6g} m from axis 1; the slides cannot reach that "
         "distance at this height"))]
-    singular = [Note(np.abs(disc) < NEAR_SINGULAR, lambda k: "the two slide solutions coincide"),
+    singular = [Note(xp.abs(disc) < NEAR_SINGULAR, lambda k: "the two slide solutions coincide"),
                 Note(degenerate, lambda k: "the wrist centre is on axis 1: θ1 is free; "
                      "θ1 set to its value in q_near")]
-    return ArmSolution(q, valid.copy(), R, labels, singular, failures)
+    return ArmSolution(q, owned(xp, valid), R, labels, singular, failures)
 
 
 def cartesian(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:

@@ -61,11 +61,13 @@ def positioning_arm(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
 def wrist_only(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     """A spherical wrist alone (Example 3.3): ZYZ angles of the target rotation, two solutions."""
     N = G.shape[0]
+    xp = namespace(G)
     F, beta = wrist_frame(*plan.chain.axes)
     angles, _, sin5 = wrist_angles(G[:, :3, :3], F, beta, q_ref[:, 0])
-    flip = Label(np.broadcast_to(np.array([False, True]), (N, 2)), "flip", "no-flip")
+    flip = Label(xp.broadcast_to(constant(xp, [0.0, 1.0], G) > 0.5, (N, 2)), "flip", "no-flip")
     singular = [Note(sin5 < NEAR_SINGULAR, lambda k: _wrist_text(float(sin5[k]), "2"))]
-    return Candidates(angles, np.ones((N, 2), dtype=bool), [flip], singular, [])
+    return Candidates(angles, xp.ones_like(angles[..., 0]) > 0.5 if xp is not np
+                      else np.ones((N, 2), dtype=bool), [flip], singular, [])
 
 
 def _wrist_text(sine: float, middle: str) -> str:
