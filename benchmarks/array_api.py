@@ -10,8 +10,12 @@ For the PUMA 560 and the UR5, at batches of 10^3 ... 10^6 configurations (10^7 w
   dtype and batch,
 - PyTorch CUDA, JAX GPU and CuPy rows where a GPU is present ("no GPU" otherwise),
 
-and prints the time per call, poses per second and the ratio to pytorch_kinematics, with the
-largest deviation of each result from NumPy's.
+and the closed-form IK with every solution (``ik``: ``Robot.ik`` on NumPy, the compiled
+path that packs the solutions; :func:`dhkin.xp.ik` on the other libraries, every branch with
+masks) beside jaik's UR5 (``jaik.make_robot("ur5")``, its own frames, ``jax.vmap`` under
+``jax.jit``) where jaik is installed, and prints the time per call, poses per second and the
+ratio to pytorch_kinematics (FK, Jacobian), with the largest deviation of each result from
+NumPy's (for ``ik``: of the solutions from the NumPy reference, ``dhkin.xp.ik`` on NumPy).
 
 Run:  python benchmarks/array_api.py                        (float64, 10^3 ... 10^6)
       python benchmarks/array_api.py --batches 100000 --compile
@@ -65,14 +69,15 @@ class Row:
 
     def __init__(self, name: str, to_input: Callable[[np.ndarray], Any],
                  fk: Callable[[Any], Any] | None, jacobian: Callable[[Any], Any] | None,
-                 to_numpy: Callable[[Any], np.ndarray], sync: Callable[[Any], Any]) -> None:
+                 to_numpy: Callable[[Any], np.ndarray], sync: Callable[[Any], Any],
+                 ik: Callable[[Any], Any] | None = None) -> None:
         self.name, self.to_input, self.to_numpy, self.sync = name, to_input, to_numpy, sync
-        self.functions = {"fk": fk, "jacobian": jacobian}
+        self.functions = {"fk": fk, "jacobian": jacobian, "ik": ik}
 
 
 def numpy_rows(robot: dhkin.Robot) -> list[Row]:
     return [Row("numpy (dhkin compiled path)", lambda q: q, robot.fk, robot.jacobian,
-                np.asarray, lambda out: out)]
+                np.asarray, lambda out: out, ik=robot.ik)]
 
 
 def torch_rows(robot: dhkin.Robot, dtype: str, compile_: bool, notes: list[str]) -> list[Row]:
@@ -96,7 +101,8 @@ def torch_rows(robot: dhkin.Robot, dtype: str, compile_: bool, notes: list[str])
             return out
 
         rows.append(Row(f"torch {device} eager", make, robot.fk, robot.jacobian,
-                        lambda out: out.cpu().numpy(), sync))
+                        lambda out: out.cpu().numpy(), sync,
+                        ik=lambda T: backend.ik(robot, T).q))
         if compile_:
             fk = torch.compile(lambda q: backend.fk(robot, q))
             jacobian = torch.compile(lambda q: backend.jacobian(robot, q))
@@ -116,6 +122,7 @@ def jax_rows(robot: dhkin.Robot, dtype: str, notes: list[str]) -> list[Row]:
 
     rows = []
     fk, jacobian = jax.jit(robot.fk), jax.jit(robot.jacobian)
+    ik = jax.jit(lambda T: backend.ik(robot, T).q)
     platforms = ["cpu"]
     try:
         if jax.devices("gpu"):
@@ -129,7 +136,7 @@ def jax_rows(robot: dhkin.Robot, dtype: str, notes: list[str]) -> list[Row]:
             return jax.device_put(jnp.asarray(q, dtype=dtype), device)
 
         rows.append(Row(f"jax {platform} jit", make, fk, jacobian, np.asarray,
-                        lambda out: out.block_until_ready()))
+                        lambda out: out.block_until_ready(), ik=ik))
     return rows
 
 
@@ -147,7 +154,32 @@ def cupy_rows(robot: dhkin.Robot, dtype: str, notes: list[str]) -> list[Row]:
         return out
 
     return [Row("cupy gpu", lambda q: cupy.asarray(q, dtype=dtype), robot.fk, robot.jacobian,
-                cupy.asnumpy, sync)]
+                cupy.asnumpy, sync, ik=lambda T: backend.ik(robot, T).q)]
+
+
+def jaik_rows(name: str, dtype: str, notes: list[str]) -> list[Row]:
+    """jaik's closed-form IK of a UR arm (all 8 branches), on poses of its own FK (its frames
+    are not dhkin's: the pose is made from the same joint values by jaik's fk)."""
+    if not name.startswith("ur"):
+        return []
+    try:
+        import jax
+        import jaik
+    except ImportError:
+        notes.append("jaik not installed (pip install jaik): no jaik rows")
+        return []
+    jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp
+
+    fk, ik_full, _ = jaik.make_robot(name)
+    poses = jax.jit(jax.vmap(fk))
+    solve = jax.jit(jax.vmap(ik_full))
+
+    def make(q: np.ndarray) -> Any:  # joint values -> jaik's (R, p) of them
+        return poses(jnp.asarray(q, dtype=dtype))
+
+    return [Row("jaik cpu jit (its own frames)", make, None, None, np.asarray,
+                lambda out: jax.block_until_ready(out), ik=lambda Rp: solve(*Rp)[0])]
 
 
 def pytorch_kinematics_rows(robot: dhkin.Robot, dtype: str, notes: list[str]) -> list[Row]:
@@ -190,20 +222,26 @@ def main() -> None:
         rows = (numpy_rows(robot) + torch_rows(robot, args.dtype, args.compile, notes)
                 + jax_rows(robot, args.dtype, notes) + cupy_rows(robot, args.dtype, notes))
         peer = [] if args.no_peer else pytorch_kinematics_rows(robot, args.dtype, notes)
+        others = [] if args.no_peer else jaik_rows(name, args.dtype, notes)
         print("\n" + header)
-        for op in ("fk", "jacobian"):
+        for op in ("fk", "jacobian", "ik"):
             for batch in args.batches:
                 q = np.random.default_rng(batch).uniform(-np.pi, np.pi, (batch, robot.n))
                 if args.dtype == "float32":
                     q = q.astype(np.float32)
-                expected = getattr(robot, op)(q.astype(np.float64))
+                if op == "ik":  # the poses of q; NumPy's reference has every branch
+                    expected = backend.ik(robot, robot.fk(q.astype(np.float64))).q
+                else:
+                    expected = getattr(robot, op)(q.astype(np.float64))
                 times: dict[str, float] = {}
                 lines = []
-                for row in peer + rows:
+                for row in peer + rows + (others if op == "ik" else []):
                     function = row.functions[op]
                     if function is None:
                         continue
                     given = row.to_input(q)
+                    if op == "ik" and row not in others:
+                        given = row.to_input(robot.fk(q.astype(np.float64)).astype(q.dtype))
                     try:
                         seconds = best_time(lambda f=function, x=given: f(x), row.sync,
                                             repeats(batch))
@@ -211,7 +249,11 @@ def main() -> None:
                         lines.append((row.name, None, f"failed: {type(error).__name__}"))
                         continue
                     times[row.name] = seconds
-                    deviation = float(np.abs(row.to_numpy(function(given)) - expected).max())
+                    if op == "ik" and (row in others or row is rows[0]):
+                        deviation = float("nan")  # packed (NumPy) or other frames (jaik)
+                    else:
+                        deviation = float(np.nanmax(np.abs(
+                            row.to_numpy(function(given)) - expected)))
                     lines.append((row.name, seconds, deviation))
                 reference = times.get(peer[0].name) if peer else None
                 for row_name, seconds, deviation in lines:

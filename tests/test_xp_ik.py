@@ -150,7 +150,7 @@ def _central(function, T: np.ndarray, step: float = 1e-6) -> np.ndarray:
 def test_torch_gradient_matches_central_differences(name):
     torch = pytest.importorskip("torch")
     robot = dhkin.models.get(name)
-    T = _poses(robot, 1, seed=11)[0]
+    T = _poses(robot, 1, seed=13)[0]  # away from singular poses
     valid = dhkin.xp.ik(robot, T).valid
     weights = np.random.default_rng(2).normal(size=(valid.shape[0], robot.n))
 

@@ -615,7 +615,7 @@ def unit_axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
     The formula of :func:`rotation_from_axis_angle` for callers that hold unit axes
     (the IK solvers: :func:`dhkin.ik.decoupling.axis_rotation`).
     """
-    from dhkin.ik.subproblems import _inputs
+    from dhkin.ik.subproblems import _inputs, constant
 
     xp, k, theta = _inputs(k, theta)  # NumPy, or theta's array library (issue 21)
     c = xp.cos(theta)[..., None, None]
@@ -630,7 +630,7 @@ def unit_axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
         K = xp.stack([xp.stack([zero, -k[..., 2], k[..., 1]], axis=-1),
                       xp.stack([k[..., 2], zero, -k[..., 0]], axis=-1),
                       xp.stack([-k[..., 1], k[..., 0], zero], axis=-1)], axis=-2)
-        eye = xp.eye(3, dtype=k.dtype, device=k.device)
+        eye = constant(xp, np.eye(3), k)
     outer = k[..., :, None] * k[..., None, :]
     return c * eye + s * K + (1.0 - c) * outer
 

@@ -108,7 +108,7 @@ def ik(robot: Robot, T: Any, q_near: Any = None, *, limits: bool = True) -> Solu
     N = T.shape[0]
     if q_near is None:
         q_ref = xp.zeros((N, n), dtype=T.dtype) if xp is np else xp.zeros(
-            (N, n), dtype=T.dtype, device=T.device)
+            (N, n), dtype=T.dtype, device=_where(T))
     else:
         q_ref = xp.reshape(xp.broadcast_to(_near(xp, q_near, T, n), (*lead, n)), (N, n))
     found = candidates(plan, T, q_ref)
@@ -127,9 +127,16 @@ def ik(robot: Robot, T: Any, q_near: Any = None, *, limits: bool = True) -> Solu
     labels = [xp.broadcast_to(label.mask, (N, m)) for label in found.labels]
     branches = (xp.stack(labels, axis=-1) if labels
                 else xp.zeros((N, m, 0), dtype=xp.bool) if xp is np
-                else xp.zeros((N, m, 0), dtype=xp.bool, device=T.device))
+                else xp.zeros((N, m, 0), dtype=xp.bool, device=_where(T)))
     return Solutions(xp.reshape(q, (*lead, m, n)), xp.reshape(valid, (*lead, m)),
                      xp.reshape(branches, (*lead, m, branches.shape[-1])), found.label_names())
+
+
+def _where(T: Any) -> Any:
+    """The device of an array of another library than NumPy (a tracer's too)."""
+    from dhkin.xp import _compat
+
+    return _compat().device(T)
 
 
 def _epsilon(xp: Any, dtype: Any) -> float:
