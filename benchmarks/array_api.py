@@ -163,8 +163,8 @@ def jaik_rows(name: str, dtype: str, notes: list[str]) -> list[Row]:
     if not name.startswith("ur"):
         return []
     try:
-        import jax
         import jaik
+        import jax
     except ImportError:
         notes.append("jaik not installed (pip install jaik): no jaik rows")
         return []

@@ -15,7 +15,6 @@ from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.closed_form import plan_of
 
 
-
 def _has_closed_form(name: str) -> bool:
     try:
         plan_of(dhkin.models.get(name))
@@ -72,7 +71,8 @@ def test_backend_equals_numpy_reference(name, backend):
     reference = dhkin.xp.ik(robot, T)
     found = robot.ik(to_array(T))
     q, valid, branches = (to_numpy(x) for x in (found.q, found.valid, found.branches))
-    assert q.dtype == np.float64 and q.shape == reference.q.shape
+    assert q.dtype == np.float64
+    assert q.shape == reference.q.shape
     np.testing.assert_array_equal(valid, reference.valid)
     assert valid.any(axis=-1).all()  # every pose of a configuration is reached
     np.testing.assert_allclose(q, reference.q, rtol=0.0, atol=1e-12)  # NaN where NaN
@@ -102,7 +102,8 @@ def test_float32_stays_float32():
     robot = dhkin.models.ur5()
     T = torch.asarray(_poses(robot, 5, seed=1), dtype=torch.float32)
     found = robot.ik(T)
-    assert found.q.dtype == torch.float32 and found.valid.shape == (5, 8)
+    assert found.q.dtype == torch.float32
+    assert found.valid.shape == (5, 8)
     assert bool(found.valid.any(dim=-1).all())
 
 
@@ -133,7 +134,8 @@ def test_limits_are_masks():
     assert np.all(every.valid[inside])
     q = every.q[every.valid & ~inside]
     lower, upper = robot.qlim
-    assert q.size and np.all(np.any((q < lower - 1e-12) | (q > upper + 1e-12), axis=-1))
+    assert q.size
+    assert np.all(np.any((q < lower - 1e-12) | (q > upper + 1e-12), axis=-1))
 
 
 def _central(function, T: np.ndarray, step: float = 1e-6) -> np.ndarray:
@@ -207,4 +209,5 @@ def test_plan_is_the_robots():
     """dhkin.xp.ik solves with the plan that Robot.ik uses."""
     robot = dhkin.models.puma560()
     found = dhkin.xp.ik(robot, _poses(robot, 2, seed=1))
-    assert found.q.shape[-2] == 8 and plan_of(robot).family == "spherical-wrist"
+    assert found.q.shape[-2] == 8
+    assert plan_of(robot).family == "spherical-wrist"

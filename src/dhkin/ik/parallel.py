@@ -33,10 +33,10 @@ from dhkin.ik.structure import Plan
 from dhkin.ik.subproblems import (
     MARGIN_NOISE,
     constant,
-    owned,
     cross,
     dot,
     namespace,
+    owned,
     rotate,
     rotation_at_distance,
     rotation_in_plane,
@@ -96,10 +96,12 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     theta1 = xp.where(roots1.degenerate[:, None], q_ref[:, :1], -roots1.theta)  # (N, 2)
     R1 = axis_rotation(h1, theta1)  # (N, 2, 3, 3)
     if xp is np:
-        h2_in_G = np.einsum("nij,nbi->nbj", R_G, np.einsum("nbij,j->nbi", R1, h2))  # R_G^T R1 h2
+        # R_G^T R1 h2
+        h2_in_G = np.einsum("nij,nbi->nbj", R_G, np.einsum("nbij,j->nbi", R1, h2))
         d5 = np.einsum("nbi,i->nb", h2_in_G, h6)
     else:
-        h2_in_G = (xp.matrix_transpose(R_G)[:, None, ...] @ (R1 @ constant(xp, h2, G))[..., None])[..., 0]
+        h2_in_G = (xp.matrix_transpose(R_G)[:, None, ...]
+                   @ (R1 @ constant(xp, h2, G))[..., None])[..., 0]
         d5 = h2_in_G @ constant(xp, h6, G)
     roots5 = rotation_in_plane(h2, h5, h6, d5)  # (N, 2, 2)
     theta5 = _accurate_theta5(roots5, h2, h5, h6, h2_in_G, d5)
@@ -127,8 +129,8 @@ def three_parallel(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
             <= MARGIN_NOISE / xp.maximum(off_axis, 1e-300)
         theta6 = xp.where(free6 | (near6 & within), moved, theta6)
     R6 = axis_rotation(h6, theta6)
-    R14 = xp.matrix_transpose(R1)[:, :, None, ...] @ R_G[:, None, None, ...] @ xp.matrix_transpose(R6) \
-        @ xp.matrix_transpose(R5)
+    R14 = xp.matrix_transpose(R1)[:, :, None, ...] @ R_G[:, None, None, ...] \
+        @ xp.matrix_transpose(R6) @ xp.matrix_transpose(R5)
     v = _perpendicular(h2)
     x = p1_ + rotate(h1, -theta1, (pt - p1_)[:, None, :])  # (N, 2, 3)
     if xp is np:

@@ -30,10 +30,10 @@ from dhkin.ik.subproblems import (
     MARGIN_NOISE,
     Roots,
     constant,
-    owned,
     cross,
     dot,
     namespace,
+    owned,
     rotate,
     rotation_at_distance,
     rotation_in_plane,
@@ -150,7 +150,8 @@ def elbow(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     N = pw.shape[0]
     xp = namespace(pw)
     p1, p2, p3, c = (constant(xp, point, pw) for point in (p1, p2, p3, c))
-    roots1 = rotation_in_plane(h2, h1, pw - p1, float(chain.axes[1] @ (plan.point - chain.points[0])))
+    height = float(chain.axes[1] @ (plan.point - chain.points[0]))  # h2 · (c - p1)
+    roots1 = rotation_in_plane(h2, h1, pw - p1, height)
     theta1 = xp.where(roots1.degenerate[:, None], q_ref[:, :1], -roots1.theta)  # (N, 2)
     x = p1 + rotate(h1, -theta1, (pw - p1)[:, None, :])  # (N, 2, 3)
     distance = _norm(x - p2)

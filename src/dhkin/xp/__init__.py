@@ -57,6 +57,7 @@ if TYPE_CHECKING:
     from dhkin.robot import Robot
 
 __all__ = [
+    "Solutions",
     "fk",
     "fk_all",
     "fk_all_from_table",

@@ -67,7 +67,8 @@ class Candidates:
         xp = namespace(self.valid)  # NumPy, or the array library of dhkin.xp.ik (issue 21)
         codes = xp.zeros(self.valid.shape, dtype=xp.int64)
         for bit, label in enumerate(self.labels):
-            codes = codes | xp.astype(xp.broadcast_to(label.mask, self.valid.shape), xp.int64) << bit
+            mask = xp.broadcast_to(label.mask, self.valid.shape)
+            codes = codes | xp.astype(mask, xp.int64) << bit
         return codes
 
     def label_names(self) -> tuple[tuple[str, str], ...]:
