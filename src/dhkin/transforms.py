@@ -12,7 +12,7 @@ matrices of shape ``(..., 4, 4)`` or ``(..., 3, 3)``.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -378,7 +378,7 @@ def _where(bad: npt.NDArray[np.bool_]) -> str:
     return f" at index {index if len(index) > 1 else index[0]}"
 
 
-def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
+def wrap_angle(angle: Any) -> FloatArray:
     """Wrap angles into (-π, π].
 
     >>> float(wrap_angle(-np.pi)) == float(np.pi)
@@ -409,7 +409,7 @@ def _sine_axis_and_cosine(R: FloatArray) -> tuple[FloatArray, FloatArray]:
     return sine_axis, 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
 
 
-def _as_matrices(R: npt.ArrayLike) -> FloatArray:
+def _as_matrices(R: Any) -> FloatArray:
     from dhkin.ik.subproblems import _inputs
 
     R = _inputs(R)[1]  # NumPy's float array, or an array of another library (issue 21)
@@ -609,7 +609,7 @@ def rotation_from_axis_angle(axis: npt.ArrayLike, angle: npt.ArrayLike) -> Float
     return unit_axis_rotation(axis / length[..., None], angle)
 
 
-def unit_axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
+def unit_axis_rotation(k: Any, theta: Any) -> FloatArray:
     r"""Rodrigues' :math:`\mathrm{rot}(k, \theta)` ``(..., 3, 3)`` of a *unit* axis, unchecked.
 
     The formula of :func:`rotation_from_axis_angle` for callers that hold unit axes
@@ -662,7 +662,7 @@ SINGULAR_TOL = 1e-12
 
 
 def zyz_from_rotation(
-    R: npt.ArrayLike, *, phi_singular: npt.ArrayLike = 0.0, tol: float = SINGULAR_TOL
+    R: Any, *, phi_singular: Any = 0.0, tol: float = SINGULAR_TOL
 ) -> ZYZAngles:
     r"""Both sets of ZYZ Euler angles of ``R`` (the seed's eqs. 2.54–2.59, §4.4).
 

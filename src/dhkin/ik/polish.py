@@ -89,7 +89,7 @@ def pose_error(T_target: npt.ArrayLike, T: npt.ArrayLike) -> tuple[FloatArray, F
     return e_p, rotation_log(M)
 
 
-def pose_distance(T_found: npt.ArrayLike, T_target: npt.ArrayLike) -> FloatArray:
+def pose_distance(T_found: Any, T_target: Any) -> FloatArray:
     r"""Position error [m] plus rotation angle [rad] between poses, ``(..., 4, 4)`` → ``(...)``.
 
     :math:`|p - p^*| + \theta(R^T R^*)`, the angle of :func:`dhkin.transforms.rotation_angle`

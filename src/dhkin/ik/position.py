@@ -233,7 +233,7 @@ def shoulder(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
         y = constant(xp, c, pw) + joint3[..., None] * constant(xp, h3, pw)
         valid3 = xp.broadcast_to((disc >= -1e-9 * scale)[:, None], joint3.shape)
         margin3 = xp.broadcast_to(disc[:, None], joint3.shape)
-        closest = float(np.sqrt(max((c - s) @ (c - s) - b * b, 0.0)))
+        closest = math.sqrt(max(float((c - s) @ (c - s)) - b * b, 0.0))
         value3, low3, high3 = distance, np.full(N, closest), np.full(N, np.inf)
         R3 = xp.broadcast_to(constant(xp, np.eye(3), pw), (*joint3.shape, 3, 3))
         third = ("extended", "reversed")

@@ -169,7 +169,7 @@ def _inputs(*values: Any) -> tuple[Any, ...]:
     return (xp, *(x if _handles(x) else constant(xp, x, like) for x in values))
 
 
-def rotate(k: npt.ArrayLike, theta: npt.ArrayLike, p: npt.ArrayLike) -> FloatArray:
+def rotate(k: Any, theta: Any, p: Any) -> FloatArray:
     r"""Rodrigues' formula: :math:`\mathrm{rot}(k, \theta)\, p`, shapes ``(..., 3)``.
 
     >>> rotate([0.0, 0.0, 1.0], np.pi / 2, [1.0, 0.0, 0.0]).round(12)
@@ -250,7 +250,7 @@ def rotation_in_plane(
 
 
 def rotation_at_distance(
-    k: npt.ArrayLike, p: npt.ArrayLike, q: npt.ArrayLike, d: npt.ArrayLike,
+    k: Any, p: Any, q: Any, d: Any,
     *, tol: float = ROOT_TOL,
 ) -> Roots:
     r"""Subproblem 3: both θ with :math:`|\mathrm{rot}(k,\theta)\,p - q| = d`.
@@ -294,8 +294,8 @@ def rotation_at_distance(
 
 
 def two_rotations(
-    k1: npt.ArrayLike, k2: npt.ArrayLike, p: npt.ArrayLike, q: npt.ArrayLike,
-    *, theta1_free: npt.ArrayLike = 0.0, tol: float = ROOT_TOL,
+    k1: Any, k2: Any, p: Any, q: Any,
+    *, theta1_free: Any = 0.0, tol: float = ROOT_TOL,
 ) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray, BoolArray]:
     r"""Subproblem 2: both (θ1, θ2) with rot(k1, θ1) rot(k2, θ2) p = q.
 
