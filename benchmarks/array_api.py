@@ -29,6 +29,13 @@ is noisy by a factor of up to 3; ratios are of back-to-back runs), float64: PUMA
 batch 100,000, torch eager 67-200 ms against pytorch_kinematics 4,400 ms (22x or more);
 ``torch.compile`` does not help on this CPU (133 ms against 67 ms eager: the finiteness check
 of ``q`` breaks the graph). No GPU was available; the GPU rows are untested.
+
+Closed-form IK (``ik`` rows, every branch; ``--batches 1000 10000 --no-peer``, same machine
+and load): PUMA 560 at 10,000 poses, NumPy compiled ``Robot.ik`` 321 ms, torch eager 115 ms,
+jax jit 102 ms; UR5 at 10,000, 105 ms, 179 ms and 188 ms. Largest deviation from the NumPy
+reference 7e-13 (PUMA) and 2e-10 (UR5, torch: a near-singular pose among 10,000, where a
+different rounding of the same formula is amplified). jaik 0.0.3 installed, but its
+first-use sympy code generation did not finish within 400 s on this CPU: no jaik figures.
 """
 
 from __future__ import annotations
