@@ -12,7 +12,7 @@ matrices of shape ``(..., 4, 4)`` or ``(..., 3, 3)``.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -378,14 +378,16 @@ def _where(bad: npt.NDArray[np.bool_]) -> str:
     return f" at index {index if len(index) > 1 else index[0]}"
 
 
-def wrap_angle(angle: npt.ArrayLike) -> FloatArray:
+def wrap_angle(angle: Any) -> FloatArray:
     """Wrap angles into (-π, π].
 
     >>> float(wrap_angle(-np.pi)) == float(np.pi)
     True
     """
-    angle = np.asarray(angle, dtype=float)
-    wrapped = np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
+    from dhkin.ik.subproblems import _inputs
+
+    xp, angle = _inputs(angle)  # NumPy, or the angle's array library (issue 21)
+    wrapped = np.pi - xp.remainder(np.pi - angle, 2.0 * np.pi)
     return wrapped
 
 
@@ -398,15 +400,19 @@ SMALL_SINE = 1e-12
 
 def _sine_axis_and_cosine(R: FloatArray) -> tuple[FloatArray, FloatArray]:
     r""":math:`\tfrac12 (R - R^T)^\vee = \sin\theta\, u` (..., 3) and :math:`\cos\theta` (...)."""
-    sine_axis = 0.5 * np.stack(
+    from dhkin.ik.subproblems import namespace
+
+    sine_axis = 0.5 * namespace(R).stack(
         [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
         axis=-1,
     )
     return sine_axis, 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
 
 
-def _as_matrices(R: npt.ArrayLike) -> FloatArray:
-    R = np.asarray(R, dtype=float)
+def _as_matrices(R: Any) -> FloatArray:
+    from dhkin.ik.subproblems import _inputs
+
+    R = _inputs(R)[1]  # NumPy's float array, or an array of another library (issue 21)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise InvalidPoseError(f"`R` must have shape (..., 3, 3), got {R.shape}.")
     return R
@@ -424,8 +430,13 @@ def rotation_angle(R: npt.ArrayLike) -> FloatArray:
     >>> round(float(rotation_angle(rot_z(0.3)[:3, :3])), 15)
     0.3
     """
+    from dhkin.ik.subproblems import namespace
+
     sine_axis, cosine = _sine_axis_and_cosine(_as_matrices(R))
-    return np.arctan2(np.linalg.norm(sine_axis, axis=-1), cosine)
+    xp = namespace(sine_axis)
+    if xp is np:
+        return np.arctan2(np.linalg.norm(sine_axis, axis=-1), cosine)
+    return xp.atan2(xp.sqrt(xp.sum(sine_axis * sine_axis, axis=-1)), cosine)
 
 
 def rotation_log(R: npt.ArrayLike) -> FloatArray:
@@ -598,21 +609,30 @@ def rotation_from_axis_angle(axis: npt.ArrayLike, angle: npt.ArrayLike) -> Float
     return unit_axis_rotation(axis / length[..., None], angle)
 
 
-def unit_axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
+def unit_axis_rotation(k: Any, theta: Any) -> FloatArray:
     r"""Rodrigues' :math:`\mathrm{rot}(k, \theta)` ``(..., 3, 3)`` of a *unit* axis, unchecked.
 
     The formula of :func:`rotation_from_axis_angle` for callers that hold unit axes
     (the IK solvers: :func:`dhkin.ik.decoupling.axis_rotation`).
     """
-    k = np.asarray(k, dtype=float)
-    theta = np.asarray(theta, dtype=float)
-    c = np.cos(theta)[..., None, None]
-    s = np.sin(theta)[..., None, None]
-    K = np.zeros((*k.shape[:-1], 3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    from dhkin.ik.subproblems import _inputs, constant
+
+    xp, k, theta = _inputs(k, theta)  # NumPy, or theta's array library (issue 21)
+    c = xp.cos(theta)[..., None, None]
+    s = xp.sin(theta)[..., None, None]
+    if xp is np:
+        K = np.zeros((*k.shape[:-1], 3, 3))
+        K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+        K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+        eye = np.eye(3)
+    else:
+        zero = xp.zeros_like(k[..., 0])
+        K = xp.stack([xp.stack([zero, -k[..., 2], k[..., 1]], axis=-1),
+                      xp.stack([k[..., 2], zero, -k[..., 0]], axis=-1),
+                      xp.stack([-k[..., 1], k[..., 0], zero], axis=-1)], axis=-2)
+        eye = constant(xp, np.eye(3), k)
     outer = k[..., :, None] * k[..., None, :]
-    return c * np.eye(3) + s * K + (1.0 - c) * outer
+    return c * eye + s * K + (1.0 - c) * outer
 
 
 def _numbers(value: npt.ArrayLike, name: str, size: int) -> FloatArray:
@@ -642,7 +662,7 @@ SINGULAR_TOL = 1e-12
 
 
 def zyz_from_rotation(
-    R: npt.ArrayLike, *, phi_singular: npt.ArrayLike = 0.0, tol: float = SINGULAR_TOL
+    R: Any, *, phi_singular: Any = 0.0, tol: float = SINGULAR_TOL
 ) -> ZYZAngles:
     r"""Both sets of ZYZ Euler angles of ``R`` (the seed's eqs. 2.54–2.59, §4.4).
 
@@ -678,31 +698,36 @@ def zyz_from_rotation(
     >>> zyz_from_rotation(R).angles[0].round(12)
     array([0.1, 0.2, 0.3])
     """
-    R = np.asarray(R, dtype=float)
-    sin_theta = np.hypot(R[..., 0, 2], R[..., 1, 2])
+    from dhkin.ik.subproblems import _inputs
+
+    xp, R, phi_singular = _inputs(R, phi_singular)  # NumPy, or R's array library (issue 21)
+    sin_theta = xp.hypot(R[..., 0, 2], R[..., 1, 2])
     singular = sin_theta < tol
-    theta = np.arctan2(sin_theta, R[..., 2, 2])
-    phi = np.where(
+    theta = xp.atan2(sin_theta, R[..., 2, 2])
+    phi = xp.where(
         singular,
-        np.broadcast_to(np.asarray(phi_singular, dtype=float), singular.shape),
-        np.arctan2(R[..., 1, 2], R[..., 0, 2]),
+        xp.broadcast_to(phi_singular, singular.shape),
+        xp.atan2(R[..., 1, 2], R[..., 0, 2]),
     )
     psi = _residual_psi(R, phi, theta)
-    first = np.stack([phi, theta, psi], axis=-1)
-    second = np.where(
-        singular[..., None], first, np.stack([phi + np.pi, -theta, psi + np.pi], axis=-1)
+    first = xp.stack([phi, theta, psi], axis=-1)
+    second = xp.where(
+        singular[..., None], first, xp.stack([phi + np.pi, -theta, psi + np.pi], axis=-1)
     )
-    return ZYZAngles(wrap_angle(np.stack([first, second], axis=-2)), singular)
+    return ZYZAngles(wrap_angle(xp.stack([first, second], axis=-2)), singular)
 
 
 def _residual_psi(R: FloatArray, phi: FloatArray, theta: FloatArray) -> FloatArray:
     r"""ψ with :math:`R_{z,\psi} = R_{y,\theta}^T R_{z,\phi}^T R`: atan2 of its (1,0), (0,0)."""
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
+    from dhkin.ik.subproblems import namespace
+
+    xp = namespace(R)
+    cf, sf = xp.cos(phi), xp.sin(phi)
+    ct, st = xp.cos(theta), xp.sin(theta)
     # rows 0 and 1 of R_z(phi)^T R
     m0 = cf[..., None] * R[..., 0, :] + sf[..., None] * R[..., 1, :]
     m1 = -sf[..., None] * R[..., 0, :] + cf[..., None] * R[..., 1, :]
     # row 0 of R_y(theta)^T M is ct*m0 - st*m2; row 1 is m1
     m2 = R[..., 2, :]
     n0 = ct[..., None] * m0 - st[..., None] * m2
-    return np.arctan2(m1[..., 0], n0[..., 0])
+    return xp.atan2(m1[..., 0], n0[..., 0])
