@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from dhkin._compiled.transforms import rotation_log
+
 __all__ = [
     "BASE",
     "KIND",
@@ -36,12 +38,20 @@ __all__ = [
     "dh_transform",
     "jacobian",
     "pose_distance",
+    "pose_error",
     "write_frame",
     "write_pose",
 ]
 
+INLINE = ("jacobian", "pose_error")
+"""Functions that :func:`dhkin._compiled.compile_functions` inlines into their callers
+(at numba's level): a call passing arrays costs reference counting (atomic) on each of
+them, once per step of an iteration (measured: +8-10% CPU per target of the numerical
+solver, ``benchmarks/ik_numeric.py``)."""
+
 FloatArray = npt.NDArray[np.float64]
 Frame = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
+Twist = tuple[float, float, float, float, float, float]
 
 # the packed chain: [modified, has_tool, base (16), tool (16), links (6 n)]
 BASE, TOOL, LINKS = 2, 18, 34
@@ -239,6 +249,25 @@ def pose_distance(frame: Any, T: Any, n: int) -> float:  # pragma: no cover - co
         t = y / x
         return dp + t * (1.0 - t * t * (1.0 / 3.0 - 0.2 * t * t))
     return dp + math.atan2(y, x)
+
+
+def pose_error(frame: Any, T: Any, n: int) -> Twist:  # pragma: no cover - compiled by numba
+    r"""The pose error twist :math:`[p^* - p;\ \log(R^* R^T)^\vee]` of ``frame`` against
+    ``T[n]`` (4, 4), as :func:`dhkin.ik.polish.pose_error` (the rotation vector of
+    :func:`~dhkin._compiled.transforms.rotation_log`)."""
+    x0, x1, x2, y0, y1, y2, z0, z1, z2, p0, p1, p2 = frame
+    # M = R* R^T, row r: R*[r] against the rows of R (x_r, y_r, z_r)
+    M = (T[n, 0, 0] * x0 + T[n, 0, 1] * y0 + T[n, 0, 2] * z0,
+         T[n, 0, 0] * x1 + T[n, 0, 1] * y1 + T[n, 0, 2] * z1,
+         T[n, 0, 0] * x2 + T[n, 0, 1] * y2 + T[n, 0, 2] * z2,
+         T[n, 1, 0] * x0 + T[n, 1, 1] * y0 + T[n, 1, 2] * z0,
+         T[n, 1, 0] * x1 + T[n, 1, 1] * y1 + T[n, 1, 2] * z1,
+         T[n, 1, 0] * x2 + T[n, 1, 1] * y2 + T[n, 1, 2] * z2,
+         T[n, 2, 0] * x0 + T[n, 2, 1] * y0 + T[n, 2, 2] * z0,
+         T[n, 2, 0] * x1 + T[n, 2, 1] * y1 + T[n, 2, 2] * z1,
+         T[n, 2, 0] * x2 + T[n, 2, 1] * y2 + T[n, 2, 2] * z2)
+    rx, ry, rz = rotation_log(M)
+    return (T[n, 0, 3] - p0, T[n, 1, 3] - p1, T[n, 2, 3] - p2, rx, ry, rz)
 
 
 def dh_transform(a: float, alpha: float, d: float, theta: float) -> Any:  # pragma: no cover

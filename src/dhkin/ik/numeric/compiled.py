@@ -15,6 +15,8 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
+from dhkin._compiled import compile_functions
+from dhkin._compiled.chain import BASE, LINKS, TOOL, jacobian, pose_error
 from dhkin.ik.numeric.reference import (
     _ATTEMPT_STRIDE,
     _S11,
@@ -49,17 +51,15 @@ def kernel() -> Any:
     if "kernel" in _numba_state:
         return _numba_state["kernel"]
     solver = polisher = None
-    numba = _kernels.numba_module()
-    if numba is not None:
+    if _kernels.numba_module() is not None:
         _kernels.announce("numeric")
-        jit = numba.njit(cache=True, nogil=True)
-        for helper in (
-            "_splitmix", "_nb_chain", "_nb_error", "_nb_cost", "_nb_step", "_nb_attempt_seed",
-            "_nb_record", "_nb_sigma_bound",
-        ):
-            globals()[helper] = jit(globals()[helper])
-        solver = jit(_nb_solve)
-        polisher = jit(_nb_polish)
+        namespace = globals()
+        compile_functions(namespace, ("_splitmix", "_nb_packed", "_nb_cost", "_nb_step",
+                                      "_nb_attempt_seed", "_nb_record", "_nb_sigma_bound"),
+                          nogil=True)
+        compiled = compile_functions(namespace, ("_nb_solve", "_nb_polish"), nogil=True)
+        if compiled is not None:
+            solver, polisher = compiled
     _numba_state["kernel"] = solver
     _numba_state["polish"] = polisher
     if solver is not None:
@@ -115,9 +115,9 @@ def run(
     solver(
         np.ascontiguousarray(targets),
         np.empty((0, n)) if near is None else np.ascontiguousarray(near),
-        lower, upper, low, high, chain.links, chain.kinds, chain.modified, chain.base, chain.tool,
-        np.uint64(options.key), options.tol, options.orientation_tol, options.iterations,
-        options.restarts, options.distinct,
+        lower, upper, low, high, robot.packed_chain, chain.kinds, np.uint64(options.key),
+        options.tol, options.orientation_tol, options.iterations, options.restarts,
+        options.distinct,
         np.array([DAMPING_START, DAMPING_DOWN, DAMPING_UP, DAMPING_MIN, DAMPING_MAX,
                   STALL_RATIO, STALL_FLOOR]),
         STALL_STEPS, found, found_error, sigma_bound, count, best_q, best, iterations, attempts,
@@ -135,9 +135,9 @@ def _nb_polish(
 ) -> None:  # pragma: no cover - compiled by numba
     """:func:`newton_polish`, row after row, in place on ``x``."""
     K, n = x.shape
-    R, M, A = np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6))
-    p, e, b = np.empty(3), np.empty(6), np.empty(6)
-    axes, origins = np.empty((n, 3)), np.empty((n, 3))
+    packed = _nb_packed(links, kinds, modified, base, tool)
+    A, e, b = np.empty((6, 6)), np.empty(6), np.empty(6)
+    work = np.empty((n, 6))
     q, moved, free = np.empty(n), np.empty(n), np.empty(n)
     lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
     J = np.empty((6, n))
@@ -147,8 +147,8 @@ def _nb_polish(
         previous = np.inf
         size = np.inf
         for step in range(steps + 1):
-            _nb_chain(q, links, kinds, modified, base, tool, R, p, J, axes, origins)
-            _nb_error(targets[k], R, p, e, M)
+            frame = jacobian(q, packed, J, work)
+            e[0], e[1], e[2], e[3], e[4], e[5] = pose_error(frame, targets, k)
             size = (np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
                     + np.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5]))
             moving = size > converged
@@ -176,101 +176,23 @@ def _nb_polish(
                 jacobians[k, r, j] = J[r, j]
 
 
-def _nb_chain(
-    q: FloatArray, links: FloatArray, kinds: Any, modified: bool, base: FloatArray,
-    tool: FloatArray, R: FloatArray, p: FloatArray, J: FloatArray, axes: FloatArray,
-    origins: FloatArray,
-) -> None:  # pragma: no cover - compiled by numba
-    """Tool pose (R, p) and geometric Jacobian J (6, n) of one configuration.
-
-    ``axes`` and ``origins`` (n, 3) are work space: the joint axes and frame origins.
-    """
-    n = q.shape[0]
-    for r in range(3):
-        for c in range(3):
-            R[r, c] = base[r, c]
-        p[r] = base[r, 3]
-    for i in range(n):
-        a, ca, sa = links[i, 0], links[i, 1], links[i, 2]
-        if kinds[i] == 1:
-            d = q[i] + links[i, 3]
-            theta = links[i, 4]
-        else:
-            d = links[i, 3]
-            theta = q[i] + links[i, 4]
-        ct, st = np.cos(theta), np.sin(theta)
-        if modified:
-            for r in range(3):
-                p[r] += a * R[r, 0]
-                y, z = R[r, 1], R[r, 2]
-                R[r, 1] = y * ca + z * sa
-                R[r, 2] = z * ca - y * sa
-                x, y = R[r, 0], R[r, 1]
-                R[r, 0] = x * ct + y * st
-                R[r, 1] = y * ct - x * st
-                p[r] += d * R[r, 2]
-                axes[i, r] = R[r, 2]
-                origins[i, r] = p[r]
-        else:
-            for r in range(3):
-                axes[i, r] = R[r, 2]
-                origins[i, r] = p[r]
-                x, y = R[r, 0], R[r, 1]
-                R[r, 0] = x * ct + y * st
-                w = y * ct - x * st
-                p[r] += d * R[r, 2] + a * R[r, 0]
-                z = R[r, 2]
-                R[r, 1] = w * ca + z * sa
-                R[r, 2] = z * ca - w * sa
-    for r in range(3):
-        x, y, z = R[r, 0], R[r, 1], R[r, 2]
-        p[r] += x * tool[0, 3] + y * tool[1, 3] + z * tool[2, 3]
-        for c in range(3):
-            R[r, c] = x * tool[0, c] + y * tool[1, c] + z * tool[2, c]
-    for i in range(n):
-        zx, zy, zz = axes[i, 0], axes[i, 1], axes[i, 2]
-        if kinds[i] == 1:
-            J[0, i], J[1, i], J[2, i] = zx, zy, zz
-            J[3, i] = J[4, i] = J[5, i] = 0.0
-        else:
-            rx, ry, rz = p[0] - origins[i, 0], p[1] - origins[i, 1], p[2] - origins[i, 2]
-            J[0, i] = zy * rz - zz * ry
-            J[1, i] = zz * rx - zx * rz
-            J[2, i] = zx * ry - zy * rx
-            J[3, i], J[4, i], J[5, i] = zx, zy, zz
-
-
-def _nb_error(
-    target: FloatArray, R: FloatArray, p: FloatArray, e: FloatArray, M: FloatArray
-) -> None:  # pragma: no cover - compiled by numba
-    """The pose error twist e (6,): p_target - p and the rotation vector of R_target R^T."""
-    for r in range(3):
-        e[r] = target[r, 3] - p[r]
-        for c in range(3):
-            M[r, c] = target[r, 0] * R[c, 0] + target[r, 1] * R[c, 1] + target[r, 2] * R[c, 2]
-    vx = 0.5 * (M[2, 1] - M[1, 2])
-    vy = 0.5 * (M[0, 2] - M[2, 0])
-    vz = 0.5 * (M[1, 0] - M[0, 1])
-    sine = np.sqrt(vx * vx + vy * vy + vz * vz)
-    cosine = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
-    angle = np.arctan2(sine, cosine)
-    if cosine >= -0.99:
-        scale = angle / sine if sine > 1e-12 else 1.0 + angle * angle / 6.0
-        e[3], e[4], e[5] = vx * scale, vy * scale, vz * scale
-        return
-    # near π: the axis from the symmetric part, its sign from the skew part
-    denominator = 2.0 * (1.0 - cosine)
-    best, column = -1.0, 0
-    for c in range(3):
-        value = (2.0 * M[c, c] - 2.0 * cosine) / denominator
-        if value > best:
-            best, column = value, c
-    ax = (M[0, column] + M[column, 0] - (2.0 * cosine if column == 0 else 0.0)) / denominator
-    ay = (M[1, column] + M[column, 1] - (2.0 * cosine if column == 1 else 0.0)) / denominator
-    az = (M[2, column] + M[column, 2] - (2.0 * cosine if column == 2 else 0.0)) / denominator
-    norm = np.sqrt(ax * ax + ay * ay + az * az)
-    sign = -1.0 if ax * vx + ay * vy + az * vz < 0.0 else 1.0
-    e[3], e[4], e[5] = ax / norm * sign * angle, ay / norm * sign * angle, az / norm * sign * angle
+def _nb_packed(links: FloatArray, kinds: Any, modified: bool, base: FloatArray,
+               tool: FloatArray) -> FloatArray:  # pragma: no cover - compiled by numba
+    """The packed chain (:attr:`dhkin._kernels.Chain.packed`, the layout of
+    :mod:`dhkin._compiled.chain`) of the constants of :func:`dhkin.ik.polish.polish_constants`."""
+    n = kinds.shape[0]
+    packed = np.empty(LINKS + 6 * n)
+    packed[0] = 1.0 if modified else 0.0
+    packed[1] = 1.0
+    for r in range(4):
+        for c in range(4):
+            packed[BASE + 4 * r + c] = base[r, c]
+            packed[TOOL + 4 * r + c] = tool[r, c]
+    for j in range(n):
+        packed[LINKS + 6 * j] = 1.0 if kinds[j] == 1 else 0.0
+        for c in range(5):
+            packed[LINKS + 6 * j + 1 + c] = links[j, c]
+    return packed
 
 
 def _nb_cost(e: FloatArray) -> float:  # pragma: no cover - compiled by numba
@@ -433,8 +355,8 @@ def _nb_sigma_bound(J: FloatArray, A: FloatArray) -> float:  # pragma: no cover 
 
 def _nb_solve(
     targets: FloatArray, near: FloatArray, lower: FloatArray, upper: FloatArray,
-    low: FloatArray, high: FloatArray, links: FloatArray, kinds: Any, modified: bool,
-    base: FloatArray, tool: FloatArray, key: Any, tol: float, orientation_tol: float,
+    low: FloatArray, high: FloatArray, packed: FloatArray, kinds: Any, key: Any, tol: float,
+    orientation_tol: float,
     iterations: int, restarts: int, distinct: float, constants: FloatArray, stall_steps: int,
     found: FloatArray, found_error: FloatArray, sigma_bound: FloatArray, count: Any,
     best_q: FloatArray, best: FloatArray, total_steps: Any,
@@ -451,8 +373,6 @@ def _nb_solve(
     m = 6 if n >= 6 else n
     q = np.empty(n)
     candidate = np.empty(n)
-    R = np.empty((3, 3))
-    p = np.empty(3)
     J = np.empty((6, n))
     J_candidate = np.empty((6, n))
     e = np.empty(6)
@@ -460,13 +380,10 @@ def _nb_solve(
     A = np.empty((m, m))
     b = np.empty(m)
     free = np.empty(n)
-    axes = np.empty((n, 3))
-    origins = np.empty((n, 3))
-    M = np.empty((3, 3))
+    work = np.empty((n, 6))
     best_cost = np.empty(N)
     for k in range(N):
         best_cost[k] = np.inf
-        target = targets[k]
         for attempt in range(restarts):
             attempts[k] += 1
             if attempt == 0 and near.shape[0] == N:
@@ -474,8 +391,8 @@ def _nb_solve(
                     q[j] = min(max(near[k, j], lower[j]), upper[j])
             else:
                 _nb_attempt_seed(key, k, attempt, low, high, q)
-            _nb_chain(q, links, kinds, modified, base, tool, R, p, J, axes, origins)
-            _nb_error(target, R, p, e, M)
+            frame = jacobian(q, packed, J, work)
+            e[0], e[1], e[2], e[3], e[4], e[5] = pose_error(frame, targets, k)
             cost = _nb_cost(e)
             reference = cost
             damping = start
@@ -501,11 +418,9 @@ def _nb_solve(
                     reference = cost
                 _nb_step(J, e, q, lower, upper, damping, A, b, free, candidate)
                 total_steps[k] += 1
-                _nb_chain(
-                    candidate, links, kinds, modified, base, tool, R, p, J_candidate, axes,
-                    origins,
-                )
-                _nb_error(target, R, p, e_candidate, M)
+                frame = jacobian(candidate, packed, J_candidate, work)
+                (e_candidate[0], e_candidate[1], e_candidate[2], e_candidate[3], e_candidate[4],
+                 e_candidate[5]) = pose_error(frame, targets, k)
                 cost_candidate = _nb_cost(e_candidate)
                 if cost_candidate < cost:
                     cost = cost_candidate
