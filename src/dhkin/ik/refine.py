@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
+from dhkin._compiled import compile_functions
 from dhkin.ik.polish import (
     compiled_running,
     newton_polish,
@@ -112,17 +113,7 @@ def refine(robot: Robot, plan: Plan, T: FloatArray, result: IKResult | IKBatchRe
     errors[pose_index, slot] = error
     failed = np.zeros(result.valid.shape[0], dtype=bool)
     failed[pose_index[~(error <= SOLUTION_TOL * size)]] = True
-    refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches, method=method,
-                            singular=result.singular, reason=result.reason, error=errors,
-                            within_limits=result.within_limits, owned=True)
-    redo = np.flatnonzero(failed)
-    if redo.size == 0:
-        return refined
-    near = None if q_near is None else np.broadcast_to(
-        np.asarray(q_near, dtype=float).reshape(-1, robot.n), (T.shape[0], robot.n))[redo]
-    other = _general(robot, T[redo], near, limits)
-    assert isinstance(other, IKBatchResult)
-    return _merge(refined, other, redo)
+    return _refined_batch(robot, method, T, result, q, errors, failed, q_near, limits)
 
 
 def _refine_compiled(robot: Robot, kernel: tuple[Any, Any], size: float, method: str,
@@ -148,6 +139,14 @@ def _refine_compiled(robot: Robot, kernel: tuple[Any, Any], size: float, method:
         return IKResult(q=q[0], branches=result.branches, method=method,
                         singular=result.singular, reason=result.reason, error=error[0],
                         within_limits=result.within_limits, owned=True)
+    return _refined_batch(robot, method, T, result, q, error, failed, q_near, limits)
+
+
+def _refined_batch(robot: Robot, method: str, T: FloatArray, result: IKBatchResult,
+                   q: FloatArray, error: FloatArray, failed: npt.NDArray[np.bool_], q_near: Any,
+                   limits: bool) -> IKBatchResult:
+    """The batch ``result`` with its refined rows ``q`` and ``error``, the poses ``failed``
+    (N,) solved by the general 6R instead."""
     refined = IKBatchResult(q=q, valid=result.valid, branches=result.branches, method=method,
                             singular=result.singular, reason=result.reason, error=error,
                             within_limits=result.within_limits, owned=True)
@@ -183,11 +182,11 @@ def _compile() -> Any:
     """Compile :func:`_refine_range` (it calls numeric's compiled polish); False without
     numba (decided: no kernel)."""
     global _polish
-    numba = _kernels.numba_module()
     _polish = polish_kernel()
-    if numba is None or _polish is None:
+    if _polish is None:
         return False
-    return numba.njit(cache=True, nogil=True)(_refine_range)
+    compiled = compile_functions(globals(), ("_refine_range",), nogil=True)
+    return False if compiled is None else compiled[0]
 
 
 def _refine_range(T: Any, q: Any, error: Any, valid: Any, tol: float, links: Any, kinds: Any,
