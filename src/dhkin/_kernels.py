@@ -56,6 +56,7 @@ from dhkin._compiled.chain import (
     write_frame,
     write_pose,
 )
+from dhkin.xp import _frames, _with_tool
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -78,6 +79,9 @@ class Chain:
     packed: FloatArray
     """Everything above in one flat array for the numba kernels (one argument is cheaper
     to pass than seven): ``[modified, has_tool, base (16), tool (16), links (6 n)]``."""
+    terms: tuple[tuple[bool, float, float, float, float, float], ...]
+    """The rows of ``links`` as Python numbers, prismatic a bool: what the recurrence of
+    :mod:`dhkin.xp` reads (Python numbers 0 and ±1 fold away there)."""
 
 
 def compile_chain(
@@ -105,6 +109,8 @@ def compile_chain(
         has_base=not np.array_equal(base, identity),
         has_tool=has_tool,
         packed=packed,
+        terms=tuple((kind == PRISMATIC, a, ca, sa, d, theta)
+                    for kind, a, ca, sa, d, theta in links.tolist()),
     )
 
 
@@ -127,57 +133,15 @@ def _exact_sin(angle: FloatArray) -> FloatArray:
 # --------------------------------------------------------------------------- numpy
 
 
-def _apply_rz(x: Any, y: Any, c: Any, s: Any) -> tuple[Any, Any]:
-    """Columns x, y of :math:`R\\,R_z(\\theta)`."""
-    if isinstance(c, float) and c == 1.0 and s == 0.0:
-        return x, y
-    return x * c + y * s, y * c - x * s
-
-
-def _apply_rx(y: Any, z: Any, c: float, s: float) -> tuple[Any, Any]:
-    """Columns y, z of :math:`R\\,R_x(\\alpha)`."""
-    if s == 0.0:
-        return (y, z) if c > 0 else (-y, -z)
-    if c == 0.0:
-        return (z, -y) if s > 0 else (-z, y)
-    return y * c + z * s, z * c - y * s
-
-
 def chain_numpy(q: FloatArray, chain: Chain, all_frames: bool) -> FloatArray:
-    """Poses ``(N, 4, 4)`` (tool included) or frames ``(N, n+1, 4, 4)`` (no tool) of q (N, n)."""
+    """Poses ``(N, 4, 4)`` (tool included) or frames ``(N, n+1, 4, 4)`` (no tool) of q (N, n).
+
+    The recurrence of :mod:`dhkin.xp` (:func:`dhkin.xp._frames`) with ``xp = numpy``, the
+    columns of each frame ``(3, N)``, written into one array."""
     count = q.shape[0]
     base = chain.base
-    x: Any = np.broadcast_to(base[:3, 0:1], (3, count))
-    y: Any = np.broadcast_to(base[:3, 1:2], (3, count))
-    z: Any = np.broadcast_to(base[:3, 2:3], (3, count))
-    p: Any = np.broadcast_to(base[:3, 3:4], (3, count))
-    frames = [(x, y, z, p)]
-    for i, (kind, a, ca, sa, d, theta) in enumerate(chain.links):
-        variable = q[:, i]
-        if kind == PRISMATIC:
-            ct: Any = float(np.cos(theta)) if theta else 1.0
-            st: Any = float(np.sin(theta)) if theta else 0.0
-            dz: Any = variable + d if d else variable
-        else:
-            angle = variable + theta if theta else variable
-            ct, st = np.cos(angle), np.sin(angle)
-            dz = float(d)
-        if chain.modified:
-            if a:
-                p = p + a * x
-            y, z = _apply_rx(y, z, float(ca), float(sa))
-            x, y = _apply_rz(x, y, ct, st)
-            if not (isinstance(dz, float) and dz == 0.0):
-                p = p + dz * z
-        else:
-            x, w = _apply_rz(x, y, ct, st)
-            if not (isinstance(dz, float) and dz == 0.0):
-                p = p + dz * z
-            if a:
-                p = p + a * x
-            y, z = _apply_rx(w, z, float(ca), float(sa))
-        if all_frames:
-            frames.append((x, y, z, p))
+    start = tuple(np.broadcast_to(base[:3, c : c + 1], (3, count)) for c in range(4))
+    frames = _frames(np, q, chain.terms, chain.modified, start, all_frames)  # type: ignore[arg-type]
     if all_frames:
         out = np.zeros((count, len(frames), 4, 4))
         for k, columns in enumerate(frames):
@@ -185,16 +149,9 @@ def chain_numpy(q: FloatArray, chain: Chain, all_frames: bool) -> FloatArray:
                 out[:, k, :3, j] = column.T
         out[:, :, 3, 3] = 1.0
         return out
-    if chain.has_tool:
-        t = chain.tool
-        x, y, z, p = (
-            x * t[0, 0] + y * t[1, 0] + z * t[2, 0],
-            x * t[0, 1] + y * t[1, 1] + z * t[2, 1],
-            x * t[0, 2] + y * t[1, 2] + z * t[2, 2],
-            p + x * t[0, 3] + y * t[1, 3] + z * t[2, 3],
-        )
+    columns = _with_tool(frames[0], chain.tool) if chain.has_tool else frames[0]
     out = np.empty((count, 4, 4))
-    for j, column in enumerate((x, y, z, p)):
+    for j, column in enumerate(columns):
         out[:, :3, j] = column.T
     out[:, 3, :3] = 0.0
     out[:, 3, 3] = 1.0

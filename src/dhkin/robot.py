@@ -559,8 +559,9 @@ def pose_and_jacobian(robot: Robot, q: npt.ArrayLike) -> tuple[FloatArray, Float
     :math:`[z;\ 0]` for a prismatic one, with :math:`z, o` the axis and origin of
     frame i-1 (standard DH) or frame i (modified DH: the frame that joint i moves),
     and :math:`o_e` the origin of the tool pose :math:`T = {}^{world}T_n\,\text{tool}`.
-    The one NumPy form of the Jacobian: :meth:`Robot.jacobian` and the solvers' Newton
-    steps use it.
+    The formula is the array-API one of :mod:`dhkin.xp` (``dhkin.xp._jacobian``) with
+    ``xp = numpy``, on the frames of :meth:`Robot.fk_all` (compiled where that is):
+    :meth:`Robot.jacobian` and the solvers' Newton steps use it.
 
     Parameters
     ----------
@@ -586,13 +587,11 @@ def pose_and_jacobian(robot: Robot, q: npt.ArrayLike) -> tuple[FloatArray, Float
     axes_frames = (
         frames[..., 1:, :, :] if robot.convention is Convention.MODIFIED else frames[..., :-1, :, :]
     )
-    z = axes_frames[..., :3, 2]  # (..., n, 3)
-    o = axes_frames[..., :3, 3]
+    z = [axes_frames[..., k, 2] for k in range(3)]  # each (..., n)
+    o = [axes_frames[..., k, 3] for k in range(3)]
+    tip = [pose[..., k, 3:4] for k in range(3)]
     revolute = np.array([kind == "R" for kind in robot.kinds])
-    linear = np.where(revolute[:, None], np.cross(z, pose[..., None, :3, 3] - o), z)
-    angular = np.where(revolute[:, None], z, 0.0)
-    J = np.concatenate([np.swapaxes(linear, -1, -2), np.swapaxes(angular, -1, -2)], axis=-2)
-    return pose, J
+    return pose, _xp._jacobian(np, z, o, tip, revolute)
 
 
 @cache

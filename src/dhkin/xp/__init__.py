@@ -1,7 +1,8 @@
 r"""Forward kinematics and the Jacobian on any array library: PyTorch, JAX, CuPy (issue 21).
 
-The same recurrence as the NumPy reference (``dhkin._kernels.chain_numpy``), written
-once against the `array API standard <https://data-apis.org/array-api/>`_ through
+The one NumPy form of the recurrence and of the Jacobian, written once against the
+`array API standard <https://data-apis.org/array-api/>`_ (``dhkin._kernels.chain_numpy``
+and :func:`dhkin.robot.pose_and_jacobian` call it with ``xp = numpy``), through
 ``array_api_compat``: given joint values of shape ``(..., n)`` from any namespace
 (``array_namespace(q)``), float32 or float64, it returns the same kind of array on the
 same device, in the input's float dtype. :meth:`Robot.fk <dhkin.Robot.fk>`,
@@ -49,7 +50,6 @@ import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from dhkin import _kernels
 from dhkin.errors import DHKinError
 from dhkin.joints import Convention
 
@@ -262,13 +262,9 @@ def _run_robot(robot: Robot, q: Any, output: str) -> Any:
     xp = compat.array_namespace(q)
     q = _joint_values(compat, xp, q, robot.n)
     chain = robot._chain
-    links = [
-        (kind == _kernels.PRISMATIC, float(a), float(ca), float(sa), float(d), float(theta))
-        for kind, a, ca, sa, d, theta in chain.links.tolist()
-    ]
     base = chain.base.tolist() if chain.has_base else None
     tool = chain.tool.tolist() if chain.has_tool else None
-    return _evaluate(xp, compat.device(q), q, links, chain.modified, base, tool, output)
+    return _evaluate(xp, compat.device(q), q, chain.terms, chain.modified, base, tool, output)
 
 
 def _run_table(
@@ -341,9 +337,13 @@ def _is(value: Any, number: float) -> bool:
 
 
 def _turn(u: Any, v: Any, c: Any, s: Any) -> tuple[Any, Any]:
-    """Columns u, v turned by the angle of cosine c and sine s: ``(u c + v s, v c - u s)``."""
+    """Columns u, v turned by the angle of cosine c and sine s: ``(u c + v s, v c - u s)``;
+    Python numbers c, s of 0 and ±1 fold away (a twist of 0, ±π/2 or π: no arithmetic)."""
     if isinstance(c, float) and isinstance(s, float):
-        return _kernels._apply_rx(u, v, c, s)  # folds 0 and ±1
+        if s == 0.0:
+            return (u, v) if c > 0 else (-u, -v)
+        if c == 0.0:
+            return (v, -u) if s > 0 else (-v, u)
     return u * c + v * s, v * c - u * s
 
 
@@ -358,29 +358,24 @@ def _cos_sin(xp: Any, angle: Any) -> tuple[Any, Any]:
     return xp.cos(angle), xp.sin(angle)
 
 
-def _frames(
-    xp: Any,
-    where: Any,
-    q: Any,
-    links: Sequence[Link],
-    modified: bool,
-    base: Any,
-    every: bool,
-) -> list[tuple[Any, Any, Any, Any]]:
-    """Columns ``(x, y, z, p)`` of frames 0..n (``every``) or of frame n alone."""
-    shape = (*q.shape[:-1], 3)
-    if base is None:
-        columns = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]
-        start = [xp.asarray(column, dtype=q.dtype, device=where) for column in columns]
-    elif isinstance(base, list):
-        start = [xp.asarray([base[r][c] for r in range(3)], dtype=q.dtype, device=where)
-                 for c in range(4)]
-    else:
-        start = [base[:3, c] for c in range(4)]
-    x, y, z, p = (xp.broadcast_to(column, shape) for column in start)
-    frames = [(x, y, z, p)]
+Columns = tuple[Any, Any, Any, Any]
+"""A frame as its rotation columns x, y, z and origin p, each of shape ``(3, ...)`` (the
+batch last: NumPy's inner loops then run along the batch, not over 3 entries)."""
+
+
+def _frames(xp: Any, q: Any, links: Sequence[Link], modified: bool, start: Columns,
+            every: bool) -> list[Columns]:
+    """Frames 0..n (``every``) or frame n alone of ``q`` (..., n), from frame 0 ``start``
+    (columns of shape (3, ...) that broadcast against the batch).
+
+    The one form of the recurrence (3.5): for every array library, NumPy's included
+    (:func:`dhkin._kernels.chain_numpy` calls it with ``xp = numpy``). It uses only
+    indexing, ``cos``, ``sin`` and arithmetic.
+    """
+    x, y, z, p = start
+    frames = [start]
     for i, (prismatic, a, ca, sa, d, theta) in enumerate(links):
-        variable = q[..., i : i + 1]
+        variable = q[..., i]
         if prismatic:
             ct, st = _cos_sin(xp, theta)
             dz = variable if _is(d, 0.0) else variable + d
@@ -401,7 +396,24 @@ def _frames(
     return frames if every else [(x, y, z, p)]
 
 
-def _with_tool(columns: tuple[Any, Any, Any, Any], tool: Any) -> tuple[Any, Any, Any, Any]:
+def _start(xp: Any, where: Any, q: Any, base: Any) -> Columns:
+    """Frame 0 (``base``: None, a 4x4 list of numbers or a (4, 4) array) as columns
+    (3, ...) broadcast to the batch of ``q``."""
+    shape = (3, *q.shape[:-1])
+    ones = (3,) + (1,) * (len(shape) - 1)
+    if base is None:
+        columns = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]
+        start = [xp.asarray(column, dtype=q.dtype, device=where) for column in columns]
+    elif isinstance(base, list):
+        start = [xp.asarray([base[r][c] for r in range(3)], dtype=q.dtype, device=where)
+                 for c in range(4)]
+    else:
+        start = [base[:3, c] for c in range(4)]
+    x, y, z, p = (xp.broadcast_to(xp.reshape(column, ones), shape) for column in start)
+    return x, y, z, p
+
+
+def _with_tool(columns: Columns, tool: Any) -> Columns:
     """Columns of ``T @ tool``; ``tool`` a 4x4 list of numbers or a (4, 4) array."""
     x, y, z, p = columns
     t = tool if isinstance(tool, list) else [[tool[r, c] for c in range(4)] for r in range(4)]
@@ -413,23 +425,31 @@ def _with_tool(columns: tuple[Any, Any, Any, Any], tool: Any) -> tuple[Any, Any,
     )
 
 
-def _matrix(xp: Any, where: Any, columns: tuple[Any, Any, Any, Any]) -> Any:
-    """The ``(..., 4, 4)`` transform of rotation columns x, y, z and origin p."""
-    top = xp.stack(columns, axis=-1)  # (..., 3, 4)
-    bottom = xp.asarray([[0.0, 0.0, 0.0, 1.0]], dtype=top.dtype, device=where)
-    return xp.concat([top, xp.broadcast_to(bottom, (*top.shape[:-2], 1, 4))], axis=-2)
+def _matrix(xp: Any, where: Any, columns: Columns) -> Any:
+    """The ``(..., 4, 4)`` transform of rotation columns x, y, z and origin p (3, ...)."""
+    x, y, z, p = columns
+    rows = [xp.stack([x[r, ...], y[r, ...], z[r, ...], p[r, ...]], axis=-1) for r in range(3)]
+    bottom = xp.asarray([0.0, 0.0, 0.0, 1.0], dtype=x.dtype, device=where)
+    rows.append(xp.broadcast_to(bottom, rows[0].shape))
+    return xp.stack(rows, axis=-2)
 
 
-def _cross(u: Any, v: Any, xp: Any) -> Any:
-    """``u × v`` over the last axis (the standard's ``linalg.cross`` is an extension)."""
-    return xp.stack(
-        [
-            u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
-            u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
-            u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0],
-        ],
-        axis=-1,
-    )
+def _jacobian(xp: Any, z: Sequence[Any], o: Sequence[Any], tip: Sequence[Any],
+              revolute: Any) -> Any:
+    r"""The geometric Jacobian ``(..., 6, n)``, rows :math:`[v; \omega]`: a revolute column
+    :math:`[z \times (o_e - o);\ z]`, a prismatic one :math:`[z;\ 0]`.
+
+    The one form of the Jacobian (the seed's (3.8)–(3.9)), for every array library:
+    :func:`dhkin.robot.pose_and_jacobian` calls it with ``xp = numpy``. ``z``, ``o``: the
+    three components, each ``(..., n)``, of the axis and a point of each joint; ``tip``:
+    those of the tool origin :math:`o_e`, each ``(..., 1)``; ``revolute``: ``(n,)`` bool.
+    """
+    r = [tip[k] - o[k] for k in range(3)]
+    linear = (z[1] * r[2] - z[2] * r[1], z[2] * r[0] - z[0] * r[2], z[0] * r[1] - z[1] * r[0])
+    zero = xp.zeros_like(z[0])
+    rows = [xp.where(revolute, linear[k], z[k]) for k in range(3)]
+    rows += [xp.where(revolute, z[k], zero) for k in range(3)]
+    return xp.stack(rows, axis=-2)
 
 
 def _evaluate(
@@ -443,19 +463,17 @@ def _evaluate(
     output: str,
 ) -> Any:
     """``fk``, ``fk_all`` or ``jacobian`` of the chain on ``q`` (..., n)."""
+    start = _start(xp, where, q, base)
     if output == "fk":
-        tip = _frames(xp, where, q, links, modified, base, every=False)[0]
+        tip = _frames(xp, q, links, modified, start, every=False)[0]
         return _matrix(xp, where, tip if tool is None else _with_tool(tip, tool))
-    frames = _frames(xp, where, q, links, modified, base, every=True)
+    frames = _frames(xp, q, links, modified, start, every=True)
     if output == "fk_all":
         return xp.stack([_matrix(xp, where, frame) for frame in frames], axis=-3)
     tool_origin = (frames[-1] if tool is None else _with_tool(frames[-1], tool))[3]
     axes = frames[1:] if modified else frames[:-1]  # the frame that joint i turns
-    zero = xp.zeros(tool_origin.shape, dtype=q.dtype, device=where)
-    columns = []
-    for (prismatic, *_), (_, _, z, o) in zip(links, axes):
-        if prismatic:
-            columns.append(xp.concat([z, zero], axis=-1))
-        else:
-            columns.append(xp.concat([_cross(z, tool_origin - o, xp), z], axis=-1))
-    return xp.stack(columns, axis=-1)
+    z = [xp.stack([frame[2][k, ...] for frame in axes], axis=-1) for k in range(3)]
+    o = [xp.stack([frame[3][k, ...] for frame in axes], axis=-1) for k in range(3)]
+    tip = [xp.expand_dims(tool_origin[k, ...], axis=-1) for k in range(3)]
+    revolute = xp.asarray([not link[0] for link in links], device=where)
+    return _jacobian(xp, z, o, tip, revolute)
