@@ -129,11 +129,15 @@ def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> bool:
     return dot(off, up) > 0.0
 
 
-def _wrist(beta: float, R123: Any, F: Any, B: Any, phi_free: float, out: Any,
-           slot: int) -> float:
-    """Write both wrist solutions into out[slot], out[slot + 1]; returns sin of θ5 + β."""
+def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any,
+           phi_free: float, out: Any, ok: Any, slot: int) -> float:
+    """One branch of the arm, ``arm`` = (θ1, θ2, θ3) with R12 R3 its rotation, and both
+    wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns sin of θ5 + β."""
+    for w in range(2):
+        out[slot + w, 0], out[slot + w, 1], out[slot + w, 2] = arm
+        ok[slot + w] = valid
     # X = F^T (R123^T R_G) F R_y(beta) = (R123 F)^T B, B = R_G F R_y(beta) per pose (4.13)
-    X = transposed_product(rotation_product(R123, F), B)
+    X = transposed_product(rotation_product(rotation_product(R12, R3), F), B)
     phi, theta, psi, sin_t = zyz_from_rotation(X, phi_free, FREE_TOL)
     out[slot, 3] = wrap_angle(phi)
     out[slot, 4] = wrap_angle(theta) - beta
@@ -197,15 +201,9 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 y = add(p3, rotate_vector(R3, subtract(point, p3)))
                 t2 = rotation_to(h2, subtract(y, p2), xd)
                 R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
-                R123 = rotation_product(R12, R3)
                 slot = 4 * i1 + 2 * i3
-                for w in range(2):
-                    cand[slot + w, 0] = t1
-                    cand[slot + w, 1] = t2
-                    cand[slot + w, 2] = t3
-                    valid[slot + w] = ok1 and ok3
-                sin5 = _wrist(beta, R123, F, B, q_ref[3], cand, slot)
-                if sin5 < NEAR_SINGULAR:
+                if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], cand, valid,
+                          slot) < NEAR_SINGULAR:
                     delicate = True
                 elbow = add(shoulder, rotate_vector(R12, subtract(p3, p2)))
                 up = elbow_up(h1, shoulder, elbow, pw)
@@ -247,15 +245,9 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 t1 = t1p if ig == 0 else t1m
                 t2 = t2p if ig == 0 else t2m
                 R12 = rotation_product(unit_axis_rotation(h1, t1), unit_axis_rotation(h2, t2))
-                R123 = rotation_product(R12, R3)
                 slot = 4 * i3 + 2 * ig
-                for w in range(2):
-                    cand[slot + w, 0] = t1
-                    cand[slot + w, 1] = t2
-                    cand[slot + w, 2] = j3
-                    valid[slot + w] = ok3 and ok2
-                sin5 = _wrist(beta, R123, F, B, q_ref[3], cand, slot)
-                if sin5 < NEAR_SINGULAR:
+                if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], cand, valid,
+                          slot) < NEAR_SINGULAR:
                     delicate = True
                 h2w = rotate(h1, t1, h2)
                 right = arm_side(h1, h2w, sh, pw)
