@@ -465,8 +465,8 @@ def _evaluate(
     """``fk``, ``fk_all`` or ``jacobian`` of the chain on ``q`` (..., n)."""
     start = _start(xp, where, q, base)
     if output == "fk":
-        tip = _frames(xp, q, links, modified, start, every=False)[0]
-        return _matrix(xp, where, tip if tool is None else _with_tool(tip, tool))
+        last = _frames(xp, q, links, modified, start, every=False)[0]
+        return _matrix(xp, where, last if tool is None else _with_tool(last, tool))
     frames = _frames(xp, q, links, modified, start, every=True)
     if output == "fk_all":
         return xp.stack([_matrix(xp, where, frame) for frame in frames], axis=-3)
