@@ -172,3 +172,24 @@ def joint_gap(robot: Robot, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
     diff = np.where(revolute, np.angle(np.exp(1j * diff)), diff)
     return np.max(np.abs(diff), axis=-1)
 
+
+def sample_q(robot, rng, count):
+    """Joint values inside the limits (±π or ±0.5 m where unlimited), (count, n)."""
+    low, high = robot.qlim
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    default = np.where(revolute, np.pi, 0.5)
+    low = np.where(np.isfinite(low), low, -default)
+    high = np.where(np.isfinite(high), high, default)
+    return rng.uniform(low, high, size=(count, robot.n))
+
+
+def pose_errors(robot, q, T):
+    """Position [m] and orientation [rad] error of fk(q) against T, from the rotation angle."""
+    F = robot.fk(q)
+    position = np.linalg.norm(F[..., :3, 3] - T[..., :3, 3], axis=-1)
+    M = T[..., :3, :3] @ np.swapaxes(F[..., :3, :3], -1, -2)
+    cosine = np.clip((np.trace(M, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
+    skew = np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0],
+                     M[..., 1, 0] - M[..., 0, 1]], axis=-1)
+    angle = np.arctan2(np.linalg.norm(skew, axis=-1) / 2, cosine)
+    return position, angle
