@@ -1010,3 +1010,72 @@ def test_batch_ik_takes_pose_tol(capsys, tmp_path):
     code, _, err = run(capsys, "batch", "fk", "puma560", tmp_path / "q.npy", "--pose-tol", "1e-3")
     assert code == 2
     assert "--pose-tol" in err
+
+
+# ---------------------------------------------------------------------- newcomer pass (issues 14, 18)
+
+
+@pytest.mark.parametrize(("option", "values"), [
+    ("--zyz", ["0", "nan", "0"]), ("--rpy", ["0", "inf", "0"]), ("--quat", ["1", "nan", "0", "0"]),
+    ("--axis-angle", ["0", "0", "1", "nan"]),
+])
+def test_non_finite_orientation_names_the_option_and_value(capsys, option, values) -> None:
+    """Issue 14: `--zyz 0 nan 0` (and --rpy, --quat, --axis-angle) is a usage error (exit 2)
+    whose one line names the option and the value that is not finite."""
+    code, _, err = run(capsys, "ik", "puma560", "--xyz", 0.5, 0.1, 0.3, option, *values)
+    assert code == 2
+    bad = next(value for value in values if value in ("nan", "inf"))
+    assert_one_line_error(err, option, f"'{bad}' is not finite")
+
+
+_POSE_WITH_NAN = ["1", "0", "0", "0", "0", "1", "0", "0", "0", "0", "1", "nan", "0", "0", "0", "1"]
+
+
+@pytest.mark.parametrize(("option", "args"), [
+    ("--pose", ("ik", "puma560", "--pose", *_POSE_WITH_NAN)),
+    ("--q", ("fk", "puma560", "--q", "0", "nan", "0", "0", "0", "0")),
+    ("--from-q", ("ik", "puma560", "--from-q", "0", "0", "inf", "0", "0", "0")),
+    ("--xyz", ("ik", "puma560", "--xyz", "0.5", "nan", "0.3")),
+    ("--arm-angle", ("ik", "iiwa14", "--xyz", "0.5", "0.1", "0.3", "--arm-angle", "nan")),
+    ("--line", ("path", "puma560", "--line", *"0.5 0 0.3 0 0 0 0.5 0.1 nan 0 0 0".split())),
+    ("--pose-tol", ("ik", "puma560", "--xyz", "0.5", "0.1", "0.3", "--pose-tol", "nan")),
+])
+def test_non_finite_numbers_are_usage_errors_naming_the_option(capsys, option, args) -> None:
+    """Issue 14: NaN or inf in any numeric option is a usage error (exit 2, the documented
+    rule for a command line that does not say what the option takes) naming the option,
+    never a message about `T` or `q` from inside the library."""
+    code, _, err = run(capsys, *args)
+    assert code == 2
+    assert_one_line_error(err, option, "finite")
+    assert "`T" not in err and "`q`" not in err
+
+
+def test_exit_status_rule_for_pose_inputs(capsys) -> None:
+    """Issue 14: one rule for exit codes (docs/cli.md): 2 where the command line does not
+    say what the option takes (a word or NaN for a number, the wrong count, a quaternion of
+    norm ≠ 1), 1 where well-formed numbers are refused by the kinematics (16 numbers that
+    are not a rigid transform, no solution)."""
+    T = np.round(dhkin.models.puma560().fk(PUMA_Q), 3).ravel()
+    cases = [
+        (("--pose", *T[:15]), 2), (("--pose", *T[:15], "x"), 2),
+        (("--xyz", 0.5, 0.1, 0.3, "--quat", 1, 1, 0, 0), 2),
+        (("--xyz", 0.5, 0.1, 0.3, "--zyz", 0, 1), 2),
+        (("--pose", *T), 1), (("--xyz", 5, 5, 5), 1),
+    ]
+    for extra, expected in cases:
+        code, _, err = run(capsys, "ik", "puma560", *extra)
+        assert code == expected, (extra, err)
+        assert len(err.splitlines()) == 1
+
+
+def test_path_without_any_step_does_not_print_waypoint_minus_one(capsys) -> None:
+    """Issue 18: a path none of whose waypoints is solved prints no 'waypoint -1'; the
+    summary says that no step was measured and --json's max_step_at is null."""
+    args = ["path", "planar_elbow", "--line", 1, 0.5, 0, 0, 0, 0, 5, 0.5, 0, 0, 0, 0,
+            "--steps", 2]
+    code, out, err = run(capsys, *args)
+    assert code == 1
+    assert "waypoint -1" not in out + err
+    assert "no step measured" in out
+    code, out, _ = run(capsys, *args, "--json")
+    assert json.loads(out)["max_step_at"] is None

@@ -229,8 +229,8 @@ def plot_path(
         if mask.any():
             parts.append(f"{int(mask.sum())} singular")
         largest, at = getattr(path, "max_step", None), getattr(path, "max_step_at", None)
-        if largest is not None and np.isfinite(largest):
-            where = "" if at is None else f" at waypoint {at}"
+        if largest is not None and np.isfinite(largest) and (at is None or at >= 0):
+            where = "" if at is None else f" at waypoint {at}"  # -1: no step was measured
             parts.append(f"largest step {largest:.3g}{where}")
         motion = getattr(path, "total_motion", None)
         if motion is not None and np.isfinite(motion):

@@ -5,8 +5,11 @@
 robot file (``.toml`` or ``.json``, see :mod:`dhkin.files`). Joint values follow
 ``--q`` as separate numbers, in radians, or in degrees with ``--deg`` (prismatic
 joints stay in metres either way). ``--json`` prints machine-readable JSON,
-always in radians and metres. Errors print one line on stderr: exit status 2 for
-a bad command line, 1 for a kinematics failure (no IK solution, a bad robot file).
+always in radians and metres. Errors print one line on stderr that names the option:
+exit status 2 for a bad command line (text that is not what the option takes: a word,
+NaN or inf for a number, the wrong count, a non-unit quaternion), 1 for a kinematics
+failure (well-formed numbers refused or unanswered: a --pose that is not a rigid
+transform, a bad robot file, no IK solution); see docs/cli.md.
 
 =========  ==============================================================
 models     the built-in robots (``dhkin.models``)

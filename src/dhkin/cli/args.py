@@ -33,6 +33,8 @@ from dhkin.transforms import (
 )
 
 __all__ = [
+    "FINITE",
+    "FiniteFloat",
     "Unavailable",
     "gather_numbers",
     "image_file",
@@ -70,6 +72,24 @@ DEGREE_LIKE = 2.0 * np.pi
 looks like degrees: the CLI warns (one turn either way is what radians need)."""
 
 ROBOT_FILE_SUFFIXES = (".toml", ".json")
+
+class FiniteFloat(click.FloatRange):
+    """A click float option that refuses NaN and inf (a usage error naming the option and
+    the value), optionally within a range as :class:`click.FloatRange`."""
+
+    name = "float"
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        number = click.FLOAT.convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"expects a finite number, got {value!r}.", param, ctx)
+        return super().convert(number, param, ctx)
+
+
+FINITE = FiniteFloat()
+"""Any finite float (``type=parse.FINITE``)."""
+
 
 class Unavailable(DHKinError):
     """A part of dhkin that a command needs cannot be imported."""
@@ -148,6 +168,10 @@ def numbers(text: str | None, option: str, count: int | None = None) -> list[flo
         raise click.BadParameter(f"expects numbers, got {text!r} ({wrong[0]!r} is not a number).",
                                  param_hint=option)
     values = [float(word) for word in words]
+    bad = [word for word, value in zip(words, values) if not math.isfinite(value)]
+    if bad:
+        raise click.BadParameter(f"expects finite numbers, got {text!r} ({bad[0]!r} is not "
+                                 "finite).", param_hint=option)
     if count is not None and len(values) != count:
         raise click.BadParameter(f"takes {count} numbers, got {len(values)}.", param_hint=option)
     return values

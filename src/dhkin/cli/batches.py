@@ -28,7 +28,7 @@ from dhkin.tolerances import POSE_TOL
 @click.option("--method", type=click.Choice(["auto", "analytic", "numeric"]), default="auto",
               show_default=True, help="ik: which solver.")
 @click.option("--no-limits", is_flag=True, help="ik: keep solutions outside the joint limits.")
-@click.option("--pose-tol", "pose_tol", type=click.FloatRange(0.0, 1.0, max_open=True),
+@click.option("--pose-tol", "pose_tol", type=parse.FiniteFloat(0.0, 1.0, max_open=True),
               metavar="TOL", help="ik: accept poses whose rotation is orthonormal to within TOL "
               "(largest entry of abs(RᵀR − I)) and solve for the nearest rotation "
               f"[default: {POSE_TOL:g}, which covers 6 printed decimals].")
@@ -88,7 +88,7 @@ def batch(job: str, robot: str, constants: tuple[str, ...], input_path: str,
 @cli.command()
 @robot_argument
 @click.argument("poses_path", metavar="[POSES]", required=False)
-@click.option("--line", "line_ends", nargs=12, type=float, default=None,
+@click.option("--line", "line_ends", nargs=12, type=parse.FINITE, default=None,
               metavar="X Y Z A B C X Y Z A B C",
               help="A straight line from one pose to another instead of POSES: positions [m] "
                    "and KUKA-style angles, R = Rz(A) Ry(B) Rx(C) [rad, or --deg].")
@@ -96,7 +96,7 @@ def batch(job: str, robot: str, constants: tuple[str, ...], input_path: str,
               help="With --line: pieces of the line (steps + 1 waypoints).")
 @click.option("--q", "q_text", metavar="Q1 Q2 ...",
               help="Where the arm starts (default: free, any solution of the first pose).")
-@click.option("--max-step", type=click.FloatRange(0.0, min_open=True), default=None,
+@click.option("--max-step", type=parse.FiniteFloat(0.0, min_open=True), default=None,
               help="The largest joint step that is not a break [rad] (default 0.5).")
 @click.option("--branch", "branch", multiple=True, metavar="LABEL",
               help="A branch label every waypoint must have (elbow-up, no-flip, ...); "
@@ -162,7 +162,8 @@ def path(robot: str, constants: tuple[str, ...], poses_path: str | None,
         "robot": arm.name or robot, "waypoints": len(result), "seconds": seconds,
         "breaks": [{"waypoint": k, "reason": reason} for k, reason in result.breaks],
         "crossings": [{"waypoint": k, "what": text} for k, text in result.crossings],
-        "max_step": result.max_step, "max_step_at": result.max_step_at,
+        "max_step": result.max_step,  # null: no step (no two consecutive waypoints solved)
+        "max_step_at": result.max_step_at if result.max_step_at >= 0 else None,
         "total_motion": result.total_motion, "method": result.method, "output": output,
     }
     if as_json:
@@ -175,8 +176,10 @@ def path(robot: str, constants: tuple[str, ...], poses_path: str | None,
             with np.printoptions(precision=6, suppress=True, linewidth=200):
                 for k, (q, labels) in enumerate(zip(result.q, result.branches)):
                     click.echo(f"{k:6d}  {np.array2string(q)}  {'/'.join(labels)}")
+        largest = (f"largest step {result.max_step:.4g} rad at waypoint {result.max_step_at}"
+                   if result.max_step_at >= 0 else
+                   "no step measured (no two consecutive waypoints have solutions)")
         click.echo(f"path: {len(result)} waypoints in {fmt.duration(seconds)}, "
-                   f"{len(result.breaks)} break(s), largest step {result.max_step:.4g} rad "
-                   f"at waypoint {result.max_step_at}, total motion {result.total_motion:.4g}"
-                   + (f" -> {output}" if output else ""))
+                   f"{len(result.breaks)} break(s), {largest}, total motion "
+                   f"{result.total_motion:.4g}" + (f" -> {output}" if output else ""))
     return 1 if result.breaks else 0

@@ -70,7 +70,7 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
 @click.option("--axis-angle", "axis_angle", metavar="X Y Z ANGLE",
               help=parse.ORIENTATION_OPTIONS["--axis-angle"])
 @click.option("--from-q", "from_q", metavar="Q1 ...", help="The pose that fk gives at these q.")
-@click.option("--pose-tol", "pose_tol", type=click.FloatRange(0.0, 1.0, max_open=True),
+@click.option("--pose-tol", "pose_tol", type=parse.FiniteFloat(0.0, 1.0, max_open=True),
               metavar="TOL", help="Accept a --pose whose rotation is orthonormal to within TOL "
               "(largest entry of abs(RᵀR − I)) and solve for the nearest rotation, or a "
               "--quat whose norm is within TOL of 1 "
@@ -82,7 +82,7 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
 @click.option("--fixed", "fixed_specs", metavar="K=V", multiple=True,
               help="Hold joint K at V (rad, or deg with --deg; m for a slide) and give every "
               "solution of the others; repeatable (a 7-joint arm: one joint).")
-@click.option("--arm-angle", "arm_angle", type=float, metavar="PSI",
+@click.option("--arm-angle", "arm_angle", type=parse.FINITE, metavar="PSI",
               help="For a 7-joint S-R-S arm (iiwa14): every solution at this arm angle "
               "(rad, or deg with --deg), the elbow's place on its circle about the "
               "shoulder-wrist line.")
