@@ -1079,3 +1079,61 @@ def test_path_without_any_step_does_not_print_waypoint_minus_one(capsys) -> None
     assert "no step measured" in out
     code, out, _ = run(capsys, *args, "--json")
     assert json.loads(out)["max_step_at"] is None
+
+
+def test_fixed_in_degrees_prints_the_locked_value_in_degrees(capsys) -> None:
+    """Issue 18: `--fixed 7=30 --deg` states the locked value as 30° in the method line,
+    not as 0.523599 (radians); --json keeps radians as all its angles."""
+    q = [5, 10, 20, -60, 30, 90, 30]
+    args = ("ik", "panda", "--from-q", *q, "--fixed", "7=30", "--deg")
+    code, out, err = run(capsys, *args)
+    assert (code, err) == (0, "")
+    first = out.splitlines()[0]
+    assert "q7 = 30°" in first
+    assert f"{np.radians(30):.6g}" not in first
+    data = run_json(capsys, *args)
+    assert data["fixed"] == {"7": pytest.approx(np.radians(30))}
+
+
+_FORK_URDF = """<robot name="fork">
+  <link name="base_link"/><link name="a"/><link name="b"/>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="a"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="base_link"/><child link="b"/>
+    <origin xyz="0.1 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+</robot>
+"""
+
+
+def test_urdf_messages_name_the_cli_options(capsys, tmp_path) -> None:
+    """Issue 14: `dhkin urdf` of a branching tree says "pass --tip" (its option), not the
+    Python keyword tip_link, and keeps a link's own name ('base_link') as it is; Python's
+    message names the keyword."""
+    pytest.importorskip("yourdfpy")
+    path = tmp_path / "fork.urdf"
+    path.write_text(_FORK_URDF, encoding="utf-8")
+    code, _, err = run(capsys, "urdf", path)
+    assert code == 1
+    assert_one_line_error(err, "pass --tip", "'base_link'")
+    assert "tip_link" not in err
+    with pytest.raises(dhkin.RobotDefinitionError, match="pass tip_link"):
+        dhkin.from_urdf(path)
+    code, _, err = run(capsys, "urdf", path, "--base", "b", "--tip", "b")
+    assert code == 1
+    assert_one_line_error(err, "--base and --tip")
+
+
+def test_ik_reasons_name_the_cli_options(capsys) -> None:
+    """Issue 14: a locked joint outside its limits says "pass --no-limits" in the CLI (and
+    limits=False in Python); --arm-angle on an arm without it names --arm-angle."""
+    robot = dhkin.models.panda()
+    q = [0.1, 0.2, 0.3, -1.0, 0.5, 1.0, 0.5]
+    assert "limits=False" in robot.ik(robot.fk(q), fixed={7: 3.0}).reason
+    code, _, err = run(capsys, "ik", "panda", "--from-q", *q, "--fixed", "7=3.0")
+    assert code == 1
+    assert_one_line_error(err, "pass --no-limits")
+    code, _, err = run(capsys, "ik", "panda", "--from-q", *q, "--arm-angle", 0.5)
+    assert code == 1
+    assert_one_line_error(err, "`--arm-angle`")
+    assert "arm_angle" not in err

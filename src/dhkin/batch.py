@@ -108,7 +108,7 @@ def _row_problems(job: Job, values: FloatArray, tol: float,
         for row in np.flatnonzero(defects.gram_error > rotation_tol):
             gram = defects.gram_error[row]
             problems[int(row)] = (f"rotation part is not orthonormal (|RᵀR − I| = {gram:.2g} > "
-                                  f"{rotation_tol:.2g}; a larger pose_tol accepts it)")
+                                  f"{rotation_tol:.2g}; a larger pose_tol / --pose-tol accepts it)")
         for row in np.flatnonzero((defects.gram_error <= rotation_tol) & (defects.determinant < 0)):
             problems[int(row)] = "rotation part has determinant −1"
     return problems

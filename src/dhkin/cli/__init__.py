@@ -107,7 +107,7 @@ def _run(args: list[str]) -> int:
         _error("aborted")
         return 1
     except DHKinError as error:
-        _error(str(error))
+        _error(parse.in_cli_terms(str(error)))  # the options, not the Python keywords
         return 1
     except _StdoutClosed:  # stdout closed early (`dhkin ... | head`)
         fmt.silence_stdout()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import difflib
 import importlib
 import math
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import ModuleType
@@ -38,6 +39,7 @@ __all__ = [
     "Unavailable",
     "gather_numbers",
     "image_file",
+    "in_cli_terms",
     "joint_values",
     "library",
     "load_robot",
@@ -72,6 +74,34 @@ DEGREE_LIKE = 2.0 * np.pi
 looks like degrees: the CLI warns (one turn either way is what radians need)."""
 
 ROBOT_FILE_SUFFIXES = (".toml", ".json")
+
+CLI_NAMES = {"tip_link": "--tip", "base_link": "--base", "pose_tol": "--pose-tol",
+             "arm_angle": "--arm-angle", "q_near": "--near", "skip_bad": "--skip-bad",
+             "limits=False": "--no-limits", "`fixed`": "`--fixed`", "degrees=True": "--deg"}
+"""The library's keywords that its messages name, and the command line's option for each
+(issue 14: a message names the option of the interface in use)."""
+
+_QUOTED = re.compile(r"('[^']*')")
+_KEYWORD = re.compile("|".join(rf"(?<![\w-]){re.escape(name)}(?![\w=])(?! / --)"
+                               if name[-1].isalnum() or name[-1] == "_" else
+                               rf"(?<![\w-]){re.escape(name)}"
+                               for name in sorted(CLI_NAMES, key=len, reverse=True)))
+
+
+def in_cli_terms(message: str) -> str:
+    """``message`` from the library with the Python keywords it names written as the
+    command line's options (:data:`CLI_NAMES`); quoted names (a link called 'base_link')
+    and a keyword already followed by its option (``skip_bad / --skip-bad``) stay.
+
+    >>> in_cli_terms("the tree below 'base_link' branches; pass tip_link.")
+    "the tree below 'base_link' branches; pass --tip."
+    >>> in_cli_terms("outside its limits; pass limits=False to solve anyway.")
+    'outside its limits; pass --no-limits to solve anyway.'
+    """
+    parts = _QUOTED.split(message)
+    for i in range(0, len(parts), 2):  # the even parts lie outside quotes
+        parts[i] = _KEYWORD.sub(lambda found: CLI_NAMES[found.group(0)], parts[i])
+    return "".join(parts)
 
 class FiniteFloat(click.FloatRange):
     """A click float option that refuses NaN and inf (a usage error naming the option and

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import math
+import re
 from pathlib import Path
 
 import click
@@ -13,6 +15,7 @@ from dhkin.cli import output as fmt
 from dhkin.cli.group import _error, cli, deg_option, json_option, robot_argument
 from dhkin.errors import DHKinError
 from dhkin.ik.result import IKResult
+from dhkin.robot import Robot
 from dhkin.tolerances import POSE_TOL
 
 _ENTRIES = {f"r{i + 1}{j + 1}": (i, j) for j in range(3) for i in range(3)} | {
@@ -114,12 +117,13 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
                     fixed=fixed, **({} if arm_angle is None else {"arm_angle": arm_angle}))
     if not isinstance(result, IKResult):  # one pose gives one IKResult
         raise DHKinError(f"expected one IKResult for one pose, got {type(result).__name__}.")
+    reason = parse.in_cli_terms(result.reason)  # names --no-limits, not limits=False
     error = np.asarray(getattr(result, "error", np.zeros(len(result))))
     within = np.asarray(getattr(result, "within_limits", np.ones(len(result), dtype=bool)))
     if as_json:
         click.echo(fmt.json_text({
             "robot": arm.name or robot, "pose": T, "method": result.method,
-            "singular": bool(result.singular), "reason": result.reason, "count": len(result),
+            "singular": bool(result.singular), "reason": reason, "count": len(result),
             "pose_defect": result.pose_defect,
             **({"fixed": {str(k): v for k, v in fixed.items()}} if fixed else {}),
             **({} if arm_angle is None else {"arm_angle": arm_angle}),
@@ -138,19 +142,33 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
             click.echo(f"wrote {len(result)} solution(s) to {output}", err=True)
     else:
         out = fmt.console()
-        out.print(f"{arm.name or robot}: {len(result)} solution(s) by {result.method}"
+        method = _in_unit(result.method, arm, fixed, degrees)
+        out.print(f"{arm.name or robot}: {len(result)} solution(s) by {method}"
                   + (" (singular pose)" if result.singular else ""))
         if len(result):
             out.print(fmt.ik_table(arm, result.q, result.branches, error, within, degrees))
-        if result.reason and len(result):
-            out.print(f"note: {result.reason}")
+        if reason and len(result):
+            out.print(f"note: {reason}")
         if result.pose_defect:
             out.print(f"note: the rotation of the pose is off orthonormal by |RᵀR − I| = "
                       f"{result.pose_defect:.2g}; solved for the nearest rotation")
     if not len(result):
-        _error(f"no solution: {result.reason or 'the solver found none.'}", "dhkin ik")
+        _error(f"no solution: {reason or 'the solver found none.'}", "dhkin ik")
         return 1
     return 0
+
+
+def _in_unit(method: str, arm: Robot, fixed: dict[int, float] | None, degrees: bool) -> str:
+    """``method`` with the locked values of ``--fixed`` that it states (``locked q7 =
+    0.523599``, in radians) in the unit they were given in: degrees with ``--deg`` for a
+    revolute joint (issue 18). JSON keeps radians, as all of its angles."""
+    if not fixed or not degrees:
+        return method
+    for k, value in fixed.items():
+        if arm.kinds[k - 1] == "R":
+            method = re.sub(rf"\bq{k} = {re.escape(f'{value:.6g}')}(?=[,;]|$)",
+                            f"q{k} = {math.degrees(value):.6g}°", method, count=1)
+    return method
 
 
 @cli.command()
