@@ -1137,3 +1137,15 @@ def test_ik_reasons_name_the_cli_options(capsys) -> None:
     assert code == 1
     assert_one_line_error(err, "`--arm-angle`")
     assert "arm_angle" not in err
+
+
+def test_show_of_iiwa_lists_arm_angle_and_locked_joint_closed_forms(capsys) -> None:
+    """Issue 18: `dhkin show iiwa14` shows the arm-angle (--arm-angle) and locked-joint
+    (--fixed K=V) closed forms beside the numerical solver; --json carries them."""
+    code, out, err = run(capsys, "show", "iiwa14")
+    assert (code, err) == (0, "")
+    assert "--arm-angle PSI" in out and "S-R-S arm" in out
+    assert "--fixed K=V" in out
+    assert "joint 7 locked: closed-form" in out
+    data = run_json(capsys, "show", "iiwa14")
+    assert data["ik_plan"]["redundant"]["arm_angle"].startswith("S-R-S arm")

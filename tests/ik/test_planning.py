@@ -116,3 +116,52 @@ def test_the_near_structured_line_is_filled_by_calibrated_nominal(monkeypatch):
     assert "near-structured: nominal arm within 0.5 mm" in str(found)
     assert dhkin.ik.plan(models.ur10()).calibrated is None
     assert len(asked) == 1
+
+
+@pytest.mark.parametrize("name", ["iiwa14", "panda", "gen3"])
+def test_plan_of_a_seven_joint_arm_lists_the_closed_forms_on_request(name):
+    """Issue 18: the plan of a 7-joint arm shows the arm-angle closed form (or why there is
+    none) and, for each joint k, the method robot.ik(T, fixed={k: v}) uses for the chain
+    left; dhkin show prints them with the CLI's options."""
+    robot = models.get(name)
+    found = dhkin.ik.plan(robot)
+    text = str(found)
+    assert "arm_angle=psi; CLI --arm-angle PSI" in text
+    assert "fixed={k: value}; CLI --fixed K=V" in text
+    q = np.array([0.1, 0.5, 0.3, -1.2, 0.5, 1.0, 0.5])
+    T = robot.fk(q)
+    for k in range(1, 8):
+        method = robot.ik(T, fixed={k: q[k - 1]}).method
+        assert method.endswith(found.redundant[f"fixed {k}"]), (k, method)
+        assert f"joint {k} locked: {found.redundant[f'fixed {k}']}" in text
+    srs = dhkin.ik.srs.applies(robot)
+    assert found.redundant["arm_angle"].startswith("S-R-S arm" if srs else "none: ")
+    if srs:
+        assert len(robot.ik(T, arm_angle=0.3)) > 0
+    assert json.loads(json.dumps(found.as_dict()))["redundant"] == found.redundant
+
+
+def test_plan_of_a_six_joint_arm_has_nothing_on_request():
+    """Issue 18: six joints or fewer have no redundancy: no such section."""
+    found = dhkin.ik.plan(models.puma560())
+    assert found.redundant == {}
+    assert "on request" not in str(found)
+
+
+def test_plan_reports_angles_between_axes_not_their_sines():
+    """Issue 14: axes at right angles are "parallel only to 1.6 rad" (π/2), not "to 1 rad"
+    (the sine); the JSON's measure is the angle, in rad, beside the value the tolerance is
+    applied to."""
+    found = dhkin.ik.plan(models.iiwa14())
+    planar = next(finding for finding in found.findings if finding.family == "planar / SCARA")
+    check = planar.failed[0]
+    assert check.name == "axes 1 and 2 are parallel"
+    assert check.measure == pytest.approx(np.pi / 2)
+    assert check.value == pytest.approx(1.0)
+    assert "parallel only to 1.6 rad" in str(found)
+    assert "only to 1 rad" not in str(found)
+    assert check.as_dict()["measure"] == pytest.approx(np.pi / 2)
+    tilted = Robot.from_table([(0.3, 0.0, 0, 0), (0.3, 2.5, 0, 0), (0.2, 0.0, 0, 0)])
+    far = next(c for f in dhkin.ik.plan(tilted).findings for c in f.failed
+               if c.name == "axes 1 and 3 are parallel")
+    assert far.measure == pytest.approx(np.pi - 2.5)  # the angle between the lines

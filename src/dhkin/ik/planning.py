@@ -21,8 +21,10 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
+
+import numpy as np
 
 from dhkin.ik.structure import Finding, survey
 from dhkin.robot import Robot
@@ -65,6 +67,13 @@ class SolverPlan:
         The near-structured (calibrated) path: what
         :func:`dhkin.ik.calibrated.nominal` returns (the nominal structured arm and
         what was snapped), else None.
+    redundant : dict of str to str
+        For an arm of more than six joints, the closed forms ``robot.ik`` offers on
+        request (issue 18): ``"arm_angle"`` (``robot.ik(T, arm_angle=psi)``, CLI
+        ``--arm-angle``: an S-R-S arm, or why not), ``"fixed k"`` for each joint k of a
+        7-joint arm (``fixed={k: value}``, CLI ``--fixed K=V``: the method of the
+        6-joint chain left), and ``"q_near"`` (what ``"auto"`` does given ``q_near``).
+        Empty for six joints or fewer.
     """
 
     robot: str
@@ -76,6 +85,7 @@ class SolverPlan:
     refined: bool
     findings: tuple[Finding, ...]
     calibrated: Any = None
+    redundant: dict[str, str] = field(default_factory=dict)
 
     def __str__(self) -> str:
         lines = [f"IK plan for {self.robot}, structure tolerance {self.tol:.2g}:"]
@@ -98,6 +108,19 @@ class SolverPlan:
         if self.calibrated is not None:
             lines.append(f"  near-structured: {_describe(self.calibrated)}; poses it cannot "
                          "certify go to the general 6R")
+        if self.redundant:
+            lines.append("  on request, for this redundant arm:")
+            if "arm_angle" in self.redundant:
+                lines.append("    arm angle (arm_angle=psi; CLI --arm-angle PSI): "
+                             f"{self.redundant['arm_angle']}")
+            locked = [(key.removeprefix("fixed "), text) for key, text in self.redundant.items()
+                      if key.startswith("fixed ")]
+            if locked:
+                lines.append("    a locked joint (fixed={k: value}; CLI --fixed K=V), the "
+                             "joints left solved by:")
+                lines.extend(f"      joint {k} locked: {text}" for k, text in locked)
+            if "q_near" in self.redundant:
+                lines.append(f"    given q_near, \"auto\": {self.redundant['q_near']}")
         return "\n".join(lines)
 
     def as_dict(self) -> dict[str, object]:
@@ -107,6 +130,7 @@ class SolverPlan:
             "tol": self.tol, "deviation": self.deviation, "refined": self.refined,
             "findings": [finding.as_dict() for finding in self.findings],
             "calibrated": None if self.calibrated is None else _describe(self.calibrated),
+            "redundant": dict(self.redundant),
         }
 
 
@@ -144,9 +168,21 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
     spherical wrist: the last three axes do not meet in a point (no spherical wrist)
     (axes 4, 5 and 6 meet in a point only to 0.0067 m; the structure tolerance is 1e-06 m)
     """
+    tol = _structure_tol(tol)
+    chosen = _plan(robot, tol)
+    if robot.n > 6:
+        return replace(chosen, redundant=_redundant(robot, tol))
+    return chosen
+
+
+def _structure_tol(tol: float | None) -> float:
     from dhkin.ik.closed_form import structure_tol
 
-    tol = structure_tol(tol)
+    return structure_tol(tol)
+
+
+def _plan(robot: Robot, tol: float) -> SolverPlan:
+    """:func:`plan` without the closed forms a redundant arm offers on request."""
     found = survey(robot, tol)
     name = f"{robot.name!r}" if robot.name else "robot"
     label = f"{name} ({robot.n} joints, {robot.kinds})"
@@ -175,6 +211,40 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
 
     return SolverPlan(label, "numeric", NUMERIC, None, tol, None, False, found.findings,
                       calibrated)
+
+
+LOCKED_VALUE = 0.3
+"""The value [rad or m] a joint is locked at to find the method of the chain left (the
+structure of that chain does not depend on it, except at special values)."""
+
+
+def _redundant(robot: Robot, tol: float) -> dict[str, str]:
+    """The closed forms of a redundant arm on request (:attr:`SolverPlan.redundant`): the
+    arm angle of an S-R-S arm, each locked joint of a 7-joint arm, and ``q_near``."""
+    from dhkin.errors import NoClosedFormError
+    from dhkin.ik import redundant, srs
+    from dhkin.ik.locked import fold
+
+    out: dict[str, str] = {}
+    if robot.n == 7:
+        try:
+            srs.detect(robot, tol)
+        except NoClosedFormError as error:
+            out["arm_angle"] = f"none: {error}"
+        else:
+            out["arm_angle"] = ("S-R-S arm (spherical shoulder, elbow, spherical wrist): every "
+                                "solution, up to 8, at that arm angle")
+        for k in range(1, robot.n + 1):
+            chain = fold(robot, {k: np.array(LOCKED_VALUE)}).chain
+            out[f"fixed {k}"] = _plan(chain, tol).method
+        if redundant.applies(robot):
+            swept = redundant.sweep_joint(robot)
+            out["q_near"] = (f"the solution nearest to q_near over the whole self-motion "
+                             f"(joint {swept} swept, each value in closed form)")
+    else:
+        out["fixed"] = (f"lock {robot.n - 6} joints (fixed={{k: value, ...}}) to leave a "
+                        "6-joint chain, solved as any 6-joint robot")
+    return out
 
 
 def _calibrated(robot: Robot) -> Any:

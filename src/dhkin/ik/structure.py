@@ -148,7 +148,8 @@ class Check:
     value : float
         How far the chain is from it: the sine of the angle between two axes
         (parallel), the cosine of their angle (perpendicular) [rad, to first order],
-        or the largest distance of an axis from the common point [m].
+        or the largest distance of an axis from the common point [m]. The tolerance
+        is applied to it; the text and ``--json`` report :attr:`measure`.
     unit : str
         ``"rad"`` or ``"m"``.
     tol : float
@@ -171,6 +172,20 @@ class Check:
         return self.value <= self.tol
 
     @property
+    def measure(self) -> float:
+        """How far the chain is from the property, as reported: for two axes the angle
+        [rad] by which they miss being parallel or perpendicular (the arcsine of
+        :attr:`value`, in [0, π/2]: axes at right angles are π/2 from parallel, not "1"),
+        for a common point the distance [m] (issue 14).
+
+        >>> round(Check("axes 1 and 2 are parallel", 1.0, "rad", 1e-6).measure, 4)
+        1.5708
+        """
+        if self.unit != "rad" or not np.isfinite(self.value):
+            return self.value
+        return float(np.arcsin(min(self.value, 1.0)))
+
+    @property
     def ok(self) -> bool:
         """The family's condition is met (the property holds, or is absent, as wanted)."""
         return self.holds == self.wanted
@@ -178,20 +193,22 @@ class Check:
     def __str__(self) -> str:
         if self.value == np.inf:
             return f"{self.name}"
+        measure = self.measure
         if self.wanted and self.ok:
-            return f"{self.name} to {self.value:.2g} {self.unit}"
+            return f"{self.name} to {measure:.2g} {self.unit}"
         if self.wanted:
-            return (f"{self.name} only to {self.value:.2g} {self.unit}; "
+            return (f"{self.name} only to {measure:.2g} {self.unit}; "
                     f"the structure tolerance is {self.tol:.2g} {self.unit}")
         if self.ok:
-            return f"{self.name} fails by {self.value:.2g} {self.unit}, as needed"
-        return (f"{self.name} fails by only {self.value:.2g} {self.unit}, within the "
+            return f"{self.name} fails by {measure:.2g} {self.unit}, as needed"
+        return (f"{self.name} fails by only {measure:.2g} {self.unit}, within the "
                 f"structure tolerance {self.tol:.2g} {self.unit}: the family degenerates")
 
     def as_dict(self) -> dict[str, object]:
-        """The check as plain data (for ``--json``)."""
-        return {"property": self.name, "value": self.value, "unit": self.unit, "tol": self.tol,
-                "wanted": self.wanted, "ok": self.ok}
+        """The check as plain data (for ``--json``): ``measure`` in ``unit`` (an angle in
+        rad, or a distance in m), and ``value`` as the tolerance is applied to it."""
+        return {"property": self.name, "value": self.value, "measure": self.measure,
+                "unit": self.unit, "tol": self.tol, "wanted": self.wanted, "ok": self.ok}
 
 
 class _Probe:
