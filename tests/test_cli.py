@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -1012,7 +1013,7 @@ def test_batch_ik_takes_pose_tol(capsys, tmp_path):
     assert "--pose-tol" in err
 
 
-# ---------------------------------------------------------------------- newcomer pass (issues 14, 18)
+# ---------------------------------------------------------------------- newcomer pass, issues 14/18
 
 
 @pytest.mark.parametrize(("option", "values"), [
@@ -1037,7 +1038,8 @@ _POSE_WITH_NAN = ["1", "0", "0", "0", "0", "1", "0", "0", "0", "0", "1", "nan", 
     ("--from-q", ("ik", "puma560", "--from-q", "0", "0", "inf", "0", "0", "0")),
     ("--xyz", ("ik", "puma560", "--xyz", "0.5", "nan", "0.3")),
     ("--arm-angle", ("ik", "iiwa14", "--xyz", "0.5", "0.1", "0.3", "--arm-angle", "nan")),
-    ("--line", ("path", "puma560", "--line", *"0.5 0 0.3 0 0 0 0.5 0.1 nan 0 0 0".split())),
+    ("--line", ("path", "puma560", "--line", "0.5", "0", "0.3", "0", "0", "0", "0.5", "0.1", "nan",
+                "0", "0", "0")),
     ("--pose-tol", ("ik", "puma560", "--xyz", "0.5", "0.1", "0.3", "--pose-tol", "nan")),
 ])
 def test_non_finite_numbers_are_usage_errors_naming_the_option(capsys, option, args) -> None:
@@ -1047,7 +1049,8 @@ def test_non_finite_numbers_are_usage_errors_naming_the_option(capsys, option, a
     code, _, err = run(capsys, *args)
     assert code == 2
     assert_one_line_error(err, option, "finite")
-    assert "`T" not in err and "`q`" not in err
+    assert "`T" not in err
+    assert "`q`" not in err
 
 
 def test_exit_status_rule_for_pose_inputs(capsys) -> None:
@@ -1144,8 +1147,44 @@ def test_show_of_iiwa_lists_arm_angle_and_locked_joint_closed_forms(capsys) -> N
     (--fixed K=V) closed forms beside the numerical solver; --json carries them."""
     code, out, err = run(capsys, "show", "iiwa14")
     assert (code, err) == (0, "")
-    assert "--arm-angle PSI" in out and "S-R-S arm" in out
+    assert "--arm-angle PSI" in out
+    assert "S-R-S arm" in out
     assert "--fixed K=V" in out
     assert "joint 7 locked: closed-form" in out
     data = run_json(capsys, "show", "iiwa14")
     assert data["ik_plan"]["redundant"]["arm_angle"].startswith("S-R-S arm")
+
+
+def _help_examples(capsys: pytest.CaptureFixture[str]) -> list[str]:
+    """Every example command of every command's --help: the lines of its "Examples:"
+    epilog, and the commands quoted as "for example 'dhkin ...'" in an option's help."""
+    from dhkin.cli.group import cli
+
+    found: list[str] = []
+    for name in sorted(cli.commands):
+        code, out, _ = run(capsys, name, "--help")
+        assert code == 0
+        lines = out.splitlines()
+        if "  Examples:" in lines:
+            start = lines.index("  Examples:") + 1
+            found += [line.strip() for line in lines[start:] if line.strip().startswith("dhkin ")]
+        flat = " ".join(out.split())
+        found += re.findall(r"for example '(dhkin [^']+)'", flat)
+    return list(dict.fromkeys(found))
+
+
+def test_every_example_in_the_help_texts_runs(capsys, monkeypatch) -> None:
+    """Issue 14: each example command of a --help text (the epilogs, and --set's example,
+    once 'for example --set a2=0.5', which no real arm takes) runs as written from the
+    project root: exit 0, nothing on stderr."""
+    import shlex
+
+    monkeypatch.chdir(EXAMPLES.parent)
+    examples = _help_examples(capsys)
+    assert len(examples) >= 10
+    assert "dhkin fk articulated --set a2=0.5 --q 0 0 0 0 0 0" in examples
+    for example in examples:
+        if example.startswith("dhkin urdf"):
+            pytest.importorskip("yourdfpy")
+        code, _, err = run(capsys, *shlex.split(example)[1:])
+        assert (code, err) == (0, ""), example

@@ -6,6 +6,7 @@ import pytest
 from dhkin import DHKinError, InvalidPoseError, RobotDefinitionError
 from dhkin._validate import (
     as_dh_row,
+    as_flag,
     as_joint_values,
     as_length,
     as_limits,
@@ -89,3 +90,39 @@ def test_as_dh_row():
         as_dh_row(5, 2)
     with pytest.raises(RobotDefinitionError, match="joint 3: `theta` must be a number"):
         as_dh_row((0, 0, 0, "x"), 3)
+
+
+@pytest.mark.parametrize("value", [True, False, np.True_, np.False_])
+def test_as_flag_accepts_booleans(value):
+    """Issue 14: True, False and NumPy's booleans are flags, returned as bool."""
+    assert as_flag(value, "limits") is bool(value)
+
+
+@pytest.mark.parametrize("value", ["no", "False", 0, 1, None, 1.0, [True]])
+def test_as_flag_refuses_anything_else_naming_the_keyword(value):
+    """Issue 14: 'no' is not True: any non-boolean is an error naming the keyword."""
+    with pytest.raises(DHKinError, match=r"`limits` must be True or False, got "):
+        as_flag(value, "limits")
+
+
+def test_public_flags_are_validated():
+    """Issue 14: robot.ik(T, limits='no') and the other public functions that take flags
+    raise an error naming the keyword instead of reading a string as True."""
+    import dhkin
+
+    robot = dhkin.models.puma560()
+    T = robot.fk(np.full(6, 0.2))
+    calls = {
+        "limits": lambda: robot.ik(T, limits="no"),
+        "check": lambda: robot.ik(T, check="no"),
+        "degrees": lambda: dhkin.Robot.from_table([(1.0, 90, 0, 0)], degrees="no"),
+        "rotate": lambda: dhkin.path.arc(T, [0, 0, 0], [0, 0, 1], 1.0, 3, rotate="no"),
+    }
+    for name, call in calls.items():
+        with pytest.raises(DHKinError, match=f"`{name}` must be True or False, got 'no'"):
+            call()
+    with pytest.raises(DHKinError, match="`limits` must be True or False"):
+        robot.ik_path(dhkin.path.line(T, T, 3), limits="no")
+    with pytest.raises(DHKinError, match="`limits` must be True or False"):
+        robot.reachable(T, limits="no")
+    assert len(robot.ik(T, limits=np.False_)) == len(robot.ik(T, limits=False))

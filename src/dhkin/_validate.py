@@ -89,6 +89,24 @@ def as_near_values(q_near: Any, n: int, count: int) -> FloatArray | None:
     return near
 
 
+def as_flag(value: Any, name: str) -> bool:
+    """A boolean option: True or False (a NumPy bool too), or a :class:`DHKinError` naming
+    ``name``; ``limits='no'`` is an error, not True (issue 14).
+
+    >>> as_flag(np.True_, "limits")
+    True
+    >>> as_flag("no", "limits")
+    Traceback (most recent call last):
+    ...
+    dhkin.errors.DHKinError: `limits` must be True or False, got 'no' (str).
+    """
+    if value is True or value is False:
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    raise DHKinError(f"`{name}` must be True or False, got {_describe(value)}.")
+
+
 def as_tolerance(value: Any, name: str = "tol", *, positive: bool = False) -> float:
     """A tolerance: a finite number >= 0 (> 0 if ``positive``), or a :class:`DHKinError`
     naming ``name``."""

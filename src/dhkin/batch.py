@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from dhkin._validate import as_flag
 from dhkin.batch_io import Chunk, Column, open_reader, open_writer
 from dhkin.errors import DHKinError
 from dhkin.ik.result import BranchTable, IKBatchResult
@@ -108,7 +109,8 @@ def _row_problems(job: Job, values: FloatArray, tol: float,
         for row in np.flatnonzero(defects.gram_error > rotation_tol):
             gram = defects.gram_error[row]
             problems[int(row)] = (f"rotation part is not orthonormal (|RᵀR − I| = {gram:.2g} > "
-                                  f"{rotation_tol:.2g}; a larger pose_tol / --pose-tol accepts it)")
+                                  f"{rotation_tol:.2g}; a larger pose_tol accepts it, "
+                                  "--pose-tol in the CLI)")
         for row in np.flatnonzero((defects.gram_error <= rotation_tol) & (defects.determinant < 0)):
             problems[int(row)] = "rotation part has determinant −1"
     return problems
@@ -312,6 +314,9 @@ def run(
         raise DHKinError(
             f"`job` must be one of {', '.join(Job)}, got {job!r}."
         ) from None
+    skip_bad, degrees = as_flag(skip_bad, "skip_bad"), as_flag(degrees, "degrees")
+    if progress is not None:
+        progress = as_flag(progress, "progress")
     _check_options(job, ik_options, degrees)
     if chunk < 1:
         raise DHKinError(f"`chunk` must be a positive number of rows, got {chunk}.")

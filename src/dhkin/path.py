@@ -32,7 +32,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_float_array, as_joint_values, as_transform, as_vector3
+from dhkin._validate import (
+    as_flag,
+    as_float_array,
+    as_joint_values,
+    as_transform,
+    as_vector3,
+)
 from dhkin.errors import DHKinError
 from dhkin.tolerances import POSE_TOL
 from dhkin.transforms import rigid_pose, rotation_log, unit_axis_rotation
@@ -222,7 +228,7 @@ def arc(T0: npt.ArrayLike, center: npt.ArrayLike, axis: npt.ArrayLike, angle: fl
     R = unit_axis_rotation(a / length, theta)
     out = np.broadcast_to(T0, (count, 4, 4)).copy()
     out[:, :3, 3] = c + (R @ (T0[:3, 3] - c))
-    if rotate:
+    if as_flag(rotate, "rotate"):
         out[:, :3, :3] = R @ T0[:3, :3]
     return out
 

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values, as_transform
+from dhkin._validate import as_flag, as_joint_values, as_transform
 from dhkin.errors import DHKinError
 from dhkin.geometry import characteristic_length, home, joint_ranges
 from dhkin.joints import Convention
@@ -306,6 +306,8 @@ def plot(
     ['x₀', 'y₀', 'z₀']
     >>> plt.close(ax.figure)
     """
+    frames, labels, joints = (as_flag(value, name) for value, name in
+                              ((frames, "frames"), (labels, "labels"), (joints, "joints")))
     configurations = _configurations(robot, q)
     ax = _axes3d(ax)
     scale = characteristic_length(robot)
@@ -451,6 +453,7 @@ def plot_workspace(
     ['3d', 'xy', 'xz', 'yz']
     >>> plt.close(panels["3d"].figure)
     """
+    arm = as_flag(arm, "arm")
     if kind not in ("scatter", "density"):
         raise DHKinError(f"`kind` must be 'scatter' or 'density', got {kind!r}.")
     planes = {"xy": (0, 1, 2), "xz": (0, 2, 1), "yz": (1, 2, 0)}
@@ -567,6 +570,8 @@ def plot_solutions(
     InvalidPoseError
         If ``T`` is not one rigid transform.
     """
+    limits, frames, labels = (as_flag(value, name) for value, name in
+                              ((limits, "limits"), (frames, "frames"), (labels, "labels")))
     target = as_transform(T)
     if target.shape != (4, 4):
         raise DHKinError(f"`T` must be one (4, 4) pose, got shape {target.shape}.")

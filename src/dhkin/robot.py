@@ -23,6 +23,7 @@ from dhkin import _kernels
 from dhkin import xp as _xp
 from dhkin._validate import (
     as_dh_row,
+    as_flag,
     as_float_array,
     as_joint_values,
     as_limits,
@@ -177,7 +178,7 @@ class Robot:
         kinds = _kinds_of(joints, n)
         limits = _per_joint(qlim, n, "qlim")
         labels = _per_joint(names, n, "names")
-        scale = np.pi / 180.0 if degrees else 1.0
+        scale = np.pi / 180.0 if as_flag(degrees, "degrees") else 1.0
         built: list[Joint] = []
         for i, (row, kind) in enumerate(zip(table, kinds), start=1):
             a, alpha, d, theta = as_dh_row(row, i)

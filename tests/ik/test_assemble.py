@@ -35,3 +35,24 @@ def test_pack_drops_outside_limits_and_explains():
     packed = pack(robot, found, T, None, True, "test")
     assert packed.valid.sum() == 0
     assert "q1 = 1" in packed.reason[0]
+
+
+def test_an_arm_of_fewer_than_six_joints_says_what_it_can_set():
+    """Issue 14: a pose a SCARA, a positioning arm or a wrist cannot take says that n joints
+    cannot set a 6-D pose and what this arm sets (not a limit, not a bare miss)."""
+    from dhkin import models
+    from dhkin.transforms import rot_x
+
+    cases = {"scara": "x, y, z and the rotation about its (parallel) joint axes",
+             "cylindrical": "the position of the tool (x, y, z) only",
+             "spherical_wrist": "the orientation only",
+             "planar_elbow": "the position in the plane normal to its joint axes"}
+    for name, sets in cases.items():
+        robot = models.get(name)
+        T = robot.fk(np.full(robot.n, 0.3)) @ rot_x(0.4)
+        T[:3, 3] += 0.01 if name == "spherical_wrist" else 0.0
+        result = robot.ik(T, limits=False)
+        assert len(result) == 0, name
+        assert f"{robot.n} joints cannot set a 6-D pose" in result.reason, name
+        assert sets in result.reason, (name, result.reason)
+        assert "limit" not in result.reason

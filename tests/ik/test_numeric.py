@@ -317,3 +317,17 @@ def test_backends_expose_the_same_run():
                  "STALL_STEPS", "STALL_RATIO", "STALL_FLOOR"):
         assert getattr(compiled, name) is getattr(reference, name)
     assert numeric.DAMPING_START is reference.DAMPING_START
+
+
+def test_failure_of_a_four_joint_arm_says_four_joints_cannot_set_a_pose():
+    """Issue 14: the numerical solver's failure on a 4-joint arm starts with why (4 joints
+    cannot set a 6-D pose in general), and a joint that ends at its limit is no longer
+    blamed ("blocked it")."""
+    robot = Robot.from_table([(0.3, np.pi / 2, 0.2, 0), (0.4, 0, 0, 0), (0.1, np.pi / 2, 0, 0),
+                              (0, 0, 0.3, 0)], joints="RRRR", qlim=[(-2, 2)] * 4)
+    result = robot.ik(translation([0.3, 0.2, 0.1]))
+    assert result.method.startswith("numeric")
+    assert len(result) == 0
+    assert result.reason.startswith("4 joints cannot set a 6-D pose")
+    assert "blocked it" not in result.reason
+    assert len(robot.ik(robot.fk([0.1, 0.2, 0.3, 0.4]))) == 1

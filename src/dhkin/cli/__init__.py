@@ -1,7 +1,8 @@
 """The command-line tool ``dhkin``: forward and inverse kinematics from a shell.
 
 ``dhkin COMMAND ROBOT [options]``, where ROBOT is a built-in model name
-(``dhkin models`` lists them; ``--set a2=0.5`` changes a link constant) or a
+(``dhkin models`` lists them; ``--set a2=0.5`` changes a link constant of the models
+that have one, such as ``articulated``) or a
 robot file (``.toml`` or ``.json``, see :mod:`dhkin.files`). Joint values follow
 ``--q`` as separate numbers, in radians, or in degrees with ``--deg`` (prismatic
 joints stay in metres either way). ``--json`` prints machine-readable JSON,

@@ -75,9 +75,10 @@ looks like degrees: the CLI warns (one turn either way is what radians need)."""
 
 ROBOT_FILE_SUFFIXES = (".toml", ".json")
 
-CLI_NAMES = {"tip_link": "--tip", "base_link": "--base", "pose_tol": "--pose-tol",
-             "arm_angle": "--arm-angle", "q_near": "--near", "skip_bad": "--skip-bad",
-             "limits=False": "--no-limits", "`fixed`": "`--fixed`", "degrees=True": "--deg"}
+CLI_NAMES = {"tip_link": "--tip", "base_link": "--base", "arm_angle": "--arm-angle",
+             "q_near": "--near", "skip_bad": "--skip-bad", "limits=False": "--no-limits",
+             "`fixed`": "`--fixed`", "degrees=True": "--deg"}
+# pose_tol stays: messages that name it say "--pose-tol in the CLI" themselves (dhkin.batch)
 """The library's keywords that its messages name, and the command line's option for each
 (issue 14: a message names the option of the interface in use)."""
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from dhkin.cli import args as parse
 from dhkin.cli import output as fmt
-from dhkin.cli.group import cli, deg_option, json_option, robot_argument
+from dhkin.cli.group import cli, deg_option, examples, json_option, robot_argument
 from dhkin.tolerances import POSE_TOL
 
 
@@ -85,7 +85,8 @@ def batch(job: str, robot: str, constants: tuple[str, ...], input_path: str,
     return 0
 
 
-@cli.command()
+@cli.command(epilog=examples(
+    "dhkin path puma560 --line 0.5 0.1 0.3 0 180 0 0.6 0.1 0.3 0 180 0 --deg --steps 10"))
 @robot_argument
 @click.argument("poses_path", metavar="[POSES]", required=False)
 @click.option("--line", "line_ends", nargs=12, type=parse.FINITE, default=None,

@@ -17,11 +17,22 @@ def _error(message: str, where: str = "dhkin") -> None:
 
 
 
+SET_HELP = ("Change a link constant of a built-in model, named as in its table (for example "
+            "'dhkin fk articulated --set a2=0.5 --q 0 0 0 0 0 0'; the real arms take none, and "
+            "a wrong name lists the model's constants).")
+"""The help of ``--set``: its example runs (tests/test_cli.py runs every example of --help)."""
+
+
+def examples(*commands: str) -> str:
+    """A command's ``--help`` epilog: one example command line per line, each of which runs
+    as written (the tests run them)."""
+    return "\b\nExamples:\n" + "\n".join(f"  {command}" for command in commands)
+
+
 def robot_argument(command: Callable[..., Any]) -> Callable[..., Any]:
     """The ROBOT argument and the ``--set NAME=VALUE`` option of every robot command."""
     command = click.option(
-        "--set", "constants", multiple=True, metavar="NAME=VALUE",
-        help="Change a link constant of a built-in model (for example --set a2=0.5).",
+        "--set", "constants", multiple=True, metavar="NAME=VALUE", help=SET_HELP,
     )(command)
     return click.argument("robot", metavar="ROBOT")(command)
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from dhkin.cli import args as parse
 from dhkin.cli import output as fmt
-from dhkin.cli.group import _error, cli, deg_option, json_option, robot_argument
+from dhkin.cli.group import _error, cli, deg_option, examples, json_option, robot_argument
 from dhkin.errors import DHKinError
 from dhkin.ik.result import IKResult
 from dhkin.robot import Robot
@@ -24,7 +24,9 @@ _ENTRIES = {f"r{i + 1}{j + 1}": (i, j) for j in range(3) for i in range(3)} | {
 """Entries of T_n^0 by the seed's names, in its order (3.43)-(3.44): r11, r21, ..., dz."""
 
 
-@cli.command()
+@cli.command(epilog=examples("dhkin fk puma560 --q 0 0.3 -0.2 0 0.5 0",
+                             "dhkin fk stanford --q 0 30 0.2 0 45 0 --deg",
+                             "dhkin fk articulated --set a2=0.5 --q 0 0 0 0 0 0"))
 @robot_argument
 @click.option("--q", "q_text", metavar="Q1 Q2 ...", help="Joint values, one per joint.")
 @deg_option
@@ -62,7 +64,11 @@ def fk(robot: str, constants: tuple[str, ...], q_text: str | None, degrees: bool
     return 0
 
 
-@cli.command()
+@cli.command(epilog=examples(
+    "dhkin ik puma560 --from-q 0 0.3 -0.2 0 0.5 0",
+    "dhkin ik puma560 --xyz 0.5 0.1 0.3 --rpy 0 180 0 --deg",
+    "dhkin ik panda --from-q 0.1 -0.4 0.2 -2 0.3 1.6 0.3 --fixed 7=0.3",
+    "dhkin ik iiwa14 --from-q 0.3 0.5 -0.4 1.2 0.2 -0.7 0.1 --arm-angle 0.5"))
 @robot_argument
 @click.option("--pose", metavar="T11 ... T44", help="The pose as 16 numbers, row by row.")
 @click.option("--xyz", metavar="X Y Z", help="The position of the tool [m]; its orientation "
@@ -171,7 +177,7 @@ def _in_unit(method: str, arm: Robot, fixed: dict[int, float] | None, degrees: b
     return method
 
 
-@cli.command()
+@cli.command(epilog=examples("dhkin jacobian puma560 --q 0 0.3 -0.2 0 0.5 0"))
 @robot_argument
 @click.option("--q", "q_text", metavar="Q1 Q2 ...", help="Joint values, one per joint.")
 @deg_option
@@ -203,7 +209,8 @@ def jacobian(robot: str, constants: tuple[str, ...], q_text: str | None, degrees
     return 0
 
 
-@cli.command()
+@cli.command(epilog=examples("dhkin symbolic planar_elbow",
+                             "dhkin symbolic stanford --entry dz --symbols"))
 @robot_argument
 @click.option("--latex", is_flag=True, help="LaTeX instead of c1, s1, c12 text.")
 @click.option("--entry", metavar="NAME", help="Only one entry: r11 ... r33, dx, dy or dz.")

@@ -9,7 +9,7 @@ import click
 import numpy as np
 
 from dhkin.cli import args as parse
-from dhkin.cli.group import cli, deg_option, robot_argument
+from dhkin.cli.group import SET_HELP, cli, deg_option, robot_argument
 from dhkin.errors import DHKinError
 from dhkin.robot import Robot
 
@@ -109,7 +109,7 @@ def _joint_path_file(arm: Robot, path_file: str, degrees: bool) -> np.ndarray:
 @cli.command()
 @click.argument("robot", metavar="[ROBOT]", default="articulated")
 @click.option("--set", "constants", multiple=True, metavar="NAME=VALUE",
-              help="Change a link constant of a built-in model (for example --set a2=0.5).")
+              help=SET_HELP)
 @click.option("--port", type=click.IntRange(0, 65535), default=0, show_default=True,
               help="The TCP port on 127.0.0.1 (0: a free one).")
 @click.option("--no-browser", is_flag=True, help="Do not open the page in a browser.")

@@ -12,7 +12,7 @@ import numpy as np
 import dhkin
 from dhkin.cli import args as parse
 from dhkin.cli import output as fmt
-from dhkin.cli.group import cli, deg_option, json_option, robot_argument
+from dhkin.cli.group import cli, deg_option, examples, json_option, robot_argument
 from dhkin.robot import Robot
 
 
@@ -33,7 +33,7 @@ def models(as_json: bool) -> int:
     return 0
 
 
-@cli.command()
+@cli.command(epilog=examples("dhkin show stanford", "dhkin show iiwa14 --json"))
 @robot_argument
 @deg_option
 @json_option
@@ -68,7 +68,8 @@ def _print_robot(arm: Robot, label: str, degrees: bool) -> None:
             out.print(fmt.matrix_table(frame))
 
 
-@cli.command()
+@cli.command(epilog=examples("dhkin urdf examples/ur5.urdf",
+                             "dhkin urdf examples/ur5.urdf --tip tool --deg"))
 @click.argument("file", metavar="FILE")
 @click.option("--base", "base_link", metavar="LINK", help="The base link (default: the root).")
 @click.option("--tip", "tip_link", metavar="LINK", help="The tip link (default: the only leaf).")

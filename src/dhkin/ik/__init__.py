@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_near_values, check_translation
+from dhkin._validate import as_flag, as_near_values, check_translation
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik import closed_form
 from dhkin.ik.poses import checked_pose_tol, rigid, with_defect
@@ -140,6 +140,7 @@ def solve(
     """
     if method not in METHODS:
         raise DHKinError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
+    limits, check = as_flag(limits, "limits"), as_flag(check, "check")  # issue 14: not 'no'
     tol = checked_pose_tol(pose_tol)
     structure = closed_form.structure_tol(structure_tol)
     if options:

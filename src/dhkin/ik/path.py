@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_float_array, as_joint_values
+from dhkin._validate import as_flag, as_float_array, as_joint_values
 from dhkin.errors import DHKinError, InvalidPoseError, NoClosedFormError
 from dhkin.ik.result import BranchTable, IKBatchResult
 
@@ -230,7 +230,7 @@ def options(robot: Robot, q_start: Any, max_step: Any, weights: Any, norm: Any,
     else:
         raise DHKinError(f"`branch` must be a label or a sequence of labels such as "
                          f"('left', 'elbow-up'), got {branch!r}.")
-    return Options(start, limit, w, step_norm, labels, bool(limits))
+    return Options(start, limit, w, step_norm, labels, as_flag(limits, "limits"))
 
 
 # ---------------------------------------------------------------------- joint values

@@ -13,6 +13,7 @@ from typing import Any
 
 import sympy as sp
 
+from dhkin._validate import as_flag
 from dhkin.errors import DHKinError
 
 __all__ = ["to_latex", "to_text"]
@@ -332,7 +333,7 @@ def to_latex(expr: Any, entry: str | None = None, *, matrix: bool = False) -> st
     'd_{y} = a_{1} s_{1} + a_{2} s_{12}'
     """
     printer = _Printer(latex=True)
-    if matrix and isinstance(expr, sp.MatrixBase):
+    if as_flag(matrix, "matrix") and isinstance(expr, sp.MatrixBase):
         rows = [
             " & ".join(printer.expression(expr[i, j]) for j in range(expr.shape[1]))
             for i in range(expr.shape[0])

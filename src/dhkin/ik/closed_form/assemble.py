@@ -198,6 +198,34 @@ def _reasons(
     return ReasonTable(none | singular, explain)
 
 
+def what_it_sets(describe: str, kinds: str) -> str:
+    """What a closed form of fewer than six joints controls of the tool pose, from its
+    description (:attr:`dhkin.ik.structure.Plan.description`) and the joint kinds.
+
+    >>> what_it_sets("SCARA (all axes parallel)", "RRPR")
+    'x, y, z and the rotation about its (parallel) joint axes'
+    >>> what_it_sets("spherical wrist alone (ZYZ angles)", "RRR")
+    'the orientation only (its centre stays where it is)'
+    """
+    revolute, prismatic = kinds.count("R"), kinds.count("P")
+    if "(positioning only)" in describe:
+        return "the position of the tool (x, y, z) only, not its orientation"
+    if describe.startswith("spherical wrist alone"):
+        return "the orientation only (its centre stays where it is)"
+    if "(all axes parallel)" in describe:
+        along = " and the position along them" if prismatic else ""
+        if describe.startswith("SCARA"):
+            about = " and the rotation about its (parallel) joint axes" if revolute >= 3 else \
+                " (not the orientation)"
+            return f"x, y, z{about}"
+        if revolute == 1:
+            return f"the rotation about its joint axis{along}"
+        if revolute == 2:
+            return f"the position in the plane normal to its joint axes{along}"
+        return f"the position in the plane normal to its joint axes, the rotation about them{along}"
+    return f"at most {len(kinds)} of the pose's 6 coordinates"
+
+
 def _why_none(
     robot: Robot, found: Candidates, k: int, valid: BoolArray, solves: BoolArray,
     inside: BoolArray, error: FloatArray, q: FloatArray, describe: str,
@@ -209,8 +237,15 @@ def _why_none(
         return "unreachable: no branch of the closed form has a real solution"
     if not solves[k].any():
         best = float(np.min(error[k][valid[k]]))
+        miss = (f"the closest candidate misses it by {best:.3g} (position [m] + orientation "
+                "[rad])")
+        if robot.n < 6:  # issue 14: too few joints for a 6-D pose, not a limit or a bug
+            joints = f"{robot.n} joint{'s' if robot.n != 1 else ''}"
+            return (f"unreachable: the {robot.n}-joint arm ({describe}) cannot reach this "
+                    f"pose: {joints} cannot set a 6-D pose (position and orientation) in "
+                    f"general, and this arm sets {what_it_sets(describe, robot.kinds)}; {miss}")
         return (f"unreachable: the {robot.n}-joint arm ({describe}) cannot reach this pose; "
-                f"the closest candidate misses it by {best:.3g} (position [m] + orientation [rad])")
+                f"{miss}")
     lower, upper = robot.qlim
     candidates = q[k][solves[k]]
     violation = np.maximum(lower - candidates, 0.0) + np.maximum(candidates - upper, 0.0)

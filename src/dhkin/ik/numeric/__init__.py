@@ -409,8 +409,15 @@ def _failure_reason(
             f"{lower[i] if at_lower[i] else upper[i]:.4g})"
             for i in np.flatnonzero(at_lower | at_upper)
         ]
-        if blocked:
+        if blocked and robot.n < 6:  # the count of joints, not a limit, is the cause
+            text += f" (where joint(s) {', '.join(blocked)} sit at a limit)"
+        elif blocked:
             text += f"; joint(s) {', '.join(blocked)} blocked it"
+    if robot.n < 6:  # issue 14: say why first, in terms a user can act on
+        joints = f"{robot.n} joint{'s' if robot.n != 1 else ''}"
+        text = (f"{joints} cannot set a 6-D pose (position and orientation) in general: a "
+                f"{robot.n}-joint arm reaches only a {robot.n}-dimensional set of poses, such "
+                f"as those of robot.fk(q); {text}")
     distance, reach = _reach(robot, target)
     if distance > reach:
         text += (
