@@ -1188,3 +1188,23 @@ def test_every_example_in_the_help_texts_runs(capsys, monkeypatch) -> None:
             pytest.importorskip("yourdfpy")
         code, _, err = run(capsys, *shlex.split(example)[1:])
         assert (code, err) == (0, ""), example
+
+
+def test_symbolic_of_a_rounded_table_prints_exact_entries_and_says_so(capsys, tmp_path):
+    """Issue 14: `dhkin symbolic` of a file that writes π/2 as 1.570796325 (as rtb-data's
+    PUMA 560 URDF) prints the entries of the exact twist, no 1.8e-9 terms, and one
+    warning line that says which value was taken as exact; --json carries it."""
+    rounded = dhkin.Robot.from_table([(0.5, 1.570796325, 0.1, 0), (0.4, 0, 0, 0)], name="arm")
+    exact = dhkin.Robot.from_table([(0.5, np.pi / 2, 0.1, 0), (0.4, 0, 0, 0)], name="arm")
+    dhkin.save(rounded, tmp_path / "rounded.toml")
+    dhkin.save(exact, tmp_path / "exact.toml")
+    code, out, err = run(capsys, "symbolic", tmp_path / "rounded.toml")
+    assert code == 0
+    assert "e-09" not in out
+    assert out == run(capsys, "symbolic", tmp_path / "exact.toml")[1]
+    lines = err.splitlines()
+    assert len(lines) == 1
+    assert "warning:" in lines[0]
+    assert "joint 1: alpha = 1.570796325 rad as π/2" in lines[0]
+    data = run_json(capsys, "symbolic", tmp_path / "rounded.toml")
+    assert any("1.570796325" in warning for warning in data["warnings"])

@@ -364,3 +364,43 @@ class TestImports:
         assert set(symbolic.__all__) <= set(homes)
         for name, module in homes.items():
             assert getattr(symbolic, name) is getattr(module, name), name
+
+
+def _rounded_puma() -> Robot:
+    """The PUMA 560 as rtb-data's URDF writes it: π/2 as 1.570796325 (1.8e-9 short), a
+    length of 1e-10 m where the table has 0, and a base rotation off by 1.8e-9."""
+    rows = np.array(models.puma560().table)
+    rows[:, 1] = np.where(np.isclose(np.abs(rows[:, 1]), np.pi / 2),
+                          np.sign(rows[:, 1]) * 1.570796325, rows[:, 1])
+    rows[4, 2] = -1.0e-10
+    base = rot_x(1.8e-9)
+    return Robot.from_table(rows, base=base)
+
+
+def test_values_near_exact_ones_are_snapped_and_said_so():
+    """Issue 14: twists within GEOMETRY_TOL (1e-6 rad) of ±π/2, a 1e-10 m length and base
+    entries near 0 / ±1 derive as the exact ones: the rounded PUMA's fk equals the exact
+    PUMA's, no 1.8e-9 float is left, and a DHKinWarning (and snaps()) says what was taken
+    as exact."""
+    from dhkin import DHKinWarning
+    from dhkin.tolerances import GEOMETRY_TOL
+
+    rounded = _rounded_puma()
+    notes = symbolic.snaps(rounded)
+    assert "joint 1: alpha = 1.570796325 rad as π/2 (by 1.8e-09)" in notes
+    assert "joint 5: d = -1e-10 m as 0" in notes
+    assert any(note.startswith("base: ") for note in notes)
+    with pytest.warns(DHKinWarning, match="as exact: joint 1: alpha = 1.570796325"):
+        T = symbolic.fk(rounded)
+    exact = symbolic.fk(models.puma560())
+    assert is_zero(T - exact)
+    assert all(abs(float(f)) > GEOMETRY_TOL for f in T.atoms(sp.Float))
+    assert symbolic.snaps(models.puma560()) == ()
+
+
+def test_values_beyond_the_snap_tolerance_stay_as_they_are():
+    """Issue 14: a twist 1e-5 rad off π/2 is a real twist: not snapped, no warning."""
+    arm = Robot.from_table([(0.5, np.pi / 2 - 1e-5, 0, 0), (0.4, 0, 0, 0)])
+    assert symbolic.snaps(arm) == ()
+    f = symbolic.lambdify(arm)
+    assert_allclose(f([0.3, 0.4]), arm.fk([0.3, 0.4]), atol=1e-12)

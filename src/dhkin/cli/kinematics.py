@@ -231,7 +231,8 @@ def symbolic(robot: str, constants: tuple[str, ...], latex: bool, entry: str | N
     if as_json:
         names = [entry.lower()] if entry is not None else list(_ENTRIES)
         texts = {name: str(render(T, entry=name)).split(" = ", 1)[-1] for name in names}
-        click.echo(fmt.json_text({"robot": arm.name or robot, "entries": texts}))
+        click.echo(fmt.json_text({"robot": arm.name or robot, "entries": texts,
+                                  "warnings": parse.warnings()}))
     else:
         click.echo(render(T, entry=entry.lower() if entry is not None else None))
     return 0

@@ -8,7 +8,9 @@ put in the form a reader of the seed writes by hand:
   ``d{i}`` (prismatic joint i), with the joint's offset added;
 - the twists 0, ±π/2 and π (and any multiple of π/4 or π/6) are exact, so no
   ``6.12e-17`` or ``cos(pi/2)`` is
-  left over, and numeric link lengths are exact rationals (``0.4318`` is
+  left over; a twist or offset within 1e-6 rad of a multiple of π/2 (a file that
+  prints π/2 as ``1.570796325``) is taken as that multiple, and :func:`snaps` and a
+  warning say so, and numeric link lengths are exact rationals (``0.4318`` is
   ``2159/5000``), so no ``1.0*`` either;
 - products of the cosines and sines of *parallel* joints collapse into the
   cosine or sine of the sum of their angles: ``c1 c2 - s1 s2`` is ``c12``
@@ -59,6 +61,7 @@ from dhkin.symbolic.derivation import (
     lambdify,
     position,
     rotation,
+    snaps,  # noqa: F401  (issue 14; outside __all__, which lists the former module's names)
 )
 from dhkin.symbolic.exact import ANGLE_TOL, LENGTH_TOL  # noqa: F401
 from dhkin.symbolic.printer import to_latex, to_text

@@ -7,8 +7,11 @@ seed's form (:mod:`dhkin.symbolic.collapse`); see :mod:`dhkin.symbolic`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from enum import StrEnum
 from fractions import Fraction
 from functools import lru_cache
@@ -19,11 +22,21 @@ import numpy.typing as npt
 import sympy as sp
 
 from dhkin._validate import as_joint_values
-from dhkin.errors import DHKinError
+from dhkin.errors import DHKinError, DHKinWarning
 from dhkin.joints import Convention
 from dhkin.robot import Robot
 from dhkin.symbolic.collapse import _cartesian, _chop, _parallel_groups, _product_to_sum
-from dhkin.symbolic.exact import _exact_angle, _exact_entry, _exact_number, _quarter_turns
+from dhkin.symbolic.exact import (
+    LENGTH_TOL,
+    SNAP_TOL,
+    _exact_angle,
+    _exact_entry,
+    _exact_number,
+    _quarter_turns,
+    quarter_turns_text,
+    snap_angle,
+    snap_unit,
+)
 
 __all__ = [
     "A",
@@ -34,6 +47,7 @@ __all__ = [
     "lambdify",
     "position",
     "rotation",
+    "snaps",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -56,6 +70,78 @@ class Constants(StrEnum):
 
 
 # ---------------------------------------------------------------------- link parameters
+
+
+@dataclass(frozen=True)
+class _Snapped:
+    """A robot's table and frames with the values near exact ones made exact (SNAP_TOL)."""
+
+    fields: tuple[dict[str, float], ...]
+    """Per joint, the snapped value of each field that moved (``alpha``, ``offset``, ...)."""
+    base: FloatArray
+    tool: FloatArray
+    notes: tuple[str, ...]
+
+
+@lru_cache(maxsize=128)
+def _snapped(robot: Robot) -> _Snapped:
+    size = max(1.0, sum(abs(joint.a) + abs(joint.d) for joint in robot.joints))
+    fields: list[dict[str, float]] = []
+    notes: list[str] = []
+    for i, joint in enumerate(robot.joints, start=1):
+        moved: dict[str, float] = {}
+        angles = ["alpha", "offset" if joint.kind == "R" else "theta"]
+        lengths = ["a", "d" if joint.kind == "R" else "offset"]
+        for name in angles:
+            value = float(getattr(joint, name))
+            snapped, k = snap_angle(value)
+            if k is not None:
+                moved[name] = snapped
+                notes.append(f"joint {i}: {name} = {value!r} rad as {quarter_turns_text(k)} "
+                             f"(by {abs(value - snapped):.2g})")
+        for name in lengths:
+            value = float(getattr(joint, name))
+            if LENGTH_TOL <= abs(value) <= SNAP_TOL * size:
+                moved[name] = 0.0
+                notes.append(f"joint {i}: {name} = {value:.3g} m as 0")
+        fields.append(moved)
+    frames = []
+    for name in ("base", "tool"):
+        frame = np.asarray(getattr(robot, name), dtype=float)
+        exact = frame.copy()
+        exact[:3, :3] = np.vectorize(snap_unit)(frame[:3, :3])
+        exact[:3, 3] = np.where(np.abs(frame[:3, 3]) <= SNAP_TOL * size, 0.0, frame[:3, 3])
+        change = float(np.max(np.abs(exact - frame)))
+        if change > LENGTH_TOL:
+            notes.append(f"{name}: entries near 0 or ±1 as exact (by at most {change:.2g})")
+        frames.append(exact)
+    return _Snapped(tuple(fields), frames[0], frames[1], tuple(notes))
+
+
+def snaps(robot: Robot) -> tuple[str, ...]:
+    """What the derivations of ``robot`` take as exact that its table holds only nearly:
+    a twist or offset within :data:`~dhkin.symbolic.exact.SNAP_TOL` (1e-6 rad,
+    :data:`dhkin.tolerances.GEOMETRY_TOL`) of a multiple of π/2, a length within it
+    (times the arm's size) of 0, entries of ``base``/``tool`` within it of 0 or ±1. One
+    line each; empty where the table is exact. A robot file or URDF that prints π/2 as
+    ``1.570796325`` then derives as π/2, without 1.8e-9 terms (issue 14); :func:`fk`,
+    :func:`A` and :func:`T` warn (:class:`~dhkin.DHKinWarning`) when they snap.
+
+    Examples
+    --------
+    >>> from dhkin import Robot
+    >>> snaps(Robot.from_table([(0.5, 1.570796325, 0, 0)]))
+    ('joint 1: alpha = 1.570796325 rad as π/2 (by 1.8e-09)',)
+    """
+    return _snapped(_check_robot(robot)).notes
+
+
+def _say_snapped(robot: Robot) -> None:
+    """Warn once per call that values of ``robot`` were taken as exact (:func:`snaps`)."""
+    notes = _snapped(robot).notes
+    if notes:
+        warnings.warn(f"the symbolic derivation takes values within {SNAP_TOL:g} of exact "
+                      f"ones as exact: {'; '.join(notes)}", DHKinWarning, stacklevel=3)
 
 
 def joint_symbols(robot: Robot, *, first_joint: int = 1) -> tuple[Any, ...]:
@@ -88,6 +174,9 @@ def _link_parameters(
 ) -> tuple[Any, Any, Any, Any]:
     """Exact ``(a, alpha, d, theta)`` of a link (1..n), the joint variable included."""
     joint = robot.joints[link - 1]
+    moved = _snapped(robot).fields[link - 1]
+    if moved:  # the values near exact ones, as those (SNAP_TOL)
+        joint = dataclasses.replace(joint, **moved)
     symbolic = constants is Constants.SYMBOLS
     i = link + first_joint - 1  # the number the symbols carry
     # In a modified-DH robot, joint i carries Craig's a_{i-1} and alpha_{i-1}.
@@ -141,8 +230,9 @@ class _Chain:
             c, s = self.joint_trig[i]
             self.values[c], self.values[s] = sp.cos(theta), sp.sin(theta)
         self.links = [self._link_entries(i) for i in range(1, robot.n + 1)]
-        self.base = self._frame(robot.base)
-        self.tool = self._frame(robot.tool)
+        snapped = _snapped(robot)
+        self.base = self._frame(snapped.base)
+        self.tool = self._frame(snapped.tool)
         symbols: set[Any] = set(self.values)
         matrices = [matrix for link in self.links for matrix in link]
         for matrix in (*matrices, self.base, self.tool):
@@ -327,6 +417,7 @@ def A(robot: Robot, i: int, constants: str = "numeric", *, first_joint: int = 1)
     robot = _check_robot(robot)
     i = robot._check_index(i, 1, "i")
     first = _check_first(first_joint)
+    _say_snapped(robot)
     return sp.Matrix(_derive(robot, Constants.parse(constants), i - 1, i, False, first))
 
 
@@ -350,6 +441,7 @@ def T(
     i = robot._check_index(i, 0, "i")
     j = robot._check_index(j, 0, "j")
     first = _check_first(first_joint)
+    _say_snapped(robot)
     return sp.Matrix(_derive(robot, Constants.parse(constants), i, j, False, first))
 
 
@@ -395,6 +487,7 @@ def fk(robot: Robot, constants: str = "numeric", *, first_joint: int = 1) -> Any
     """
     robot = _check_robot(robot)
     first = _check_first(first_joint)
+    _say_snapped(robot)
     return sp.Matrix(_derive(robot, Constants.parse(constants), 0, robot.n, True, first))
 
 
