@@ -1208,3 +1208,24 @@ def test_symbolic_of_a_rounded_table_prints_exact_entries_and_says_so(capsys, tm
     assert "joint 1: alpha = 1.570796325 rad as π/2" in lines[0]
     data = run_json(capsys, "symbolic", tmp_path / "rounded.toml")
     assert any("1.570796325" in warning for warning in data["warnings"])
+
+
+def test_ik_says_how_many_solutions_the_limits_dropped(capsys) -> None:
+    """Issue 14: `dhkin ik puma560 ...` with limits says "N solution(s) (M more outside the
+    joint limits; --no-limits shows them)" where --no-limits gives N + M, and --json has
+    "outside_limits": M (null with --no-limits, which returns them all)."""
+    args = ("ik", "puma560", "--from-q", 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+    everything = run_json(capsys, *args, "--no-limits")
+    limited = run_json(capsys, *args)
+    more = everything["count"] - limited["count"]
+    assert more > 0
+    assert limited["outside_limits"] == more
+    assert everything["outside_limits"] is None
+    assert sum(not s["within_limits"] for s in everything["solutions"]) == more
+    code, out, err = run(capsys, *args)
+    assert (code, err) == (0, "")
+    first = out.splitlines()[0]
+    assert first.startswith(f"puma560: {limited['count']} solution(s) ({more} more outside the "
+                            "joint limits; --no-limits shows them) by closed-form")
+    code, out, _ = run(capsys, *args, "--no-limits")
+    assert "more outside" not in out

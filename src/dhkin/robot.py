@@ -442,6 +442,8 @@ class Robot:
         result = _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
                              arm_angle=arm_angle, **options)
         object.__setattr__(result, "revolute", self._revolute)  # for result.nearest
+        if limits:  # issue 14: for IKResult.outside_limits, counted when it is read
+            object.__setattr__(result, "asked", (self, method, fixed, arm_angle, options))
         return result
 
     def ik_path(

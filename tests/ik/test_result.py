@@ -115,3 +115,30 @@ def test_nearest_compares_revolute_angles_modulo_a_turn():
     assert np.allclose(np.angle(np.exp(1j * (chosen - q))), 0.0, atol=1e-9)
     batch = robot.ik(np.stack([T, T])).nearest(q)
     assert np.allclose(np.angle(np.exp(1j * (batch - q))), 0.0, atol=1e-9)
+
+
+def test_outside_limits_counts_what_the_limits_dropped():
+    """Issue 14: robot.ik(T) of the PUMA gives fewer solutions than limits=False; the
+    result says how many more lie outside the joint limits (repr too), each of them one of
+    limits=False's solutions flagged outside; limits=False counts nothing."""
+    puma = models.puma560()
+    T = puma.fk([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    limited, everything = puma.ik(T), puma.ik(T, limits=False)
+    outside = int(np.count_nonzero(~everything.within_limits))
+    assert outside > 0
+    assert limited.outside_limits == outside == len(everything) - len(limited)
+    assert f"({outside} more outside the joint limits; limits=False shows them)" in repr(limited)
+    assert limited.limits_note("--no-limits").endswith("--no-limits shows them")
+    assert everything.outside_limits is None
+    assert everything.limits_note() == ""
+    inside = models.ur5()
+    assert inside.ik(inside.fk(np.full(6, 0.3))).outside_limits == 0
+
+
+def test_outside_limits_is_none_where_not_counted():
+    """Issue 14: the numerical solver (one solution, not all) and a result built by hand
+    count nothing: None, and no note."""
+    puma = models.puma560()
+    T = puma.fk([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    assert puma.ik(T, method="numeric").outside_limits is None
+    assert IKResult(q=np.zeros((1, 2))).outside_limits is None

@@ -130,7 +130,7 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
         click.echo(fmt.json_text({
             "robot": arm.name or robot, "pose": T, "method": result.method,
             "singular": bool(result.singular), "reason": reason, "count": len(result),
-            "pose_defect": result.pose_defect,
+            "pose_defect": result.pose_defect, "outside_limits": result.outside_limits,
             **({"fixed": {str(k): v for k, v in fixed.items()}} if fixed else {}),
             **({} if arm_angle is None else {"arm_angle": arm_angle}),
             "solutions": [
@@ -149,7 +149,9 @@ def ik(robot: str, constants: tuple[str, ...], pose: str | None, xyz: str | None
     else:
         out = fmt.console()
         method = _in_unit(result.method, arm, fixed, degrees)
-        out.print(f"{arm.name or robot}: {len(result)} solution(s) by {method}"
+        dropped = result.limits_note("--no-limits")  # issue 14: what the limits dropped
+        out.print(f"{arm.name or robot}: {len(result)} solution(s)"
+                  + (f" ({dropped})" if dropped else "") + f" by {method}"
                   + (" (singular pose)" if result.singular else ""))
         if len(result):
             out.print(fmt.ik_table(arm, result.q, result.branches, error, within, degrees))

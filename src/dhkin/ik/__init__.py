@@ -140,7 +140,10 @@ def solve(
     """
     if method not in METHODS:
         raise DHKinError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
-    limits, check = as_flag(limits, "limits"), as_flag(check, "check")  # issue 14: not 'no'
+    if limits is not True and limits is not False:  # issue 14: 'no' is an error, not True
+        limits = as_flag(limits, "limits")
+    if check is not True and check is not False:
+        check = as_flag(check, "check")
     tol = checked_pose_tol(pose_tol)
     structure = closed_form.structure_tol(structure_tol)
     if options:

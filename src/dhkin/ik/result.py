@@ -224,6 +224,11 @@ class IKResult:
         ``|RᵀR − I|`` of the target's rotation part R, which was then projected onto
         the nearest rotation before solving (``robot.ik(T, pose_tol=...)``); 0.0
         where it was orthonormal to 1e-9 and used as given.
+    outside_limits : int or None
+        How many more solutions lie outside the joint limits, dropped by
+        ``limits=True`` (a property, counted when first read; see
+        :attr:`outside_limits`). ``limits=False`` returns them, flagged in
+        ``within_limits``.
     """
 
     q: FloatArray
@@ -240,6 +245,9 @@ class IKResult:
     revolute: tuple[bool, ...] | None = field(default=None, repr=False)
     """Which joints are revolute (set by :meth:`dhkin.Robot.ik`): :meth:`nearest` compares
     their angles modulo 2π. None: every joint as given."""
+    asked: Any = field(default=None, repr=False)
+    """How :meth:`dhkin.Robot.ik` was called with ``limits=True`` (the robot, ``method``,
+    ``fixed``, ``arm_angle``, options), for :attr:`outside_limits`; None otherwise."""
 
     def __post_init__(self) -> None:
         if self.owned:
@@ -275,13 +283,61 @@ class IKResult:
         result = object.__new__(cls)
         result.__dict__.update(q=q, branches=branches, method=method, singular=False, reason="",
                                error=error, within_limits=within_limits, pose_defect=0.0,
-                               owned=True, revolute=None)
+                               owned=True, revolute=None, asked=None)
         return result
 
     @property
     def n(self) -> int:
         """Number of joints."""
         return int(self.q.shape[1])
+
+    @property
+    def outside_limits(self) -> int | None:
+        """How many more solutions the pose has outside the joint limits, which
+        ``robot.ik(T)`` (``limits=True``) dropped (issue 14): "2 solutions, 6 more outside
+        the joint limits" instead of a silent 2 where ``limits=False`` gives 8.
+
+        Counted when first read (then kept), by solving the same pose again with
+        ``limits=False``; the pose is ``fk`` of the first solution. None where it is not
+        counted: ``limits=False`` (every solution is returned, ``within_limits`` flags
+        them), no solution (:attr:`reason` says why, limits included), a solver that
+        gives one solution rather than every one (the numerical solver, the global
+        nearest of a 7-joint arm), or a result not made by :meth:`dhkin.Robot.ik`.
+
+        Examples
+        --------
+        >>> from dhkin import models
+        >>> puma = models.puma560()
+        >>> T = puma.fk([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+        >>> result = puma.ik(T)
+        >>> len(result), result.outside_limits, len(puma.ik(T, limits=False))
+        (4, 4, 8)
+        >>> result.limits_note()
+        '4 more outside the joint limits; limits=False shows them'
+        """
+        known = self.__dict__.get("_outside_limits", False)
+        if known is not False:
+            return known
+        count: int | None = None
+        if self.asked is not None and len(self) and "closed-form" in self.method \
+                and not self.method.startswith("global nearest"):
+            robot, method, fixed, arm_angle, options = self.asked
+            if fixed is not None:  # the same locked values, as the first solution holds them
+                fixed = {k: self.q[0, k - 1] for k in fixed}
+            everything = robot.ik(robot.fk(self.q[0]), limits=False, method=method,
+                                  fixed=fixed, arm_angle=arm_angle, **options)
+            count = int(np.count_nonzero(~np.asarray(everything.within_limits)))
+        object.__setattr__(self, "_outside_limits", count)
+        return count
+
+    def limits_note(self, option: str = "limits=False") -> str:
+        """"N more outside the joint limits; ``option`` shows them" where
+        :attr:`outside_limits` is N > 0, else "" (``option``: how the interface in use
+        says it, ``--no-limits`` in the CLI)."""
+        count = self.outside_limits
+        if not count:
+            return ""
+        return f"{count} more outside the joint limits; {option} shows them"
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -314,10 +370,10 @@ class IKResult:
         return self.q[int(np.argmin(configuration_distance(self.q, q, self.revolute)))].copy()
 
     def __repr__(self) -> str:
+        note = self.limits_note()
         lines = [
-            f"IKResult({len(self)} solution(s), method={self.method!r}"
-            + (", singular" if self.singular else "")
-            + ")"
+            f"IKResult({len(self)} solution(s)" + (f" ({note})" if note else "")
+            + f", method={self.method!r}" + (", singular" if self.singular else "") + ")"
         ]
         if self.reason:
             lines.append(f"  reason: {self.reason}")

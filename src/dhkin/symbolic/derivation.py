@@ -176,7 +176,7 @@ def _link_parameters(
     joint = robot.joints[link - 1]
     moved = _snapped(robot).fields[link - 1]
     if moved:  # the values near exact ones, as those (SNAP_TOL)
-        joint = dataclasses.replace(joint, **moved)
+        joint = dataclasses.replace(joint, **moved)  # type: ignore[arg-type]
     symbolic = constants is Constants.SYMBOLS
     i = link + first_joint - 1  # the number the symbols carry
     # In a modified-DH robot, joint i carries Craig's a_{i-1} and alpha_{i-1}.
