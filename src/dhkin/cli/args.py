@@ -83,10 +83,10 @@ CLI_NAMES = {"tip_link": "--tip", "base_link": "--base", "arm_angle": "--arm-ang
 (issue 14: a message names the option of the interface in use)."""
 
 _QUOTED = re.compile(r"('[^']*')")
-_KEYWORD = re.compile("|".join(rf"(?<![\w-]){re.escape(name)}(?![\w=])(?! / --)"
-                               if name[-1].isalnum() or name[-1] == "_" else
-                               rf"(?<![\w-]){re.escape(name)}"
-                               for name in sorted(CLI_NAMES, key=len, reverse=True)))
+_KEYWORD = re.compile("|".join(  # a word of its own: not part of a name or a file's path
+    rf"(?<![\w\-/\\.]){re.escape(name)}(?![\w=/\\-]|\.\w)(?! / --)"
+    if name[-1].isalnum() or name[-1] == "_" else rf"(?<![\w\-/\\.]){re.escape(name)}"
+    for name in sorted(CLI_NAMES, key=len, reverse=True)))
 
 
 def in_cli_terms(message: str) -> str:
@@ -98,6 +98,8 @@ def in_cli_terms(message: str) -> str:
     "the tree below 'base_link' branches; pass --tip."
     >>> in_cli_terms("outside its limits; pass limits=False to solve anyway.")
     'outside its limits; pass --no-limits to solve anyway.'
+    >>> in_cli_terms("/tmp/base_link.urdf: pass tip_link")
+    '/tmp/base_link.urdf: pass --tip'
     """
     parts = _QUOTED.split(message)
     for i in range(0, len(parts), 2):  # the even parts lie outside quotes
