@@ -277,6 +277,25 @@ class _Setup(NamedTuple):
     closing: FloatArray
     """``X_6 @ tool``: with ``chain.base`` it turns a target T into the loop's
     ``K = X_6 H^{-1} = X_6 tool T^{-1} base``."""
+    regular: _Regular | None = None
+    """The constants of the compiled path through the first elimination
+    (:func:`_regular_setup`), or None where it does not apply."""
+
+
+class _Regular(NamedTuple):
+    """What :func:`~dhkin.ik.general6r.compiled.solve_regular` reads of a robot, for its
+    best elimination (regular, both dialytic joints revolute)."""
+
+    order: tuple[int, ...]
+    samples: FloatArray
+    left: FloatArray | None
+    """The left side's tensor (1, 14, 27) where it is the same for every pose, else None."""
+    Q_right: FloatArray
+    weight: FloatArray
+    shifts: tuple[float, float]
+    tolerances: FloatArray
+    probe: FloatArray
+    polish: Any
 
 
 @lru_cache(maxsize=64)
@@ -304,7 +323,37 @@ def _plan(robot: Robot) -> _Setup:
     order = tuple((shift, missing) for _, missing, _, shift in sorted(scores))
     closing = rr.closing(chain) @ np.asarray(robot.tool, dtype=float)
     closing.setflags(write=False)
-    return _Setup(chain, order, _size(robot, chain), closing)
+    size = _size(robot, chain)
+    return _Setup(chain, order, size, closing, _regular_setup(robot, chain, order[0], size))
+
+
+def _regular_setup(robot: Robot, chain: rr.StandardChain, best: tuple[int, int],
+                   size: float) -> _Regular | None:
+    """The constants of the compiled path for the elimination ``best`` (shift, missing),
+    or None where that elimination has a singular pencil or a prismatic dialytic joint
+    (the NumPy forms handle those)."""
+    shift, missing = best
+    order = tuple((shift + i) % 6 for i in range(6))
+    slides = tuple(bool(chain.prismatic[j]) for j in order)
+    if missing or slides[3] or slides[4]:
+        return None
+    shifts = (rr.DIALYTIC_SHIFT, rr.DIALYTIC_SHIFT)
+    _, Q_right, weight = rr._basis(slides[2:5], slides[:2])
+    left = None
+    if not {order[2], order[3], order[4]} & {0, 5}:  # the left side holds no pose
+        constants = tuple(tuple(float(field[j]) for j in order[2:5])
+                          for field in (chain.a, chain.alpha, chain.d, chain.theta))
+        left = rr._constant_left_tensor((constants, slides[2:5], shifts))[None]
+    from dhkin.ik.general6r.pencil import SPURIOUS_RANK_TOL, SPURIOUS_RESIDUAL_TOL
+    from dhkin.ik.polish import polish_constants
+
+    tolerances = np.array([rr.GOOD_CONDITION, rr.IMAGINARY_TOL, SPURIOUS_RANK_TOL,
+                           SPURIOUS_RESIDUAL_TOL, *shifts, rr.PLANE_TOL, rr.DOUBLE_NULL_TOL,
+                           CONDITION_LIMIT, CONVERGED_TOL * size, STALL_RATIO, NEWTON_DAMPING,
+                           ACCEPT_TOL * size])
+    return _Regular(order, np.ascontiguousarray(rr._right_samples(slides[0], slides[1])), left,
+                    np.ascontiguousarray(Q_right), np.ascontiguousarray(weight), shifts,
+                    tolerances, rr._probe(12), polish_constants(robot))
 
 
 def _scale(chain: rr.StandardChain) -> float:
@@ -332,29 +381,25 @@ def _chain_pose(chain: rr.StandardChain, q: FloatArray) -> FloatArray:
 
 def _solve_chunk(robot: Robot, T: FloatArray, near: FloatArray | None, limits: bool) -> tuple[
         FloatArray, BoolArray, FloatArray, BoolArray, BoolArray, list[str]]:
-    chain, order, size, closing = _plan(robot)
-    N = T.shape[0]
-    loop = rr.loop_of_closing(chain, closing @ inverse(T) @ chain.base)
-    pieces_q, pieces_valid = [], []
-    pending = np.arange(N)
-    best_cond = np.full(N, np.inf)
-    for shift, missing in order:
-        sub = rr.LoopLinks(*(field[pending] for field in loop))
-        q, valid, cond = rr.candidates(sub, chain.prismatic, shift, missing)
-        full_q = np.full((N, q.shape[1], 6), np.nan)
-        full_valid = np.zeros((N, q.shape[1]), dtype=bool)
-        full_q[pending], full_valid[pending] = q, valid
-        pieces_q.append(full_q)
-        pieces_valid.append(full_valid)
-        best_cond[pending] = np.minimum(best_cond[pending], cond)
-        pending = pending[cond > CONDITION_LIMIT]
-        if pending.size == 0:
-            break
-    degenerate = best_cond > CONDITION_LIMIT
-    q = np.concatenate(pieces_q, axis=1)
-    valid = np.concatenate(pieces_valid, axis=1)
-    q, error, smallest = _polish(robot, T, q, valid, size)
-    valid &= error < ACCEPT_TOL * size
+    setup = _plan(robot)
+    chain = setup.chain
+    regular = _solve_regular(setup, T)
+    if regular is None:
+        q, valid, error, smallest, degenerate = _polished_candidates(robot, setup, T)
+    else:  # the compiled path; poses it hands back take the NumPy forms
+        q, valid, error, smallest, back = regular
+        degenerate = np.zeros(T.shape[0], dtype=bool)
+        if np.any(back):
+            index = np.nonzero(back)[0]
+            parts = _polished_candidates(robot, setup, T[index])
+            width = max(q.shape[1], parts[0].shape[1])
+            q, valid, error, smallest = (_pad(array, width, fill) for array, fill in
+                                         ((q, np.nan), (valid, False), (error, np.inf),
+                                          (smallest, 1.0)))
+            q[index], valid[index], error[index], smallest[index] = (
+                _pad(array, width, fill) for array, fill in
+                zip(parts[:4], (np.nan, False, np.inf, 1.0), strict=True))
+            degenerate[index] = parts[4]
     revolute = ~chain.prismatic
     # one array per row: q (6), error, smallest singular value ratio (, within limits)
     tidied = _rr_kernels.tidy(q, error, smallest, valid, revolute, robot.qlim, DEDUPLICATE_TOL)
@@ -387,6 +432,64 @@ def _solve_chunk(robot: Robot, T: FloatArray, near: FloatArray | None, limits: b
     reason = [REASONS[c] % f if c == 2 else REASONS[c]  # one sentence per pose, as a tuple is
               for c, f in zip(case.tolist(), found.tolist(), strict=True)]
     return q, valid, error, within, singular, reason
+
+
+def _solve_regular(setup: _Setup, T: FloatArray) -> tuple[
+        FloatArray, BoolArray, FloatArray, FloatArray, BoolArray] | None:
+    """The candidates of :func:`_polished_candidates` from the compiled path
+    (:func:`~dhkin.ik.general6r.compiled.solve_regular`) and the poses it hands back;
+    None where it does not apply (no numba, or no regular first elimination)."""
+    regular = setup.regular
+    if regular is None or _rr_kernels.running() is None:
+        return None
+    T = np.ascontiguousarray(T, dtype=float)
+    left = regular.left
+    if left is None:  # the left side holds the pose: formed in NumPy
+        chain = setup.chain
+        loop = rr.loop_of_closing(chain, setup.closing @ inverse(T) @ chain.base)
+        slides = tuple(bool(chain.prismatic[j]) for j in regular.order)
+        left = np.ascontiguousarray(rr._left_tensor(
+            loop, chain.prismatic, regular.order[2:5], regular.shifts,
+            rr._basis(slides[2:5], slides[:2])[0]))
+    out = _rr_kernels.solve_regular(
+        T, setup.closing, setup.chain, regular.order, regular.samples, left, regular.Q_right,
+        regular.weight, rr.MOBIUS_ANGLES, regular.tolerances, regular.probe, regular.polish,
+        NEWTON_STEPS, STALL_STEPS)
+    if out is None:
+        return None
+    q, valid, error, smallest, _cond, back = out
+    return q, valid, error, smallest, back
+
+
+def _polished_candidates(robot: Robot, setup: _Setup, T: FloatArray) -> tuple[
+        FloatArray, BoolArray, FloatArray, FloatArray, BoolArray]:
+    """Candidates of every elimination in the order of the plan (the next one for the
+    poses where one is ill-conditioned), polished: q, valid (accepted), pose error, σ
+    ratio and whether every elimination was degenerate."""
+    chain, order, size, closing = setup.chain, setup.order, setup.size, setup.closing
+    N = T.shape[0]
+    loop = rr.loop_of_closing(chain, closing @ inverse(T) @ chain.base)
+    pieces_q, pieces_valid = [], []
+    pending = np.arange(N)
+    best_cond = np.full(N, np.inf)
+    for shift, missing in order:
+        sub = rr.LoopLinks(*(field[pending] for field in loop))
+        q, valid, cond = rr.candidates(sub, chain.prismatic, shift, missing)
+        full_q = np.full((N, q.shape[1], 6), np.nan)
+        full_valid = np.zeros((N, q.shape[1]), dtype=bool)
+        full_q[pending], full_valid[pending] = q, valid
+        pieces_q.append(full_q)
+        pieces_valid.append(full_valid)
+        best_cond[pending] = np.minimum(best_cond[pending], cond)
+        pending = pending[cond > CONDITION_LIMIT]
+        if pending.size == 0:
+            break
+    degenerate = best_cond > CONDITION_LIMIT
+    q = np.concatenate(pieces_q, axis=1)
+    valid = np.concatenate(pieces_valid, axis=1)
+    q, error, smallest = _polish(robot, T, q, valid, size)
+    valid &= error < ACCEPT_TOL * size
+    return q, valid, error, smallest, degenerate
 
 
 REASONS = (

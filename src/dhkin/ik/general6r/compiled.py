@@ -39,13 +39,17 @@ from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import dh_transform
 from dhkin._compiled.transforms import inverse, transform_product
 
-__all__ = ["kernel", "loop_links", "rank", "regular_roots", "right_side", "running", "tidy"]
+__all__ = ["kernel", "loop_links", "rank", "regular_roots", "right_side", "running",
+           "solve_regular", "tidy"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 _compiled: Any = None
 _failed = False
+_pencil_stage: Any = None
+_polish_stage: Any = None
+_singular_values: Any = None
 
 
 def running() -> Any:
@@ -65,19 +69,23 @@ def kernel() -> Any:
         return None
     _kernels.announce("general-6r")
     compile_functions(globals(), ("_fourteen", "_null_vectors", "_back_substitute", "_wrap",
-                                  "_precedes"))
+                                  "_precedes", "_root_joints"))
     stages = compile_functions(globals(), ("_solve_roots", "_close_loops", "_right_side",
                                            "_tidy", "_rank"), nogil=True)
     if stages is None:  # numba cannot be imported
         _failed = True
         return None
     from dhkin.ik.general6r import pencil
-
-    _compiled = (*stages, pencil.kernel())
-    _kernels.acquired("general-6r")
     from dhkin.ik.numeric import compiled
 
-    compiled.kernel()  # the polish that follows the roots
+    global _pencil_stage, _polish_stage, _singular_values
+    _pencil_stage = pencil.kernel()
+    _polish_stage = compiled.polish_kernel()  # the polish that follows the roots
+    _singular_values = pencil.singular_values_kernel()
+    fused = compile_functions(globals(), ("_solve_regular",), nogil=True)
+    assert fused is not None
+    _compiled = (*stages, _pencil_stage, fused[0])
+    _kernels.acquired("general-6r")
     return _compiled
 
 
@@ -469,52 +477,209 @@ def _solve_roots(
     w = np.empty(S)
     weights = np.empty(14)
     for k in range(K):
-        if hidden_prismatic:
-            h, t = 1.0, value[k]
-        else:
-            h, t = math.cos(value[k] / 2.0), math.sin(value[k] / 2.0)
-        scale = 0.0
-        for i in range(S):
-            for j in range(S):
-                entry = h * h * M[k, 0, i, j] + h * t * M[k, 1, i, j] + t * t * M[k, 2, i, j]
-                matrix[i, j] = entry
-                scale += entry * entry
-        scale = math.sqrt(scale)
-        if not _null_vectors(matrix, probe, z):
+        ok, planar[k] = _root_joints(M[k], value[k], hidden_prismatic, probe, g4, g5, p4, p5,
+                                     shift4, shift5, links[k], prismatic, order, b0[k], pinv[k],
+                                     plane_tol, double_null_tol, matrix, z, w, weights,
+                                     joints[k])
+        if not ok:
             return False
-        # a second null direction: the part of z2 orthogonal to z1, if M nearly kills it
-        overlap = 0.0
-        for i in range(S):
-            overlap += z[i, 0] * z[i, 1]
-        w_size = 0.0
-        for i in range(S):
-            w[i] = z[i, 1] - overlap * z[i, 0]
-            w_size += w[i] * w[i]
-        w_size = math.sqrt(w_size)
-        residual = 0.0
-        for i in range(S):  # the matrix again (the LU overwrote it)
-            total = 0.0
-            for j in range(S):
-                total += (h * h * M[k, 0, i, j] + h * t * M[k, 1, i, j]
-                          + t * t * M[k, 2, i, j]) * w[j]
-            residual += total * total
-        residual = math.sqrt(residual)
-        planar[k] = w_size > plane_tol and residual <= double_null_tol * scale * w_size
-        # the dialytic values from the ratios of neighbouring monomials x4^a x5^b (a*g5 + b)
-        low4 = high4 = low5 = high5 = 0.0
-        for a in range(g4):
-            for b in range(g5):
-                v = z[a * g5 + b, 0]
-                if a + 1 < g4:
-                    low4 += v * v
-                    high4 += v * z[(a + 1) * g5 + b, 0]
-                if b + 1 < g5:
-                    low5 += v * v
-                    high5 += v * z[a * g5 + b + 1, 0]
-        x4 = high4 / max(low4, 1e-300)
-        x5 = high5 / max(low5, 1e-300)
-        x4 = x4 if p4 else 2.0 * math.atan(x4) + shift4
-        x5 = x5 if p5 else 2.0 * math.atan(x5) + shift5
-        _back_substitute(links[k], prismatic, order, value[k], x4, x5, b0[k], pinv[k], weights,
-                         joints[k])
     return True
+
+
+def _root_joints(
+    M: FloatArray, value: float, hidden_prismatic: bool, probe: FloatArray, g4: int,
+    g5: int, p4: bool, p5: bool, shift4: float, shift5: float, links: FloatArray,
+    prismatic: Any, order: Any, b0: FloatArray, pinv: FloatArray, plane_tol: float,
+    double_null_tol: float, matrix: FloatArray, z: FloatArray, w: FloatArray,
+    weights: FloatArray, joints: FloatArray,
+) -> tuple[bool, bool]:  # pragma: no cover - numba
+    """The six joints of one root (M (3, S, S) its pose's matrix polynomial, ``links``
+    (4, 6) its loop links) and whether the null space there is a plane; (False, False)
+    if the matrix is exactly singular (work arrays ``matrix``, ``z``, ``w``, ``weights``)."""
+    S = M.shape[1]
+    if hidden_prismatic:
+        h, t = 1.0, value
+    else:
+        h, t = math.cos(value / 2.0), math.sin(value / 2.0)
+    scale = 0.0
+    for i in range(S):
+        for j in range(S):
+            entry = h * h * M[0, i, j] + h * t * M[1, i, j] + t * t * M[2, i, j]
+            matrix[i, j] = entry
+            scale += entry * entry
+    scale = math.sqrt(scale)
+    if not _null_vectors(matrix, probe, z):
+        return False, False
+    # a second null direction: the part of z2 orthogonal to z1, if M nearly kills it
+    overlap = 0.0
+    for i in range(S):
+        overlap += z[i, 0] * z[i, 1]
+    w_size = 0.0
+    for i in range(S):
+        w[i] = z[i, 1] - overlap * z[i, 0]
+        w_size += w[i] * w[i]
+    w_size = math.sqrt(w_size)
+    residual = 0.0
+    for i in range(S):  # the matrix again (the LU overwrote it)
+        total = 0.0
+        for j in range(S):
+            total += (h * h * M[0, i, j] + h * t * M[1, i, j] + t * t * M[2, i, j]) * w[j]
+        residual += total * total
+    residual = math.sqrt(residual)
+    planar = w_size > plane_tol and residual <= double_null_tol * scale * w_size
+    # the dialytic values from the ratios of neighbouring monomials x4^a x5^b (a*g5 + b)
+    low4 = high4 = low5 = high5 = 0.0
+    for a in range(g4):
+        for b in range(g5):
+            v = z[a * g5 + b, 0]
+            if a + 1 < g4:
+                low4 += v * v
+                high4 += v * z[(a + 1) * g5 + b, 0]
+            if b + 1 < g5:
+                low5 += v * v
+                high5 += v * z[a * g5 + b + 1, 0]
+    x4 = high4 / max(low4, 1e-300)
+    x5 = high5 / max(low5, 1e-300)
+    x4 = x4 if p4 else 2.0 * math.atan(x4) + shift4
+    x5 = x5 if p5 else 2.0 * math.atan(x5) + shift5
+    _back_substitute(links, prismatic, order, value, x4, x5, b0, pinv, weights, joints)
+    return True, planar
+
+
+Regular = tuple[FloatArray, BoolArray, FloatArray, FloatArray, FloatArray, BoolArray]
+
+
+def solve_regular(T: FloatArray, closing: FloatArray, chain: Any, order: tuple[int, ...],
+                  samples: FloatArray, left: FloatArray, Q_right: FloatArray,
+                  weight: FloatArray, angles: FloatArray, tolerances: FloatArray,
+                  probe: FloatArray, polish: Any, steps: int,
+                  stall_steps: int) -> Regular | None:
+    """Every stage of one elimination, ``order`` (two revolute dialytic joints, a regular
+    pencil), and the polish, for the poses ``T`` (N, 4, 4) in one compiled call; None
+    without numba.
+
+    ``closing`` is ``X_6 @ tool`` and ``chain`` the standard chain (its ``base``), so that
+    the loop closes with ``K = closing T^{-1} base``; ``left`` (1 or N, 14, 27),
+    ``samples``, ``Q_right`` and ``weight`` are those of
+    :func:`~dhkin.ik.general6r.pencil.pencil`; ``tolerances`` (13,) in the order of
+    :func:`_solve_regular`; ``polish`` the robot's constants
+    (:func:`dhkin.ik.polish.polish_constants`).
+
+    Returns, per pose and candidate (N, 24): the polished q (N, 24, 6), valid (pose error
+    below the acceptance), the error, σ_min/σ_max of the Jacobian; per pose the condition
+    of the elimination and whether the pose must go the NumPy way (ill-conditioned, a root
+    shared by several solutions, an exactly singular matrix at a root).
+    """
+    compiled = running()
+    if compiled is None:
+        return None
+    N, C = T.shape[0], 24
+    q, error = np.empty((N, C, 6)), np.empty((N, C))
+    smallest, valid = np.empty((N, C)), np.empty((N, C), dtype=np.bool_)
+    cond, fallback = np.empty(N), np.empty(N, dtype=np.bool_)
+    compiled[6](T, closing, chain.base, chain.a, chain.alpha, chain.d, chain.theta,
+                chain.prismatic, np.array(order, dtype=np.int64), samples, left, Q_right,
+                weight, bool(chain.prismatic[order[2]]), angles, tolerances, probe,
+                polish.links, polish.kinds, polish.modified, polish.base, polish.tool, steps,
+                stall_steps, q, error, smallest, valid, cond, fallback)
+    return q, valid, error, smallest, cond, fallback
+
+
+def _solve_regular(
+    T: FloatArray, closing: FloatArray, base: FloatArray, a: FloatArray, alpha: FloatArray,
+    d: FloatArray, theta: FloatArray, prismatic: Any, order: Any, samples: FloatArray,
+    left: FloatArray, Q_right: FloatArray, weight: FloatArray, hidden_prismatic: bool,
+    angles: FloatArray, tolerances: FloatArray, probe: FloatArray, links: FloatArray,
+    kinds: Any, modified: bool, robot_base: FloatArray, tool: FloatArray, steps: int,
+    stall_steps: int, q: FloatArray, error: FloatArray, smallest: FloatArray,
+    valid: BoolArray, cond: FloatArray, fallback: BoolArray,
+) -> None:  # pragma: no cover - numba
+    """:func:`solve_regular`, pose after pose: the stages of :func:`loop_links`,
+    :func:`right_side`, :func:`~dhkin.ik.general6r.pencil.pencil`, :func:`regular_roots`
+    and the Newton polish of :func:`dhkin.ik.polish.newton_polish` with σ_min/σ_max of
+    each accepted solution's Jacobian, without leaving compiled code."""
+    (good_condition, imaginary_tol, rank_tol, residual_tol, shift4, shift5, plane_tol,
+     double_null_tol, condition_limit, converged, stall_ratio, damping, accept) = (
+        tolerances[0], tolerances[1], tolerances[2], tolerances[3], tolerances[4],
+        tolerances[5], tolerances[6], tolerances[7], tolerances[8], tolerances[9],
+        tolerances[10], tolerances[11], tolerances[12])
+    N, C, S = T.shape[0], q.shape[1], 12
+    shared = left.shape[0] == 1
+    K = np.zeros((1, 4, 4))
+    loop = np.empty((4, 1, 6))
+    pose_links = np.empty((4, 6))
+    f_right = np.empty((1, 9, 14))
+    M = np.empty((1, 3, S, S))
+    b0, pinv = np.empty((1, 14)), np.empty((1, 8, 14))
+    right_cond, lead_cond = np.empty(1), np.empty(1)
+    value, real = np.empty((1, 2 * S)), np.empty((1, 2 * S), dtype=np.bool_)
+    matrix, z, w, weights = np.empty((S, S)), np.empty((S, 2)), np.empty(S), np.empty(14)
+    x, targets = np.empty((C, 6)), np.empty((C, 4, 4))
+    polished, jacobians, sigma = np.empty(C), np.empty((C, 6, 6)), np.empty(6)
+    close = (closing[0, 0], closing[0, 1], closing[0, 2], closing[0, 3],
+             closing[1, 0], closing[1, 1], closing[1, 2], closing[1, 3],
+             closing[2, 0], closing[2, 1], closing[2, 2], closing[2, 3])
+    start = (base[0, 0], base[0, 1], base[0, 2], base[0, 3],
+             base[1, 0], base[1, 1], base[1, 2], base[1, 3],
+             base[2, 0], base[2, 1], base[2, 2], base[2, 3])
+    K[0, 3, 3] = 1.0
+    for n in range(N):
+        for c in range(C):
+            valid[n, c], error[n, c], smallest[n, c] = False, np.inf, 1.0
+            for j in range(6):
+                q[n, c, j] = np.nan
+        # K = X_6 tool T^{-1} base, the loop's closing (loop_of_closing)
+        H = (T[n, 0, 0], T[n, 0, 1], T[n, 0, 2], T[n, 0, 3],
+             T[n, 1, 0], T[n, 1, 1], T[n, 1, 2], T[n, 1, 3],
+             T[n, 2, 0], T[n, 2, 1], T[n, 2, 2], T[n, 2, 3])
+        product = transform_product(transform_product(close, inverse(H)), start)
+        for r in range(3):
+            for c in range(4):
+                K[0, r, c] = product[4 * r + c]
+        for j in range(6):
+            loop[0, 0, j], loop[1, 0, j], loop[2, 0, j], loop[3, 0, j] = (a[j], alpha[j],
+                                                                          d[j], theta[j])
+        _close_loops(K, loop)
+        for f in range(4):
+            for j in range(6):
+                pose_links[f, j] = loop[f, 0, j]
+        _right_side(loop, prismatic, order, samples, f_right)
+        _pencil_stage(left[0:1] if shared else left[n:n + 1], f_right, Q_right, weight,
+                      hidden_prismatic, angles, good_condition, imaginary_tol, rank_tol,
+                      residual_tol, True, M, b0, pinv, right_cond, lead_cond, value, real)
+        cond[n] = max(lead_cond[0], right_cond[0])
+        fallback[n] = not cond[n] <= condition_limit  # the next elimination decides
+        if fallback[n]:
+            continue
+        count = 0
+        for r in range(2 * S):
+            if not real[0, r]:
+                break
+            ok, planar = _root_joints(M[0], value[0, r], hidden_prismatic, probe, 4, 3, False,
+                                      False, shift4, shift5, pose_links, prismatic, order,
+                                      b0[0], pinv[0], plane_tol, double_null_tol, matrix, z, w,
+                                      weights, x[count])
+            if not ok or planar:  # an exactly singular matrix or a shared root: NumPy's path
+                fallback[n] = True
+                break
+            finite = True
+            for j in range(6):
+                finite = finite and math.isfinite(x[count, j])
+            count += 1 if finite else 0
+        if fallback[n] or count == 0:
+            continue
+        for k in range(count):
+            for r in range(4):
+                for c in range(4):
+                    targets[k, r, c] = T[n, r, c]
+        _polish_stage(targets[:count], x[:count], links, kinds, modified, robot_base, tool,
+                      steps, converged, stall_steps, stall_ratio, damping, polished[:count],
+                      jacobians[:count])
+        for k in range(count):
+            for j in range(6):
+                q[n, k, j] = x[k, j]
+            error[n, k] = polished[k]
+            valid[n, k] = polished[k] < accept
+            if valid[n, k]:
+                _singular_values(jacobians[k], sigma)
+                smallest[n, k] = sigma[5] / max(sigma[0], 1e-300)

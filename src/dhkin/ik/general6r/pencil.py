@@ -20,7 +20,8 @@ import numpy.typing as npt
 
 from dhkin._compiled import compile_functions
 
-__all__ = ["SPURIOUS_RANK_TOL", "SPURIOUS_RESIDUAL_TOL", "Pencil", "kernel", "pencil"]
+__all__ = ["SPURIOUS_RANK_TOL", "SPURIOUS_RESIDUAL_TOL", "Pencil", "kernel", "pencil",
+           "singular_values_kernel"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -354,3 +355,9 @@ def kernel() -> Any:
     compiled = compile_functions(globals(), ("_pencil",), nogil=True)
     assert compiled is not None  # numba imported: the other stages compiled
     return compiled[0]
+
+
+def singular_values_kernel() -> Any:
+    """The compiled singular values by LAPACK's dgesdd, for other compiled stages to call
+    (after :func:`kernel`)."""
+    return _singular_values
