@@ -296,6 +296,8 @@ class _Regular(NamedTuple):
     tolerances: FloatArray
     probe: FloatArray
     polish: Any
+    revolute: BoolArray
+    qlim: FloatArray
 
 
 @lru_cache(maxsize=64)
@@ -353,7 +355,8 @@ def _regular_setup(robot: Robot, chain: rr.StandardChain, best: tuple[int, int],
                            ACCEPT_TOL * size])
     return _Regular(order, np.ascontiguousarray(rr._right_samples(slides[0], slides[1])), left,
                     np.ascontiguousarray(Q_right), np.ascontiguousarray(weight), shifts,
-                    tolerances, rr._probe(12), polish_constants(robot))
+                    tolerances, rr._probe(12), polish_constants(robot), ~chain.prismatic,
+                    np.ascontiguousarray(robot.qlim, dtype=float))
 
 
 def _scale(chain: rr.StandardChain) -> float:
@@ -383,13 +386,14 @@ def _solve_chunk(robot: Robot, T: FloatArray, near: FloatArray | None, limits: b
         FloatArray, BoolArray, FloatArray, BoolArray, BoolArray, list[str]]:
     setup = _plan(robot)
     chain = setup.chain
-    regular = _solve_regular(setup, T)
+    regular = _solve_regular(robot, setup, T, near, limits)
+    finished = None
     if regular is None:
         q, valid, error, smallest, degenerate = _polished_candidates(robot, setup, T)
     else:  # the compiled path; poses it hands back take the NumPy forms
-        q, valid, error, smallest, back = regular
+        q, valid, error, smallest, back, finished = regular
         degenerate = np.zeros(T.shape[0], dtype=bool)
-        if np.any(back):
+        if finished is None:
             index = np.nonzero(back)[0]
             parts = _polished_candidates(robot, setup, T[index])
             width = max(q.shape[1], parts[0].shape[1])
@@ -400,9 +404,32 @@ def _solve_chunk(robot: Robot, T: FloatArray, near: FloatArray | None, limits: b
                 _pad(array, width, fill) for array, fill in
                 zip(parts[:4], (np.nan, False, np.inf, 1.0), strict=True))
             degenerate[index] = parts[4]
-    revolute = ~chain.prismatic
+    if finished is None:
+        finished = _rr_kernels.finish(q, error, smallest, valid, degenerate, ~chain.prismatic,
+                                      robot.qlim, DEDUPLICATE_TOL, near, limits, SINGULAR_TOL)
+    if finished is not None and finished[0]:
+        q, error, smallest, within, valid, found, singular, case = finished[1]
+    else:
+        q, error, smallest, within, valid, found, singular, case = _finish(
+            robot, q, error, smallest, valid, degenerate, near, limits,
+            None if finished is None else finished[1])
+    reason = [REASONS[c] % f if c == 2 else REASONS[c]  # one sentence per pose, as a tuple is
+              for c, f in zip(case.tolist(), found.tolist(), strict=True)]
+    return q, valid, error, within, singular, reason
+
+
+def _finish(robot: Robot, q: FloatArray, error: FloatArray, smallest: FloatArray,
+            valid: BoolArray, degenerate: BoolArray, near: FloatArray | None, limits: bool,
+            tidied: tuple[FloatArray, BoolArray] | None) -> tuple[
+                FloatArray, FloatArray, FloatArray, BoolArray, BoolArray, Any, BoolArray, Any]:
+    """The sorting-out of :func:`~dhkin.ik.general6r.compiled.finish` in NumPy, continua
+    merged (:func:`_merge_continua`): q, error, σ ratio, within, valid, found, singular and
+    the case of :data:`REASONS`; ``tidied`` the rows of
+    :func:`~dhkin.ik.general6r.compiled.tidy` where already formed."""
     # one array per row: q (6), error, smallest singular value ratio (, within limits)
-    tidied = _rr_kernels.tidy(q, error, smallest, valid, revolute, robot.qlim, DEDUPLICATE_TOL)
+    if tidied is None:
+        tidied = _rr_kernels.tidy(q, error, smallest, valid, ~_plan(robot).chain.prismatic,
+                                  robot.qlim, DEDUPLICATE_TOL)
     if tidied is not None:
         rows, valid = tidied
     else:
@@ -429,16 +456,17 @@ def _solve_chunk(robot: Robot, T: FloatArray, near: FloatArray | None, limits: b
     singular = degenerate | np.any(valid & (smallest < SINGULAR_TOL), axis=1)
     kept = valid.sum(axis=1)
     case = np.where(found == 0, 1, np.where(kept == 0, 2, np.where(degenerate, 3, 4 * singular)))
-    reason = [REASONS[c] % f if c == 2 else REASONS[c]  # one sentence per pose, as a tuple is
-              for c, f in zip(case.tolist(), found.tolist(), strict=True)]
-    return q, valid, error, within, singular, reason
+    return q, error, smallest, within, valid, found, singular, case
 
 
-def _solve_regular(setup: _Setup, T: FloatArray) -> tuple[
-        FloatArray, BoolArray, FloatArray, FloatArray, BoolArray] | None:
+def _solve_regular(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | None,
+                   limits: bool) -> tuple[FloatArray, BoolArray, FloatArray, FloatArray,
+                                          BoolArray, Any] | None:
     """The candidates of :func:`_polished_candidates` from the compiled path
-    (:func:`~dhkin.ik.general6r.compiled.solve_regular`) and the poses it hands back;
-    None where it does not apply (no numba, or no regular first elimination)."""
+    (:func:`~dhkin.ik.general6r.compiled.solve_regular`), the poses it hands back and,
+    where it hands back none, the candidates sorted out
+    (:func:`~dhkin.ik.general6r.compiled.finish`); None where it does not apply (no
+    numba, or no regular first elimination)."""
     regular = setup.regular
     if regular is None or _rr_kernels.running() is None:
         return None
@@ -454,11 +482,12 @@ def _solve_regular(setup: _Setup, T: FloatArray) -> tuple[
     out = _rr_kernels.solve_regular(
         T, setup.closing, setup.chain, regular.order, regular.samples, left, regular.Q_right,
         regular.weight, rr.MOBIUS_ANGLES, regular.tolerances, regular.probe, regular.polish,
-        NEWTON_STEPS, STALL_STEPS)
+        NEWTON_STEPS, STALL_STEPS, regular.revolute, regular.qlim, DEDUPLICATE_TOL, near,
+        limits, SINGULAR_TOL)
     if out is None:
         return None
-    q, valid, error, smallest, _cond, back = out
-    return q, valid, error, smallest, back
+    q, valid, error, smallest, _cond, back, finished = out
+    return q, valid, error, smallest, back, finished
 
 
 def _polished_candidates(robot: Robot, setup: _Setup, T: FloatArray) -> tuple[

@@ -37,9 +37,10 @@ import numpy.typing as npt
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import dh_transform
+from dhkin._compiled.ordering import nearest_turn
 from dhkin._compiled.transforms import inverse, transform_product
 
-__all__ = ["kernel", "loop_links", "rank", "regular_roots", "right_side", "running",
+__all__ = ["finish", "kernel", "loop_links", "rank", "regular_roots", "right_side", "running",
            "solve_regular", "tidy"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -82,9 +83,9 @@ def kernel() -> Any:
     _pencil_stage = pencil.kernel()
     _polish_stage = compiled.polish_kernel()  # the polish that follows the roots
     _singular_values = pencil.singular_values_kernel()
-    fused = compile_functions(globals(), ("_solve_regular",), nogil=True)
+    fused = compile_functions(globals(), ("_solve_regular", "_finish"), nogil=True)
     assert fused is not None
-    _compiled = (*stages, _pencil_stage, fused[0])
+    _compiled = (*stages, _pencil_stage, *fused)
     _kernels.acquired("general-6r")
     return _compiled
 
@@ -546,14 +547,16 @@ def _root_joints(
     return True, planar
 
 
-Regular = tuple[FloatArray, BoolArray, FloatArray, FloatArray, FloatArray, BoolArray]
+Regular = tuple[FloatArray, BoolArray, FloatArray, FloatArray, FloatArray, BoolArray,
+                tuple[bool, Any] | None]
 
 
 def solve_regular(T: FloatArray, closing: FloatArray, chain: Any, order: tuple[int, ...],
                   samples: FloatArray, left: FloatArray, Q_right: FloatArray,
                   weight: FloatArray, angles: FloatArray, tolerances: FloatArray,
-                  probe: FloatArray, polish: Any, steps: int,
-                  stall_steps: int) -> Regular | None:
+                  probe: FloatArray, polish: Any, steps: int, stall_steps: int,
+                  revolute: BoolArray, qlim: FloatArray, tol: float, near: FloatArray | None,
+                  limits: bool, singular_tol: float) -> Regular | None:
     """Every stage of one elimination, ``order`` (two revolute dialytic joints, a regular
     pencil), and the polish, for the poses ``T`` (N, 4, 4) in one compiled call; None
     without numba.
@@ -568,7 +571,9 @@ def solve_regular(T: FloatArray, closing: FloatArray, chain: Any, order: tuple[i
     Returns, per pose and candidate (N, 24): the polished q (N, 24, 6), valid (pose error
     below the acceptance), the error, σ_min/σ_max of the Jacobian; per pose the condition
     of the elimination and whether the pose must go the NumPy way (ill-conditioned, a root
-    shared by several solutions, an exactly singular matrix at a root).
+    shared by several solutions, an exactly singular matrix at a root); and where no pose
+    does, what :func:`finish` returns for the candidates (``revolute`` ... ``singular_tol``
+    its arguments), else None.
     """
     compiled = running()
     if compiled is None:
@@ -577,12 +582,17 @@ def solve_regular(T: FloatArray, closing: FloatArray, chain: Any, order: tuple[i
     q, error = np.empty((N, C, 6)), np.empty((N, C))
     smallest, valid = np.empty((N, C)), np.empty((N, C), dtype=np.bool_)
     cond, fallback = np.empty(N), np.empty(N, dtype=np.bool_)
-    compiled[6](T, closing, chain.base, chain.a, chain.alpha, chain.d, chain.theta,
-                chain.prismatic, np.array(order, dtype=np.int64), samples, left, Q_right,
-                weight, bool(chain.prismatic[order[2]]), angles, tolerances, probe,
-                polish.links, polish.kinds, polish.modified, polish.base, polish.tool, steps,
-                stall_steps, q, error, smallest, valid, cond, fallback)
-    return q, valid, error, smallest, cond, fallback
+    reference = np.zeros((1, 6)) if near is None else np.ascontiguousarray(near, dtype=float)
+    handed_back, (done, rows, tidied, *ranked) = compiled[6](
+        T, closing, chain.base, chain.a, chain.alpha, chain.d, chain.theta, chain.prismatic,
+        np.array(order, dtype=np.int64), samples, left, Q_right, weight,
+        bool(chain.prismatic[order[2]]), angles, tolerances, probe, polish.links, polish.kinds,
+        polish.modified, polish.base, polish.tool, steps, stall_steps, q, error, smallest,
+        valid, cond, fallback, revolute, qlim, tol, reference, near is not None, limits,
+        singular_tol)
+    finished = None if handed_back else ((True, tuple(ranked)) if done else
+                                         (False, (rows, tidied)))
+    return q, valid, error, smallest, cond, fallback, finished
 
 
 def _solve_regular(
@@ -592,8 +602,9 @@ def _solve_regular(
     angles: FloatArray, tolerances: FloatArray, probe: FloatArray, links: FloatArray,
     kinds: Any, modified: bool, robot_base: FloatArray, tool: FloatArray, steps: int,
     stall_steps: int, q: FloatArray, error: FloatArray, smallest: FloatArray,
-    valid: BoolArray, cond: FloatArray, fallback: BoolArray,
-) -> None:  # pragma: no cover - numba
+    valid: BoolArray, cond: FloatArray, fallback: BoolArray, revolute: Any, qlim: FloatArray,
+    tol: float, reference: FloatArray, has_near: bool, limits: bool, singular_tol: float,
+) -> Any:  # pragma: no cover - numba
     """:func:`solve_regular`, pose after pose: the stages of :func:`loop_links`,
     :func:`right_side`, :func:`~dhkin.ik.general6r.pencil.pencil`, :func:`regular_roots`
     and the Newton polish of :func:`dhkin.ik.polish.newton_polish` with σ_min/σ_max of
@@ -683,3 +694,105 @@ def _solve_regular(
             if valid[n, k]:
                 _singular_values(jacobians[k], sigma)
                 smallest[n, k] = sigma[5] / max(sigma[0], 1e-300)
+    handed_back = False
+    for n in range(N):
+        handed_back = handed_back or fallback[n]
+    if handed_back:  # the caller finishes, after the NumPy forms
+        return True, _finish(q[:0], error[:0], smallest[:0], valid[:0], fallback[:0],
+                             revolute, qlim, tol, reference, has_near, limits, singular_tol)
+    return False, _finish(q, error, smallest, valid, fallback, revolute, qlim, tol, reference,
+                          has_near, limits, singular_tol)
+
+
+def _finish(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolArray,
+            degenerate: BoolArray, revolute: Any, qlim: FloatArray, tol: float,
+            reference: FloatArray, has_near: bool, limits: bool,
+            singular_tol: float) -> Any:  # pragma: no cover - numba
+    """:func:`finish`: :func:`_tidy`, then (where no pose has two singular solutions, which
+    :func:`dhkin.ik.general6r._merge_continua` decides) the turns nearest ``reference``,
+    :func:`_rank` and each pose's singular flag and case of
+    :data:`dhkin.ik.general6r.REASONS`."""
+    N, C = valid.shape
+    width = 1
+    for n in range(N):
+        count = 0
+        for c in range(C):
+            count += 1 if valid[n, c] else 0
+        width = max(width, count)
+    limited = False
+    for j in range(6):
+        limited = limited or math.isfinite(qlim[0, j]) or math.isfinite(qlim[1, j])
+    rows = np.empty((N, width, 8))
+    tidied = np.empty((N, width), dtype=np.bool_)
+    _tidy(q, error, smallest, valid, revolute, qlim, limited, tol, rows, tidied)
+    out_q, out_error = np.empty((N, width, 6)), np.empty((N, width))
+    out_smallest, within = np.empty((N, width)), np.empty((N, width), dtype=np.bool_)
+    kept, found = np.empty((N, width), dtype=np.bool_), np.empty(N, dtype=np.int64)
+    singular, case = np.empty(N, dtype=np.bool_), np.empty(N, dtype=np.int64)
+    for n in range(N):
+        count = 0
+        for i in range(width):
+            count += 1 if tidied[n, i] and rows[n, i, 7] < singular_tol else 0
+        if count >= 2:  # a continuum, perhaps: NumPy's _merge_continua decides
+            return False, rows, tidied, out_q, out_error, out_smallest, within, kept, found, \
+                singular, case
+    if has_near:
+        for n in range(N):
+            r = n if reference.shape[0] > 1 else 0
+            for i in range(width):
+                for j in range(6):
+                    if revolute[j]:
+                        rows[n, i, j] = nearest_turn(rows[n, i, j], reference[r, j],
+                                                     qlim[0, j], qlim[1, j])
+    _rank(rows, tidied, qlim, reference, has_near, limits, out_q, out_error, out_smallest,
+          within, kept, found)
+    trimmed = 1
+    for n in range(N):
+        singular[n] = degenerate[n]
+        count = 0
+        for i in range(width):
+            count += 1 if kept[n, i] else 0
+            singular[n] = singular[n] or (kept[n, i] and out_smallest[n, i] < singular_tol)
+        trimmed = max(trimmed, count)
+        if found[n] == 0:
+            case[n] = 1
+        elif count == 0:
+            case[n] = 2
+        elif degenerate[n]:
+            case[n] = 3
+        else:
+            case[n] = 4 if singular[n] else 0
+    if trimmed < width:  # the valid rows come first: trim to the widest pose
+        out_q, out_error = out_q[:, :trimmed].copy(), out_error[:, :trimmed].copy()
+        out_smallest, within = out_smallest[:, :trimmed].copy(), within[:, :trimmed].copy()
+        kept = kept[:, :trimmed].copy()
+    return True, rows, tidied, out_q, out_error, out_smallest, within, kept, found, singular, \
+        case
+
+
+Finished = tuple[FloatArray, FloatArray, FloatArray, BoolArray, BoolArray,
+                 npt.NDArray[np.int64], BoolArray, npt.NDArray[np.int64]]
+
+
+def finish(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolArray,
+           degenerate: BoolArray, revolute: BoolArray, qlim: FloatArray, tol: float,
+           near: FloatArray | None, limits: bool, singular_tol: float) -> tuple[
+               bool, Any] | None:
+    """The sorting-out of the polished candidates (N, C) in one compiled call: :func:`tidy`,
+    the turns nearest ``near``, :func:`rank`, the singular flags and reason cases; None
+    without numba. Returns ``(True, (q, error, σ ratio, within, valid, found, singular,
+    case))`` trimmed to the widest pose, or ``(False, (rows, valid))`` of :func:`tidy`
+    where some pose has two singular solutions (the caller merges continua, then ranks)."""
+    compiled = running()
+    if compiled is None:
+        return None
+    reference = np.zeros((1, 6)) if near is None else np.ascontiguousarray(near, dtype=float)
+    q, error, smallest, valid = (np.ascontiguousarray(array) for array in
+                                 (q, error, smallest, valid))
+    done, rows, tidied, *ranked = compiled[7](
+        q, error, smallest, valid, np.ascontiguousarray(degenerate, dtype=np.bool_),
+        np.ascontiguousarray(revolute, dtype=np.bool_), np.ascontiguousarray(qlim), tol,
+        reference, near is not None, limits, singular_tol)
+    if not done:
+        return False, (rows, tidied)
+    return True, tuple(ranked)
