@@ -40,8 +40,8 @@ from dhkin._compiled.chain import dh_transform
 from dhkin._compiled.ordering import nearest_turn
 from dhkin._compiled.transforms import inverse, transform_product
 
-__all__ = ["finish", "kernel", "loop_links", "rank", "regular_roots", "right_side", "running",
-           "solve_regular", "tidy"]
+__all__ = ["finish", "kernel", "left_side", "loop_links", "rank", "regular_roots", "right_side",
+           "running", "solve_regular", "tidy"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -50,7 +50,7 @@ _compiled: Any = None
 _failed = False
 _pencil_stage: Any = None
 _polish_stage: Any = None
-_singular_values: Any = None
+_jacobi: Any = None
 
 
 def running() -> Any:
@@ -79,11 +79,12 @@ def kernel() -> Any:
     from dhkin.ik.general6r import pencil
     from dhkin.ik.numeric import compiled
 
-    global _pencil_stage, _polish_stage, _singular_values
+    global _pencil_stage, _polish_stage, _jacobi
     _pencil_stage = pencil.kernel()
     _polish_stage = compiled.polish_kernel()  # the polish that follows the roots
-    _singular_values = pencil.singular_values_kernel()
-    fused = compile_functions(globals(), ("_solve_regular", "_finish"), nogil=True)
+    _jacobi = pencil.jacobi_kernel()
+    fused = compile_functions(globals(), ("_solve_regular", "_finish", "_left_side"),
+                              nogil=True)
     assert fused is not None
     _compiled = (*stages, _pencil_stage, *fused)
     _kernels.acquired("general-6r")
@@ -286,6 +287,45 @@ def _right_side(links: FloatArray, prismatic: Any, order: Any, samples: FloatArr
                 second = inverse(dh_transform(links[0, n, j2], links[1, n, j2],
                                               links[2, n, j2] + slide, links[3, n, j2] + turn))
                 _fourteen(transform_product(second, first), out[n, 3 * a + b])
+
+
+def left_side(links: FloatArray, prismatic: BoolArray, joints: tuple[int, int, int],
+              samples: FloatArray) -> FloatArray | None:
+    r"""The 14 quantities (N, 27, 14) of :math:`A_{j_3} A_{j_4} A_{j_5}` with the three
+    joints at ``samples[0, a]``, ``samples[1, b]``, ``samples[2, c]`` (row 9a + 3b + c);
+    ``links`` (4, N, 6) the loop links. None without numba."""
+    compiled = running()
+    if compiled is None:
+        return None
+    out = np.empty((links.shape[1], 27, 14))
+    compiled[8](np.ascontiguousarray(links), prismatic.astype(np.bool_),
+                np.array(joints, dtype=np.int64), np.ascontiguousarray(samples, dtype=float),
+                out)
+    return out
+
+
+def _left_side(links: FloatArray, prismatic: Any, joints: Any, samples: FloatArray,
+               out: FloatArray) -> None:  # pragma: no cover - numba
+    """:func:`left_side`, pose after pose."""
+    j3, j4, j5 = joints[0], joints[1], joints[2]
+    for n in range(links.shape[1]):
+        for a in range(3):
+            slide = samples[0, a] if prismatic[j3] else 0.0
+            turn = 0.0 if prismatic[j3] else samples[0, a]
+            first = dh_transform(links[0, n, j3], links[1, n, j3], links[2, n, j3] + slide,
+                                 links[3, n, j3] + turn)
+            for b in range(3):
+                slide = samples[1, b] if prismatic[j4] else 0.0
+                turn = 0.0 if prismatic[j4] else samples[1, b]
+                second = transform_product(first, dh_transform(
+                    links[0, n, j4], links[1, n, j4], links[2, n, j4] + slide,
+                    links[3, n, j4] + turn))
+                for c in range(3):
+                    slide = samples[2, c] if prismatic[j5] else 0.0
+                    turn = 0.0 if prismatic[j5] else samples[2, c]
+                    _fourteen(transform_product(second, dh_transform(
+                        links[0, n, j5], links[1, n, j5], links[2, n, j5] + slide,
+                        links[3, n, j5] + turn)), out[n, 9 * a + 3 * b + c])
 
 
 def loop_links(K: FloatArray, a: FloatArray, alpha: FloatArray, d: FloatArray,
@@ -627,6 +667,7 @@ def _solve_regular(
     matrix, z, w, weights = np.empty((S, S)), np.empty((S, 2)), np.empty(S), np.empty(14)
     x, targets = np.empty((C, 6)), np.empty((C, 4, 4))
     polished, jacobians, sigma = np.empty(C), np.empty((C, 6, 6)), np.empty(6)
+    columns, unused = np.empty((6, 6)), np.empty((6, 6))
     close = (closing[0, 0], closing[0, 1], closing[0, 2], closing[0, 3],
              closing[1, 0], closing[1, 1], closing[1, 2], closing[1, 3],
              closing[2, 0], closing[2, 1], closing[2, 2], closing[2, 3])
@@ -692,8 +733,14 @@ def _solve_regular(
             error[n, k] = polished[k]
             valid[n, k] = polished[k] < accept
             if valid[n, k]:
-                _singular_values(jacobians[k], sigma)
-                smallest[n, k] = sigma[5] / max(sigma[0], 1e-300)
+                for r in range(6):  # the Jacobian's columns, as rows
+                    for j in range(6):
+                        columns[j, r] = jacobians[k, r, j]
+                _jacobi(columns, unused, False, sigma)
+                low, high = sigma[0], sigma[0]
+                for j in range(1, 6):
+                    low, high = min(low, sigma[j]), max(high, sigma[j])
+                smallest[n, k] = low / max(high, 1e-300)
     handed_back = False
     for n in range(N):
         handed_back = handed_back or fallback[n]

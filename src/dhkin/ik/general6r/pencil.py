@@ -20,8 +20,8 @@ import numpy.typing as npt
 
 from dhkin._compiled import compile_functions
 
-__all__ = ["SPURIOUS_RANK_TOL", "SPURIOUS_RESIDUAL_TOL", "Pencil", "kernel", "pencil",
-           "singular_values_kernel"]
+__all__ = ["SPURIOUS_RANK_TOL", "SPURIOUS_RESIDUAL_TOL", "Pencil", "jacobi_kernel", "kernel",
+           "pencil", "singular_values_kernel"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -94,6 +94,58 @@ def _singular_values(matrix: FloatArray, sigma: FloatArray) -> None:  # pragma: 
     u, vt = np.empty(1), np.empty(1)
     _GESDD(ord("d"), ord("N"), m, n, a.ctypes, m, sigma.ctypes, u.ctypes, 1, vt.ctypes, 1)
     _keep_alive(a.size + u.size + vt.size)
+
+
+def _jacobi(columns: FloatArray, vt: FloatArray, vectors: bool,
+            sigma: FloatArray) -> None:  # pragma: no cover - numba
+    """Singular values ``sigma`` (n,) of the m×n matrix whose columns are the rows of
+    ``columns`` (n, m), by one-sided (Hestenes) Jacobi rotations, in place: the rows end
+    as u_j σ_j, and with ``vectors`` the rows of ``vt`` (n, n) as v_j (A v_j = u_j σ_j).
+    Unsorted; accurate to a few units of rounding relative to each σ_j."""
+    n, m = columns.shape
+    if vectors:
+        for i in range(n):
+            for j in range(n):
+                vt[i, j] = 1.0 if i == j else 0.0
+    for _sweep in range(64):
+        rotated = False
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                alpha = beta = gamma = 0.0
+                for i in range(m):
+                    x, y = columns[p, i], columns[q, i]
+                    alpha += x * x
+                    beta += y * y
+                    gamma += x * y
+                if not abs(gamma) > 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                if abs(zeta) > 1e150:
+                    t = 0.5 / zeta
+                else:
+                    t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(m):
+                    x, y = columns[p, i], columns[q, i]
+                    columns[p, i], columns[q, i] = c * x - s * y, s * x + c * y
+                if vectors:
+                    for i in range(n):
+                        x, y = vt[p, i], vt[q, i]
+                        vt[p, i], vt[q, i] = c * x - s * y, s * x + c * y
+        if not rotated:
+            break
+    for j in range(n):
+        total = 0.0
+        for i in range(m):
+            total += columns[j, i] * columns[j, i]
+        sigma[j] = math.sqrt(total)
+
+
+def jacobi_kernel() -> Any:
+    """The compiled :func:`_jacobi`, for other compiled stages to call (after :func:`kernel`)."""
+    return _jacobi
 
 
 def _eigenvalues(matrix: FloatArray, wr: FloatArray, wi: FloatArray) -> int:  # pragma: no cover
@@ -351,7 +403,7 @@ def kernel() -> Any:
     global _GEEV, _GESDD
     _GEEV, _GESDD = _lapack()
     compile_functions(globals(), ("_singular_values", "_eigenvalues", "_keep_alive",
-                                  "_spurious_null", "_deflate"))
+                                  "_spurious_null", "_deflate", "_jacobi"))
     compiled = compile_functions(globals(), ("_pencil",), nogil=True)
     assert compiled is not None  # numba imported: the other stages compiled
     return compiled[0]

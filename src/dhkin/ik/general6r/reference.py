@@ -243,9 +243,11 @@ def _left_tensor(loop: LoopLinks, prismatic: BoolArray, joints: tuple[int, int, 
     samples = np.stack([_samples(slides[0], 0.0), _samples(slides[1], shifts[0]),
                         _samples(slides[2], shifts[1])])
     N = loop.a.shape[0]
-    A = _links(loop, prismatic, joints, np.broadcast_to(samples, (N, 3, 3)))
-    left = A[:, 0, :, None, None] @ A[:, 1, None, :, None] @ A[:, 2, None, None, :]
-    f_left = _fourteen(left[..., :3, 2], left[..., :3, 3]).reshape(N, 27, 14)
+    f_left = _rr_kernels.left_side(np.stack(loop), prismatic, joints, samples)
+    if f_left is None:
+        A = _links(loop, prismatic, joints, np.broadcast_to(samples, (N, 3, 3)))
+        left = A[:, 0, :, None, None] @ A[:, 1, None, :, None] @ A[:, 2, None, None, :]
+        f_left = _fourteen(left[..., :3, 2], left[..., :3, 3]).reshape(N, 27, 14)
     return np.swapaxes(Q_left @ f_left, -1, -2)
 
 
@@ -488,8 +490,14 @@ def deficiency(loop: LoopLinks, prismatic: BoolArray, shift: int,
     """How far the matrix polynomial of ``shift`` falls short of full rank (0: a regular pencil).
 
     Chains with several prismatic joints can make it singular for every hidden value.
-    ``elimination``: that of ``loop`` and ``shift`` where already formed (:func:`eliminate`).
+    ``elimination``: that of ``loop`` and ``shift`` where already formed (:func:`eliminate`);
+    where it carries the leading coefficient's condition (M at one point of the projective
+    line) and that is below 1e10 at some pose, M has full rank there and the answer is 0
+    without the singular values at two more points.
     """
+    if elimination is not None and elimination.lead_cond is not None and np.any(
+            elimination.lead_cond < 1e10):  # M has full rank at a point: a regular pencil
+        return 0
     M = (_eliminate(loop, prismatic, shift) if elimination is None else elimination).M
     x = np.array([0.4142, -1.7321])
     values = (M[:, None, 0] + x[:, None, None] * M[:, None, 1]
