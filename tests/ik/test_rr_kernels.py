@@ -212,3 +212,71 @@ def test_inverse_iteration_through_an_exactly_zero_pivot():
     assert _rr_kernels._null_vectors(matrix.copy(), rng.normal(size=(12, 2)), z)
     assert np.all(np.isfinite(z))
     assert np.linalg.norm(matrix @ z[:, 0]) < 1e-12 * np.linalg.norm(matrix)
+
+
+@pytest.mark.parametrize(("seed", "joints"), [(0, "RRRRRR"), (2, "RPRRRR"), (4, "PRRPRR")])
+def test_left_tensor_matches_numpy(seed, joints, numpy_only):
+    """The left side's tensor from the compiled samples (left_side) against NumPy's, for
+    every three consecutive loop joints (those that carry the pose included)."""
+    _, chain, _, K = loop_and_chain(seed, joints, poses=5)
+    loop = rr.loop_of_closing(chain, K)
+    for shift in range(6):
+        joints3 = tuple((shift + i) % 6 for i in (2, 3, 4))
+        slides = tuple(bool(chain.prismatic[j]) for j in joints3)
+        Q_left = rr._basis(slides, (False, False))[0]
+        shifts = (0.0 if slides[1] else rr.DIALYTIC_SHIFT, 0.0 if slides[2] else rr.DIALYTIC_SHIFT)
+        got = rr._left_tensor(loop, chain.prismatic, joints3, shifts, Q_left)
+        want = numpy_only(rr._left_tensor, loop, chain.prismatic, joints3, shifts, Q_left)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("joints", ["RRRRRR", "RRPRRR", "PPPRRR"])
+def test_deficiency_from_the_leading_condition(joints, numpy_only):
+    """The deficiency of an elimination whose leading condition is known (a regular pencil
+    where it is well conditioned) is the one the singular values at two points give."""
+    rng = np.random.default_rng(2)
+    robot = random_arm(rng, joints)
+    chain = general6r._plan(robot).chain
+    loop = rr.closed_loop(chain, general6r._chain_pose(chain, random_q(rng, robot, 4)))
+    seen = set()
+    for shift in range(6):
+        elimination = rr.eliminate(loop, chain.prismatic, shift)
+        want = numpy_only(rr.deficiency, loop, chain.prismatic, shift)
+        assert rr.deficiency(loop, chain.prismatic, shift, elimination) == want
+        seen.add(want > 0)
+    assert seen == ({True, False} if joints == "PPPRRR" else {False})
+
+
+def test_handed_back_poses_match_numpy(monkeypatch, numpy_only):
+    """Poses the compiled path hands back (here: a condition limit lowered, so that about
+    half of them go) take the NumPy forms and join the others in the same results as the
+    NumPy path gives for the whole batch."""
+    rng = np.random.default_rng(9)
+    robot = random_arm(rng)
+    T = robot.fk(random_q(rng, robot, 24))
+    setup = general6r._plan(robot)
+    assert setup.regular is not None
+    out = general6r._solve_regular(robot, setup, T, None, True)
+    assert out is not None
+    assert not out[4].any()
+    assert out[5] is not None
+    cond = _rr_kernels.solve_regular(
+        T, setup.closing, setup.chain, setup.regular.order, setup.regular.samples,
+        setup.regular.left, setup.regular.Q_right, setup.regular.weight, rr.MOBIUS_ANGLES,
+        setup.regular.tolerances, setup.regular.probe, setup.regular.polish,
+        general6r.NEWTON_STEPS, general6r.STALL_STEPS, setup.regular.revolute,
+        setup.regular.qlim, general6r.DEDUPLICATE_TOL, None, True, general6r.SINGULAR_TOL)[4]
+    tolerances = setup.regular.tolerances.copy()
+    tolerances[8] = np.median(cond)  # the condition limit
+    lowered = setup._replace(regular=setup.regular._replace(tolerances=tolerances))
+    monkeypatch.setattr(general6r, "_plan", lambda robot: lowered)
+    back = general6r._solve_regular(robot, lowered, T, None, True)[4]
+    assert 0 < back.sum() < len(T)
+    for near in (None, random_q(rng, robot, 24)):
+        got = general6r.solve(robot, T, q_near=near, limits=False)
+        want = numpy_only(general6r.solve, robot, T, q_near=near, limits=False)
+        np.testing.assert_array_equal(got.valid, want.valid)
+        np.testing.assert_allclose(got.q[got.valid], want.q[want.valid], rtol=0, atol=1e-10)
+        np.testing.assert_array_equal(got.singular, want.singular)
+        assert tuple(got.reason) == tuple(want.reason)
+        assert got.count.sum() >= 48

@@ -283,6 +283,74 @@ def _deflate(companion: FloatArray, null: Any, nullity: int, basis: FloatArray,
     return width
 
 
+def _right_inverse(others: FloatArray, U: FloatArray, columns: FloatArray, vt: FloatArray,
+                   sigma: FloatArray, pinv: FloatArray) -> float:  # pragma: no cover - numba
+    """The right side's 8 non-constant columns ``others`` (14, 8, overwritten): an
+    orthogonal ``U`` (14, 14) whose last 6 columns span their left null space, their
+    pseudo-inverse ``pinv`` (8, 14; singular values below 1e-14 of the largest dropped,
+    as ``numpy.linalg.pinv``) and their condition, returned. Householder QR, then the
+    singular values and vectors of the 8×8 triangle by Jacobi rotations (:func:`_jacobi`):
+    the same as an SVD of the 14×8 matrix, which numba's would form in full."""
+    m, n = 14, 8
+    reflectors = np.empty((n, m))
+    for j in range(n):
+        norm = 0.0
+        for i in range(j, m):
+            norm += others[i, j] * others[i, j]
+        norm = math.sqrt(norm)
+        alpha = -norm if others[j, j] >= 0.0 else norm
+        size = 0.0
+        for i in range(m):
+            reflectors[j, i] = 0.0 if i < j else others[i, j]
+        reflectors[j, j] -= alpha
+        for i in range(j, m):
+            size += reflectors[j, i] * reflectors[j, i]
+        size = math.sqrt(size)
+        if size > 0.0:
+            for i in range(j, m):
+                reflectors[j, i] /= size
+        for k in range(j, n):  # H = I − 2 u uᵀ on the remaining columns
+            dot = 0.0
+            for i in range(j, m):
+                dot += reflectors[j, i] * others[i, k]
+            for i in range(j, m):
+                others[i, k] -= 2.0 * dot * reflectors[j, i]
+    for i in range(m):  # U = H_0 ... H_7, applied to the identity
+        for k in range(m):
+            U[i, k] = 1.0 if i == k else 0.0
+    for j in range(n - 1, -1, -1):
+        for k in range(m):
+            dot = 0.0
+            for i in range(j, m):
+                dot += reflectors[j, i] * U[i, k]
+            for i in range(j, m):
+                U[i, k] -= 2.0 * dot * reflectors[j, i]
+    for j in range(n):  # the triangle's columns, as rows
+        for i in range(n):
+            columns[j, i] = others[i, j] if i <= j else 0.0
+    _jacobi(columns, vt, True, sigma)
+    largest = 0.0
+    smallest = np.inf
+    for j in range(n):
+        largest = max(largest, sigma[j])
+        smallest = min(smallest, sigma[j])
+    # pinv = V Σ⁺ (U_8 u_j)ᵀ with u_j σ_j the rows of columns
+    for i in range(n):
+        for e in range(m):
+            pinv[i, e] = 0.0
+    for j in range(n):
+        if not sigma[j] > 1e-14 * largest:
+            continue
+        for e in range(m):
+            total = 0.0
+            for r in range(n):
+                total += U[e, r] * columns[j, r]
+            total /= sigma[j] * sigma[j]
+            for i in range(n):
+                pinv[i, e] += vt[j, i] * total
+    return largest / max(smallest, 1e-300)
+
+
 def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: FloatArray,
             hidden_prismatic: bool, angles: FloatArray, good_condition: float,
             imaginary_tol: float, rank_tol: float, residual_tol: float, roots: bool,
@@ -301,6 +369,7 @@ def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: 
     null = np.empty((S, S), dtype=np.complex128)
     perm = np.empty(S, dtype=np.int64)
     basis, reflector = np.empty((2 * S, 2 * S)), np.empty((2 * S, 2 * S))
+    U, columns, vt, s = np.empty((14, 14)), np.empty((8, 8)), np.empty((8, 8)), np.empty(8)
     shared = left.shape[0] == 1
     for n in range(N):
         L = left[0] if shared else left[n]
@@ -314,15 +383,7 @@ def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: 
                     b0[n, e] = total
                 else:
                     others[e, m - 1] = total
-        U, s, Vt = np.linalg.svd(others)
-        for i in range(8):
-            for e in range(14):
-                total = 0.0
-                for j in range(8):
-                    if s[j] > 1e-14 * s[0]:
-                        total += Vt[j, i] / s[j] * U[e, j]
-                pinv[n, i, e] = total
-        right_cond[n] = s[0] / max(s[7], 1e-300)
+        right_cond[n] = _right_inverse(others, U, columns, vt, s, pinv[n])
         # six equations null (6, 14) @ (L − b0 w) in x3^a x4^b x5^c, times 1 and x4
         for a in range(3):
             for i in range(S):
@@ -403,7 +464,7 @@ def kernel() -> Any:
     global _GEEV, _GESDD
     _GEEV, _GESDD = _lapack()
     compile_functions(globals(), ("_singular_values", "_eigenvalues", "_keep_alive",
-                                  "_spurious_null", "_deflate", "_jacobi"))
+                                  "_spurious_null", "_deflate", "_jacobi", "_right_inverse"))
     compiled = compile_functions(globals(), ("_pencil",), nogil=True)
     assert compiled is not None  # numba imported: the other stages compiled
     return compiled[0]
