@@ -14,7 +14,9 @@ every library solves the same problem) this prints, side by side:
 The reference libraries are used where installed (``pip install ".[compare]"``,
 then ``python benchmarks/ik.py``). EAIK and ik-geo solve revolute chains only (no Stanford arm).
 Worst error is the largest |fk(q) - T| entry over every returned solution,
-measured with dhkin's forward kinematics. Times are the best of three runs.
+measured with dhkin's forward kinematics. Times are the best of three runs, each printed
+beside its ratio to EAIK's C++ call for the PUMA 560 (one pose per call) measured at the
+start of the same run, so that figures from different machines or loads compare.
 
 Usage: ``python benchmarks/ik.py [--batch 100000] [--single 2000]``
 """
@@ -71,8 +73,30 @@ def best_time(run, count: int) -> tuple[float, object]:
     return best, result
 
 
+YARDSTICK = float("nan")
+"""EAIK's C++ call for the PUMA 560, one pose per call [µs], measured at the start of the
+run (:func:`yardstick`): every time is printed beside its multiple of it, so that figures
+from different machines, or loads, compare (issue 20)."""
+
+
 def row(label: str, per_pose_us: float, solutions: float, error: float, note: str = "") -> str:
-    return f"  {label:<34s} {per_pose_us:>10.2f} {solutions:>10.2f} {error:>12.1e}  {note}"
+    ratio = f"{per_pose_us / YARDSTICK:.2f}x" if np.isfinite(YARDSTICK) else "-"
+    return (f"  {label:<34s} {per_pose_us:>10.2f} {ratio:>9s} {solutions:>10.2f} "
+            f"{error:>12.1e}  {note}")
+
+
+def yardstick(single: int) -> float:
+    """EAIK's C++ call for the PUMA 560 (joint limits removed), one pose per call [µs],
+    as in :func:`bench_eaik`; NaN where EAIK is not installed."""
+    robot = unlimited(dhkin.models.puma560())
+    try:
+        solver, M = eaik_robot(robot)
+    except ImportError:
+        return float("nan")
+    _, T = poses(robot, single)
+    T[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T
+    elapsed, _ = best_time(lambda: [solver.IK(T[k]) for k in range(single)], single)
+    return elapsed * 1e6
 
 
 def bench_dhkin(robot, T, single):
@@ -189,7 +213,10 @@ def main() -> None:
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
           "(timings on a shared machine scale with it)")
-    print(f"{'':36s} {'us/pose':>10s} {'sol/pose':>10s} {'worst err':>12s}")
+    global YARDSTICK
+    YARDSTICK = yardstick(args.single)
+    print(f"yardstick: EAIK's PUMA 560 call, one pose per call: {YARDSTICK:.2f} us")
+    print(f"{'':36s} {'us/pose':>10s} {'x EAIK':>9s} {'sol/pose':>10s} {'worst err':>12s}")
     for name in ("puma560", "ur5", "stanford"):
         robot = unlimited(dhkin.models.get(name))
         plan = dhkin.ik.closed_form.plan_of(robot)
