@@ -476,8 +476,9 @@ def _solve_regular(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray 
         chain = setup.chain
         loop = rr.loop_of_closing(chain, setup.closing @ inverse(T) @ chain.base)
         slides = tuple(bool(chain.prismatic[j]) for j in regular.order)
+        j3, j4, j5 = regular.order[2:5]
         left = np.ascontiguousarray(rr._left_tensor(
-            loop, chain.prismatic, regular.order[2:5], regular.shifts,
+            loop, chain.prismatic, (j3, j4, j5), regular.shifts,
             rr._basis(slides[2:5], slides[:2])[0]))
     out = _rr_kernels.solve_regular(
         T, setup.closing, setup.chain, regular.order, regular.samples, left, regular.Q_right,

@@ -834,10 +834,9 @@ def finish(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolAr
     if compiled is None:
         return None
     reference = np.zeros((1, 6)) if near is None else np.ascontiguousarray(near, dtype=float)
-    q, error, smallest, valid = (np.ascontiguousarray(array) for array in
-                                 (q, error, smallest, valid))
     done, rows, tidied, *ranked = compiled[7](
-        q, error, smallest, valid, np.ascontiguousarray(degenerate, dtype=np.bool_),
+        np.ascontiguousarray(q), np.ascontiguousarray(error), np.ascontiguousarray(smallest),
+        np.ascontiguousarray(valid), np.ascontiguousarray(degenerate, dtype=np.bool_),
         np.ascontiguousarray(revolute, dtype=np.bool_), np.ascontiguousarray(qlim), tol,
         reference, near is not None, limits, singular_tol)
     if not done:
