@@ -20,7 +20,13 @@ they run as loops with the same arithmetic:
   only (``missing`` = 0); a zero pivot is replaced by ε times the largest entry, and
   only a value not finite sends the whole call back to NumPy, which falls back to an SVD;
 - :func:`tidy` and :func:`rank`, the sorting-out of the polished solutions in
-  :mod:`dhkin.ik.general6r` (wrapping, duplicates, limits, order).
+  :mod:`dhkin.ik.general6r` (wrapping, duplicates, limits, order);
+- :func:`left_side`, the left side's 14 quantities on its 3×3×3 grid of samples;
+- :func:`solve_regular`, every stage above for the best regular elimination, with the
+  Newton polish (:func:`dhkin.ik.polish.newton_polish`'s compiled loop) and
+  :func:`finish` (tidy, nearest turns, rank, flags), in one call for a batch: the path
+  of :func:`dhkin.ik.general6r.solve` where it applies, poses it cannot finish handed
+  back to the NumPy forms.
 
 Each returns None where numba is missing or ``DHKIN_NUMBA=0``; the callers then run
 the NumPy forms, which give the same solutions.
