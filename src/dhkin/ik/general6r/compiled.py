@@ -20,7 +20,13 @@ they run as loops with the same arithmetic:
   only (``missing`` = 0); a zero pivot is replaced by ε times the largest entry, and
   only a value not finite sends the whole call back to NumPy, which falls back to an SVD;
 - :func:`tidy` and :func:`rank`, the sorting-out of the polished solutions in
-  :mod:`dhkin.ik.general6r` (wrapping, duplicates, limits, order).
+  :mod:`dhkin.ik.general6r` (wrapping, duplicates, limits, order);
+- :func:`left_side`, the left side's 14 quantities on its 3×3×3 grid of samples;
+- :func:`solve_regular`, every stage above for the best regular elimination, with the
+  Newton polish (:func:`dhkin.ik.polish.newton_polish`'s compiled loop) and
+  :func:`finish` (tidy, nearest turns, rank, flags), in one call for a batch: the path
+  of :func:`dhkin.ik.general6r.solve` where it applies, poses it cannot finish handed
+  back to the NumPy forms.
 
 Each returns None where numba is missing or ``DHKIN_NUMBA=0``; the callers then run
 the NumPy forms, which give the same solutions.
@@ -37,15 +43,20 @@ import numpy.typing as npt
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import dh_transform
+from dhkin._compiled.ordering import nearest_turn
 from dhkin._compiled.transforms import inverse, transform_product
 
-__all__ = ["kernel", "loop_links", "rank", "regular_roots", "right_side", "running", "tidy"]
+__all__ = ["finish", "kernel", "left_side", "loop_links", "rank", "regular_roots", "right_side",
+           "running", "solve_regular", "tidy"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 _compiled: Any = None
 _failed = False
+_pencil_stage: Any = None
+_polish_stage: Any = None
+_jacobi: Any = None
 
 
 def running() -> Any:
@@ -65,19 +76,24 @@ def kernel() -> Any:
         return None
     _kernels.announce("general-6r")
     compile_functions(globals(), ("_fourteen", "_null_vectors", "_back_substitute", "_wrap",
-                                  "_precedes"))
+                                  "_precedes", "_root_joints"))
     stages = compile_functions(globals(), ("_solve_roots", "_close_loops", "_right_side",
                                            "_tidy", "_rank"), nogil=True)
     if stages is None:  # numba cannot be imported
         _failed = True
         return None
     from dhkin.ik.general6r import pencil
-
-    _compiled = (*stages, pencil.kernel())
-    _kernels.acquired("general-6r")
     from dhkin.ik.numeric import compiled
 
-    compiled.kernel()  # the polish that follows the roots
+    global _pencil_stage, _polish_stage, _jacobi
+    _pencil_stage = pencil.kernel()
+    _polish_stage = compiled.polish_kernel()  # the polish that follows the roots
+    _jacobi = pencil.jacobi_kernel()
+    fused = compile_functions(globals(), ("_solve_regular", "_finish", "_left_side"),
+                              nogil=True)
+    assert fused is not None
+    _compiled = (*stages, _pencil_stage, *fused)
+    _kernels.acquired("general-6r")
     return _compiled
 
 
@@ -279,6 +295,45 @@ def _right_side(links: FloatArray, prismatic: Any, order: Any, samples: FloatArr
                 _fourteen(transform_product(second, first), out[n, 3 * a + b])
 
 
+def left_side(links: FloatArray, prismatic: BoolArray, joints: tuple[int, int, int],
+              samples: FloatArray) -> FloatArray | None:
+    r"""The 14 quantities (N, 27, 14) of :math:`A_{j_3} A_{j_4} A_{j_5}` with the three
+    joints at ``samples[0, a]``, ``samples[1, b]``, ``samples[2, c]`` (row 9a + 3b + c);
+    ``links`` (4, N, 6) the loop links. None without numba."""
+    compiled = running()
+    if compiled is None:
+        return None
+    out = np.empty((links.shape[1], 27, 14))
+    compiled[8](np.ascontiguousarray(links), prismatic.astype(np.bool_),
+                np.array(joints, dtype=np.int64), np.ascontiguousarray(samples, dtype=float),
+                out)
+    return out
+
+
+def _left_side(links: FloatArray, prismatic: Any, joints: Any, samples: FloatArray,
+               out: FloatArray) -> None:  # pragma: no cover - numba
+    """:func:`left_side`, pose after pose."""
+    j3, j4, j5 = joints[0], joints[1], joints[2]
+    for n in range(links.shape[1]):
+        for a in range(3):
+            slide = samples[0, a] if prismatic[j3] else 0.0
+            turn = 0.0 if prismatic[j3] else samples[0, a]
+            first = dh_transform(links[0, n, j3], links[1, n, j3], links[2, n, j3] + slide,
+                                 links[3, n, j3] + turn)
+            for b in range(3):
+                slide = samples[1, b] if prismatic[j4] else 0.0
+                turn = 0.0 if prismatic[j4] else samples[1, b]
+                second = transform_product(first, dh_transform(
+                    links[0, n, j4], links[1, n, j4], links[2, n, j4] + slide,
+                    links[3, n, j4] + turn))
+                for c in range(3):
+                    slide = samples[2, c] if prismatic[j5] else 0.0
+                    turn = 0.0 if prismatic[j5] else samples[2, c]
+                    _fourteen(transform_product(second, dh_transform(
+                        links[0, n, j5], links[1, n, j5], links[2, n, j5] + slide,
+                        links[3, n, j5] + turn)), out[n, 9 * a + 3 * b + c])
+
+
 def loop_links(K: FloatArray, a: FloatArray, alpha: FloatArray, d: FloatArray,
                theta: FloatArray) -> tuple[FloatArray, ...] | None:
     """The loop links (a, α, d, θ), each (N, 6), of ``K = X_6 H^{-1}`` (N, 4, 4) for a
@@ -469,52 +524,327 @@ def _solve_roots(
     w = np.empty(S)
     weights = np.empty(14)
     for k in range(K):
-        if hidden_prismatic:
-            h, t = 1.0, value[k]
-        else:
-            h, t = math.cos(value[k] / 2.0), math.sin(value[k] / 2.0)
-        scale = 0.0
-        for i in range(S):
-            for j in range(S):
-                entry = h * h * M[k, 0, i, j] + h * t * M[k, 1, i, j] + t * t * M[k, 2, i, j]
-                matrix[i, j] = entry
-                scale += entry * entry
-        scale = math.sqrt(scale)
-        if not _null_vectors(matrix, probe, z):
+        ok, planar[k] = _root_joints(M[k], value[k], hidden_prismatic, probe, g4, g5, p4, p5,
+                                     shift4, shift5, links[k], prismatic, order, b0[k], pinv[k],
+                                     plane_tol, double_null_tol, matrix, z, w, weights,
+                                     joints[k])
+        if not ok:
             return False
-        # a second null direction: the part of z2 orthogonal to z1, if M nearly kills it
-        overlap = 0.0
-        for i in range(S):
-            overlap += z[i, 0] * z[i, 1]
-        w_size = 0.0
-        for i in range(S):
-            w[i] = z[i, 1] - overlap * z[i, 0]
-            w_size += w[i] * w[i]
-        w_size = math.sqrt(w_size)
-        residual = 0.0
-        for i in range(S):  # the matrix again (the LU overwrote it)
-            total = 0.0
-            for j in range(S):
-                total += (h * h * M[k, 0, i, j] + h * t * M[k, 1, i, j]
-                          + t * t * M[k, 2, i, j]) * w[j]
-            residual += total * total
-        residual = math.sqrt(residual)
-        planar[k] = w_size > plane_tol and residual <= double_null_tol * scale * w_size
-        # the dialytic values from the ratios of neighbouring monomials x4^a x5^b (a*g5 + b)
-        low4 = high4 = low5 = high5 = 0.0
-        for a in range(g4):
-            for b in range(g5):
-                v = z[a * g5 + b, 0]
-                if a + 1 < g4:
-                    low4 += v * v
-                    high4 += v * z[(a + 1) * g5 + b, 0]
-                if b + 1 < g5:
-                    low5 += v * v
-                    high5 += v * z[a * g5 + b + 1, 0]
-        x4 = high4 / max(low4, 1e-300)
-        x5 = high5 / max(low5, 1e-300)
-        x4 = x4 if p4 else 2.0 * math.atan(x4) + shift4
-        x5 = x5 if p5 else 2.0 * math.atan(x5) + shift5
-        _back_substitute(links[k], prismatic, order, value[k], x4, x5, b0[k], pinv[k], weights,
-                         joints[k])
     return True
+
+
+def _root_joints(
+    M: FloatArray, value: float, hidden_prismatic: bool, probe: FloatArray, g4: int,
+    g5: int, p4: bool, p5: bool, shift4: float, shift5: float, links: FloatArray,
+    prismatic: Any, order: Any, b0: FloatArray, pinv: FloatArray, plane_tol: float,
+    double_null_tol: float, matrix: FloatArray, z: FloatArray, w: FloatArray,
+    weights: FloatArray, joints: FloatArray,
+) -> tuple[bool, bool]:  # pragma: no cover - numba
+    """The six joints of one root (M (3, S, S) its pose's matrix polynomial, ``links``
+    (4, 6) its loop links) and whether the null space there is a plane; (False, False)
+    if the matrix is exactly singular (work arrays ``matrix``, ``z``, ``w``, ``weights``)."""
+    S = M.shape[1]
+    if hidden_prismatic:
+        h, t = 1.0, value
+    else:
+        h, t = math.cos(value / 2.0), math.sin(value / 2.0)
+    scale = 0.0
+    for i in range(S):
+        for j in range(S):
+            entry = h * h * M[0, i, j] + h * t * M[1, i, j] + t * t * M[2, i, j]
+            matrix[i, j] = entry
+            scale += entry * entry
+    scale = math.sqrt(scale)
+    if not _null_vectors(matrix, probe, z):
+        return False, False
+    # a second null direction: the part of z2 orthogonal to z1, if M nearly kills it
+    overlap = 0.0
+    for i in range(S):
+        overlap += z[i, 0] * z[i, 1]
+    w_size = 0.0
+    for i in range(S):
+        w[i] = z[i, 1] - overlap * z[i, 0]
+        w_size += w[i] * w[i]
+    w_size = math.sqrt(w_size)
+    residual = 0.0
+    for i in range(S):  # the matrix again (the LU overwrote it)
+        total = 0.0
+        for j in range(S):
+            total += (h * h * M[0, i, j] + h * t * M[1, i, j] + t * t * M[2, i, j]) * w[j]
+        residual += total * total
+    residual = math.sqrt(residual)
+    planar = w_size > plane_tol and residual <= double_null_tol * scale * w_size
+    # the dialytic values from the ratios of neighbouring monomials x4^a x5^b (a*g5 + b)
+    low4 = high4 = low5 = high5 = 0.0
+    for a in range(g4):
+        for b in range(g5):
+            v = z[a * g5 + b, 0]
+            if a + 1 < g4:
+                low4 += v * v
+                high4 += v * z[(a + 1) * g5 + b, 0]
+            if b + 1 < g5:
+                low5 += v * v
+                high5 += v * z[a * g5 + b + 1, 0]
+    x4 = high4 / max(low4, 1e-300)
+    x5 = high5 / max(low5, 1e-300)
+    x4 = x4 if p4 else 2.0 * math.atan(x4) + shift4
+    x5 = x5 if p5 else 2.0 * math.atan(x5) + shift5
+    _back_substitute(links, prismatic, order, value, x4, x5, b0, pinv, weights, joints)
+    return True, planar
+
+
+Regular = tuple[FloatArray, BoolArray, FloatArray, FloatArray, FloatArray, BoolArray,
+                tuple[bool, Any] | None]
+
+
+def solve_regular(T: FloatArray, closing: FloatArray, chain: Any, order: tuple[int, ...],
+                  samples: FloatArray, left: FloatArray, Q_right: FloatArray,
+                  weight: FloatArray, angles: FloatArray, tolerances: FloatArray,
+                  probe: FloatArray, polish: Any, steps: int, stall_steps: int,
+                  revolute: BoolArray, qlim: FloatArray, tol: float, near: FloatArray | None,
+                  limits: bool, singular_tol: float) -> Regular | None:
+    """Every stage of one elimination, ``order`` (two revolute dialytic joints, a regular
+    pencil), and the polish, for the poses ``T`` (N, 4, 4) in one compiled call; None
+    without numba.
+
+    ``closing`` is ``X_6 @ tool`` and ``chain`` the standard chain (its ``base``), so that
+    the loop closes with ``K = closing T^{-1} base``; ``left`` (1 or N, 14, 27),
+    ``samples``, ``Q_right`` and ``weight`` are those of
+    :func:`~dhkin.ik.general6r.pencil.pencil`; ``tolerances`` (13,) in the order of
+    :func:`_solve_regular`; ``polish`` the robot's constants
+    (:func:`dhkin.ik.polish.polish_constants`).
+
+    Returns, per pose and candidate (N, 24): the polished q (N, 24, 6), valid (pose error
+    below the acceptance), the error, σ_min/σ_max of the Jacobian; per pose the condition
+    of the elimination and whether the pose must go the NumPy way (ill-conditioned, a root
+    shared by several solutions, an exactly singular matrix at a root); and where no pose
+    does, what :func:`finish` returns for the candidates (``revolute`` ... ``singular_tol``
+    its arguments), else None.
+    """
+    compiled = running()
+    if compiled is None:
+        return None
+    N, C = T.shape[0], 24
+    q, error = np.empty((N, C, 6)), np.empty((N, C))
+    smallest, valid = np.empty((N, C)), np.empty((N, C), dtype=np.bool_)
+    cond, fallback = np.empty(N), np.empty(N, dtype=np.bool_)
+    reference = np.zeros((1, 6)) if near is None else np.ascontiguousarray(near, dtype=float)
+    handed_back, (done, rows, tidied, *ranked) = compiled[6](
+        T, closing, chain.base, chain.a, chain.alpha, chain.d, chain.theta, chain.prismatic,
+        np.array(order, dtype=np.int64), samples, left, Q_right, weight,
+        bool(chain.prismatic[order[2]]), angles, tolerances, probe, polish.links, polish.kinds,
+        polish.modified, polish.base, polish.tool, steps, stall_steps, q, error, smallest,
+        valid, cond, fallback, revolute, qlim, tol, reference, near is not None, limits,
+        singular_tol)
+    finished = None if handed_back else ((True, tuple(ranked)) if done else
+                                         (False, (rows, tidied)))
+    return q, valid, error, smallest, cond, fallback, finished
+
+
+def _solve_regular(
+    T: FloatArray, closing: FloatArray, base: FloatArray, a: FloatArray, alpha: FloatArray,
+    d: FloatArray, theta: FloatArray, prismatic: Any, order: Any, samples: FloatArray,
+    left: FloatArray, Q_right: FloatArray, weight: FloatArray, hidden_prismatic: bool,
+    angles: FloatArray, tolerances: FloatArray, probe: FloatArray, links: FloatArray,
+    kinds: Any, modified: bool, robot_base: FloatArray, tool: FloatArray, steps: int,
+    stall_steps: int, q: FloatArray, error: FloatArray, smallest: FloatArray,
+    valid: BoolArray, cond: FloatArray, fallback: BoolArray, revolute: Any, qlim: FloatArray,
+    tol: float, reference: FloatArray, has_near: bool, limits: bool, singular_tol: float,
+) -> Any:  # pragma: no cover - numba
+    """:func:`solve_regular`, pose after pose: the stages of :func:`loop_links`,
+    :func:`right_side`, :func:`~dhkin.ik.general6r.pencil.pencil`, :func:`regular_roots`
+    and the Newton polish of :func:`dhkin.ik.polish.newton_polish` with σ_min/σ_max of
+    each accepted solution's Jacobian, without leaving compiled code."""
+    (good_condition, imaginary_tol, rank_tol, residual_tol, shift4, shift5, plane_tol,
+     double_null_tol, condition_limit, converged, stall_ratio, damping, accept) = (
+        tolerances[0], tolerances[1], tolerances[2], tolerances[3], tolerances[4],
+        tolerances[5], tolerances[6], tolerances[7], tolerances[8], tolerances[9],
+        tolerances[10], tolerances[11], tolerances[12])
+    N, C, S = T.shape[0], q.shape[1], 12
+    shared = left.shape[0] == 1
+    K = np.zeros((1, 4, 4))
+    loop = np.empty((4, 1, 6))
+    pose_links = np.empty((4, 6))
+    f_right = np.empty((1, 9, 14))
+    M = np.empty((1, 3, S, S))
+    b0, pinv = np.empty((1, 14)), np.empty((1, 8, 14))
+    right_cond, lead_cond = np.empty(1), np.empty(1)
+    value, real = np.empty((1, 2 * S)), np.empty((1, 2 * S), dtype=np.bool_)
+    matrix, z, w, weights = np.empty((S, S)), np.empty((S, 2)), np.empty(S), np.empty(14)
+    x, targets = np.empty((C, 6)), np.empty((C, 4, 4))
+    polished, jacobians, sigma = np.empty(C), np.empty((C, 6, 6)), np.empty(6)
+    columns, unused = np.empty((6, 6)), np.empty((6, 6))
+    close = (closing[0, 0], closing[0, 1], closing[0, 2], closing[0, 3],
+             closing[1, 0], closing[1, 1], closing[1, 2], closing[1, 3],
+             closing[2, 0], closing[2, 1], closing[2, 2], closing[2, 3])
+    start = (base[0, 0], base[0, 1], base[0, 2], base[0, 3],
+             base[1, 0], base[1, 1], base[1, 2], base[1, 3],
+             base[2, 0], base[2, 1], base[2, 2], base[2, 3])
+    K[0, 3, 3] = 1.0
+    for n in range(N):
+        for c in range(C):
+            valid[n, c], error[n, c], smallest[n, c] = False, np.inf, 1.0
+            for j in range(6):
+                q[n, c, j] = np.nan
+        # K = X_6 tool T^{-1} base, the loop's closing (loop_of_closing)
+        H = (T[n, 0, 0], T[n, 0, 1], T[n, 0, 2], T[n, 0, 3],
+             T[n, 1, 0], T[n, 1, 1], T[n, 1, 2], T[n, 1, 3],
+             T[n, 2, 0], T[n, 2, 1], T[n, 2, 2], T[n, 2, 3])
+        product = transform_product(transform_product(close, inverse(H)), start)
+        for r in range(3):
+            for c in range(4):
+                K[0, r, c] = product[4 * r + c]
+        for j in range(6):
+            loop[0, 0, j], loop[1, 0, j], loop[2, 0, j], loop[3, 0, j] = (a[j], alpha[j],
+                                                                          d[j], theta[j])
+        _close_loops(K, loop)
+        for f in range(4):
+            for j in range(6):
+                pose_links[f, j] = loop[f, 0, j]
+        _right_side(loop, prismatic, order, samples, f_right)
+        _pencil_stage(left[0:1] if shared else left[n:n + 1], f_right, Q_right, weight,
+                      hidden_prismatic, angles, good_condition, imaginary_tol, rank_tol,
+                      residual_tol, True, M, b0, pinv, right_cond, lead_cond, value, real)
+        cond[n] = max(lead_cond[0], right_cond[0])
+        fallback[n] = not cond[n] <= condition_limit  # the next elimination decides
+        if fallback[n]:
+            continue
+        count = 0
+        for r in range(2 * S):
+            if not real[0, r]:
+                break
+            ok, planar = _root_joints(M[0], value[0, r], hidden_prismatic, probe, 4, 3, False,
+                                      False, shift4, shift5, pose_links, prismatic, order,
+                                      b0[0], pinv[0], plane_tol, double_null_tol, matrix, z, w,
+                                      weights, x[count])
+            if not ok or planar:  # an exactly singular matrix or a shared root: NumPy's path
+                fallback[n] = True
+                break
+            finite = True
+            for j in range(6):
+                finite = finite and math.isfinite(x[count, j])
+            count += 1 if finite else 0
+        if fallback[n] or count == 0:
+            continue
+        for k in range(count):
+            for r in range(4):
+                for c in range(4):
+                    targets[k, r, c] = T[n, r, c]
+        _polish_stage(targets[:count], x[:count], links, kinds, modified, robot_base, tool,
+                      steps, converged, stall_steps, stall_ratio, damping, polished[:count],
+                      jacobians[:count])
+        for k in range(count):
+            for j in range(6):
+                q[n, k, j] = x[k, j]
+            error[n, k] = polished[k]
+            valid[n, k] = polished[k] < accept
+            if valid[n, k]:
+                for r in range(6):  # the Jacobian's columns, as rows
+                    for j in range(6):
+                        columns[j, r] = jacobians[k, r, j]
+                _jacobi(columns, unused, False, sigma)
+                low, high = sigma[0], sigma[0]
+                for j in range(1, 6):
+                    low, high = min(low, sigma[j]), max(high, sigma[j])
+                smallest[n, k] = low / max(high, 1e-300)
+    handed_back = False
+    for n in range(N):
+        handed_back = handed_back or fallback[n]
+    if handed_back:  # the caller finishes, after the NumPy forms
+        return True, _finish(q[:0], error[:0], smallest[:0], valid[:0], fallback[:0],
+                             revolute, qlim, tol, reference, has_near, limits, singular_tol)
+    return False, _finish(q, error, smallest, valid, fallback, revolute, qlim, tol, reference,
+                          has_near, limits, singular_tol)
+
+
+def _finish(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolArray,
+            degenerate: BoolArray, revolute: Any, qlim: FloatArray, tol: float,
+            reference: FloatArray, has_near: bool, limits: bool,
+            singular_tol: float) -> Any:  # pragma: no cover - numba
+    """:func:`finish`: :func:`_tidy`, then (where no pose has two singular solutions, which
+    :func:`dhkin.ik.general6r._merge_continua` decides) the turns nearest ``reference``,
+    :func:`_rank` and each pose's singular flag and case of
+    :data:`dhkin.ik.general6r.REASONS`."""
+    N, C = valid.shape
+    width = 1
+    for n in range(N):
+        count = 0
+        for c in range(C):
+            count += 1 if valid[n, c] else 0
+        width = max(width, count)
+    limited = False
+    for j in range(6):
+        limited = limited or math.isfinite(qlim[0, j]) or math.isfinite(qlim[1, j])
+    rows = np.empty((N, width, 8))
+    tidied = np.empty((N, width), dtype=np.bool_)
+    _tidy(q, error, smallest, valid, revolute, qlim, limited, tol, rows, tidied)
+    out_q, out_error = np.empty((N, width, 6)), np.empty((N, width))
+    out_smallest, within = np.empty((N, width)), np.empty((N, width), dtype=np.bool_)
+    kept, found = np.empty((N, width), dtype=np.bool_), np.empty(N, dtype=np.int64)
+    singular, case = np.empty(N, dtype=np.bool_), np.empty(N, dtype=np.int64)
+    for n in range(N):
+        count = 0
+        for i in range(width):
+            count += 1 if tidied[n, i] and rows[n, i, 7] < singular_tol else 0
+        if count >= 2:  # a continuum, perhaps: NumPy's _merge_continua decides
+            return False, rows, tidied, out_q, out_error, out_smallest, within, kept, found, \
+                singular, case
+    if has_near:
+        for n in range(N):
+            r = n if reference.shape[0] > 1 else 0
+            for i in range(width):
+                for j in range(6):
+                    if revolute[j]:
+                        rows[n, i, j] = nearest_turn(rows[n, i, j], reference[r, j],
+                                                     qlim[0, j], qlim[1, j])
+    _rank(rows, tidied, qlim, reference, has_near, limits, out_q, out_error, out_smallest,
+          within, kept, found)
+    trimmed = 1
+    for n in range(N):
+        singular[n] = degenerate[n]
+        count = 0
+        for i in range(width):
+            count += 1 if kept[n, i] else 0
+            singular[n] = singular[n] or (kept[n, i] and out_smallest[n, i] < singular_tol)
+        trimmed = max(trimmed, count)
+        if found[n] == 0:
+            case[n] = 1
+        elif count == 0:
+            case[n] = 2
+        elif degenerate[n]:
+            case[n] = 3
+        else:
+            case[n] = 4 if singular[n] else 0
+    if trimmed < width:  # the valid rows come first: trim to the widest pose
+        out_q, out_error = out_q[:, :trimmed].copy(), out_error[:, :trimmed].copy()
+        out_smallest, within = out_smallest[:, :trimmed].copy(), within[:, :trimmed].copy()
+        kept = kept[:, :trimmed].copy()
+    return True, rows, tidied, out_q, out_error, out_smallest, within, kept, found, singular, \
+        case
+
+
+Finished = tuple[FloatArray, FloatArray, FloatArray, BoolArray, BoolArray,
+                 npt.NDArray[np.int64], BoolArray, npt.NDArray[np.int64]]
+
+
+def finish(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolArray,
+           degenerate: BoolArray, revolute: BoolArray, qlim: FloatArray, tol: float,
+           near: FloatArray | None, limits: bool, singular_tol: float) -> tuple[
+               bool, Any] | None:
+    """The sorting-out of the polished candidates (N, C) in one compiled call: :func:`tidy`,
+    the turns nearest ``near``, :func:`rank`, the singular flags and reason cases; None
+    without numba. Returns ``(True, (q, error, σ ratio, within, valid, found, singular,
+    case))`` trimmed to the widest pose, or ``(False, (rows, valid))`` of :func:`tidy`
+    where some pose has two singular solutions (the caller merges continua, then ranks)."""
+    compiled = running()
+    if compiled is None:
+        return None
+    reference = np.zeros((1, 6)) if near is None else np.ascontiguousarray(near, dtype=float)
+    done, rows, tidied, *ranked = compiled[7](
+        np.ascontiguousarray(q), np.ascontiguousarray(error), np.ascontiguousarray(smallest),
+        np.ascontiguousarray(valid), np.ascontiguousarray(degenerate, dtype=np.bool_),
+        np.ascontiguousarray(revolute, dtype=np.bool_), np.ascontiguousarray(qlim), tol,
+        reference, near is not None, limits, singular_tol)
+    if not done:
+        return False, (rows, tidied)
+    return True, tuple(ranked)

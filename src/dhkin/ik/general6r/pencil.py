@@ -20,7 +20,8 @@ import numpy.typing as npt
 
 from dhkin._compiled import compile_functions
 
-__all__ = ["SPURIOUS_RANK_TOL", "SPURIOUS_RESIDUAL_TOL", "Pencil", "kernel", "pencil"]
+__all__ = ["SPURIOUS_RANK_TOL", "SPURIOUS_RESIDUAL_TOL", "Pencil", "jacobi_kernel", "kernel",
+           "pencil", "singular_values_kernel"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -93,6 +94,58 @@ def _singular_values(matrix: FloatArray, sigma: FloatArray) -> None:  # pragma: 
     u, vt = np.empty(1), np.empty(1)
     _GESDD(ord("d"), ord("N"), m, n, a.ctypes, m, sigma.ctypes, u.ctypes, 1, vt.ctypes, 1)
     _keep_alive(a.size + u.size + vt.size)
+
+
+def _jacobi(columns: FloatArray, vt: FloatArray, vectors: bool,
+            sigma: FloatArray) -> None:  # pragma: no cover - numba
+    """Singular values ``sigma`` (n,) of the m×n matrix whose columns are the rows of
+    ``columns`` (n, m), by one-sided (Hestenes) Jacobi rotations, in place: the rows end
+    as u_j σ_j, and with ``vectors`` the rows of ``vt`` (n, n) as v_j (A v_j = u_j σ_j).
+    Unsorted; accurate to a few units of rounding relative to each σ_j."""
+    n, m = columns.shape
+    if vectors:
+        for i in range(n):
+            for j in range(n):
+                vt[i, j] = 1.0 if i == j else 0.0
+    for _sweep in range(64):
+        rotated = False
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                alpha = beta = gamma = 0.0
+                for i in range(m):
+                    x, y = columns[p, i], columns[q, i]
+                    alpha += x * x
+                    beta += y * y
+                    gamma += x * y
+                if not abs(gamma) > 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                if abs(zeta) > 1e150:
+                    t = 0.5 / zeta
+                else:
+                    t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(m):
+                    x, y = columns[p, i], columns[q, i]
+                    columns[p, i], columns[q, i] = c * x - s * y, s * x + c * y
+                if vectors:
+                    for i in range(n):
+                        x, y = vt[p, i], vt[q, i]
+                        vt[p, i], vt[q, i] = c * x - s * y, s * x + c * y
+        if not rotated:
+            break
+    for j in range(n):
+        total = 0.0
+        for i in range(m):
+            total += columns[j, i] * columns[j, i]
+        sigma[j] = math.sqrt(total)
+
+
+def jacobi_kernel() -> Any:
+    """The compiled :func:`_jacobi`, for other compiled stages to call (after :func:`kernel`)."""
+    return _jacobi
 
 
 def _eigenvalues(matrix: FloatArray, wr: FloatArray, wi: FloatArray) -> int:  # pragma: no cover
@@ -230,6 +283,74 @@ def _deflate(companion: FloatArray, null: Any, nullity: int, basis: FloatArray,
     return width
 
 
+def _right_inverse(others: FloatArray, U: FloatArray, columns: FloatArray, vt: FloatArray,
+                   sigma: FloatArray, pinv: FloatArray) -> float:  # pragma: no cover - numba
+    """The right side's 8 non-constant columns ``others`` (14, 8, overwritten): an
+    orthogonal ``U`` (14, 14) whose last 6 columns span their left null space, their
+    pseudo-inverse ``pinv`` (8, 14; singular values below 1e-14 of the largest dropped,
+    as ``numpy.linalg.pinv``) and their condition, returned. Householder QR, then the
+    singular values and vectors of the 8×8 triangle by Jacobi rotations (:func:`_jacobi`):
+    the same as an SVD of the 14×8 matrix, which numba's would form in full."""
+    m, n = 14, 8
+    reflectors = np.empty((n, m))
+    for j in range(n):
+        norm = 0.0
+        for i in range(j, m):
+            norm += others[i, j] * others[i, j]
+        norm = math.sqrt(norm)
+        alpha = -norm if others[j, j] >= 0.0 else norm
+        size = 0.0
+        for i in range(m):
+            reflectors[j, i] = 0.0 if i < j else others[i, j]
+        reflectors[j, j] -= alpha
+        for i in range(j, m):
+            size += reflectors[j, i] * reflectors[j, i]
+        size = math.sqrt(size)
+        if size > 0.0:
+            for i in range(j, m):
+                reflectors[j, i] /= size
+        for k in range(j, n):  # H = I − 2 u uᵀ on the remaining columns
+            dot = 0.0
+            for i in range(j, m):
+                dot += reflectors[j, i] * others[i, k]
+            for i in range(j, m):
+                others[i, k] -= 2.0 * dot * reflectors[j, i]
+    for i in range(m):  # U = H_0 ... H_7, applied to the identity
+        for k in range(m):
+            U[i, k] = 1.0 if i == k else 0.0
+    for j in range(n - 1, -1, -1):
+        for k in range(m):
+            dot = 0.0
+            for i in range(j, m):
+                dot += reflectors[j, i] * U[i, k]
+            for i in range(j, m):
+                U[i, k] -= 2.0 * dot * reflectors[j, i]
+    for j in range(n):  # the triangle's columns, as rows
+        for i in range(n):
+            columns[j, i] = others[i, j] if i <= j else 0.0
+    _jacobi(columns, vt, True, sigma)
+    largest = 0.0
+    smallest = np.inf
+    for j in range(n):
+        largest = max(largest, sigma[j])
+        smallest = min(smallest, sigma[j])
+    # pinv = V Σ⁺ (U_8 u_j)ᵀ with u_j σ_j the rows of columns
+    for i in range(n):
+        for e in range(m):
+            pinv[i, e] = 0.0
+    for j in range(n):
+        if not sigma[j] > 1e-14 * largest:
+            continue
+        for e in range(m):
+            total = 0.0
+            for r in range(n):
+                total += U[e, r] * columns[j, r]
+            total /= sigma[j] * sigma[j]
+            for i in range(n):
+                pinv[i, e] += vt[j, i] * total
+    return largest / max(smallest, 1e-300)
+
+
 def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: FloatArray,
             hidden_prismatic: bool, angles: FloatArray, good_condition: float,
             imaginary_tol: float, rank_tol: float, residual_tol: float, roots: bool,
@@ -248,6 +369,7 @@ def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: 
     null = np.empty((S, S), dtype=np.complex128)
     perm = np.empty(S, dtype=np.int64)
     basis, reflector = np.empty((2 * S, 2 * S)), np.empty((2 * S, 2 * S))
+    U, columns, vt, s = np.empty((14, 14)), np.empty((8, 8)), np.empty((8, 8)), np.empty(8)
     shared = left.shape[0] == 1
     for n in range(N):
         L = left[0] if shared else left[n]
@@ -261,15 +383,7 @@ def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: 
                     b0[n, e] = total
                 else:
                     others[e, m - 1] = total
-        U, s, Vt = np.linalg.svd(others)
-        for i in range(8):
-            for e in range(14):
-                total = 0.0
-                for j in range(8):
-                    if s[j] > 1e-14 * s[0]:
-                        total += Vt[j, i] / s[j] * U[e, j]
-                pinv[n, i, e] = total
-        right_cond[n] = s[0] / max(s[7], 1e-300)
+        right_cond[n] = _right_inverse(others, U, columns, vt, s, pinv[n])
         # six equations null (6, 14) @ (L − b0 w) in x3^a x4^b x5^c, times 1 and x4
         for a in range(3):
             for i in range(S):
@@ -350,7 +464,13 @@ def kernel() -> Any:
     global _GEEV, _GESDD
     _GEEV, _GESDD = _lapack()
     compile_functions(globals(), ("_singular_values", "_eigenvalues", "_keep_alive",
-                                  "_spurious_null", "_deflate"))
+                                  "_spurious_null", "_deflate", "_jacobi", "_right_inverse"))
     compiled = compile_functions(globals(), ("_pencil",), nogil=True)
     assert compiled is not None  # numba imported: the other stages compiled
     return compiled[0]
+
+
+def singular_values_kernel() -> Any:
+    """The compiled singular values by LAPACK's dgesdd, for other compiled stages to call
+    (after :func:`kernel`)."""
+    return _singular_values
