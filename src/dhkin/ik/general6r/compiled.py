@@ -89,9 +89,12 @@ def kernel() -> Any:
     _pencil_stage = pencil.kernel()
     _polish_stage = compiled.polish_kernel()  # the polish that follows the roots
     _jacobi = pencil.jacobi_kernel()
-    fused = compile_functions(globals(), ("_solve_regular", "_finish", "_left_side"),
+    fused = compile_functions(globals(), ("_regular_range", "_finish", "_left_side"),
                               nogil=True)
+    batch = compile_functions(globals(), ("_solve_regular",), nogil=True, parallel=True)
     assert fused is not None
+    assert batch is not None
+    fused = (batch[0], *fused[1:])
     _compiled = (*stages, _pencil_stage, *fused)
     _kernels.acquired("general-6r")
     return _compiled
@@ -651,16 +654,50 @@ def _solve_regular(
     valid: BoolArray, cond: FloatArray, fallback: BoolArray, revolute: Any, qlim: FloatArray,
     tol: float, reference: FloatArray, has_near: bool, limits: bool, singular_tol: float,
 ) -> Any:  # pragma: no cover - numba
-    """:func:`solve_regular`, pose after pose: the stages of :func:`loop_links`,
-    :func:`right_side`, :func:`~dhkin.ik.general6r.pencil.pencil`, :func:`regular_roots`
-    and the Newton polish of :func:`dhkin.ik.polish.newton_polish` with σ_min/σ_max of
-    each accepted solution's Jacobian, without leaving compiled code."""
+    """:func:`solve_regular`: the poses in chunks of :data:`CHUNK` spread over the threads
+    (:func:`_regular_range` each), then :func:`_finish` of them all."""
+    N = T.shape[0]
+    chunks = (N + CHUNK - 1) // CHUNK
+    for k in prange(chunks):
+        _regular_range(T, closing, base, a, alpha, d, theta, prismatic, order, samples, left,
+                       Q_right, weight, hidden_prismatic, angles, tolerances, probe, links, kinds,
+                       modified, robot_base, tool, steps, stall_steps, q, error, smallest, valid,
+                       cond, fallback, k * CHUNK, min(N, (k + 1) * CHUNK))
+    handed_back = False
+    for n in range(N):
+        handed_back = handed_back or fallback[n]
+    if handed_back:  # the caller finishes, after the NumPy forms
+        return True, _finish(q[:0], error[:0], smallest[:0], valid[:0], fallback[:0],
+                             revolute, qlim, tol, reference, has_near, limits, singular_tol)
+    return False, _finish(q, error, smallest, valid, fallback, revolute, qlim, tol, reference,
+                          has_near, limits, singular_tol)
+
+
+CHUNK = 4
+"""Poses per task of :func:`_solve_regular`'s parallel loop (a pose takes ~0.2 ms)."""
+prange = range  # numba.prange once compiled
+
+
+def _regular_range(
+    T: FloatArray, closing: FloatArray, base: FloatArray, a: FloatArray, alpha: FloatArray,
+    d: FloatArray, theta: FloatArray, prismatic: Any, order: Any, samples: FloatArray,
+    left: FloatArray, Q_right: FloatArray, weight: FloatArray, hidden_prismatic: bool,
+    angles: FloatArray, tolerances: FloatArray, probe: FloatArray, links: FloatArray,
+    kinds: Any, modified: bool, robot_base: FloatArray, tool: FloatArray, steps: int,
+    stall_steps: int, q: FloatArray, error: FloatArray, smallest: FloatArray,
+    valid: BoolArray, cond: FloatArray, fallback: BoolArray, first: int, last: int,
+) -> None:  # pragma: no cover - numba
+    """The poses ``first:last`` of :func:`_solve_regular`, pose after pose: the stages of
+    :func:`loop_links`, :func:`right_side`, :func:`~dhkin.ik.general6r.pencil.pencil`,
+    :func:`regular_roots` and the Newton polish of :func:`dhkin.ik.polish.newton_polish`
+    with σ_min/σ_max of each accepted solution's Jacobian, without leaving compiled code;
+    its own scratch arrays, so that ranges run on threads side by side."""
     (good_condition, imaginary_tol, rank_tol, residual_tol, shift4, shift5, plane_tol,
      double_null_tol, condition_limit, converged, stall_ratio, damping, accept) = (
         tolerances[0], tolerances[1], tolerances[2], tolerances[3], tolerances[4],
         tolerances[5], tolerances[6], tolerances[7], tolerances[8], tolerances[9],
         tolerances[10], tolerances[11], tolerances[12])
-    N, C, S = T.shape[0], q.shape[1], 12
+    C, S = q.shape[1], 12
     shared = left.shape[0] == 1
     K = np.zeros((1, 4, 4))
     loop = np.empty((4, 1, 6))
@@ -681,7 +718,7 @@ def _solve_regular(
              base[1, 0], base[1, 1], base[1, 2], base[1, 3],
              base[2, 0], base[2, 1], base[2, 2], base[2, 3])
     K[0, 3, 3] = 1.0
-    for n in range(N):
+    for n in range(first, last):
         for c in range(C):
             valid[n, c], error[n, c], smallest[n, c] = False, np.inf, 1.0
             for j in range(6):
@@ -747,14 +784,6 @@ def _solve_regular(
                 for j in range(1, 6):
                     low, high = min(low, sigma[j]), max(high, sigma[j])
                 smallest[n, k] = low / max(high, 1e-300)
-    handed_back = False
-    for n in range(N):
-        handed_back = handed_back or fallback[n]
-    if handed_back:  # the caller finishes, after the NumPy forms
-        return True, _finish(q[:0], error[:0], smallest[:0], valid[:0], fallback[:0],
-                             revolute, qlim, tol, reference, has_near, limits, singular_tol)
-    return False, _finish(q, error, smallest, valid, fallback, revolute, qlim, tol, reference,
-                          has_near, limits, singular_tol)
 
 
 def _finish(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolArray,
