@@ -436,7 +436,13 @@ class Robot:
         closed-form branch with masks in that library, differentiable:
         :func:`dhkin.xp.ik` (its ``method`` and keyword options are not taken).
         """
-        if type(T) is not np.ndarray and _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
+        if type(T) is np.ndarray:
+            if method == "auto" and pose_tol is None and fixed is None and arm_angle is None \
+                    and not options:  # the common call: one pose, a compiled closed form
+                one = _ik_one()(self, T, q_near, limits)
+                if one is not None:
+                    return one  # type: ignore[no-any-return]
+        elif _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
             return _xp.ik(self, T, q_near, limits=limits)  # type: ignore[return-value]
         result = _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
                              arm_angle=arm_angle, **options)
@@ -615,6 +621,14 @@ def _ik_solve() -> Any:
     from dhkin.ik import solve  # type: ignore[attr-defined,unused-ignore]
 
     return solve
+
+
+@cache
+def _ik_one() -> Any:
+    """:func:`dhkin.ik.closed_form.solve_one`, imported on first use (as :func:`_ik_solve`)."""
+    from dhkin.ik.closed_form import solve_one
+
+    return solve_one
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:

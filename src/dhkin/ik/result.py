@@ -265,17 +265,18 @@ class IKResult:
 
     @classmethod
     def _from_solver(cls, q: FloatArray, branches: tuple[tuple[str, ...], ...], method: str,
-                     error: FloatArray, within_limits: BoolArray) -> IKResult:
+                     error: FloatArray, within_limits: BoolArray,
+                     revolute: tuple[bool, ...] | None = None) -> IKResult:
         """``IKResult(q, branches, method, error=error, within_limits=within_limits,
-        owned=True)`` of a pose that is neither singular nor defective, without the
-        dataclass ``__init__``: its nine frozen-field assignments are 3 µs of the
-        compiled closed form's one-pose call."""
+        owned=True, revolute=revolute)`` of a pose that is neither singular nor
+        defective, without the dataclass ``__init__``: its nine frozen-field assignments
+        are 3 µs of the compiled closed form's one-pose call."""
         for array in (q, error, within_limits):
             array.setflags(write=False)
         result = object.__new__(cls)
         result.__dict__.update(q=q, branches=branches, method=method, singular=False, reason="",
                                error=error, within_limits=within_limits, pose_defect=0.0,
-                               owned=True, revolute=None)
+                               owned=True, revolute=revolute)
         return result
 
     @property

@@ -43,7 +43,8 @@ if TYPE_CHECKING:
     from dhkin.ik.structure import Plan
     from dhkin.robot import Robot
 
-__all__ = ["CompiledPlan", "compiled_plan", "label_names", "plan_of", "solve", "structure_tol"]
+__all__ = ["CompiledPlan", "compiled_plan", "label_names", "plan_of", "solve", "solve_one",
+           "structure_tol"]
 
 FloatArray = npt.NDArray[np.float64]
 Names = tuple[tuple[str, str], ...]
@@ -73,7 +74,7 @@ class _Prepared:
     none), its compiled constants and, where there are some, the branch labels that
     the kernel's bit codes stand for (``names`` in bit order, ``by_code`` per code)."""
 
-    __slots__ = ("by_code", "compiled", "names", "plan", "robot")
+    __slots__ = ("by_code", "compiled", "labels", "method", "names", "one", "plan", "robot")
 
     def __init__(self, robot: Robot, plan: Plan | NoClosedFormError,
                  compiled: CompiledPlan | None) -> None:
@@ -82,10 +83,36 @@ class _Prepared:
         self.compiled = compiled
         self.names: Names = ()
         self.by_code: tuple[tuple[str, ...], ...] = ()
+        self.one: FloatArray | None = None
+        """The plan of the one-pose kernel (:func:`solve_one`), where it applies."""
+        self.method = ""
+        self.labels: dict[int, tuple[tuple[str, ...], ...]] = {}
+        """The branch labels of a pose by the one-pose kernel's status (:func:`solve_one`)."""
         if compiled is not None and not isinstance(plan, NoClosedFormError):
             self.names = names = label_names(plan)
             self.by_code = tuple(tuple(pair[(bits >> j) & 1] for j, pair in enumerate(names))
                                  for bits in range(1 << len(names)))
+            self.method = f"closed-form: {plan.description}"
+            kernels = _kernels()
+            if plan.deviation <= EXACT_TOL and len(names) <= kernels.CODE_BITS:
+                self.one = kernels.one_plan(*compiled)
+
+    def label(self, status: int) -> tuple[tuple[str, ...], ...]:
+        """The branch labels of the one-pose kernel's ``status``, kept for the next pose
+        (a few hundred orders of the 8 branches at most; the table starts again past
+        :data:`LABEL_CACHE`)."""
+        bits = _kernels().CODE_BITS
+        mask = (1 << bits) - 1
+        codes = status >> 4
+        labels = tuple(self.by_code[(codes >> (bits * k)) & mask] for k in range(status & 15))
+        if len(self.labels) >= LABEL_CACHE:
+            self.labels.clear()
+        self.labels[status] = labels
+        return labels
+
+
+LABEL_CACHE = 4096
+"""Most label tuples kept per robot by :meth:`_Prepared.label`."""
 
 
 _PREPARED: dict[tuple[int, float], _Prepared] = {}
@@ -170,6 +197,56 @@ def _compile_plan(robot: Robot, plan: Plan) -> CompiledPlan | None:
     if code is None or kernel_state.mode() == "numpy" or not kernel_state.numba_installed():
         return None
     return CompiledPlan(code, kernels.constants(plan, np.asarray(robot.qlim)), robot.packed_chain)
+
+
+_ALL_INSIDE = np.ones(8, dtype=bool)
+_ALL_INSIDE.setflags(write=False)
+_NO_NEAR = np.zeros(6)
+_FLOAT64 = np.dtype(np.float64)
+
+
+def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
+              ) -> IKResult | None:
+    """``robot.ik(T)`` and ``robot.ik(T, q_near)`` for the common call, or None where
+    it does not apply and :func:`dhkin.ik.solve` answers.
+
+    It applies to a float64 (4, 4) ndarray ``T`` (C-ordered, writeable), ``q_near``
+    None or joint values for one pose, and a robot whose closed form (at the default
+    structure tolerance) runs compiled and exactly (:func:`plan_of` called before, as by
+    a first ``robot.ik``). The one-pose kernel (``compiled._solve_one``) checks
+    everything the general path checks of such a call — finite, rigid, the translation
+    within :data:`dhkin._validate.MAX_LENGTH`, ``q_near`` finite — and hands back every
+    pose that needs words (refused, rounded to be projected, singular, no solution),
+    which the general path then solves and explains. The result is the general path's,
+    field for field.
+    """
+    entry = _PREPARED.get((id(robot), GEOMETRY_TOL))
+    if entry is None or entry.one is None or entry.robot() is not robot \
+            or _KERNELS is None or _KERNELS._compiled is None:
+        return None
+    if T.dtype is not _FLOAT64 or T.shape != (4, 4) or not T.flags.carray \
+            or (limits is not True and limits is not False):
+        return None
+    if q_near is None:
+        near, has_near = _NO_NEAR, False
+    else:
+        near, has_near = q_near, True
+        if not (type(near) is np.ndarray and near.dtype is _FLOAT64 and near.shape == (6,)
+                and near.flags.carray):
+            try:
+                near = np.array(as_near_values(q_near, 6, 1), dtype=float).reshape(6)
+            except DHKinError:
+                return None  # the general path says what is wrong, after checking T
+    out = np.empty(_KERNELS.ONE_SIZE)
+    status = _KERNELS._compiled[2](entry.one, T, near, has_near, limits, out)
+    if status < 0:
+        return None
+    out.setflags(write=False)
+    m = status & 15
+    inside = _ALL_INSIDE[:m] if limits else out[_KERNELS.ONE_INSIDE:_KERNELS.ONE_INSIDE + m] > 0.5
+    return IKResult._from_solver(
+        out[:6 * m].reshape(m, 6), entry.labels.get(status) or entry.label(status),
+        entry.method, out[_KERNELS.ONE_ERROR:_KERNELS.ONE_ERROR + m], inside, robot._revolute)
 
 
 def solve(

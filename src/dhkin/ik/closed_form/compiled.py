@@ -58,6 +58,7 @@ from dhkin._compiled.transforms import (
     zyz_from_rotation,
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
+from dhkin._validate import MAX_LENGTH
 from dhkin.ik.closed_form.assemble import ACCEPT_TOL, NEAR_DUPLICATE_TOL
 from dhkin.ik.decoupling import FREE_TOL
 from dhkin.ik.position import NEAR_SINGULAR
@@ -437,6 +438,63 @@ def _solve_batch(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     return bool(np.all(ok))
 
 
+ONE_ERROR, ONE_INSIDE, ONE_SIZE = 48, 56, 64
+"""Layout of the output of :func:`_solve_one`: q (8 × 6, row-major), error (8), within
+the limits (8, 1.0 or 0.0)."""
+
+CODE_BITS = 3
+"""Bits of one solution's branch code in the status of :func:`_solve_one` (labels per plan)."""
+
+
+def one_plan(code: int, consts: FloatArray, packed: FloatArray) -> FloatArray:
+    """The family ``code``, its constants and the packed chain in one array, as
+    :func:`_solve_one` takes them (one argument instead of three: each costs the call
+    about 0.1 µs)."""
+    return np.concatenate((np.array([float(code)]), consts, packed))
+
+
+def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
+               out: Any) -> int:
+    """One pose ``T`` (4, 4) by :func:`_solve_range` (with the check), for the one-pose
+    call (:func:`dhkin.ik.closed_form.solve_one`); ``plan`` from :func:`one_plan`.
+
+    Writes the m solutions into ``out`` (:data:`ONE_SIZE`; layout :data:`ONE_ERROR`,
+    :data:`ONE_INSIDE`) and returns m + 16 × the branch codes, :data:`CODE_BITS` per
+    solution, the first lowest; or -1 where the pose is for the general path, which
+    says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
+    :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, or delicate.
+    """
+    for i in range(3):
+        if not abs(T[i, 3]) <= MAX_LENGTH:  # NaN too
+            return -1
+    if has_near:
+        for j in range(6):
+            if not math.isfinite(q_near[j]):
+                return -1
+    family = int(plan[0])
+    c = plan[1:1 + _SIZE]
+    packed = plan[1 + _SIZE:]
+    q = np.empty((1, 8, 6))
+    codes = np.empty((1, 8), dtype=np.int64)
+    error = np.empty((1, 8))
+    inside = np.empty((1, 8), dtype=np.bool_)
+    count = np.zeros(1, dtype=np.int64)
+    delicate = np.zeros(1, dtype=np.bool_)
+    ok = _solve_range(family, c, T.reshape((1, 4, 4)), q_near.reshape((1, 6)), has_near,
+                      limits, q, codes, error, inside, count, delicate, 0, 1, packed, True)
+    m = count[0]
+    if not ok or delicate[0] or m == 0:
+        return -1
+    key = 0
+    for k in range(m):
+        for j in range(6):
+            out[6 * k + j] = q[0, k, j]
+        out[ONE_ERROR + k] = error[0, k]
+        out[ONE_INSIDE + k] = 1.0 if inside[0, k] else 0.0
+        key |= codes[0, k] << (CODE_BITS * k)
+    return m + 16 * key
+
+
 prange = range  # numba.prange once compiled
 _compiled: Any = None
 _failed = False
@@ -462,12 +520,12 @@ def kernel() -> Any:
     _kernels.announce("closed-form")
     namespace = globals()
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "_wrist", "_candidates"))
-    single = compile_functions(namespace, ("_solve_range",), nogil=True)
+    single = compile_functions(namespace, ("_solve_range", "_solve_one"), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # numba cannot be imported
         _failed = True
         return None
-    _compiled = (batch[0], single[0])
+    _compiled = (batch[0], single[0], single[1])
     _kernels.acquired("closed-form")
     return _compiled
 
