@@ -149,3 +149,85 @@ def test_batch_solves_each_pose_once_and_only_rounded_poses_again(monkeypatch):
     assert result.error[3][result.valid[3]].max() < 1e-9
     assert (seen["kernel"], seen["poses"]) == (2, 5)
     assert seen["reference"] == 2  # the singular pose, and the reason of the unreachable one
+
+
+def general(robot, T, q_near=None, limits=True):
+    """robot.ik by the general path: an explicit ``pose_tol`` (the default's value) is not
+    the one-pose call."""
+    from dhkin.tolerances import POSE_TOL
+
+    return robot.ik(T, q_near, limits, pose_tol=POSE_TOL)
+
+
+def _same_result(fast, slow):
+    """Every public field of two IKResults equal (arrays exactly), and read-only arrays."""
+    import dataclasses
+
+    for field in dataclasses.fields(fast):
+        a, b = getattr(fast, field.name), getattr(slow, field.name)
+        if isinstance(a, np.ndarray):
+            assert a.shape == b.shape and a.dtype == b.dtype, field.name
+            assert np.array_equal(a, b, equal_nan=True), field.name
+            assert not a.flags.writeable, field.name
+        else:
+            assert a == b, field.name
+
+
+@pytest.mark.parametrize("make", [elbow_arm, ur_arm, shoulder_arm,
+                                  lambda rng: as_modified(shoulder_arm(rng, prismatic=False))])
+@pytest.mark.parametrize("limits", [True, False])
+def test_one_pose_call_equals_the_general_path(make, limits):
+    """robot.ik(T) and robot.ik(T, q_near) through the one-pose kernel
+    (closed_form.solve_one) give the general path's result field for field: q_near as an
+    array or a list, with and without the joint limits."""
+    rng = np.random.default_rng(31)
+    robot = make(rng)
+    q = random_q(robot, rng, 12)
+    T = robot.fk(q)
+    robot.ik(T[0])  # the first call prepares the closed form
+    taken = 0
+    for k in range(len(T)):
+        for near in (None, q[k] + 0.1, list(q[k] - 0.1)):
+            taken += closed_form.solve_one(robot, T[k], near, limits) is not None
+            _same_result(robot.ik(T[k], near, limits), general(robot, T[k], near, limits))
+    assert taken >= 30  # of 36: the kernel answered (the rest were delicate poses)
+
+
+def test_one_pose_call_hands_back_what_needs_words():
+    """The one-pose kernel declines (None), and robot.ik answers as the general path does:
+    a rounded pose (projected, pose_defect), NaN, a translation beyond MAX_LENGTH,
+    q_near with NaN or of another shape, a singular or unreachable pose; and it is not
+    tried for a float32, Fortran-ordered or stacked T, or an integer ``limits``."""
+    from dhkin.errors import DHKinError, InvalidPoseError
+
+    robot = models.puma560()
+    q = np.array([0.1, 0.2, -0.3, 0.4, 0.5, 0.6])
+    T = robot.fk(q)
+    robot.ik(T)
+    assert closed_form.solve_one(robot, T) is not None
+    rounded = np.round(T, 6)
+    assert closed_form.solve_one(robot, rounded) is None
+    assert robot.ik(rounded).pose_defect > 0
+    _same_result(robot.ik(rounded), general(robot, rounded))
+    not_finite, too_far = T.copy(), T.copy()
+    not_finite[1, 1] = np.nan
+    too_far[0, 3] = 1e7
+    for bad, match in ((not_finite, "finite|NaN|nan"), (too_far, "beyond")):
+        assert closed_form.solve_one(robot, bad) is None
+        with pytest.raises(InvalidPoseError, match=match):
+            robot.ik(bad)
+    for near in (np.full(6, np.nan), np.zeros(5)):
+        assert closed_form.solve_one(robot, T, near) is None
+        with pytest.raises(DHKinError, match="q_near"):
+            robot.ik(T, near)
+    singular = robot.fk(np.array([0.3, 0.4, -0.5, 0.2, 0.0, 0.1]))
+    far = T.copy()
+    far[:3, 3] *= 10.0
+    for pose in (singular, far):
+        assert closed_form.solve_one(robot, pose) is None
+        _same_result(robot.ik(pose), general(robot, pose))
+    assert robot.ik(singular).singular and robot.ik(far).reason
+    for pose in (T.astype(np.float32), np.asfortranarray(T), T[None]):
+        assert closed_form.solve_one(robot, pose) is None
+    assert closed_form.solve_one(robot, T, None, 1) is None
+    assert np.array_equal(robot.ik(np.asfortranarray(T)).q, robot.ik(T).q)

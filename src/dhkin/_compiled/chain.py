@@ -32,11 +32,13 @@ __all__ = [
     "PRISMATIC",
     "TOOL",
     "apply_joint",
+    "apply_joint_at",
     "apply_link",
     "apply_tool",
     "base_frame",
     "dh_transform",
     "jacobian",
+    "joint_link",
     "pose_distance",
     "pose_error",
     "write_frame",
@@ -167,26 +169,30 @@ def apply_tool(frame: Any, packed: Any) -> Frame:  # pragma: no cover
     )
 
 
+def joint_link(packed: Any, j: int, value: float) -> tuple[float, float]:  # pragma: no cover
+    """(d, θ) of joint j at joint value ``value``: θ = q + offset of a revolute joint,
+    d = q + offset of a prismatic one."""
+    row = LINKS + 6 * j
+    if packed[row + KIND] == PRISMATIC:
+        return value + packed[row + D], packed[row + THETA]
+    return packed[row + D], value + packed[row + THETA]
+
+
+def apply_joint_at(frame: Any, packed: Any, j: int, d: float, ct: float,
+                   st: float) -> Frame:  # pragma: no cover - compiled by numba
+    """``frame`` times joint j's A-matrix at its d and cos θ, sin θ (of
+    :func:`joint_link`): a caller that needs the sines of many joints computes them
+    together, where the processor overlaps them."""
+    row = LINKS + 6 * j
+    return apply_link(frame, packed[0] == 1.0, packed[row + A], packed[row + COS_ALPHA],
+                      packed[row + SIN_ALPHA], d, ct, st)
+
+
 def apply_joint(frame: Any, packed: Any, j: int, value: float) -> Frame:  # pragma: no cover
     """``frame`` times joint j's A-matrix at joint value ``value`` (θ = q + offset of a
     revolute joint, d = q + offset of a prismatic one)."""
-    row = LINKS + 6 * j
-    if packed[row + KIND] == PRISMATIC:
-        d = value + packed[row + D]
-        theta = packed[row + THETA]
-    else:
-        d = packed[row + D]
-        theta = value + packed[row + THETA]
-    return apply_link(
-        frame,
-        packed[0] == 1.0,
-        packed[row + A],
-        packed[row + COS_ALPHA],
-        packed[row + SIN_ALPHA],
-        d,
-        np.cos(theta),
-        np.sin(theta),
-    )
+    d, theta = joint_link(packed, j, value)
+    return apply_joint_at(frame, packed, j, d, np.cos(theta), np.sin(theta))
 
 
 def jacobian(q: Any, packed: Any, J: Any, work: Any) -> Frame:  # pragma: no cover - numba

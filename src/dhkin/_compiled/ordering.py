@@ -135,10 +135,12 @@ def has_near_duplicate(out_q: Any, n: int, count: int, revolute: Any, tol: float
     every joint (revolute joints modulo a turn): a singular pose, for NumPy to explain."""
     for i in range(count):
         for k in range(i + 1, count):
-            gap = 0.0
-            for j in range(out_q.shape[2]):
+            near = True
+            for j in range(out_q.shape[2]):  # the first joint apart settles the pair
                 d = out_q[n, i, j] - out_q[n, k, j]
-                gap = max(gap, abs(wrap_angle(d)) if revolute[j] else abs(d))
-            if gap < tol:
+                if (abs(wrap_angle(d)) if revolute[j] else abs(d)) >= tol:
+                    near = False
+                    break
+            if near:
                 return True
     return False

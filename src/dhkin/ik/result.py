@@ -273,6 +273,13 @@ class IKResult:
         are 3 µs of the compiled closed form's one-pose call."""
         for array in (q, error, within_limits):
             array.setflags(write=False)
+        return cls._of(q, branches, method, error, within_limits, revolute)
+
+    @classmethod
+    def _of(cls, q: FloatArray, branches: tuple[tuple[str, ...], ...], method: str,
+            error: FloatArray, within_limits: BoolArray,
+            revolute: tuple[bool, ...] | None) -> IKResult:
+        """:meth:`_from_solver` of arrays that are read-only already."""
         result = object.__new__(cls)
         result.__dict__.update(q=q, branches=branches, method=method, singular=False, reason="",
                                error=error, within_limits=within_limits, pose_defect=0.0,

@@ -99,8 +99,8 @@ class _Prepared:
 
     def label(self, status: int) -> tuple[tuple[str, ...], ...]:
         """The branch labels of the one-pose kernel's ``status``, kept for the next pose
-        (a few hundred orders of the 8 branches at most; the table starts again past
-        :data:`LABEL_CACHE`)."""
+        with the same branches in the same order (the table starts again past
+        :data:`LABEL_CACHE` of them)."""
         bits = _kernels().CODE_BITS
         mask = (1 << bits) - 1
         codes = status >> 4
@@ -116,6 +116,9 @@ LABEL_CACHE = 4096
 
 
 _PREPARED: dict[tuple[int, float], _Prepared] = {}
+_ONE: dict[int, _Prepared] = {}
+"""The entries of :data:`_PREPARED` at the default structure tolerance with a one-pose
+kernel (:func:`solve_one`), by ``id(robot)`` alone."""
 
 
 def _prepared(robot: Robot, tol: float) -> _Prepared:
@@ -138,6 +141,9 @@ def _prepared(robot: Robot, tol: float) -> _Prepared:
     key = (id(robot), tol)
     _PREPARED[key] = entry
     weakref.finalize(robot, _PREPARED.pop, key, None)
+    if entry.one is not None and tol == GEOMETRY_TOL:
+        _ONE[id(robot)] = entry
+        weakref.finalize(robot, _ONE.pop, id(robot), None)
     return entry
 
 
@@ -201,6 +207,8 @@ def _compile_plan(robot: Robot, plan: Plan) -> CompiledPlan | None:
 
 _ALL_INSIDE = np.ones(8, dtype=bool)
 _ALL_INSIDE.setflags(write=False)
+_INSIDE_BY_COUNT = tuple(_ALL_INSIDE[:m] for m in range(9))
+"""``within_limits`` of m solutions with ``limits=True``, read-only (all of them are)."""
 _NO_NEAR = np.zeros(6)
 _FLOAT64 = np.dtype(np.float64)
 
@@ -220,13 +228,13 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
     which the general path then solves and explains. The result is the general path's,
     field for field.
     """
-    entry = _PREPARED.get((id(robot), GEOMETRY_TOL))
-    if entry is None or entry.one is None or entry.robot() is not robot \
-            or _KERNELS is None or _KERNELS._compiled is None:
+    entry = _ONE.get(id(robot))
+    if entry is None or entry.robot() is not robot or T.dtype is not _FLOAT64 \
+            or T.shape != (4, 4) or not T.flags.carray or (limits is not True and limits is not False):
         return None
-    if T.dtype is not _FLOAT64 or T.shape != (4, 4) or not T.flags.carray \
-            or (limits is not True and limits is not False):
-        return None
+    kernels = _KERNELS
+    if kernels is None or kernels._compiled is None:
+        return None  # the general path decides when to compile
     if q_near is None:
         near, has_near = _NO_NEAR, False
     else:
@@ -237,16 +245,19 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
                 near = np.array(as_near_values(q_near, 6, 1), dtype=float).reshape(6)
             except DHKinError:
                 return None  # the general path says what is wrong, after checking T
-    out = np.empty(_KERNELS.ONE_SIZE)
-    status = _KERNELS._compiled[2](entry.one, T, near, has_near, limits, out)
+    out = np.empty(kernels.ONE_SIZE)
+    status = kernels._compiled[2](entry.one, T, near, has_near, limits, out)
     if status < 0:
         return None
-    out.setflags(write=False)
+    out.setflags(write=False)  # and so every view of it below
     m = status & 15
-    inside = _ALL_INSIDE[:m] if limits else out[_KERNELS.ONE_INSIDE:_KERNELS.ONE_INSIDE + m] > 0.5
-    return IKResult._from_solver(
-        out[:6 * m].reshape(m, 6), entry.labels.get(status) or entry.label(status),
-        entry.method, out[_KERNELS.ONE_ERROR:_KERNELS.ONE_ERROR + m], inside, robot._revolute)
+    error = kernels.ONE_ERROR
+    inside = _INSIDE_BY_COUNT[m]
+    if not limits:
+        inside = out[kernels.ONE_INSIDE:kernels.ONE_INSIDE + m] > 0.5
+        inside.setflags(write=False)
+    return IKResult._of(out[:6 * m].reshape(m, 6), entry.labels.get(status) or entry.label(status),
+                        entry.method, out[error:error + m], inside, robot._revolute)
 
 
 def solve(

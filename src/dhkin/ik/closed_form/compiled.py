@@ -29,7 +29,13 @@ import numpy.typing as npt
 
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
-from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_distance
+from dhkin._compiled.chain import (
+    apply_joint_at,
+    apply_tool,
+    base_frame,
+    joint_link,
+    pose_distance,
+)
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
@@ -354,7 +360,9 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
 
     The check of each solution is the robot's own forward kinematics (the DH
     recurrence of :mod:`dhkin._compiled.chain`, ``packed`` its compiled chain), with the
-    product of the first three links shared by the solutions that share q1..q3.
+    product of the first three links shared by the solutions that share q1..q3, and the
+    sines and cosines of every solution's joints computed first, in one loop (where the
+    processor overlaps them: a third of the check's time).
     """
     cand = np.empty((8, 6))
     valid = np.empty(8, dtype=np.bool_)
@@ -363,6 +371,9 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     inside = np.empty(8, dtype=np.bool_)
     error = np.empty(8)
     revolute = np.empty(6, dtype=np.bool_)
+    link_d = np.empty((8, 6))
+    cos_t = np.empty((8, 6))
+    sin_t = np.empty((8, 6))
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     prefix = base_frame(packed)
@@ -386,18 +397,31 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
             if not row_into_limits(cand, s, c, _LO, _HI, revolute, q_ref, has_near, LIMIT_TOL):
                 valid[s] = False
                 continue
-            ins = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
-            inside[s] = ins
+            inside[s] = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
+            if check:  # q1..q3 as the row before: its first three links serve (below)
+                same = s > 0 and cand[s, 0] == cand[s - 1, 0] and cand[s, 1] == cand[s - 1, 1] \
+                    and cand[s, 2] == cand[s - 1, 2] and valid[s - 1]
+                for j in range(3 if same else 0, 6):
+                    d, theta = joint_link(packed, j, cand[s, j])
+                    link_d[s, j] = d
+                    cos_t[s, j] = np.cos(theta)
+                    sin_t[s, j] = np.sin(theta)
+        for s in range(8):
+            if not valid[s]:
+                continue
+            ins = inside[s]
             if check:
                 same = s > 0 and cand[s, 0] == cand[s - 1, 0] and cand[s, 1] == cand[s - 1, 1] \
                     and cand[s, 2] == cand[s - 1, 2] and valid[s - 1]
                 if not same:
                     prefix = base_frame(packed)
                     for j in range(3):
-                        prefix = apply_joint(prefix, packed, j, cand[s, j])
+                        prefix = apply_joint_at(prefix, packed, j, link_d[s, j], cos_t[s, j],
+                                                sin_t[s, j])
                 state = prefix
                 for j in range(3, 6):
-                    state = apply_joint(state, packed, j, cand[s, j])
+                    state = apply_joint_at(state, packed, j, link_d[s, j], cos_t[s, j],
+                                           sin_t[s, j])
                 if packed[1] == 1.0:
                     state = apply_tool(state, packed)
                 err = pose_distance(state, T, n)
