@@ -166,7 +166,8 @@ def _same_result(fast, slow):
     for field in dataclasses.fields(fast):
         a, b = getattr(fast, field.name), getattr(slow, field.name)
         if isinstance(a, np.ndarray):
-            assert a.shape == b.shape and a.dtype == b.dtype, field.name
+            assert a.shape == b.shape, field.name
+            assert a.dtype == b.dtype, field.name
             assert np.array_equal(a, b, equal_nan=True), field.name
             assert not a.flags.writeable, field.name
         else:
@@ -226,7 +227,8 @@ def test_one_pose_call_hands_back_what_needs_words():
     for pose in (singular, far):
         assert closed_form.solve_one(robot, pose) is None
         _same_result(robot.ik(pose), general(robot, pose))
-    assert robot.ik(singular).singular and robot.ik(far).reason
+    assert robot.ik(singular).singular
+    assert robot.ik(far).reason
     for pose in (T.astype(np.float32), np.asfortranarray(T), T[None]):
         assert closed_form.solve_one(robot, pose) is None
     assert closed_form.solve_one(robot, T, None, 1) is None

@@ -230,7 +230,8 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
     """
     entry = _ONE.get(id(robot))
     if entry is None or entry.robot() is not robot or T.dtype is not _FLOAT64 \
-            or T.shape != (4, 4) or not T.flags.carray or (limits is not True and limits is not False):
+            or T.shape != (4, 4) or not T.flags.carray \
+            or (limits is not True and limits is not False):
         return None
     kernels = _KERNELS
     if kernels is None or kernels._compiled is None:
