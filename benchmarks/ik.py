@@ -14,9 +14,12 @@ every library solves the same problem) this prints, side by side:
 The reference libraries are used where installed (``pip install ".[compare]"``,
 then ``python benchmarks/ik.py``). EAIK and ik-geo solve revolute chains only (no Stanford arm).
 Worst error is the largest |fk(q) - T| entry over every returned solution,
-measured with dhkin's forward kinematics. Times are the best of three runs.
+measured with dhkin's forward kinematics. Times are the best of three runs. Beside
+each time is its ratio to EAIK's PUMA 560 call per pose, measured in the same run (at
+the start and at the end, the faster taken), so that figures from different machines
+(or a loaded one) compare; without EAIK the column is empty.
 
-Usage: ``python benchmarks/ik.py [--batch 100000] [--single 2000]``
+Usage: ``python benchmarks/ik.py [--batch 100000] [--single 2000] [--skip rtb,ik-geo]``
 """
 
 from __future__ import annotations
@@ -71,8 +74,28 @@ def best_time(run, count: int) -> tuple[float, object]:
     return best, result
 
 
+YARDSTICK: list[float] = []
+"""EAIK's PUMA 560 call per pose [µs], each time it was measured in this run."""
+
+
 def row(label: str, per_pose_us: float, solutions: float, error: float, note: str = "") -> str:
-    return f"  {label:<34s} {per_pose_us:>10.2f} {solutions:>10.2f} {error:>12.1e}  {note}"
+    ratio = f"{per_pose_us / min(YARDSTICK):>8.2f}x" if YARDSTICK else f"{'':>9s}"
+    return (f"  {label:<34s} {per_pose_us:>10.2f} {ratio} {solutions:>10.2f} {error:>12.1e}"
+            f"  {note}")
+
+
+def measure_yardstick(single: int) -> None:
+    """EAIK's PUMA 560 call per pose (``benchmarks/ik.py``'s unit), into :data:`YARDSTICK`."""
+    robot = unlimited(dhkin.models.puma560())
+    _, T = poses(robot, single)
+    try:
+        solver, M = eaik_robot(robot)
+    except ImportError:
+        return
+    T_e = T.copy()
+    T_e[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T
+    elapsed, _ = best_time(lambda: [solver.IK(T_e[k]) for k in range(single)], single)
+    YARDSTICK.append(elapsed * 1e6)
 
 
 def bench_dhkin(robot, T, single):
@@ -186,10 +209,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=100_000)
     parser.add_argument("--single", type=int, default=2000)
+    parser.add_argument("--skip", default="", help="libraries to leave out: rtb, ik-geo")
     args = parser.parse_args()
+    skip = set(filter(None, args.skip.split(",")))
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
           "(timings on a shared machine scale with it)")
-    print(f"{'':36s} {'us/pose':>10s} {'sol/pose':>10s} {'worst err':>12s}")
+    measure_yardstick(args.single)
+    print(f"{'':36s} {'us/pose':>10s} {'x EAIK':>9s} {'sol/pose':>10s} {'worst err':>12s}")
     for name in ("puma560", "ur5", "stanford"):
         robot = unlimited(dhkin.models.get(name))
         plan = dhkin.ik.closed_form.plan_of(robot)
@@ -201,10 +227,15 @@ def main() -> None:
         if "P" not in robot.kinds:
             for line in bench_eaik(robot, T, args.single, counts):
                 print(line)
-            for line in bench_ik_geo(robot, T, args.single, plan.family):
+            for line in [] if "ik-geo" in skip else bench_ik_geo(robot, T, args.single,
+                                                                  plan.family):
                 print(line)
-        for line in bench_rtb(robot, T, args.single):
+        for line in [] if "rtb" in skip else bench_rtb(robot, T, args.single):
             print(line)
+    measure_yardstick(args.single)
+    if YARDSTICK:
+        print("EAIK's PUMA 560 call (the x EAIK unit): "
+              + ", ".join(f"{t:.2f}" for t in YARDSTICK) + " us at the start, at the end")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     gc.unfreeze()  # let the interpreter's shutdown see rtb's objects again
 
