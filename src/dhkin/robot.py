@@ -439,7 +439,7 @@ class Robot:
         if type(T) is np.ndarray:
             if method == "auto" and pose_tol is None and fixed is None and arm_angle is None \
                     and not options:  # the common call: one pose, a compiled closed form
-                one = _ik_one()(self, T, q_near, limits)
+                one = (_IK_ONE or _ik_one())(self, T, q_near, limits)
                 if one is not None:
                     return one  # type: ignore[no-any-return]
         elif _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
@@ -623,12 +623,17 @@ def _ik_solve() -> Any:
     return solve
 
 
-@cache
 def _ik_one() -> Any:
-    """:func:`dhkin.ik.closed_form.solve_one`, imported on first use (as :func:`_ik_solve`)."""
+    """:func:`dhkin.ik.closed_form.solve_one`, imported on first use (as :func:`_ik_solve`)
+    and kept in :data:`_IK_ONE`."""
+    global _IK_ONE
     from dhkin.ik.closed_form import solve_one
 
+    _IK_ONE = solve_one
     return solve_one
+
+
+_IK_ONE: Any = None
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:

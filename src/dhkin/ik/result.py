@@ -197,6 +197,10 @@ class BranchTable(Sequence[tuple[tuple[str, ...], ...]]):
         return tuple(self.labels(int(code)) for code in codes)
 
 
+_SOLVED = {"singular": False, "reason": "", "pose_defect": 0.0, "owned": True}
+"""The fields of :meth:`IKResult._of` that every result of a solved, exact pose shares."""
+
+
 @dataclass(frozen=True, eq=False)
 class IKResult:
     """Every solution found for one pose.
@@ -281,9 +285,14 @@ class IKResult:
             revolute: tuple[bool, ...] | None) -> IKResult:
         """:meth:`_from_solver` of arrays that are read-only already."""
         result = object.__new__(cls)
-        result.__dict__.update(q=q, branches=branches, method=method, singular=False, reason="",
-                               error=error, within_limits=within_limits, pose_defect=0.0,
-                               owned=True, revolute=revolute)
+        fields = result.__dict__
+        fields.update(_SOLVED)
+        fields["q"] = q
+        fields["branches"] = branches
+        fields["method"] = method
+        fields["error"] = error
+        fields["within_limits"] = within_limits
+        fields["revolute"] = revolute
         return result
 
     @property

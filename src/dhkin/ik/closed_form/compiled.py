@@ -498,22 +498,19 @@ def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
     family = int(plan[0])
     c = plan[1:1 + _SIZE]
     packed = plan[1 + _SIZE:]
-    q = np.empty((1, 8, 6))
     codes = np.empty((1, 8), dtype=np.int64)
-    error = np.empty((1, 8))
     inside = np.empty((1, 8), dtype=np.bool_)
     count = np.zeros(1, dtype=np.int64)
     delicate = np.zeros(1, dtype=np.bool_)
     ok = _solve_range(family, c, T.reshape((1, 4, 4)), q_near.reshape((1, 6)), has_near,
-                      limits, q, codes, error, inside, count, delicate, 0, 1, packed, True)
+                      limits, out[:ONE_ERROR].reshape((1, 8, 6)),  # q and error in place
+                      codes, out[ONE_ERROR:ONE_INSIDE].reshape((1, 8)), inside, count,
+                      delicate, 0, 1, packed, True)
     m = count[0]
     if not ok or delicate[0] or m == 0:
         return -1
     key = 0
     for k in range(m):
-        for j in range(6):
-            out[6 * k + j] = q[0, k, j]
-        out[ONE_ERROR + k] = error[0, k]
         out[ONE_INSIDE + k] = 1.0 if inside[0, k] else 0.0
         key |= codes[0, k] << (CODE_BITS * k)
     return m + 16 * key
