@@ -441,7 +441,7 @@ class Robot:
                     and not options:  # the common call: one pose, a compiled closed form
                 one = (_IK_ONE or _ik_one())(self, T, q_near, limits)
                 if one is not None:
-                    return one  # type: ignore[no-any-return]
+                    return one
         elif _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
             return _xp.ik(self, T, q_near, limits=limits)  # type: ignore[return-value]
         result = _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
