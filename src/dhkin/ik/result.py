@@ -197,6 +197,10 @@ class BranchTable(Sequence[tuple[tuple[str, ...], ...]]):
         return tuple(self.labels(int(code)) for code in codes)
 
 
+_SOLVED = {"singular": False, "reason": "", "pose_defect": 0.0, "owned": True, "asked": None}
+"""The fields of :meth:`IKResult._of` that every result of a solved, exact pose shares."""
+
+
 @dataclass(frozen=True, eq=False)
 class IKResult:
     """Every solution found for one pose.
@@ -273,17 +277,30 @@ class IKResult:
 
     @classmethod
     def _from_solver(cls, q: FloatArray, branches: tuple[tuple[str, ...], ...], method: str,
-                     error: FloatArray, within_limits: BoolArray) -> IKResult:
+                     error: FloatArray, within_limits: BoolArray,
+                     revolute: tuple[bool, ...] | None = None) -> IKResult:
         """``IKResult(q, branches, method, error=error, within_limits=within_limits,
-        owned=True)`` of a pose that is neither singular nor defective, without the
-        dataclass ``__init__``: its nine frozen-field assignments are 3 µs of the
-        compiled closed form's one-pose call."""
+        owned=True, revolute=revolute)`` of a pose that is neither singular nor
+        defective, without the dataclass ``__init__``: its nine frozen-field assignments
+        are 3 µs of the compiled closed form's one-pose call."""
         for array in (q, error, within_limits):
             array.setflags(write=False)
+        return cls._of(q, branches, method, error, within_limits, revolute)
+
+    @classmethod
+    def _of(cls, q: FloatArray, branches: tuple[tuple[str, ...], ...], method: str,
+            error: FloatArray, within_limits: BoolArray,
+            revolute: tuple[bool, ...] | None) -> IKResult:
+        """:meth:`_from_solver` of arrays that are read-only already."""
         result = object.__new__(cls)
-        result.__dict__.update(q=q, branches=branches, method=method, singular=False, reason="",
-                               error=error, within_limits=within_limits, pose_defect=0.0,
-                               owned=True, revolute=None, asked=None)
+        fields = result.__dict__
+        fields.update(_SOLVED)
+        fields["q"] = q
+        fields["branches"] = branches
+        fields["method"] = method
+        fields["error"] = error
+        fields["within_limits"] = within_limits
+        fields["revolute"] = revolute
         return result
 
     @property

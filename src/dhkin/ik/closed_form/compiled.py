@@ -29,7 +29,13 @@ import numpy.typing as npt
 
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
-from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_distance
+from dhkin._compiled.chain import (
+    apply_joint_at,
+    apply_tool,
+    base_frame,
+    joint_link,
+    pose_distance,
+)
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
@@ -58,6 +64,7 @@ from dhkin._compiled.transforms import (
     zyz_from_rotation,
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
+from dhkin._validate import MAX_LENGTH
 from dhkin.ik.closed_form.assemble import ACCEPT_TOL, NEAR_DUPLICATE_TOL
 from dhkin.ik.decoupling import FREE_TOL
 from dhkin.ik.position import NEAR_SINGULAR
@@ -353,7 +360,9 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
 
     The check of each solution is the robot's own forward kinematics (the DH
     recurrence of :mod:`dhkin._compiled.chain`, ``packed`` its compiled chain), with the
-    product of the first three links shared by the solutions that share q1..q3.
+    product of the first three links shared by the solutions that share q1..q3, and the
+    sines and cosines of every solution's joints computed first, in one loop (where the
+    processor overlaps them: a third of the check's time).
     """
     cand = np.empty((8, 6))
     valid = np.empty(8, dtype=np.bool_)
@@ -362,6 +371,9 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     inside = np.empty(8, dtype=np.bool_)
     error = np.empty(8)
     revolute = np.empty(6, dtype=np.bool_)
+    link_d = np.empty((8, 6))
+    cos_t = np.empty((8, 6))
+    sin_t = np.empty((8, 6))
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     prefix = base_frame(packed)
@@ -385,18 +397,31 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
             if not row_into_limits(cand, s, c, _LO, _HI, revolute, q_ref, has_near, LIMIT_TOL):
                 valid[s] = False
                 continue
-            ins = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
-            inside[s] = ins
+            inside[s] = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
+            if check:  # q1..q3 as the row before: its first three links serve (below)
+                same = s > 0 and cand[s, 0] == cand[s - 1, 0] and cand[s, 1] == cand[s - 1, 1] \
+                    and cand[s, 2] == cand[s - 1, 2] and valid[s - 1]
+                for j in range(3 if same else 0, 6):
+                    d, theta = joint_link(packed, j, cand[s, j])
+                    link_d[s, j] = d
+                    cos_t[s, j] = np.cos(theta)
+                    sin_t[s, j] = np.sin(theta)
+        for s in range(8):
+            if not valid[s]:
+                continue
+            ins = inside[s]
             if check:
                 same = s > 0 and cand[s, 0] == cand[s - 1, 0] and cand[s, 1] == cand[s - 1, 1] \
                     and cand[s, 2] == cand[s - 1, 2] and valid[s - 1]
                 if not same:
                     prefix = base_frame(packed)
                     for j in range(3):
-                        prefix = apply_joint(prefix, packed, j, cand[s, j])
+                        prefix = apply_joint_at(prefix, packed, j, link_d[s, j], cos_t[s, j],
+                                                sin_t[s, j])
                 state = prefix
                 for j in range(3, 6):
-                    state = apply_joint(state, packed, j, cand[s, j])
+                    state = apply_joint_at(state, packed, j, link_d[s, j], cos_t[s, j],
+                                           sin_t[s, j])
                 if packed[1] == 1.0:
                     state = apply_tool(state, packed)
                 err = pose_distance(state, T, n)
@@ -437,6 +462,60 @@ def _solve_batch(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     return bool(np.all(ok))
 
 
+ONE_ERROR, ONE_INSIDE, ONE_SIZE = 48, 56, 64
+"""Layout of the output of :func:`_solve_one`: q (8 × 6, row-major), error (8), within
+the limits (8, 1.0 or 0.0)."""
+
+CODE_BITS = 3
+"""Bits of one solution's branch code in the status of :func:`_solve_one` (labels per plan)."""
+
+
+def one_plan(code: int, consts: FloatArray, packed: FloatArray) -> FloatArray:
+    """The family ``code``, its constants and the packed chain in one array, as
+    :func:`_solve_one` takes them (one argument instead of three: each costs the call
+    about 0.1 µs)."""
+    return np.concatenate((np.array([float(code)]), consts, packed))
+
+
+def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
+               out: Any) -> int:
+    """One pose ``T`` (4, 4) by :func:`_solve_range` (with the check), for the one-pose
+    call (:func:`dhkin.ik.closed_form.solve_one`); ``plan`` from :func:`one_plan`.
+
+    Writes the m solutions into ``out`` (:data:`ONE_SIZE`; layout :data:`ONE_ERROR`,
+    :data:`ONE_INSIDE`) and returns m + 16 × the branch codes, :data:`CODE_BITS` per
+    solution, the first lowest; or -1 where the pose is for the general path, which
+    says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
+    :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, or delicate.
+    """
+    for i in range(3):
+        if not abs(T[i, 3]) <= MAX_LENGTH:  # NaN too
+            return -1
+    if has_near:
+        for j in range(6):
+            if not math.isfinite(q_near[j]):
+                return -1
+    family = int(plan[0])
+    c = plan[1:1 + _SIZE]
+    packed = plan[1 + _SIZE:]
+    codes = np.empty((1, 8), dtype=np.int64)
+    inside = np.empty((1, 8), dtype=np.bool_)
+    count = np.zeros(1, dtype=np.int64)
+    delicate = np.zeros(1, dtype=np.bool_)
+    ok = _solve_range(family, c, T.reshape((1, 4, 4)), q_near.reshape((1, 6)), has_near,
+                      limits, out[:ONE_ERROR].reshape((1, 8, 6)),  # q and error in place
+                      codes, out[ONE_ERROR:ONE_INSIDE].reshape((1, 8)), inside, count,
+                      delicate, 0, 1, packed, True)
+    m = count[0]
+    if not ok or delicate[0] or m == 0:
+        return -1
+    key = 0
+    for k in range(m):
+        out[ONE_INSIDE + k] = 1.0 if inside[0, k] else 0.0
+        key |= codes[0, k] << (CODE_BITS * k)
+    return m + 16 * key
+
+
 prange = range  # numba.prange once compiled
 _compiled: Any = None
 _failed = False
@@ -462,12 +541,12 @@ def kernel() -> Any:
     _kernels.announce("closed-form")
     namespace = globals()
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "_wrist", "_candidates"))
-    single = compile_functions(namespace, ("_solve_range",), nogil=True)
+    single = compile_functions(namespace, ("_solve_range", "_solve_one"), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # numba cannot be imported
         _failed = True
         return None
-    _compiled = (batch[0], single[0])
+    _compiled = (batch[0], single[0], single[1])
     _kernels.acquired("closed-form")
     return _compiled
 
