@@ -30,7 +30,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import weakref
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -39,7 +39,7 @@ import numpy.typing as npt
 from dhkin.errors import NoClosedFormError
 from dhkin.ik.polish import newton_polish, pose_distance
 from dhkin.ik.result import LIMIT_TOL, IKBatchResult, IKResult, ReasonTable, joint_distance
-from dhkin.tolerances import POSE_TOL
+from dhkin.tolerances import EXACT_TOL, POSE_TOL
 
 if TYPE_CHECKING:
     from dhkin.robot import Robot
@@ -65,6 +65,10 @@ MAX_STEP = 0.3
 
 FINISH_STEPS = 2
 """Newton steps on the pose that end the polish."""
+
+SEARCH_CONVERGED = 1e-4
+"""Step along the self-motion [rad] below which the compiled search's answer is taken as
+the branch's minimum (the distance would shrink by about its square): no polish steps."""
 
 TANGENT_CONDITION = 1e6
 """Largest |J₆⁻¹ j₇| for which the tangent is taken from the solve, not from an SVD."""
@@ -132,23 +136,13 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     assert k is not None
     values, swept = _grid_fold(robot, k, limits)
     G = values.size
-    # 1. every solution at every grid value, one batch of N * G locked poses
-    found, valid, grid = _solve_at(robot, k, swept.part, swept.target(poses),
-                                   np.repeat(near, G, axis=0), np.tile(swept.held, N),
-                                   np.tile(swept.outside, N), limits)
-    m = found.shape[1]
-    Q = found.reshape(N, G, m, n)
-    distance = np.where(valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]), np.inf)
-    # 2. the best grid solutions, followed along their branch to the parabola's vertex
-    if m == 0:  # no value of the grid reaches any pose: the numerical solver alone
-        K = 1
-        pick = np.zeros(N, dtype=np.int64)
-        best = np.full((N, n), np.nan)
-        best_distance = np.full(N, np.inf)
-        refined = grid
+    searched = _compiled_nearest(robot, k, swept.part, poses, near, limits)
+    label: Callable[[int], tuple[str, ...]]
+    if searched is not None:  # steps 1-3 in one compiled call
+        best, best_distance, label = searched
     else:
-        best, best_distance, pick, K, refined = _refine(robot, poses, near, Q, distance, values,
-                                                        k, limits)
+        best, best_distance, label = _nearest_numpy(robot, k, values, swept, poses, near,
+                                                    limits)
     # 4. never farther than the numerical solver from the same q_near
     answer = numeric.solve(robot, poses, q_near=near, limits=limits)
     assert isinstance(answer, IKBatchResult)
@@ -159,7 +153,7 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     ok = np.isfinite(np.minimum(best_distance, numeric_distance))
     error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses), np.nan)
     inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
-    branch = _Branches(refined, np.arange(N) * K + pick, use_numeric, ok)
+    branch = _Branches(label, use_numeric, ok)
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
     if single:
         if not ok[0]:
@@ -181,6 +175,83 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
                          branches=branch, method=described, error=error[:, None],
                          within_limits=inside[:, None],
                          reason=ReasonTable(~ok, explain))  # type: ignore[arg-type]
+
+
+def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, poses: FloatArray,
+                   near: FloatArray, limits: bool
+                   ) -> tuple[FloatArray, FloatArray, Callable[[int], tuple[str, ...]]]:
+    """Steps 1-3 of the module in NumPy: the nearest found (N, n), its distance (N,; inf
+    where none) and the branch label of pose i."""
+    N, n, G = poses.shape[0], robot.n, values.size
+    # 1. every solution at every grid value, one batch of N * G locked poses
+    found, valid, grid = _solve_at(robot, k, swept.part, swept.target(poses),
+                                   np.repeat(near, G, axis=0), np.tile(swept.held, N),
+                                   np.tile(swept.outside, N), limits)
+    m = found.shape[1]
+    if m == 0:  # no value of the grid reaches any pose: the numerical solver alone
+        return np.full((N, n), np.nan), np.full(N, np.inf), lambda i: ()
+    Q = found.reshape(N, G, m, n)
+    distance = np.where(valid.reshape(N, G, m), joint_distance(Q, near[:, None, None]), np.inf)
+    # 2. the best grid solutions, followed along their branch to the parabola's vertex
+    best, best_distance, pick, K, refined = _refine(robot, poses, near, Q, distance, values,
+                                                    k, limits)
+    rows = np.arange(N) * K + pick
+
+    def label(i: int) -> tuple[str, ...]:
+        labels = refined.branches[int(rows[i])]
+        return labels[0] if labels else ()
+
+    return best, best_distance, label
+
+
+def _compiled_nearest(robot: Robot, k: int, part: Any, poses: FloatArray, near: FloatArray,
+                      limits: bool
+                      ) -> tuple[FloatArray, FloatArray, Callable[[int], tuple[str, ...]]] | None:
+    """Steps 1-3 of the module in one call of the compiled search
+    (:mod:`dhkin.ik.redundant_compiled`), where the chain left by locking joint k has a
+    compiled, exact closed form and its kernels run; else None. As
+    :func:`_nearest_numpy`, a solution whose pose error exceeds POLISH_TOL (near a
+    singular pose, accepted by the closed form's looser check) finished by Newton steps."""
+    from dhkin.ik import closed_form
+
+    chain = part.chain
+    try:
+        plan = closed_form.plan_of(chain)
+    except NoClosedFormError:
+        return None
+    N, n, G = poses.shape[0], robot.n, GRID
+    fast = closed_form.compiled_plan(chain, plan, N * G) if plan.deviation <= EXACT_TOL else None
+    if fast is None:
+        return None
+    from dhkin.ik import redundant_compiled as kernels
+
+    if kernels.kernel() is None:  # pragma: no cover - the closed forms' kernels run
+        return None
+    from dhkin.ik import locked
+
+    # the chain's target is X A_k(v)^{+-1} or A_k(v)^{+-1} X, X = base^-1 T tool^-1 (or its
+    # inverse for a chain run from the tool)
+    X = locked._inverse(robot.base) @ poses @ locked._inverse(robot.tool)
+    if part.inverted:
+        X = locked._inverse(X)
+    free = list(part.free)
+    lower, upper = robot.qlim[:, k - 1]
+    q_chain, held, distance, codes = kernels.run(
+        fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
+        (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
+        float(lower), float(upper), robot.kinds[k - 1] == "R", limits,
+        _grid(robot, k, limits), _periodic(robot, k, limits))
+    found = np.isfinite(distance)
+    q = np.empty((N, n))
+    q[:, free] = q_chain
+    q[:, k - 1] = held
+    q[~found] = np.nan
+    # 3. polished on the self-motion (what a search on the grid's brackets cannot reach),
+    # kept where it ends nearer on the pose: else the search's exact solution
+    q = _polish(robot, q, poses, near, limits, SEARCH_CONVERGED)
+    distance = np.where(found, joint_distance(q, near), np.inf)
+    by_code = closed_form._prepared(chain, plan.tol).by_code
+    return q, distance, lambda i: by_code[int(codes[i])]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -330,8 +401,8 @@ def _vertex(Q: FloatArray, distance: FloatArray, values: FloatArray, j: np.ndarr
     return values[j] + step * np.clip(offset, -1.0, 1.0)
 
 
-def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, limits: bool
-            ) -> FloatArray:
+def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, limits: bool,
+            converged: float = 1e-10) -> FloatArray:
     r"""Configurations q (M, n) moved along the self-motion towards ``near``, kept on the pose.
 
     A predictor-corrector continuation: each step moves along the curve's tangent t (the
@@ -339,7 +410,8 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
     and returns to the pose by a Newton step :math:`\Delta q = J^{+} e`
     (:func:`_corrected`, which also gives J at the point reached); two Newton steps
     finish. A configuration is kept where it ends nearer to ``near`` with its pose error
-    below POLISH_TOL (and within the limits), else the one given is.
+    below POLISH_TOL (and within the limits), else the one given is. The steps stop
+    where every one along the tangent is below ``converged`` [rad].
     """
     finite: np.ndarray = np.asarray(np.isfinite(q).all(axis=-1))
     start = np.where(finite[:, None], q, 0.0)
@@ -347,7 +419,7 @@ def _polish(robot: Robot, q: FloatArray, poses: FloatArray, near: FloatArray, li
     for _ in range(POLISH_STEPS):
         tangent = _tangent(J)
         along = np.clip(np.einsum("mi,mi->m", tangent, near - q), -MAX_STEP, MAX_STEP)
-        if np.max(np.abs(along), initial=0.0) < 1e-10:  # converged [rad]
+        if np.max(np.abs(along), initial=0.0) < converged:  # [rad]
             break
         q, J = _corrected(robot, q + tangent * along[:, None], poses, 1)
     q, _ = _corrected(robot, q, poses, FINISH_STEPS)
@@ -387,14 +459,14 @@ def _corrected(robot: Robot, q: FloatArray, poses: FloatArray, steps: int
 
 
 class _Branches(Sequence[tuple[tuple[str, ...], ...]]):
-    """Per pose, the label of the branch chosen (from the refined locked solve), read lazily."""
+    """Per pose, the label of the branch chosen (that of the locked solve), read lazily."""
 
-    def __init__(self, refined: IKBatchResult, rows: np.ndarray, unlabelled: np.ndarray,
+    def __init__(self, label: Callable[[int], tuple[str, ...]], unlabelled: np.ndarray,
                  ok: np.ndarray) -> None:
-        self._refined, self._rows, self._unlabelled, self._ok = refined, rows, unlabelled, ok
+        self._label, self._unlabelled, self._ok = label, unlabelled, ok
 
     def __len__(self) -> int:
-        return int(self._rows.shape[0])
+        return int(self._ok.shape[0])
 
     def __getitem__(self, k: Any) -> Any:
         if isinstance(k, slice):
@@ -404,5 +476,4 @@ class _Branches(Sequence[tuple[tuple[str, ...], ...]]):
             return ()
         if self._unlabelled[k]:
             return ((),)
-        labels = self._refined.branches[int(self._rows[k])]
-        return (labels[0],) if labels else ((),)
+        return (self._label(k),)

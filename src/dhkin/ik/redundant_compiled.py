@@ -1,0 +1,387 @@
+r"""The global nearest solution of a 7-joint arm, compiled (numba, optional): one pose at a time.
+
+The search of :mod:`dhkin.ik.redundant` in scalar code. With the end joint k locked at
+v the arm is a 6-joint chain whose compiled closed form
+(:mod:`dhkin.ik.closed_form.compiled`, its ``_candidates``) gives every solution; its
+target is the pose with the locked link folded out (:func:`dhkin.ik.locked.fold`)
+
+.. math:: X\, A_k(v)^{\pm 1} \quad\text{or}\quad A_k(v)^{\pm 1} X,
+
+with ``X`` computed once per pose (:func:`dhkin.ik.redundant._compiled_nearest`) and
+:math:`A_k(v)` (3.10, or Craig's) built from the arm's packed chain here. Per pose:
+
+1. every solution at each of the G values of the grid, wrapped into the limits as the
+   closed form wraps them, checked by the chain's forward kinematics, and its distance
+   to ``q_near`` (joint k's value at the turn nearest ``q_near``);
+2. the :data:`CANDIDATES` best grid solutions, each followed on its branch (at each
+   value the solution nearest the candidate) by Brent's minimisation (golden sections
+   and parabolic steps) over the two grid steps around it, moved on where the minimum
+   lies at an end of that bracket;
+3. the nearest of every solution evaluated on the way.
+
+Every solution evaluated is a closed-form one at its own locked value, exact to
+rounding, so the one kept needs no polish on the pose; Brent's tolerance
+(:data:`VALUE_TOL`) leaves its distance within rounding of the branch's minimum.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from dhkin import _kernels
+from dhkin._compiled import compile_functions
+from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_distance
+from dhkin._compiled.ordering import into_limits, row_into_limits, within_limits
+from dhkin._compiled.transforms import inverse, transform_product
+from dhkin.ik.closed_form import compiled as closed_form_compiled
+from dhkin.ik.closed_form.assemble import ACCEPT_TOL
+from dhkin.ik.result import LIMIT_TOL
+
+__all__ = ["CANDIDATES", "VALUE_TOL", "kernel", "run"]
+
+FloatArray = npt.NDArray[np.float64]
+
+CANDIDATES = 3
+"""Grid solutions per pose followed on their branch."""
+
+VALUE_TOL = 1e-6
+"""Brent's tolerance on the locked value [rad, m]: the distance is then within
+rounding of its minimum along the branch (it is quadratic there)."""
+
+BRENT_STEPS = 12
+"""Most evaluations of one Brent search."""
+
+MOVES = 1
+"""Times a search whose minimum lies at an end of its bracket moves on along the branch."""
+
+MATCH = 1.0
+"""Largest joint-space gap [rad, m] between a candidate and the solution taken as its
+branch at a neighbouring value (as :func:`dhkin.ik.redundant._vertex` links them)."""
+
+_GOLDEN = 0.3819660112501051  # (3 - sqrt(5)) / 2
+_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+_LO, _HI, _REV = closed_form_compiled._LO, closed_form_compiled._HI, closed_form_compiled._REV
+_candidates: Any = None  # the closed forms' compiled candidates, bound by kernel()
+
+
+def _evaluate(v: float, family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, n: int,
+              left: bool, invert: bool, ref: Any, near_k: float, lo: float, hi: float,
+              revolute_k: bool, limits: bool, revolute: Any, tgt: Any, cand: Any, valid: Any,
+              codes: Any, dist: Any) -> float:  # pragma: no cover - compiled by numba
+    """Every solution of pose ``n`` with joint ``k`` (0-based) locked at v: the chain's
+    values into ``cand`` (8, 6), their distance to q_near into ``dist`` (8,) (inf where
+    there is none, or outside the limits); returns the locked value as held (wrapped)."""
+    held = v
+    if revolute_k:
+        held = into_limits(v, lo, hi, near_k, True, LIMIT_TOL)
+    for s in range(8):
+        dist[s] = np.inf
+    if limits and (held < lo - LIMIT_TOL or held > hi + LIMIT_TOL):
+        return held
+    f = apply_joint(_IDENTITY, packed, k, held)  # columns x, y, z, p
+    A = (f[0], f[3], f[6], f[9], f[1], f[4], f[7], f[10], f[2], f[5], f[8], f[11])
+    if invert:
+        A = inverse(A)
+    Y = (X[n, 0, 0], X[n, 0, 1], X[n, 0, 2], X[n, 0, 3], X[n, 1, 0], X[n, 1, 1], X[n, 1, 2],
+         X[n, 1, 3], X[n, 2, 0], X[n, 2, 1], X[n, 2, 2], X[n, 2, 3])
+    P = transform_product(A, Y) if left else transform_product(Y, A)
+    for i in range(3):
+        for j in range(4):
+            tgt[0, i, j] = P[4 * i + j]
+    _candidates(family, c, tgt, 0, ref, cand, valid, codes)
+    offset = (held - near_k) ** 2
+    for s in range(8):
+        if not valid[s]:
+            continue
+        if not row_into_limits(cand, s, c, _LO, _HI, revolute, ref, True, LIMIT_TOL):
+            continue
+        if limits and not within_limits(cand, s, c, _LO, _HI, LIMIT_TOL):
+            continue
+        state = base_frame(chain)
+        for j in range(6):
+            state = apply_joint(state, chain, j, cand[s, j])
+        if chain[1] == 1.0:
+            state = apply_tool(state, chain)
+        if not pose_distance(state, tgt, 0) <= ACCEPT_TOL:
+            continue
+        total = offset
+        for j in range(6):
+            total += (cand[s, j] - ref[j]) ** 2
+        dist[s] = math.sqrt(total)
+    return held
+
+
+def _keep(held: float, cand: Any, codes: Any, dist: Any, best: Any, best_q: Any
+          ) -> None:  # pragma: no cover - compiled by numba
+    """The nearest of the solutions just evaluated into ``best`` ([distance, held, code])
+    and ``best_q`` (6,) where it is nearer than the one kept."""
+    for s in range(8):
+        if dist[s] < best[0]:
+            best[0], best[1], best[2] = dist[s], held, codes[s]
+            for j in range(6):
+                best_q[j] = cand[s, j]
+
+
+def _on_branch(held: float, cand: Any, dist: Any, anchor: Any) -> tuple[float, int]:
+    """(distance to q_near, slot) of the solution nearest ``anchor`` (7,: the chain's six
+    values and the held one), where it lies within :data:`MATCH` of it; else (inf, -1)."""
+    # pragma: no cover - compiled by numba
+    gap, slot = np.inf, -1
+    for s in range(8):
+        if dist[s] == np.inf:
+            continue
+        total = (held - anchor[6]) ** 2
+        for j in range(6):
+            total += (cand[s, j] - anchor[j]) ** 2
+        if total < gap:
+            gap, slot = total, s
+    if slot < 0 or gap > MATCH * MATCH:
+        return np.inf, -1
+    return dist[slot], slot
+
+
+def _grid_distance(grid_q: Any, grid_held: Any, g: int, s: int, ref: Any, near_k: float
+                   ) -> float:  # pragma: no cover - compiled by numba
+    """Distance to q_near of grid solution (g, s)."""
+    total = (grid_held[g] - near_k) ** 2
+    for j in range(6):
+        total += (grid_q[g, s, j] - ref[j]) ** 2
+    return math.sqrt(total)
+
+
+def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
+                  invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
+                  limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
+                  out_distance: Any, out_code: Any, start: int, stop: int
+                  ) -> None:  # pragma: no cover - compiled by numba
+    """Poses start..stop-1: the nearest solution (the chain's values ``out_q`` (N, 6), the
+    locked value ``out_held``, its distance and branch code), or an infinite distance."""
+    G = values.shape[0]
+    step = values[1] - values[0]
+    tgt = np.zeros((1, 4, 4))
+    tgt[0, 3, 3] = 1.0
+    cand = np.empty((8, 6))
+    valid = np.empty(8, dtype=np.bool_)
+    codes = np.empty(8, dtype=np.int64)
+    dist = np.empty(8)
+    grid_q = np.empty((G, 8, 6))
+    grid_held = np.empty(G)
+    grid_d = np.empty((G, 8))
+    anchor = np.empty(7)
+    best = np.empty(3)
+    best_q = np.empty(6)
+    revolute = np.empty(6, dtype=np.bool_)
+    for j in range(6):
+        revolute[j] = c[_REV + j] > 0.5
+    for n in range(start, stop):
+        best[0], best[1], best[2] = np.inf, np.nan, 0.0
+        for j in range(6):
+            best_q[j] = np.nan
+        r = ref[n]
+        args = (family, c, chain, packed, k, X, n, left, invert, r, near_k[n], lo, hi,
+                revolute_k, limits, revolute, tgt, cand, valid, codes, dist)
+        # 1. the grid
+        for g in range(G):
+            grid_held[g] = _evaluate(values[g], *args)
+            _keep(grid_held[g], cand, codes, dist, best, best_q)
+            for s in range(8):
+                grid_d[g, s] = dist[s]
+                for j in range(6):
+                    grid_q[g, s, j] = cand[s, j] if dist[s] < np.inf else np.nan
+        # 2. the best grid solutions, each followed on its branch by Brent's search
+        for _ in range(CANDIDATES):
+            g0, s0 = -1, -1
+            for g in range(G):
+                for s in range(8):
+                    if grid_d[g, s] < np.inf and (g0 < 0 or grid_d[g, s] < grid_d[g0, s0]):
+                        g0, s0 = g, s
+            if g0 < 0:
+                break
+            x, fx = values[g0], grid_d[g0, s0]
+            grid_d[g0, s0] = np.inf  # taken
+            for j in range(6):
+                anchor[j] = grid_q[g0, s0, j]
+            anchor[6] = grid_held[g0]
+            # its branch at the neighbouring grid values: Brent's first step is parabolic
+            w, v, fw, fv = x, x, fx, fx
+            for side in range(2):
+                g = g0 - 1 if side == 0 else g0 + 1
+                if periodic:
+                    g = g % G
+                elif g < 0 or g >= G:
+                    continue
+                for s in range(8):
+                    dist[s] = np.inf if grid_q[g, s, 0] != grid_q[g, s, 0] else 0.0
+                    for j in range(6):
+                        cand[s, j] = grid_q[g, s, j]
+                fu, slot = _on_branch(grid_held[g], cand, dist, anchor)
+                if slot >= 0:  # within this search's bracket: not a candidate of its own
+                    fu = _grid_distance(grid_q, grid_held, g, slot, r, near_k[n])
+                    grid_d[g, slot] = np.inf
+                u = x - step if side == 0 else x + step
+                if side == 0:
+                    w, fw = u, fu
+                else:
+                    v, fv = u, fu
+            e = 2.0 * step
+            d = step
+            for _move in range(MOVES + 1):
+                a, b = x - step, x + step
+                if not periodic:
+                    a, b = max(a, values[0]), min(b, values[G - 1])
+                a0, b0 = a, b
+                # Brent's minimisation of the distance along the branch on [a, b] from x
+                if _move > 0:
+                    w, v, fw, fv = x, x, fx, fx
+                    d, e = 0.0, 0.0
+                for _it in range(BRENT_STEPS):
+                    xm = 0.5 * (a + b)
+                    tol1 = VALUE_TOL
+                    tol2 = 2.0 * tol1
+                    if abs(x - xm) <= tol2 - 0.5 * (b - a):
+                        break
+                    golden = True
+                    if abs(e) > tol1 and fx < np.inf and fw < np.inf and fv < np.inf:
+                        rr = (x - w) * (fx - fv)
+                        qq = (x - v) * (fx - fw)
+                        p = (x - v) * qq - (x - w) * rr
+                        qq = 2.0 * (qq - rr)
+                        if qq > 0.0:
+                            p = -p
+                        qq = abs(qq)
+                        etemp = e
+                        e = d
+                        if abs(p) < abs(0.5 * qq * etemp) and p > qq * (a - x) \
+                                and p < qq * (b - x):
+                            d = p / qq
+                            u = x + d
+                            if u - a < tol2 or b - u < tol2:
+                                d = tol1 if xm >= x else -tol1
+                            golden = False
+                    if golden:
+                        e = a - x if x >= xm else b - x
+                        d = _GOLDEN * e
+                    u = x + d if abs(d) >= tol1 else x + (tol1 if d >= 0.0 else -tol1)
+                    held = _evaluate(u, *args)
+                    _keep(held, cand, codes, dist, best, best_q)
+                    fu, slot = _on_branch(held, cand, dist, anchor)
+                    if fu <= fx:
+                        if u >= x:
+                            a = x
+                        else:
+                            b = x
+                        v, w, x = w, x, u
+                        fv, fw, fx = fw, fx, fu
+                        for j in range(6):
+                            anchor[j] = cand[slot, j]
+                        anchor[6] = held
+                    else:
+                        if u < x:
+                            a = u
+                        else:
+                            b = u
+                        if fu <= fw or w == x:
+                            v, w, fv, fw = w, u, fw, fu
+                        elif fu <= fv or v == x or v == w:
+                            v, fv = u, fu
+                # at an end of the bracket (not the grid's): the minimum lies beyond
+                at_end = x - a0 < 4.0 * VALUE_TOL and (periodic or a0 > values[0])
+                at_end = at_end or (b0 - x < 4.0 * VALUE_TOL and (periodic or b0 < values[G - 1]))
+                if not at_end or fx == np.inf:
+                    break
+        out_distance[n] = best[0]
+        out_held[n] = best[1]
+        out_code[n] = np.int64(best[2])
+        for j in range(6):
+            out_q[n, j] = best_q[j]
+
+
+CHUNK = 16
+"""Poses per task of the parallel batch loop (a pose costs a few hundred closed forms)."""
+
+
+def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
+                  invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
+                  limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
+                  out_distance: Any, out_code: Any) -> None:  # pragma: no cover - numba
+    """All poses, in chunks spread over the threads."""
+    N = X.shape[0]
+    chunks = (N + CHUNK - 1) // CHUNK
+    for i in prange(chunks):
+        _search_range(family, c, chain, packed, k, X, left, invert, ref, near_k, lo, hi,
+                      revolute_k, limits, values, periodic, out_q, out_held, out_distance,
+                      out_code, i * CHUNK, min(N, (i + 1) * CHUNK))
+
+
+prange = range  # numba.prange once compiled
+_compiled: Any = None
+_failed = False
+
+
+def kernel() -> Any:
+    """The compiled (batch, range) searches, or None where numba is missing or disabled
+    (or the closed forms' kernels are)."""
+    global _compiled, _failed, _candidates
+    if _compiled is not None or _failed:
+        return _compiled
+    if _kernels.numba_module() is None or closed_form_compiled.kernel() is None:
+        _failed = True
+        return None
+    _candidates = closed_form_compiled._candidates  # the compiled dispatcher
+    _drop_stale_cache()
+    namespace = globals()
+    helpers = compile_functions(namespace, ("_evaluate", "_keep", "_on_branch", "_grid_distance"))
+    single = compile_functions(namespace, ("_search_range",), nogil=True)
+    batch = compile_functions(namespace, ("_search_batch",), nogil=True, parallel=True)
+    if helpers is None or single is None or batch is None:  # pragma: no cover
+        _failed = True
+        return None
+    _compiled = (batch[0], single[0])
+    return _compiled
+
+
+def _drop_stale_cache() -> None:
+    """Remove numba's cache of this module where it is older than the closed forms'
+    kernels it compiles in: numba keys a cached function on its own file only, and these
+    embed ``_candidates`` of :mod:`dhkin.ik.closed_form.compiled`."""
+    source = Path(__file__)
+    try:
+        stamp = Path(closed_form_compiled.__file__).stat().st_mtime
+    except OSError:  # pragma: no cover
+        return
+    for directory in _kernels._cache_directories(source):
+        try:
+            stale = [path for path in directory.glob(f"{source.stem}.*.nb[ic]")
+                     if path.stat().st_mtime < stamp]
+            for path in stale:
+                path.unlink()
+        except OSError:  # pragma: no cover - a cache we may not touch: numba's own problem
+            continue
+
+
+def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, k: int,
+        X: FloatArray, left: bool, invert: bool, ref: FloatArray, near_k: FloatArray,
+        lo: float, hi: float, revolute_k: bool, limits: bool, values: FloatArray,
+        periodic: bool) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64]]:
+    """The search for poses ``X`` (N, 4, 4) (see the module): the free chain's values
+    (N, 6), the locked value (N,), the distance to q_near (N,; inf: none found) and the
+    branch code (N,) of the nearest solution of each pose."""
+    batch, single = kernel()
+    N = X.shape[0]
+    out_q = np.empty((N, 6))
+    out_held = np.empty(N)
+    out_distance = np.empty(N)
+    out_code = np.empty(N, dtype=np.int64)
+    args = (family, consts, chain, packed, k, np.ascontiguousarray(X), left, invert,
+            np.ascontiguousarray(ref), np.ascontiguousarray(near_k), lo, hi, revolute_k,
+            limits, values, periodic, out_q, out_held, out_distance, out_code)
+    if N > CHUNK:
+        batch(*args)
+    else:
+        single(*args, 0, N)
+    return out_q, out_held, out_distance, out_code
