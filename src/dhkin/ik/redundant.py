@@ -136,7 +136,7 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     assert k is not None
     values, swept = _grid_fold(robot, k, limits)
     G = values.size
-    searched = _compiled_nearest(robot, k, swept.part, poses, near, limits)
+    searched = _compiled_nearest(robot, k, values, swept.part, poses, near, limits)
     label: Callable[[int], tuple[str, ...]]
     if searched is not None:  # steps 1-3 in one compiled call
         best, best_distance, label = searched
@@ -184,9 +184,9 @@ def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, pose
     where none) and the branch label of pose i."""
     N, n, G = poses.shape[0], robot.n, values.size
     # 1. every solution at every grid value, one batch of N * G locked poses
-    found, valid, grid = _solve_at(robot, k, swept.part, swept.target(poses),
-                                   np.repeat(near, G, axis=0), np.tile(swept.held, N),
-                                   np.tile(swept.outside, N), limits)
+    found, valid, _ = _solve_at(robot, k, swept.part, swept.target(poses),
+                                np.repeat(near, G, axis=0), np.tile(swept.held, N),
+                                np.tile(swept.outside, N), limits)
     m = found.shape[1]
     if m == 0:  # no value of the grid reaches any pose: the numerical solver alone
         return np.full((N, n), np.nan), np.full(N, np.inf), lambda i: ()
@@ -204,8 +204,8 @@ def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, pose
     return best, best_distance, label
 
 
-def _compiled_nearest(robot: Robot, k: int, part: Any, poses: FloatArray, near: FloatArray,
-                      limits: bool
+def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses: FloatArray,
+                      near: FloatArray, limits: bool
                       ) -> tuple[FloatArray, FloatArray, Callable[[int], tuple[str, ...]]] | None:
     """Steps 1-3 of the module in one call of the compiled search
     (:mod:`dhkin.ik.redundant_compiled`), where the chain left by locking joint k has a
@@ -219,8 +219,9 @@ def _compiled_nearest(robot: Robot, k: int, part: Any, poses: FloatArray, near: 
         plan = closed_form.plan_of(chain)
     except NoClosedFormError:
         return None
-    N, n, G = poses.shape[0], robot.n, GRID
-    fast = closed_form.compiled_plan(chain, plan, N * G) if plan.deviation <= EXACT_TOL else None
+    N, n = poses.shape[0], robot.n
+    fast = closed_form.compiled_plan(chain, plan, N * values.size) \
+        if plan.deviation <= EXACT_TOL else None
     if fast is None:
         return None
     from dhkin.ik import redundant_compiled as kernels
@@ -236,20 +237,22 @@ def _compiled_nearest(robot: Robot, k: int, part: Any, poses: FloatArray, near: 
         X = locked._inverse(X)
     free = list(part.free)
     lower, upper = robot.qlim[:, k - 1]
-    q_chain, held, distance, codes = kernels.run(
+    q_chain, held, distance, codes, converged = kernels.run(
         fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
         (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
         float(lower), float(upper), robot.kinds[k - 1] == "R", limits,
-        _grid(robot, k, limits), _periodic(robot, k, limits))
+        values, _periodic(robot, k, limits))
     found = np.isfinite(distance)
     q = np.empty((N, n))
     q[:, free] = q_chain
     q[:, k - 1] = held
     q[~found] = np.nan
-    # 3. polished on the self-motion (what a search on the grid's brackets cannot reach),
-    # kept where it ends nearer on the pose: else the search's exact solution
-    q = _polish(robot, q, poses, near, limits, SEARCH_CONVERGED)
-    distance = np.where(found, joint_distance(q, near), np.inf)
+    # 3. polished on the self-motion where no search converged to it (it is a grid value,
+    # or a search ended at its step limit), kept where it ends nearer on the pose
+    rough = np.flatnonzero(found & ~converged)
+    if rough.size:
+        q[rough] = _polish(robot, q[rough], poses[rough], near[rough], limits, SEARCH_CONVERGED)
+        distance[rough] = joint_distance(q[rough], near[rough])
     by_code = closed_form._prepared(chain, plan.tol).by_code
     return q, distance, lambda i: by_code[int(codes[i])]
 

@@ -46,7 +46,7 @@ __all__ = ["CANDIDATES", "VALUE_TOL", "kernel", "run"]
 
 FloatArray = npt.NDArray[np.float64]
 
-CANDIDATES = 3
+CANDIDATES = 4
 """Grid solutions per pose followed on their branch."""
 
 VALUE_TOL = 1e-6
@@ -145,6 +145,28 @@ def _on_branch(held: float, cand: Any, dist: Any, anchor: Any) -> tuple[float, i
     return dist[slot], slot
 
 
+def _neighbour(grid_q: Any, grid_held: Any, g: int, s0: int, g0: int, G: int, periodic: bool,
+               ref: Any, near_k: float, cand: Any, dist: Any, anchor: Any
+               ) -> tuple[float, int, int]:  # pragma: no cover - compiled by numba
+    """(distance to q_near, slot, grid index) of grid solution (g0, s0)'s branch at grid
+    index g (:func:`_on_branch`); (inf, -1, g) where there is none."""
+    if periodic:
+        g = g % G
+    elif g < 0 or g >= G:
+        return np.inf, -1, g
+    for j in range(6):
+        anchor[j] = grid_q[g0, s0, j]
+    anchor[6] = grid_held[g0]
+    for s in range(8):
+        dist[s] = np.inf if grid_q[g, s, 0] != grid_q[g, s, 0] else 0.0
+        for j in range(6):
+            cand[s, j] = grid_q[g, s, j]
+    _, slot = _on_branch(grid_held[g], cand, dist, anchor)
+    if slot < 0:
+        return np.inf, -1, g
+    return _grid_distance(grid_q, grid_held, g, slot, ref, near_k), slot, g
+
+
 def _grid_distance(grid_q: Any, grid_held: Any, g: int, s: int, ref: Any, near_k: float
                    ) -> float:  # pragma: no cover - compiled by numba
     """Distance to q_near of grid solution (g, s)."""
@@ -157,7 +179,7 @@ def _grid_distance(grid_q: Any, grid_held: Any, g: int, s: int, ref: Any, near_k
 def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
                   limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
-                  out_distance: Any, out_code: Any, start: int, stop: int
+                  out_distance: Any, out_code: Any, out_converged: Any, start: int, stop: int
                   ) -> None:  # pragma: no cover - compiled by numba
     """Poses start..stop-1: the nearest solution (the chain's values ``out_q`` (N, 6), the
     locked value ``out_held``, its distance and branch code), or an infinite distance."""
@@ -173,13 +195,13 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     grid_held = np.empty(G)
     grid_d = np.empty((G, 8))
     anchor = np.empty(7)
-    best = np.empty(3)
+    best = np.empty(4)
     best_q = np.empty(6)
     revolute = np.empty(6, dtype=np.bool_)
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     for n in range(start, stop):
-        best[0], best[1], best[2] = np.inf, np.nan, 0.0
+        best[0], best[1], best[2], best[3] = np.inf, np.nan, 0.0, 0.0
         for j in range(6):
             best_q[j] = np.nan
         r = ref[n]
@@ -193,7 +215,8 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                 grid_d[g, s] = dist[s]
                 for j in range(6):
                     grid_q[g, s, j] = cand[s, j] if dist[s] < np.inf else np.nan
-        # 2. the best grid solutions, each followed on its branch by Brent's search
+        # 2. the best grid solutions, each walked down its branch on the grid and
+        # followed by Brent's search around the grid minimum it reaches
         for _ in range(CANDIDATES):
             g0, s0 = -1, -1
             for g in range(G):
@@ -203,34 +226,29 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
             if g0 < 0:
                 break
             x, fx = values[g0], grid_d[g0, s0]
-            grid_d[g0, s0] = np.inf  # taken
+            w, v, fw, fv = x, x, fx, fx
+            for _walk in range(G):
+                grid_d[g0, s0] = np.inf  # taken
+                fl, sl, gl = _neighbour(grid_q, grid_held, g0 - 1, s0, g0, G, periodic, r,
+                                        near_k[n], cand, dist, anchor)
+                fr, sr, gr = _neighbour(grid_q, grid_held, g0 + 1, s0, g0, G, periodic, r,
+                                        near_k[n], cand, dist, anchor)
+                w, fw, v, fv = x - step, fl, x + step, fr
+                if fl < fx and fl <= fr:
+                    g0, s0, x, fx = gl, sl, x - step, fl
+                elif fr < fx:
+                    g0, s0, x, fx = gr, sr, x + step, fr
+                else:
+                    break
             for j in range(6):
                 anchor[j] = grid_q[g0, s0, j]
             anchor[6] = grid_held[g0]
-            # its branch at the neighbouring grid values: Brent's first step is parabolic
-            w, v, fw, fv = x, x, fx, fx
-            for side in range(2):
-                g = g0 - 1 if side == 0 else g0 + 1
-                if periodic:
-                    g = g % G
-                elif g < 0 or g >= G:
-                    continue
-                for s in range(8):
-                    dist[s] = np.inf if grid_q[g, s, 0] != grid_q[g, s, 0] else 0.0
-                    for j in range(6):
-                        cand[s, j] = grid_q[g, s, j]
-                fu, slot = _on_branch(grid_held[g], cand, dist, anchor)
-                if slot >= 0:  # within this search's bracket: not a candidate of its own
-                    fu = _grid_distance(grid_q, grid_held, g, slot, r, near_k[n])
-                    grid_d[g, slot] = np.inf
-                u = x - step if side == 0 else x + step
-                if side == 0:
-                    w, fw = u, fu
-                else:
-                    v, fv = u, fu
-            e = 2.0 * step
+            e = 2.0 * step  # Brent's first step: the parabola through the three grid values
             d = step
+            before = best[0]
+            ended = False
             for _move in range(MOVES + 1):
+                ended = False
                 a, b = x - step, x + step
                 if not periodic:
                     a, b = max(a, values[0]), min(b, values[G - 1])
@@ -244,6 +262,7 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                     tol1 = VALUE_TOL
                     tol2 = 2.0 * tol1
                     if abs(x - xm) <= tol2 - 0.5 * (b - a):
+                        ended = True
                         break
                     golden = True
                     if abs(e) > tol1 and fx < np.inf and fw < np.inf and fv < np.inf:
@@ -287,14 +306,18 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                             b = u
                         if fu <= fw or w == x:
                             v, w, fv, fw = w, u, fw, fu
-                        elif fu <= fv or v == x or v == w:
+                        elif fu <= fv or v in (x, w):
                             v, fv = u, fu
                 # at an end of the bracket (not the grid's): the minimum lies beyond
                 at_end = x - a0 < 4.0 * VALUE_TOL and (periodic or a0 > values[0])
                 at_end = at_end or (b0 - x < 4.0 * VALUE_TOL and (periodic or b0 < values[G - 1]))
                 if not at_end or fx == np.inf:
                     break
+                ended = False
+            if best[0] < before:  # this search found the nearest so far
+                best[3] = 1.0 if ended and best[0] == fx else 0.0
         out_distance[n] = best[0]
+        out_converged[n] = best[3] == 1.0
         out_held[n] = best[1]
         out_code[n] = np.int64(best[2])
         for j in range(6):
@@ -308,14 +331,15 @@ CHUNK = 16
 def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
                   limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
-                  out_distance: Any, out_code: Any) -> None:  # pragma: no cover - numba
+                  out_distance: Any, out_code: Any, out_converged: Any
+                  ) -> None:  # pragma: no cover - numba
     """All poses, in chunks spread over the threads."""
     N = X.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     for i in prange(chunks):
         _search_range(family, c, chain, packed, k, X, left, invert, ref, near_k, lo, hi,
                       revolute_k, limits, values, periodic, out_q, out_held, out_distance,
-                      out_code, i * CHUNK, min(N, (i + 1) * CHUNK))
+                      out_code, out_converged, i * CHUNK, min(N, (i + 1) * CHUNK))
 
 
 prange = range  # numba.prange once compiled
@@ -335,7 +359,8 @@ def kernel() -> Any:
     _candidates = closed_form_compiled._candidates  # the compiled dispatcher
     _drop_stale_cache()
     namespace = globals()
-    helpers = compile_functions(namespace, ("_evaluate", "_keep", "_on_branch", "_grid_distance"))
+    helpers = compile_functions(namespace, ("_evaluate", "_keep", "_on_branch", "_grid_distance",
+                                            "_neighbour"))
     single = compile_functions(namespace, ("_search_range",), nogil=True)
     batch = compile_functions(namespace, ("_search_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # pragma: no cover
@@ -367,21 +392,24 @@ def _drop_stale_cache() -> None:
 def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, k: int,
         X: FloatArray, left: bool, invert: bool, ref: FloatArray, near_k: FloatArray,
         lo: float, hi: float, revolute_k: bool, limits: bool, values: FloatArray,
-        periodic: bool) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64]]:
+        periodic: bool) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64],
+                                 npt.NDArray[np.bool_]]:
     """The search for poses ``X`` (N, 4, 4) (see the module): the free chain's values
-    (N, 6), the locked value (N,), the distance to q_near (N,; inf: none found) and the
-    branch code (N,) of the nearest solution of each pose."""
+    (N, 6), the locked value (N,), the distance to q_near (N,; inf: none found), the
+    branch code (N,) of the nearest solution of each pose, and (N,) whether it is the
+    minimum a Brent search converged to inside its bracket."""
     batch, single = kernel()
     N = X.shape[0]
     out_q = np.empty((N, 6))
     out_held = np.empty(N)
     out_distance = np.empty(N)
     out_code = np.empty(N, dtype=np.int64)
+    out_converged = np.empty(N, dtype=np.bool_)
     args = (family, consts, chain, packed, k, np.ascontiguousarray(X), left, invert,
             np.ascontiguousarray(ref), np.ascontiguousarray(near_k), lo, hi, revolute_k,
-            limits, values, periodic, out_q, out_held, out_distance, out_code)
+            limits, values, periodic, out_q, out_held, out_distance, out_code, out_converged)
     if N > CHUNK:
         batch(*args)
     else:
         single(*args, 0, N)
-    return out_q, out_held, out_distance, out_code
+    return out_q, out_held, out_distance, out_code, out_converged
