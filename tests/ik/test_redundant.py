@@ -114,3 +114,91 @@ def test_tangent_is_the_unit_null_direction_of_the_jacobian():
         np.testing.assert_allclose(np.einsum("mij,mj->mi", jacobian, tangent), 0.0, atol=1e-12)
         np.testing.assert_allclose(np.abs(np.einsum("mi,mi->m", tangent, reference)), 1.0,
                                    atol=1e-9)
+
+
+def _search(robot, T, near, limits=True):
+    """Steps 1-3 of dhkin.ik.redundant by the compiled search and by the NumPy path."""
+    from dhkin.ik import redundant, redundant_compiled
+    from dhkin.ik.closed_form import compiled as closed_form_compiled
+
+    if closed_form_compiled.kernel() is None or redundant_compiled.kernel() is None:
+        pytest.skip("numba is not installed (or DHKIN_NUMBA=0)")
+    k = sweep_joint(robot)
+    values, swept = redundant._grid_fold(robot, k, limits)
+    fast = redundant._compiled_nearest(robot, k, values, swept.part, T, near, limits)
+    assert fast is not None
+    slow = redundant._nearest_numpy(robot, k, values, swept, T, near, limits)
+    return k, fast, slow
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_compiled_search_is_as_near_as_the_numpy_path(name):
+    """The compiled search (dhkin.ik.redundant_compiled) returns configurations that reach
+    the pose, within the limits, nearer to q_near than the NumPy path's overall, each a
+    locked-joint solution at the value it holds; its branch label is that solution's."""
+    robot = models.get(name)
+    T, near = _cases(robot, 29, 30)
+    k, (q, distance, label), (_, slow_distance, _) = _search(robot, T, near)
+    # (a nearly stretched iiwa may leave both grids without a solution: the numerical
+    # solver answers those)
+    found = np.isfinite(slow_distance)
+    assert np.isfinite(distance[found]).all()
+    assert found.sum() >= 28
+    q, T, near = q[found], T[found], near[found]
+    distance, slow_distance = distance[found], slow_distance[found]
+    np.testing.assert_allclose(distance, np.linalg.norm(q - near, axis=-1), atol=1e-12)
+    np.testing.assert_allclose(robot.fk(q), T, atol=1e-9)
+    assert robot.within_limits(q, tol=1e-9).all()
+    # a local search of a different kind: nearer on some cases, rarely farther
+    # (measured on 200 cases of each arm: nearer on 36-46, farther on 1-2)
+    assert np.sum(distance > slow_distance + 1e-9) <= 2
+    assert np.sum(distance) <= np.sum(slow_distance)
+    for i in range(3):
+        locked = robot.ik(T[i], fixed={k: float(q[i, k - 1])}, q_near=q[i])
+        np.testing.assert_allclose(locked.q[0], q[i], atol=1e-6)
+        assert label(i) == locked.branches[0] or np.linalg.norm(locked.q[0] - q[i]) > 1e-9
+
+
+def test_compiled_search_without_limits_and_out_of_reach():
+    """Without the limits the search is never farther than with them; a pose out of
+    reach has no solution (an infinite distance), beside reachable ones."""
+    robot = models.iiwa14()
+    T, near = _cases(robot, 31, 8)
+    T[3, 0, 3] += 3.0
+    _, (q, distance, _), _ = _search(robot, T, near)
+    _, (q_free, distance_free, _), (_, slow_free, _) = _search(robot, T, near, limits=False)
+    assert distance[3] == distance_free[3] == np.inf
+    assert np.isnan(q[3]).all()
+    # (the grid without limits misses pose 0, as the NumPy path's does: the numerical
+    # solver answers it)
+    assert np.array_equal(np.isfinite(distance_free), np.isfinite(slow_free))
+    reachable = np.isfinite(distance_free)
+    assert reachable.sum() == 6
+    assert np.all(distance_free[reachable] <= distance[reachable] + 1e-9)
+    np.testing.assert_allclose(robot.fk(q_free[reachable]), T[reachable], atol=1e-9)
+
+
+def test_stale_compiled_cache_is_dropped(tmp_path, monkeypatch):
+    """numba's cache of the compiled search is removed where it is older than the closed
+    forms' kernels it embeds (numba keys it on its own file only), kept where newer."""
+    import os
+    from pathlib import Path
+
+    from dhkin import _kernels
+    from dhkin.ik import redundant_compiled
+    from dhkin.ik.closed_form import compiled as closed_form_compiled
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    (folder,) = _kernels._cache_directories(Path(redundant_compiled.__file__))
+    folder.mkdir(parents=True)
+    stamp = Path(closed_form_compiled.__file__).stat().st_mtime
+    old = folder / "redundant_compiled._evaluate-1.py311.nbi"
+    new = folder / "redundant_compiled._evaluate-1.py311.1.nbc"
+    other = folder / "compiled._candidates-1.py311.nbi"
+    for path, age in ((old, -10.0), (new, 10.0), (other, -10.0)):
+        path.write_text("")
+        os.utime(path, (stamp + age, stamp + age))
+    redundant_compiled._drop_stale_cache()
+    assert not old.exists()
+    assert new.exists()
+    assert other.exists()
