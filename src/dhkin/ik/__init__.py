@@ -151,8 +151,9 @@ def solve(
         check_translation(T)
         if T.ndim not in (2, 3):
             raise DHKinError(f"`T` must have shape (4, 4) or (N, 4, 4), got {T.shape}.")
-        return with_defect(locked.solve(robot, T, fixed, q_near, limits, method, check, tol,
-                                         structure_tol, options), defect)
+        found = locked.solve(robot, T, fixed, q_near, limits, method, check, tol, structure_tol,
+                             options)
+        return found if defect.ndim == 0 and not defect else with_defect(found, defect)
     if arm_angle is not None:  # issue 18: a redundant arm at a chosen arm angle
         if method == "numeric" or options:
             raise DHKinError("`arm_angle` takes the closed form of an S-R-S arm; it goes "

@@ -100,6 +100,13 @@ class Folded:
             return self.right, self.left
         return _inverse(self.left), _inverse(self.right)
 
+    @functools.cached_property
+    def plain(self) -> tuple[bool, bool]:
+        """Whether each factor of :attr:`outer` is the identity (its product skipped)."""
+        identity = np.eye(4)
+        return tuple(bool(F.shape == (4, 4) and np.array_equal(F, identity))  # type: ignore
+                     for F in self.outer)
+
 
 def as_fixed(robot: Robot, fixed: Any) -> dict[int, FloatArray]:
     """``fixed`` checked: {joint number 1..n: value (finite, a number or an (N,) array)}.
@@ -495,9 +502,13 @@ def _folded_one(robot: Robot, key: tuple[tuple[int, float], ...],
 
 
 def _as_slice(columns: list[int]) -> Any:
-    """``columns`` (ascending) as a slice where they are contiguous, else as they are."""
+    """``columns`` as a slice where they are contiguous (ascending, or descending: a chain
+    run from the tool), else as they are."""
     if columns == list(range(columns[0], columns[0] + len(columns))):
         return slice(columns[0], columns[0] + len(columns))
+    if columns == list(range(columns[0], columns[0] - len(columns), -1)):
+        stop = columns[0] - len(columns)
+        return slice(columns[0], None if stop < 0 else stop, -1)
     return columns
 
 
@@ -525,19 +536,38 @@ def _solve_frame(part: Folded, poses: FloatArray) -> FloatArray:
     """The targets of the free chain: :math:`L^{-1} T R^{-1}` (rigid inverses), inverted
     for a chain run from the tool."""
     before, after = part.outer
-    if part.inverted:  # (L⁻¹ T R⁻¹)⁻¹ = R T⁻¹ L
-        return before @ _inverse(poses) @ after
-    return before @ poses @ after
+    plain_before, plain_after = part.plain
+    if part.inverted and poses.ndim == 2:  # one pose: T⁻¹ from its entries as floats
+        (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = poses.tolist()[:3]
+        poses = np.array([[r00, r10, r20, -(r00 * x + r10 * y + r20 * z)],
+                          [r01, r11, r21, -(r01 * x + r11 * y + r21 * z)],
+                          [r02, r12, r22, -(r02 * x + r12 * y + r22 * z)],
+                          [0.0, 0.0, 0.0, 1.0]])
+    elif part.inverted:  # (L⁻¹ T R⁻¹)⁻¹ = R T⁻¹ L
+        poses = _inverse(poses)
+    if not plain_before:
+        poses = before @ poses
+    return poses if plain_after else poses @ after
 
 
 def _inverse(T: FloatArray) -> FloatArray:
     """Inverse of rigid transforms (..., 4, 4)."""
+    if T.ndim == 2:  # one pose: fewer array operations
+        R = T[:3, :3].T
+        one = np.empty((4, 4))
+        one[:3, :3] = R
+        one[:3, 3] = -(R @ T[:3, 3])
+        one[3] = _BOTTOM
+        return one
     R = np.swapaxes(T[..., :3, :3], -1, -2)
     out = np.zeros(T.shape)
     out[..., :3, :3] = R
     out[..., :3, 3:] = -(R @ T[..., :3, 3:])
     out[..., 3, 3] = 1.0
     return out
+
+
+_BOTTOM = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def _wrap(robot: Robot, columns: np.ndarray, values: FloatArray) -> FloatArray:
@@ -598,6 +628,9 @@ def _unfold_one(robot: Robot, folded: _FoldedOne, result: IKResult) -> IKResult:
     q = np.empty((result.q.shape[0], robot.n))
     q[:, folded.free] = result.q
     q[:, folded.held] = folded.wrapped
+    if not (result.singular or result.reason or result.pose_defect):  # the common case
+        return IKResult._from_solver(q, result.branches, folded.prefix + result.method,
+                                     result.error, result.within_limits)
     return IKResult(q=q, branches=result.branches, method=folded.prefix + result.method,
                     singular=result.singular, reason=_renumbered(result.reason, part),
                     error=result.error, within_limits=result.within_limits,
