@@ -19,6 +19,8 @@ locked-joint rows (EAIK has none), this prints, per pose:
 
 Poses come from random q inside the joint limits with the locked joint at its value.
 Times are the best of three runs; the machine may be shared (the load is printed).
+Each is also given as a multiple of EAIK's PUMA 560 call measured in the same run (the
+yardstick the targets of issue 18 are set in).
 
 Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000]``
 """
@@ -37,11 +39,29 @@ from ik import best_time  # benchmarks/ik.py's timing: best of its REPEAT runs
 
 LOCKED = {"panda": (7, 0.3), "gen3": (1, 0.3)}
 
-
+YARDSTICK = [float("nan")]
+"""EAIK's PUMA 560 call per pose [µs] in this run (:func:`yardstick`): every time is also
+given as a multiple of it, the figure to compare across machines."""
 
 
 def row(label: str, per_pose_us: float, solutions: float, error: float, note: str = "") -> str:
-    return f"  {label:<40s} {per_pose_us:>10.1f} {solutions:>9.2f} {error:>11.1e}  {note}"
+    return (f"  {label:<40s} {per_pose_us:>10.1f} {per_pose_us / YARDSTICK[0]:>8.1f}x "
+            f"{solutions:>9.2f} {error:>11.1e}  {note}")
+
+
+def yardstick(single: int) -> str:
+    """EAIK's PUMA 560 call (``benchmarks/ik.py``'s ``eaik_robot``), one pose per call."""
+    try:
+        from ik import eaik_robot
+
+        solver, M = eaik_robot(dhkin.models.puma560())
+    except ImportError:
+        return "EAIK not installed: no yardstick"
+    T = dhkin.models.puma560().fk(configurations(dhkin.models.puma560(), single))
+    T[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T
+    YARDSTICK[0], _ = best_time(lambda: [solver.IK(T[i]) for i in range(single)], single)
+    YARDSTICK[0] *= 1e6
+    return f"EAIK's PUMA 560 IK(T) per pose (the yardstick): {YARDSTICK[0]:.2f} us"
 
 
 def configurations(robot: dhkin.Robot, count: int, seed: int = 0) -> np.ndarray:
@@ -178,7 +198,8 @@ def main() -> None:
     # would keep small calls on NumPy in a fresh process)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
           "(timings on a shared machine scale with it)")
-    print(f"{'':42s} {'us/pose':>10s} {'sol/pose':>9s} {'worst err':>11s}")
+    print(yardstick(args.single))
+    print(f"{'':42s} {'us/pose':>10s} {'x PUMA':>9s} {'sol/pose':>9s} {'worst err':>11s}")
     for name, (k, value) in LOCKED.items():
         robot = dhkin.models.get(name)
         q = configurations(robot, max(args.batch, args.cases))
