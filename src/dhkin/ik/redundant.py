@@ -17,6 +17,12 @@ set of branch curves :math:`q_b(v)`. :func:`nearest` minimises
    (the tangent of the curve) towards ``q_near`` together with Newton steps
    :math:`\Delta q = J^{+} e` on the pose, kept only where they end nearer with the
    pose reproduced;
+Where the chain left by joint k has a compiled closed form, steps 1-3 are one call of
+:mod:`dhkin.ik.redundant_compiled` instead: each candidate walked down its branch on the
+grid, then Brent's minimisation along it (every value solved in closed form, so the
+configuration kept reaches the pose exactly), and the polish of step 3 only where no
+search converged. Then, either way:
+
 4. compared with the numerical solver's answer from the same ``q_near``
    (:func:`dhkin.ik.numeric.solve`), which is returned instead wherever it is nearer,
    so the result is never farther than that.
@@ -209,9 +215,10 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
                       ) -> tuple[FloatArray, FloatArray, Callable[[int], tuple[str, ...]]] | None:
     """Steps 1-3 of the module in one call of the compiled search
     (:mod:`dhkin.ik.redundant_compiled`), where the chain left by locking joint k has a
-    compiled, exact closed form and its kernels run; else None. As
-    :func:`_nearest_numpy`, a solution whose pose error exceeds POLISH_TOL (near a
-    singular pose, accepted by the closed form's looser check) finished by Newton steps."""
+    compiled, exact closed form and its kernels run; else None. Returns as
+    :func:`_nearest_numpy`; the poses whose nearest is not a minimum that a search
+    converged to (a grid value, or a search stopped at its step limit) are polished
+    (:func:`_polish`)."""
     from dhkin.ik import closed_form
 
     chain = part.chain
