@@ -202,3 +202,22 @@ def test_stale_compiled_cache_is_dropped(tmp_path, monkeypatch):
     assert not old.exists()
     assert new.exists()
     assert other.exists()
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_compiled_search_with_base_and_tool(name):
+    """A base and a tool fold into the search's per-pose factor (the Panda's chain run
+    from the tool, modified DH; the Gen3 swept at joint 1): every configuration found
+    reaches the pose, wherever the NumPy path finds one, rarely farther than it."""
+    from dhkin.transforms import homogeneous, rotation_from_zyz
+
+    base = homogeneous(rotation_from_zyz(0.3, 0.5, -0.2), [0.1, -0.2, 0.3])
+    tool = homogeneous(rotation_from_zyz(-0.4, 0.2, 0.7), [0.0, 0.05, 0.1])
+    robot = models.get(name).replace(base=base, tool=tool)
+    T, near = _cases(robot, 5, 12)
+    _, (q, distance, _), (_, slow_distance, _) = _search(robot, T, near)
+    found = np.isfinite(distance)
+    assert found[np.isfinite(slow_distance)].all()
+    assert found.sum() >= 10
+    np.testing.assert_allclose(robot.fk(q[found]), T[found], atol=1e-9)
+    assert np.sum(distance[found] > slow_distance[found] + 1e-9) <= 1
