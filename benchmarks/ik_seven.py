@@ -22,7 +22,7 @@ Times are the best of three runs; the machine may be shared (the load is printed
 Each is also given as a multiple of EAIK's PUMA 560 call measured in the same run (the
 yardstick the targets of issue 18 are set in).
 
-Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000]``
+Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000] [--cpu]``
 """
 
 from __future__ import annotations
@@ -35,9 +35,28 @@ import numpy as np
 
 import dhkin
 from dhkin.ik.structure import chain_of
-from ik import best_time  # benchmarks/ik.py's timing: best of its REPEAT runs
+from ik import REPEAT
+from ik import best_time as best_wall_time  # benchmarks/ik.py's timing: best of REPEAT runs
 
 LOCKED = {"panda": (7, 0.3), "gen3": (1, 0.3)}
+
+CPU = [False]
+"""``--cpu``: time by ``time.process_time`` (the CPU time of every thread of this process)
+instead of the wall clock, for a machine shared with other work."""
+
+
+def best_time(run, count: int) -> tuple[float, object]:
+    """Best time per item of ``run()`` over REPEAT runs (wall clock, or CPU with ``--cpu``),
+    and the last result."""
+    if not CPU[0]:
+        return best_wall_time(run, count)
+    best, result = float("inf"), None
+    for _ in range(REPEAT):
+        start = time.process_time()
+        result = run()
+        best = min(best, (time.process_time() - start) / count)
+    return best, result
+
 
 YARDSTICK = [float("nan")]
 """EAIK's PUMA 560 call per pose [µs] in this run (:func:`yardstick`): every time is also
@@ -193,7 +212,10 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=1000)
     parser.add_argument("--single", type=int, default=200)
     parser.add_argument("--cases", type=int, default=1000)
+    parser.add_argument("--cpu", action="store_true",
+                        help="time by CPU time (process_time), not the wall clock")
     args = parser.parse_args()
+    CPU[0] = args.cpu
     dhkin.compile(["closed-form", "numeric"])  # steady state: compiled kernels at every size (issue 15's rule
     # would keep small calls on NumPy in a fresh process)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
