@@ -187,9 +187,10 @@ def bench_nearest(robot, T, q_near, single, cases):
                      np.mean([len(r) for r in results]), worst(robot, q, T[:single]),
                      results[0].method[:60]))
     N = min(cases, len(T))
-    start = time.perf_counter()
+    clock = time.process_time if CPU[0] else time.perf_counter
+    start = clock()
     batch = robot.ik(T[:N], q_near=q_near[:N])
-    elapsed = (time.perf_counter() - start) / N
+    elapsed = (clock() - start) / N
     answer = numeric.solve(robot, T[:N], q_near=q_near[:N])
     d_global = np.linalg.norm(batch.q[:, 0] - q_near[:N], axis=-1)
     d_numeric = np.where(answer.count > 0,
