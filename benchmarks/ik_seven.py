@@ -179,6 +179,7 @@ def bench_nearest(robot, T, q_near, single, cases):
     from dhkin.ik import numeric
 
     robot.ik(T[0], q_near=q_near[0])
+    robot.ik(T[:50], q_near=q_near[:50])  # a batch's kernels too (threads, loaded once)
     lines = []
     elapsed, results = best_time(
         lambda: [robot.ik(T[i], q_near=q_near[i]) for i in range(single)], single)
