@@ -237,3 +237,28 @@ def test_repeated_and_differently_typed_values_give_the_same_result():
         robot.ik(T, fixed={8: 0.3})
     with pytest.raises(DHKinError, match=r"fixed\[7\].*must be finite"):
         robot.ik(T, fixed={7: float("inf")})
+
+
+def test_one_pose_frame_and_columns_are_the_batch_ones():
+    """The one-pose shortcuts of the fold: the free chain's target of one pose is the
+    batch's (a chain run from the tool, the Panda with q7 locked, and one run from the
+    base), and a reversed run of columns is a slice that indexes as the list does."""
+    import dataclasses
+
+    from dhkin.ik.locked import _as_slice, _inverse, _solve_frame
+
+    q = np.array([0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.3])
+    for robot, k in ((models.panda(), 7), (models.gen3(), 1)):
+        T = robot.fk(q)
+        for inverted in (False, True):  # (whether a fold runs from the tool depends on
+            # the compiled kernels running: both are checked here)
+            part = dataclasses.replace(fold(robot, {k: np.array(0.3)}), inverted=inverted)
+            one, batch = _solve_frame(part, T), _solve_frame(part, T[None])[0]
+            np.testing.assert_allclose(one, batch, atol=1e-15)
+            middle = _inverse(part.left) @ T @ _inverse(part.right)
+            np.testing.assert_allclose(one, _inverse(middle) if inverted else middle,
+                                       atol=1e-14)
+    rows = np.arange(42.0).reshape(6, 7)
+    for columns in ([5, 4, 3, 2, 1, 0], [6, 5, 4], [1, 2, 3], [0, 2, 3]):
+        assert np.array_equal(rows[:, _as_slice(columns)], rows[:, columns])
+    assert isinstance(_as_slice([5, 4, 3, 2, 1, 0]), slice)
