@@ -53,7 +53,7 @@ VALUE_TOL = 1e-6
 """Brent's tolerance on the locked value [rad, m]: the distance is then within
 rounding of its minimum along the branch (it is quadratic there)."""
 
-BRENT_STEPS = 12
+BRENT_STEPS = 20
 """Most evaluations of one Brent search."""
 
 MOVES = 1
