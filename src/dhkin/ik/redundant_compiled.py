@@ -21,7 +21,11 @@ with ``X`` computed once per pose (:func:`dhkin.ik.redundant._compiled_nearest`)
 
 Every solution evaluated is a closed-form one at its own locked value, exact to
 rounding, so the one kept needs no polish on the pose; Brent's tolerance
-(:data:`VALUE_TOL`) leaves its distance within rounding of the branch's minimum.
+(:data:`VALUE_TOL`) leaves its distance within rounding of the branch's minimum. Where
+no search converged to it (a grid value, a search stopped after :data:`BRENT_STEPS`),
+:func:`run` says so, and :mod:`dhkin.ik.redundant` polishes it along the self-motion.
+The numba cache of this module is dropped where it is older than the closed forms'
+kernels it compiles in (:func:`_drop_stale_cache`).
 """
 
 from __future__ import annotations
