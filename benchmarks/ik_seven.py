@@ -19,8 +19,10 @@ locked-joint rows (EAIK has none), this prints, per pose:
 
 Poses come from random q inside the joint limits with the locked joint at its value.
 Times are the best of three runs; the machine may be shared (the load is printed).
+Each is also given as a multiple of EAIK's PUMA 560 call measured in the same run (the
+yardstick the targets of issue 18 are set in).
 
-Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000]``
+Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000] [--cpu]``
 """
 
 from __future__ import annotations
@@ -33,15 +35,52 @@ import numpy as np
 
 import dhkin
 from dhkin.ik.structure import chain_of
-from ik import best_time  # benchmarks/ik.py's timing: best of its REPEAT runs
+from ik import REPEAT
+from ik import best_time as best_wall_time  # benchmarks/ik.py's timing: best of REPEAT runs
 
 LOCKED = {"panda": (7, 0.3), "gen3": (1, 0.3)}
 
+CPU = [False]
+"""``--cpu``: time by ``time.process_time`` (the CPU time of every thread of this process)
+instead of the wall clock, for a machine shared with other work."""
 
+
+def best_time(run, count: int) -> tuple[float, object]:
+    """Best time per item of ``run()`` over REPEAT runs (wall clock, or CPU with ``--cpu``),
+    and the last result."""
+    if not CPU[0]:
+        return best_wall_time(run, count)
+    best, result = float("inf"), None
+    for _ in range(REPEAT):
+        start = time.process_time()
+        result = run()
+        best = min(best, (time.process_time() - start) / count)
+    return best, result
+
+
+YARDSTICK = [float("nan")]
+"""EAIK's PUMA 560 call per pose [µs] in this run (:func:`yardstick`): every time is also
+given as a multiple of it, the figure to compare across machines."""
 
 
 def row(label: str, per_pose_us: float, solutions: float, error: float, note: str = "") -> str:
-    return f"  {label:<40s} {per_pose_us:>10.1f} {solutions:>9.2f} {error:>11.1e}  {note}"
+    return (f"  {label:<40s} {per_pose_us:>10.1f} {per_pose_us / YARDSTICK[0]:>8.1f}x "
+            f"{solutions:>9.2f} {error:>11.1e}  {note}")
+
+
+def yardstick(single: int) -> str:
+    """EAIK's PUMA 560 call (``benchmarks/ik.py``'s ``eaik_robot``), one pose per call."""
+    try:
+        from ik import eaik_robot
+
+        solver, M = eaik_robot(dhkin.models.puma560())
+    except ImportError:
+        return "EAIK not installed: no yardstick"
+    T = dhkin.models.puma560().fk(configurations(dhkin.models.puma560(), single))
+    T[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T
+    YARDSTICK[0], _ = best_time(lambda: [solver.IK(T[i]) for i in range(single)], single)
+    YARDSTICK[0] *= 1e6
+    return f"EAIK's PUMA 560 IK(T) per pose (the yardstick): {YARDSTICK[0]:.2f} us"
 
 
 def configurations(robot: dhkin.Robot, count: int, seed: int = 0) -> np.ndarray:
@@ -140,6 +179,7 @@ def bench_nearest(robot, T, q_near, single, cases):
     from dhkin.ik import numeric
 
     robot.ik(T[0], q_near=q_near[0])
+    robot.ik(T[:50], q_near=q_near[:50])  # a batch's kernels too (threads, loaded once)
     lines = []
     elapsed, results = best_time(
         lambda: [robot.ik(T[i], q_near=q_near[i]) for i in range(single)], single)
@@ -148,9 +188,10 @@ def bench_nearest(robot, T, q_near, single, cases):
                      np.mean([len(r) for r in results]), worst(robot, q, T[:single]),
                      results[0].method[:60]))
     N = min(cases, len(T))
-    start = time.perf_counter()
+    clock = time.process_time if CPU[0] else time.perf_counter
+    start = clock()
     batch = robot.ik(T[:N], q_near=q_near[:N])
-    elapsed = (time.perf_counter() - start) / N
+    elapsed = (clock() - start) / N
     answer = numeric.solve(robot, T[:N], q_near=q_near[:N])
     d_global = np.linalg.norm(batch.q[:, 0] - q_near[:N], axis=-1)
     d_numeric = np.where(answer.count > 0,
@@ -173,12 +214,16 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=1000)
     parser.add_argument("--single", type=int, default=200)
     parser.add_argument("--cases", type=int, default=1000)
+    parser.add_argument("--cpu", action="store_true",
+                        help="time by CPU time (process_time), not the wall clock")
     args = parser.parse_args()
+    CPU[0] = args.cpu
     dhkin.compile(["closed-form", "numeric"])  # steady state: compiled kernels at every size (issue 15's rule
     # would keep small calls on NumPy in a fresh process)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
           "(timings on a shared machine scale with it)")
-    print(f"{'':42s} {'us/pose':>10s} {'sol/pose':>9s} {'worst err':>11s}")
+    print(yardstick(args.single))
+    print(f"{'':42s} {'us/pose':>10s} {'x PUMA':>9s} {'sol/pose':>9s} {'worst err':>11s}")
     for name, (k, value) in LOCKED.items():
         robot = dhkin.models.get(name)
         q = configurations(robot, max(args.batch, args.cases))
