@@ -149,6 +149,8 @@ class _Setup(NamedTuple):
     """The label tuple of every bit code of ``names``."""
     limits: tuple[FloatArray, FloatArray, bool]
     """The true arm's lower and upper joint limits (n,) and whether any is finite."""
+    packed: tuple[FloatArray, npt.NDArray[np.int64]]
+    """The constants of the compiled pass, packed (:func:`dhkin.ik.calibrated.compiled.pack`)."""
 
 
 def applies(robot: Robot) -> bool:
@@ -247,7 +249,8 @@ def _build(robot: Robot) -> _Setup | None:
     low, high = (np.ascontiguousarray(limit, dtype=float) for limit in robot.qlim)
     limited = bool(np.any(np.isfinite(low) | np.isfinite(high)))
     return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, family,
-                  labels, revolute, by_code, (low, high, limited))
+                  labels, revolute, by_code, (low, high, limited),
+                  compiled.pack(robot, candidate, margin, size_of_tolerances))
 
 
 def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]

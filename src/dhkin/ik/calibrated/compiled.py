@@ -44,10 +44,11 @@ if TYPE_CHECKING:
     from dhkin.robot import Robot
 
 __all__ = ["CHUNK", "carry", "converged_together", "family_constants", "nominal_candidates",
-           "runs", "solve_pass", "tidy", "well_conditioned"]
+           "pack", "runs", "solve_pass", "tidy", "well_conditioned"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
 
 _NO_NEAR = np.zeros((1, 6))
 """The compiled tidy's ``near`` when there is none (read only with ``has_near``)."""
@@ -153,22 +154,16 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
                  damping: float, accept: float, step_limit: float, bound_sq: float,
                  separation: float, near_miss: float, x: Any, errors: Any, why: Any,
                  missed: Any) -> None:  # pragma: no cover - numba
-    """:func:`~dhkin.ik.calibrated.reference.carry`, pose after pose: the compiled polish
-    (:func:`dhkin.ik.polish.polish_kernel`) per row, the Cholesky and duplicate tests of
-    :func:`_psd_range` and :func:`_together_range`."""
+    """:func:`~dhkin.ik.calibrated.reference.carry`: the rows of all poses gathered, two
+    calls of the compiled polish (:func:`dhkin.ik.polish.polish_kernel`: Newton on the true
+    arm for the nominal solutions, no step on the nominal arm for the missing branches'
+    closest approach), then the certificate pose after pose (the Cholesky and duplicate
+    tests of :func:`_psd_range` and :func:`_together_range`)."""
     N, m, n = cand.shape
-    target = np.empty((1, 4, 4))
-    row = np.empty((1, n))
-    found = np.empty(1)
-    jacobian = np.empty((1, 6, n))
-    conditioned = np.empty(1, dtype=np.bool_)
-    together = np.empty(1, dtype=np.bool_)
+    # gather: rows carried on the true arm, and rows of missing branches (nominal arm)
+    carried = 0
+    absent = 0
     for k in range(N):
-        for i in range(4):
-            for j in range(4):
-                target[0, i, j] = T[k, i, j]
-        bits = DELICATE if delicate[k] else 0
-        closest = np.inf
         for s in range(m):
             finite = True
             for j in range(n):
@@ -176,37 +171,76 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
             valid[k, s] = valid[k, s] and finite
             errors[k, s] = np.inf
             for j in range(n):
-                row[0, j] = cand[k, s, j]
                 x[k, s, j] = np.nan
+            if finite:
+                if valid[k, s]:
+                    carried += 1
+                else:
+                    absent += 1
+    rows, targets = np.empty((carried, n)), np.empty((carried, 4, 4))
+    owner = np.empty(carried, dtype=np.int64)
+    slot = np.empty(carried, dtype=np.int64)
+    gaps, gap_targets = np.empty((absent, n)), np.empty((absent, 4, 4))
+    gap_owner = np.empty(absent, dtype=np.int64)
+    a = 0
+    b = 0
+    for k in range(N):
+        for s in range(m):
+            finite = True
+            for j in range(n):
+                finite = finite and cand[k, s, j] - cand[k, s, j] == 0.0
             if not finite:
                 continue
-            if not valid[k, s]:  # a branch missing at the nominal arm: its closest approach
-                _polish(target, row, nominal_links, nominal_kinds, nominal_modified,
-                        nominal_base, nominal_tool, 0, 0.0, 0, 1.0, damping, found, jacobian)
-                closest = min(closest, found[0])
-                continue
-            _polish(target, row, links, kinds, modified, base, tool, steps, converged,
-                    stall_steps, stall_ratio, damping, found, jacobian)
-            step = 0.0
-            for j in range(n):
-                x[k, s, j] = row[0, j]
-                step = max(step, abs(row[0, j] - cand[k, s, j]))
-            errors[k, s] = found[0]
-            if not found[0] < accept:
-                bits |= UNCONVERGED
-            elif not step <= step_limit:
-                bits |= FAR
+            if valid[k, s]:
+                for j in range(n):
+                    rows[a, j] = cand[k, s, j]
+                for i in range(4):
+                    for j in range(4):
+                        targets[a, i, j] = T[k, i, j]
+                owner[a], slot[a] = k, s
+                a += 1
             else:
-                _psd(jacobian, bound_sq, conditioned)
-                if not conditioned[0]:
-                    bits |= ILL
-        _together(x[k:k + 1], valid[k:k + 1], revolute, separation, together)
-        if together[0]:
-            bits |= TOGETHER
-        if closest <= near_miss:
-            bits |= NEAR_MISS
-        why[k] = bits
-        missed[k] = closest
+                for j in range(n):
+                    gaps[b, j] = cand[k, s, j]
+                for i in range(4):
+                    for j in range(4):
+                        gap_targets[b, i, j] = T[k, i, j]
+                gap_owner[b] = k
+                b += 1
+    found, jacobians = np.empty(carried), np.empty((carried, 6, n))
+    _polish(targets, rows, links, kinds, modified, base, tool, steps, converged, stall_steps,
+            stall_ratio, damping, found, jacobians)
+    gap_found, gap_jacobians = np.empty(absent), np.empty((absent, 6, n))
+    _polish(gap_targets, gaps, nominal_links, nominal_kinds, nominal_modified, nominal_base,
+            nominal_tool, 0, 0.0, 0, 1.0, damping, gap_found, gap_jacobians)
+    conditioned = np.empty(carried, dtype=np.bool_)
+    _psd(jacobians, bound_sq, conditioned)
+    for k in range(N):
+        why[k] = DELICATE if delicate[k] else 0
+        missed[k] = np.inf
+    for r in range(absent):
+        k = gap_owner[r]
+        missed[k] = min(missed[k], gap_found[r])
+    for r in range(carried):
+        k, s = owner[r], slot[r]
+        step = 0.0
+        for j in range(n):
+            x[k, s, j] = rows[r, j]
+            step = max(step, abs(rows[r, j] - cand[k, s, j]))
+        errors[k, s] = found[r]
+        if not found[r] < accept:
+            why[k] |= UNCONVERGED
+        elif not step <= step_limit:
+            why[k] |= FAR
+        elif not conditioned[r]:
+            why[k] |= ILL
+    together = np.empty(N, dtype=np.bool_)
+    _together(x, valid, revolute, separation, together)
+    for k in range(N):
+        if together[k]:
+            why[k] |= TOGETHER
+        if missed[k] <= near_miss:
+            why[k] |= NEAR_MISS
 
 
 
@@ -414,6 +448,38 @@ def tidy(robot: Robot, setup: _Setup, x: FloatArray, error: FloatArray, valid: B
 # ---------------------------------------------------------------------- the whole pass
 
 
+def pack(robot: Robot, arm: Robot, margin: float, size: float) -> tuple[FloatArray, IntArray]:
+    """The constants of :func:`_solve_range` of a true ``robot`` and its nominal ``arm``,
+    packed into one float and one integer array (:data:`PACKED`), so that a call passes 8
+    arguments, not 30 (numba's dispatch costs per argument: one pose per call)."""
+    true, nominal = polish_constants(robot), polish_constants(arm)
+    low, high = (np.asarray(limit, dtype=float) for limit in robot.qlim)
+    bound = SINGULAR_FACTOR * margin
+    floats = np.concatenate([
+        true.links.ravel(), nominal.links.ravel(), true.base.ravel(), true.tool.ravel(),
+        nominal.base.ravel(), nominal.tool.ravel(), low, high,
+        [general6r.CONVERGED_TOL * size, general6r.STALL_RATIO, general6r.NEWTON_DAMPING,
+         general6r.ACCEPT_TOL * size, STEP_LIMIT, bound * bound, SEPARATION,
+         MARGIN_FACTOR * margin]])
+    revolute = [kind == "R" for kind in robot.kinds]
+    limited = bool(np.any(np.isfinite(low) | np.isfinite(high)))
+    ints = np.concatenate([true.kinds, nominal.kinds, np.array(revolute, dtype=np.int64),
+                           [int(true.modified), int(nominal.modified), general6r.NEWTON_STEPS,
+                            general6r.STALL_STEPS, int(limited)]]).astype(np.int64)
+    assert floats.shape == (_FLOATS,) and ints.shape == (_INTS,)
+    return np.ascontiguousarray(floats), np.ascontiguousarray(ints)
+
+
+_FLOATS = 2 * 30 + 4 * 16 + 2 * 6 + 8
+_INTS = 3 * 6 + 5
+PACKED = ("floats: links of the true and the nominal arm (6, 5) each, base and tool of the "
+          "true arm, of the nominal arm (4, 4) each, lower and upper limits (6,) each, then "
+          "converged, stall ratio, damping, accept, step limit, bound², separation, near miss; "
+          "ints: kinds of the true and nominal arm, revolute (6,) each, then the two "
+          "conventions (1: modified), steps, stall steps, limited")
+"""The layout of :func:`pack`."""
+
+
 def solve_pass(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | None,
                limits: bool) -> tuple[Any, ...]:
     """:func:`nominal_candidates`, :func:`carry` and :func:`tidy` (of the certified poses) in
@@ -421,34 +487,37 @@ def solve_pass(robot: Robot, setup: _Setup, T: FloatArray, near: FloatArray | No
     count (N,), the nominal valid (N, 8), why (N,), missed (N,). The nominal arm's family
     must be compiled (``setup.compiled``) and :func:`runs` ``("solve")``."""
     kernel = _solve_kernel()
-    true, arm = polish_constants(robot), polish_constants(setup.nominal.robot)
     code, constants = setup.compiled  # type: ignore[misc]
-    low, high, limited = setup.limits
-    bound = SINGULAR_FACTOR * setup.margin
-    out = kernel[T.shape[0] > CHUNK](code, constants, np.ascontiguousarray(T),
-                 _NO_NEAR if near is None else np.ascontiguousarray(near), near is not None,
-                 true.links, true.kinds, true.modified, true.base, true.tool,
-                 arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
-                 general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size,
-                 general6r.STALL_STEPS, general6r.STALL_RATIO, general6r.NEWTON_DAMPING,
-                 general6r.ACCEPT_TOL * setup.size, STEP_LIMIT, bound * bound, SEPARATION,
-                 MARGIN_FACTOR * setup.margin, limits, low, high, limited)
+    floats, ints = setup.packed
+    out = kernel[T.shape[0] > CHUNK](code, constants, floats, ints, T if T.flags.c_contiguous
+                                     else np.ascontiguousarray(T),
+                                     _NO_NEAR if near is None else np.ascontiguousarray(near),
+                                     near is not None, limits)
     q, error, inside, keep, codes, count, valid, why, missed = out
     width = int(count.max(initial=0))
+    if width == q.shape[1]:
+        return out
     return (q[:, :width], error[:, :width], inside[:, :width], keep[:, :width],
             codes[:, :width], count, valid, why, missed)
 
 
-def _solve_range(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
-                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
-                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
-                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
-                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
-                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
-                 limits: bool, low: Any, high: Any,
-                 limited: bool) -> Any:  # pragma: no cover - numba
-    """:func:`_raw_range`, :func:`_carry_range` and :func:`_tidy_range` in one call."""
+def _solve_range(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
+                 has_near: bool, limits: bool) -> Any:  # pragma: no cover - numba
+    """:func:`_raw_range`, :func:`_carry_range` and :func:`_tidy_range` in one call, the
+    constants unpacked from :func:`pack`."""
     N = T.shape[0]
+    links, nominal_links = floats[0:30].copy().reshape((6, 5)), floats[30:60].copy().reshape((6, 5))
+    base, tool = floats[60:76].copy().reshape((4, 4)), floats[76:92].copy().reshape((4, 4))
+    nominal_base = floats[92:108].copy().reshape((4, 4))
+    nominal_tool = floats[108:124].copy().reshape((4, 4))
+    low, high = floats[124:130].copy(), floats[130:136].copy()
+    converged, stall_ratio, damping, accept = floats[136], floats[137], floats[138], floats[139]
+    step_limit, bound_sq, separation, near_miss = floats[140], floats[141], floats[142], \
+        floats[143]
+    kinds, nominal_kinds = ints[0:6].copy(), ints[6:12].copy()
+    revolute = ints[12:18] != 0
+    modified, nominal_modified = ints[18] != 0, ints[19] != 0
+    steps, stall_steps, limited = ints[20], ints[21], ints[22] != 0
     cand = np.full((N, 8, 6), np.nan)
     valid = np.zeros((N, 8), dtype=np.bool_)
     codes = np.zeros((N, 8), dtype=np.int64)
@@ -474,14 +543,8 @@ def _solve_range(family: int, c: Any, T: Any, near: Any, has_near: bool, links: 
 
 
 
-def _solve_batch(family: int, c: Any, T: Any, near: Any, has_near: bool, links: Any,
-                 kinds: Any, modified: bool, base: Any, tool: Any, nominal_links: Any,
-                 nominal_kinds: Any, nominal_modified: bool, nominal_base: Any,
-                 nominal_tool: Any, revolute: Any, steps: int, converged: float,
-                 stall_steps: int, stall_ratio: float, damping: float, accept: float,
-                 step_limit: float, bound_sq: float, separation: float, near_miss: float,
-                 limits: bool, low: Any, high: Any,
-                 limited: bool) -> Any:  # pragma: no cover - numba
+def _solve_batch(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
+                 has_near: bool, limits: bool) -> Any:  # pragma: no cover - numba
     """:func:`_solve_range` in chunks of :data:`CHUNK` poses spread over the threads."""
     N = T.shape[0]
     out_q, out_error = np.empty((N, 8, 6)), np.empty((N, 8))
@@ -492,11 +555,8 @@ def _solve_batch(family: int, c: Any, T: Any, near: Any, has_near: bool, links: 
     chunks = (N + CHUNK - 1) // CHUNK
     for k in prange(chunks):
         a, b = k * CHUNK, min(N, (k + 1) * CHUNK)
-        part = _solve_nb(family, c, T[a:b], near[a:b] if has_near else near, has_near, links,
-                         kinds, modified, base, tool, nominal_links, nominal_kinds,
-                         nominal_modified, nominal_base, nominal_tool, revolute, steps,
-                         converged, stall_steps, stall_ratio, damping, accept, step_limit,
-                         bound_sq, separation, near_miss, limits, low, high, limited)
+        part = _solve_nb(family, c, floats, ints, T[a:b], near[a:b] if has_near else near,
+                         has_near, limits)
         out_q[a:b], out_error[a:b], out_inside[a:b], out_keep[a:b] = part[0], part[1], part[2], \
             part[3]
         out_codes[a:b], count[a:b], valid[a:b], why[a:b], missed[a:b] = part[4], part[5], \
