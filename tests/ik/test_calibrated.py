@@ -13,6 +13,8 @@ import pytest
 from dhkin import Robot, models
 from dhkin.errors import DHKinError
 from dhkin.ik import calibrated, general6r
+from dhkin.ik.calibrated.reference import MARGIN_FACTOR, MARGIN_RADIUS
+from dhkin.ik.polish import pose_distance
 from dhkin.ik.result import IKBatchResult, IKResult
 
 POSE_TOL = 1e-10
@@ -349,6 +351,40 @@ def test_handed_on_says_why_and_matches_the_hand_off() -> None:
     assert calibrated.handed_on(robot, T[5]).shape == (1,)
     with pytest.raises(DHKinError, match="not a calibrated arm"):
         calibrated.handed_on(arm("puma560"), T)
+
+
+def test_near_miss_is_held_to_the_local_margin() -> None:
+    """A missing branch hands the pose on where its miss at the clamped candidate q_c is
+    within MARGIN_FACTOR × (δ(q_c) + MARGIN_RADIUS ε), δ the two arms' pose difference
+    at q_c: the rule recomputed here from forward kinematics; it hands on fewer poses than
+    the global ε would, and the poses it keeps equal the general 6R's."""
+    rng = np.random.default_rng(12)
+    robot = perturb(arm("ur10"), rng, 5e-4, 1e-3)
+    setup = calibrated._setup(robot)
+    assert setup is not None
+    nominal_arm = setup.nominal.robot
+    q = rng.uniform(-np.pi, np.pi, (400, 6))
+    T = robot.fk(q)
+    cand, valid, _, _ = calibrated._raw(setup, T, None)
+    pose, slot = np.nonzero(~valid & np.all(np.isfinite(cand), axis=-1))
+    gaps = cand[pose, slot]
+    miss = calibrated.reference.closest_approach(nominal_arm, T[pose], gaps)
+    delta = pose_distance(robot.fk(gaps), nominal_arm.fk(gaps))
+    local = np.zeros(len(T), dtype=bool)
+    local[pose[miss <= MARGIN_FACTOR * (delta + MARGIN_RADIUS * setup.margin)]] = True
+    wide = np.zeros(len(T), dtype=bool)
+    wide[pose[miss <= MARGIN_FACTOR * setup.margin]] = True
+    why = calibrated.handed_on(robot, T)
+    np.testing.assert_array_equal(why & calibrated.NEAR_MISS != 0, local)
+    assert local.sum() < wide.sum()
+    kept = np.flatnonzero(wide & (why == 0))  # certified by the local margin alone
+    assert kept.size > 0
+    general = general6r.solve(robot, T[kept])
+    result = robot.ik(T[kept])
+    assert isinstance(general, IKBatchResult)
+    assert isinstance(result, IKBatchResult)
+    for k in range(kept.size):
+        assert same_sets(result[k].q, general[k].q), kept[k]
 
 
 def test_parallel_batch_equals_one_pass(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -25,22 +25,50 @@ closed form of the same arm. This module solves it as follows.
 4. **Certificate**, per pose: every solution reproduces the pose to
    :data:`dhkin.ik.general6r.ACCEPT_TOL` (1e-10 per metre of size), moved by at most
    :data:`STEP_LIMIT` from its nominal start and is not near-singular
-   (:data:`SINGULAR_FACTOR`), no two converged to the same solution, the nominal pose
-   is not singular, and no branch missing at the nominal arm comes
-   within :data:`MARGIN_FACTOR` × the perturbation ε of the pose. ε is how far the
-   true arm's pose is from the nominal arm's at the same q (position [m] + angle
-   [rad]), measured once per robot on sampled configurations (:func:`_perturbation`,
-   with a safety factor, and never above the worst-case bound
-   :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|` over the snapped
-   lengths ℓ and angles α, which it undercuts by 1.3–1.8×). Near a branch boundary the
-   nominal arm has fewer solutions than the true one (a UR10 perturbed by 0.5 mm /
-   1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A pose that fails the
-   certificate goes to the general 6R, batched on the subset: nothing is missed;
-   :func:`handed_on` says which checks a pose failed (:data:`WHY`). Where numba is
-   installed, steps 2–4 and the wrapping into the limits and ordering of the
-   solutions are one compiled call (:func:`dhkin.ik.calibrated.compiled.solve_pass`;
+   (:data:`SINGULAR_FACTOR` × ε), no two converged to the same solution, the nominal pose
+   is not singular, and no branch missing at the nominal arm comes within its own margin
+   of the pose (below). ε is how far the true arm's pose is from the nominal arm's at the
+   same q (position [m] + angle [rad]), measured once per robot on sampled
+   configurations (:func:`_perturbation`, with a safety factor, and never above the
+   worst-case bound :math:`\sum |\delta\ell| + (1 + \text{reach}) \sum |\delta\alpha|`
+   over the snapped lengths ℓ and angles α, which it undercuts by 1.3–1.8×). Near a
+   branch boundary the nominal arm has fewer solutions than the true one (a UR10
+   perturbed by 0.5 mm / 1 mrad: 5 of 60 random poses, e.g. 2 against 0, 4 against 2). A
+   pose that fails the certificate goes to the general 6R, batched on the subset:
+   nothing is missed; :func:`handed_on` says which checks a pose failed (:data:`WHY`).
+   Where numba is installed, steps 2–4 and the wrapping into the limits and ordering of
+   the solutions are one compiled call (:func:`dhkin.ik.calibrated.compiled.solve_pass`;
    batches of more than :data:`~dhkin.ik.calibrated.compiled.CHUNK` poses in chunks
    over the threads), with a Cholesky test of :math:`J^TJ - b^2 I` instead of an SVD.
+
+**The margin of a missing branch.** Let :math:`q_c` be the clamped candidate of a
+branch that the nominal arm lacks at T (its subproblems at their closest approach), and
+:math:`r = d(F_0(q_c), T)` its miss, :math:`F_0` and :math:`F` the nominal and the true
+arm's forward kinematics, :math:`d` :func:`~dhkin.ik.polish.pose_distance` and
+:math:`\delta(q) = d(F(q), F_0(q))`. Suppose the true arm has a solution :math:`q^*` on
+that branch, :math:`F(q^*) = T`. Then :math:`d(F_0(q^*), T) = \delta(q^*)`: the nominal
+arm misses T by δ(q*) at q*, and its closest approach on the branch misses it by no
+more than κ δ(q*), κ ≥ 1 the factor by which the clamp's closest approach can exceed
+the branch's true minimum. Near a fold :math:`q^*` lies within a Newton step of
+:math:`q_c`, :math:`|q^* - q_c| \le \rho`, and δ varies over that step by at most its
+Lipschitz constant times ρ; the derivative of δ is of the size of δ itself (both come
+from the same calibration errors), so
+:math:`\delta(q^*) \le \delta(q_c) + \rho\,\varepsilon`. Hence a true solution on the
+branch implies :math:`r \le \kappa\,(\delta(q_c) + \rho\,\varepsilon)`, and a pose is
+handed on where :math:`r \le` :data:`MARGIN_FACTOR` :math:`\times (\delta(q_c) +`
+:data:`~dhkin.ik.calibrated.reference.MARGIN_RADIUS` :math:`\times\,\varepsilon)`. δ(q_c)
+is the calibration's effect at this configuration, not its maximum over all of them: a
+third to a half of ε at most configurations, so the band of poses handed on for a near
+miss shrinks by 20–45 % (UR10, KR 16, UR5, IRB 140; on the PUMA 560 nearly every near
+miss is a real one). κ and the factor were measured: where the general 6R had a pair
+that the nominal arm misses, the miss was up to 5.7 local margins (UR5), 3.7 (PUMA 560),
+below 0.3 on the UR10, KR 16 and IRB 140.
+
+Seeding Newton from :math:`q_c \pm h v` (v the null direction of the nominal Jacobian
+at the fold) to settle a fold by its pair was tried and is not used: at the UR's wrist
+clamp (s5 = 0) the fold is not simple (its null direction is θ4 − θ6, and four
+solutions appear, not two), the seeds run off instead of stopping at the residual
+minimum, and the pairs it did find settled 0.3 % of the poses.
 
 The package has the shape of every solver: this module (the interface, the nominal
 arm and the results), :mod:`dhkin.ik.calibrated.reference` (the NumPy carry,

@@ -20,6 +20,7 @@ import numpy.typing as npt
 
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
+from dhkin._compiled.chain import jacobian, pose_distance, write_pose
 from dhkin._compiled.ordering import nearest_turn
 from dhkin.ik import general6r
 from dhkin.ik.calibrated.reference import (
@@ -27,6 +28,7 @@ from dhkin.ik.calibrated.reference import (
     FAR,
     ILL,
     MARGIN_FACTOR,
+    MARGIN_RADIUS,
     NEAR_MISS,
     SEPARATION,
     SINGULAR_FACTOR,
@@ -142,8 +144,8 @@ def carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: B
            arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
            general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size, general6r.STALL_STEPS,
            general6r.STALL_RATIO, general6r.NEWTON_DAMPING, general6r.ACCEPT_TOL * setup.size,
-           STEP_LIMIT, bound * bound, SEPARATION, MARGIN_FACTOR * setup.margin,
-           x, errors, why, missed)
+           STEP_LIMIT, bound * bound, SEPARATION, MARGIN_FACTOR, setup.margin,
+           robot._chain.packed, setup.nominal.robot._chain.packed, x, errors, why, missed)
     return x, errors, why, missed
 
 
@@ -152,7 +154,8 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
                  nominal_modified: bool, nominal_base: Any, nominal_tool: Any, revolute: Any,
                  steps: int, converged: float, stall_steps: int, stall_ratio: float,
                  damping: float, accept: float, step_limit: float, bound_sq: float,
-                 separation: float, near_miss: float, x: Any, errors: Any, why: Any,
+                 separation: float, margin_factor: float, margin: float, chain: Any,
+                 nominal_chain: Any, x: Any, errors: Any, why: Any,
                  missed: Any) -> None:  # pragma: no cover - numba
     """:func:`~dhkin.ik.calibrated.reference.carry`: the rows of all poses gathered, two
     calls of the compiled polish (:func:`dhkin.ik.polish.polish_kernel`: Newton on the true
@@ -218,9 +221,6 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
     for k in range(N):
         why[k] = DELICATE if delicate[k] else 0
         missed[k] = np.inf
-    for r in range(absent):
-        k = gap_owner[r]
-        missed[k] = min(missed[k], gap_found[r])
     for r in range(carried):
         k, s = owner[r], slot[r]
         step = 0.0
@@ -239,7 +239,16 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
     for k in range(N):
         if together[k]:
             why[k] |= TOGETHER
-        if missed[k] <= near_miss:
+    # the missing branches: each against its own margin δ(q_c) + MARGIN_RADIUS ε (reference)
+    J, work, q, pose = np.empty((6, n)), np.empty((n, 6)), np.empty(n), np.empty((1, 4, 4))
+    for r in range(absent):
+        k = gap_owner[r]
+        missed[k] = min(missed[k], gap_found[r])
+        for j in range(n):
+            q[j] = gaps[r, j]
+        write_pose(pose[0], jacobian(q, nominal_chain, J, work))
+        local = pose_distance(jacobian(q, chain, J, work), pose, 0) + MARGIN_RADIUS * margin
+        if gap_found[r] <= margin_factor * local:
             why[k] |= NEAR_MISS
 
 
@@ -460,7 +469,7 @@ def pack(robot: Robot, arm: Robot, margin: float, size: float) -> tuple[FloatArr
         nominal.base.ravel(), nominal.tool.ravel(), low, high,
         [general6r.CONVERGED_TOL * size, general6r.STALL_RATIO, general6r.NEWTON_DAMPING,
          general6r.ACCEPT_TOL * size, STEP_LIMIT, bound * bound, SEPARATION,
-         MARGIN_FACTOR * margin]])
+         MARGIN_FACTOR, margin], robot._chain.packed, arm._chain.packed])
     revolute = [kind == "R" for kind in robot.kinds]
     limited = bool(np.any(np.isfinite(low) | np.isfinite(high)))
     ints = np.concatenate([true.kinds, nominal.kinds, np.array(revolute, dtype=np.int64),
@@ -470,11 +479,11 @@ def pack(robot: Robot, arm: Robot, margin: float, size: float) -> tuple[FloatArr
     return np.ascontiguousarray(floats), np.ascontiguousarray(ints)
 
 
-_FLOATS = 2 * 30 + 4 * 16 + 2 * 6 + 8
+_FLOATS = 2 * 30 + 4 * 16 + 2 * 6 + 9 + 2 * 70
 _INTS = 3 * 6 + 5
 PACKED = ("floats: links of the true and the nominal arm (6, 5) each, base and tool of the "
           "true arm, of the nominal arm (4, 4) each, lower and upper limits (6,) each, then "
-          "converged, stall ratio, damping, accept, step limit, bound², separation, near miss; "
+          "converged, stall ratio, damping, accept, step limit, bound², separation, margin factor, ε, then the packed chains (70,) of the true and the nominal arm; "
           "ints: kinds of the true and nominal arm, revolute (6,) each, then the two "
           "conventions (1: modified), steps, stall steps, limited")
 """The layout of :func:`pack`."""
@@ -512,8 +521,10 @@ def _solve_range(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
     nominal_tool = floats[108:124].copy().reshape((4, 4))
     low, high = floats[124:130].copy(), floats[130:136].copy()
     converged, stall_ratio, damping, accept = floats[136], floats[137], floats[138], floats[139]
-    step_limit, bound_sq, separation, near_miss = floats[140], floats[141], floats[142], \
+    step_limit, bound_sq, separation, margin_factor = floats[140], floats[141], floats[142], \
         floats[143]
+    margin = floats[144]
+    chain, nominal_chain = floats[145:215].copy(), floats[215:285].copy()
     kinds, nominal_kinds = ints[0:6].copy(), ints[6:12].copy()
     revolute = ints[12:18] != 0
     modified, nominal_modified = ints[18] != 0, ints[19] != 0
@@ -528,7 +539,7 @@ def _solve_range(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
     _carry_nb(T, cand, valid, delicate, links, kinds, modified, base, tool, nominal_links,
               nominal_kinds, nominal_modified, nominal_base, nominal_tool, revolute, steps,
               converged, stall_steps, stall_ratio, damping, accept, step_limit, bound_sq,
-              separation, near_miss, x, errors, why, missed)
+              separation, margin_factor, margin, chain, nominal_chain, x, errors, why, missed)
     certified = valid.copy()
     for k in range(N):
         if why[k] != 0:

@@ -24,19 +24,21 @@ if TYPE_CHECKING:
     from dhkin.ik.calibrated import _Setup
     from dhkin.robot import Robot
 
-__all__ = ["MARGIN_FACTOR", "SEPARATION", "SINGULAR_FACTOR", "STEP_LIMIT", "WHY", "carry",
-           "converged_together", "nominal_candidates", "tidy", "well_conditioned"]
+__all__ = ["MARGIN_FACTOR", "MARGIN_RADIUS", "SEPARATION", "SINGULAR_FACTOR", "STEP_LIMIT",
+           "WHY", "carry", "converged_together", "local_margin", "nominal_candidates", "tidy",
+           "well_conditioned"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 MARGIN_FACTOR = 10.0
-"""A missing nominal branch closer to the pose than this × the perturbation ε
-(position [m] + angle [rad], :func:`dhkin.ik.calibrated._perturbation`) sends the pose to
-the general 6R.
-Chosen from measurement: where the general 6R found a pair that the nominal arm misses,
-the miss was up to 5.6 ε (UR5, UR10, PUMA 560, KR 16, IRB 140 perturbed by σ 0.5 mm /
-1 mrad, 3 calibrations of each, 2,500 poses each)."""
+"""A missing nominal branch closer to the pose than this × its local margin
+(:func:`local_margin`: δ(q_c) + :data:`MARGIN_RADIUS` × ε, position [m] + angle [rad];
+derived in the module docstring of :mod:`dhkin.ik.calibrated`) sends the pose to the
+general 6R. Chosen from measurement: where the general 6R found a pair that the nominal
+arm misses, the miss was up to 5.7 local margins (UR5, UR10, PUMA 560, KR 16, IRB 140
+perturbed by σ 0.5 mm / 1 mrad and 1 mm / 5 mrad, 2,000 poses each); against the
+global ε it had been up to 5.6 ε."""
 STEP_LIMIT = 0.1
 """Largest move [rad or m, any joint] of a solution from its nominal start; a larger one
 means an ill-conditioned (near-singular) solution, and the pose goes to the general 6R."""
@@ -47,6 +49,10 @@ SINGULAR_FACTOR = 1.5
 branch missing nearby, and the pose goes to the general 6R. Chosen from measurement:
 those poses had ratios up to 0.74 (the calibrations of :data:`MARGIN_FACTOR`; only the
 PUMA 560 and the IRB 140 had any)."""
+MARGIN_RADIUS = 0.1
+"""The allowance [rad or m] for the move from a missing branch's closest approach q_c to
+a solution of the true arm near it: the local margin of that branch is
+δ(q_c) + MARGIN_RADIUS × ε (module docstring of :mod:`dhkin.ik.calibrated`)."""
 SEPARATION = 1e-6
 """Solutions of one pose closer than this in every joint converged to the same one."""
 
@@ -113,16 +119,29 @@ def carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: B
     # two rows of one pose that converged to one solution
     why += converged_together(x, valid, setup.revolute).astype(np.int64) * TOGETHER
     # the branches that do not exist at the nominal arm: how closely they miss the pose
+    # each against its own margin: δ(q_c) + MARGIN_RADIUS ε (module docstring)
     missed = np.full(N, np.inf)
     absent = ~valid & finite
     if np.any(absent):
         pose_absent, slot_absent = np.nonzero(absent)
+        gaps = cand[pose_absent, slot_absent]
         miss = np.full(absent.shape, np.inf)
         miss[pose_absent, slot_absent] = closest_approach(setup.nominal.robot, T[pose_absent],
-                                                           cand[pose_absent, slot_absent])
+                                                           gaps)
         missed = miss.min(axis=1)
-    why += (missed <= MARGIN_FACTOR * setup.margin).astype(np.int64) * NEAR_MISS
+        local = local_margin(robot, setup, gaps)
+        near = miss[pose_absent, slot_absent] <= MARGIN_FACTOR * local
+        why += (np.bincount(pose_absent[near], minlength=N) > 0).astype(np.int64) * NEAR_MISS
     return x, errors, why, missed
+
+
+def local_margin(robot: Robot, setup: _Setup, q: FloatArray) -> FloatArray:
+    r"""The margin [m + rad] of a missing branch whose closest approach is at ``q`` (K, 6):
+    :math:`\delta(q) + r\,\varepsilon`, δ(q) the pose difference of the true and the
+    nominal arm at q (:func:`~dhkin.ik.polish.pose_distance`), r :data:`MARGIN_RADIUS`,
+    ε the robot's perturbation (the module docstring of :mod:`dhkin.ik.calibrated`)."""
+    return np.asarray(pose_distance(robot.fk(q), setup.nominal.robot.fk(q))
+                      + MARGIN_RADIUS * setup.margin)
 
 
 def closest_approach(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
