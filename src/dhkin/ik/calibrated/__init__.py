@@ -414,6 +414,9 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
     if single:
         m = int(count[0])
         labels = tuple(map(setup.by_code.__getitem__, codes[0, :m].tolist()))
+        if m:  # the result of a solved pose without the dataclass __init__
+            return IKResult._from_solver(q[0, :m], labels, method, error[0, :m],
+                                         within[0, :m])
         return IKResult(q=q[0, :m], branches=labels, method=method,
                         reason=_reason(valid[0], count[0], missed[0]), error=error[0, :m],
                         within_limits=within[0, :m], owned=True)

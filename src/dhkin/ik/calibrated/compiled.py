@@ -3,9 +3,12 @@ r"""The calibrated solver's compiled twin (numba, optional) of :mod:`dhkin.ik.ca
 The same functions with the same signatures — :func:`nominal_candidates`, :func:`carry`,
 :func:`well_conditioned`, :func:`converged_together`, :func:`tidy` — run pose after pose
 in compiled loops (``*_range``), with a Cholesky test of :math:`J^TJ - b^2 I` instead of
-an SVD. :func:`solve_pass` runs the three stages of a batch in one compiled call
-(:func:`_solve_range`; more than :data:`CHUNK` poses in chunks over the threads); the
-reference has no such function: there the stages run one after the other. The
+an SVD; the carry gathers the rows of all poses for two calls of the compiled polish
+(the carried rows, the missing branches' closest approaches), not one call per row.
+:func:`solve_pass` runs the three stages of a batch in one compiled call
+(:func:`_solve_range`, its constants packed by :func:`pack`; more than :data:`CHUNK`
+poses in chunks over the threads); the reference has no such function: there the
+stages run one after the other. The
 tolerances and the bits of :data:`~dhkin.ik.calibrated.reference.WHY` are the
 reference's. :func:`runs` says which stage is compiled in this process, and
 :mod:`dhkin.ik.calibrated` (``_backend``) picks between the twins by it.
@@ -475,7 +478,8 @@ def pack(robot: Robot, arm: Robot, margin: float, size: float) -> tuple[FloatArr
     ints = np.concatenate([true.kinds, nominal.kinds, np.array(revolute, dtype=np.int64),
                            [int(true.modified), int(nominal.modified), general6r.NEWTON_STEPS,
                             general6r.STALL_STEPS, int(limited)]]).astype(np.int64)
-    assert floats.shape == (_FLOATS,) and ints.shape == (_INTS,)
+    assert floats.shape == (_FLOATS,)
+    assert ints.shape == (_INTS,)
     return np.ascontiguousarray(floats), np.ascontiguousarray(ints)
 
 
@@ -483,7 +487,8 @@ _FLOATS = 2 * 30 + 4 * 16 + 2 * 6 + 9 + 2 * 70
 _INTS = 3 * 6 + 5
 PACKED = ("floats: links of the true and the nominal arm (6, 5) each, base and tool of the "
           "true arm, of the nominal arm (4, 4) each, lower and upper limits (6,) each, then "
-          "converged, stall ratio, damping, accept, step limit, bound², separation, margin factor, ε, then the packed chains (70,) of the true and the nominal arm; "
+          "converged, stall ratio, damping, accept, step limit, bound², separation, margin "
+          "factor, ε, then the packed chains (70,) of the true and the nominal arm; "
           "ints: kinds of the true and nominal arm, revolute (6,) each, then the two "
           "conventions (1: modified), steps, stall steps, limited")
 """The layout of :func:`pack`."""
