@@ -58,9 +58,9 @@ branch implies :math:`r \le \kappa\,(\delta(q_c) + \rho\,\varepsilon)`, and a po
 handed on where :math:`r \le` :data:`MARGIN_FACTOR` :math:`\times (\delta(q_c) +`
 :data:`~dhkin.ik.calibrated.reference.MARGIN_RADIUS` :math:`\times\,\varepsilon)`. δ(q_c)
 is the calibration's effect at this configuration, not its maximum over all of them: a
-third to a half of ε at most configurations, so the band of poses handed on for a near
-miss shrinks by 20–45 % (UR10, KR 16, UR5, IRB 140; on the PUMA 560 nearly every near
-miss is a real one). κ and the factor were measured: where the general 6R had a pair
+third to two thirds of ε (which carries the safety factor 1.5) at the clamped candidates
+measured, so the band of poses handed on for a near miss shrinks by 20–55 % (UR10,
+KR 16, UR5, IRB 140; on the PUMA 560 every near miss is a real one). κ and the factor were measured: where the general 6R had a pair
 that the nominal arm misses, the miss was up to 5.7 local margins (UR5), 3.7 (PUMA 560),
 below 0.3 on the UR10, KR 16 and IRB 140.
 
