@@ -52,17 +52,19 @@ more than κ δ(q*), κ ≥ 1 the factor by which the clamp's closest approach c
 the branch's true minimum. Near a fold :math:`q^*` lies within a Newton step of
 :math:`q_c`, :math:`|q^* - q_c| \le \rho`, and δ varies over that step by at most its
 Lipschitz constant times ρ; the derivative of δ is of the size of δ itself (both come
-from the same calibration errors), so
-:math:`\delta(q^*) \le \delta(q_c) + \rho\,\varepsilon`. Hence a true solution on the
+from the same calibration errors: measured, at most 0.47 ε per radian of the largest
+joint move, on 4,000 configurations of each of 10 calibrations of the five arms below),
+so :math:`\delta(q^*) \le \delta(q_c) + \rho\,\varepsilon`. Hence a true solution on the
 branch implies :math:`r \le \kappa\,(\delta(q_c) + \rho\,\varepsilon)`, and a pose is
 handed on where :math:`r \le` :data:`MARGIN_FACTOR` :math:`\times (\delta(q_c) +`
 :data:`~dhkin.ik.calibrated.reference.MARGIN_RADIUS` :math:`\times\,\varepsilon)`. δ(q_c)
 is the calibration's effect at this configuration, not its maximum over all of them: a
 third to two thirds of ε (which carries the safety factor 1.5) at the clamped candidates
 measured, so the band of poses handed on for a near miss shrinks by 20–55 % (UR10,
-KR 16, UR5, IRB 140; on the PUMA 560 every near miss is a real one). κ and the factor were measured: where the general 6R had a pair
-that the nominal arm misses, the miss was up to 5.7 local margins (UR5), 3.7 (PUMA 560),
-below 0.3 on the UR10, KR 16 and IRB 140.
+KR 16, UR5, IRB 140; on the PUMA 560 every near miss is a real one). κ and the factor
+were measured: where the general 6R had a pair that the nominal arm misses, the miss was
+up to 5.7 local margins (UR5), 3.7 (PUMA 560), below 1.8 on the UR10, KR 16 and IRB 140
+(σ 0.5 mm / 1 mrad and 1 mm / 5 mrad, 2,000 poses each).
 
 Seeding Newton from :math:`q_c \pm h v` (v the null direction of the nominal Jacobian
 at the fold) to settle a fold by its pair was tried and is not used: at the UR's wrist
