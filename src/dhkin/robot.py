@@ -433,11 +433,16 @@ class Robot:
         solution of a 7-joint S-R-S arm at that arm angle (:mod:`dhkin.ik.srs`).
 
         ``T`` of another array library than NumPy (PyTorch, JAX, CuPy) gives every
-        closed-form branch with masks in that library, differentiable:
-        :func:`dhkin.xp.ik` (its ``method`` and keyword options are not taken).
+        closed-form branch with masks in that library, differentiable
+        (:func:`dhkin.xp.ik`), or with ``method="numeric"`` (and by ``"auto"`` for a
+        robot without a closed form) one solution per pose of the batched numerical IK
+        (:func:`dhkin.xp.ik_numeric`, which takes ``tol``, ``orientation_tol``,
+        ``iterations``, ``restarts`` and ``seed``).
         """
         if type(T) is not np.ndarray and _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
-            return _xp.ik(self, T, q_near, limits=limits)  # type: ignore[return-value]
+            unsupported = {"pose_tol": pose_tol, "fixed": fixed, "arm_angle": arm_angle}
+            return _xp._robot_ik(self, T, q_near, limits, method, unsupported,  # type: ignore[no-any-return]
+                                 options)
         result = _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
                              arm_angle=arm_angle, **options)
         object.__setattr__(result, "revolute", self._revolute)  # for result.nearest

@@ -57,6 +57,7 @@ if TYPE_CHECKING:
     from dhkin.robot import Robot
 
 __all__ = [
+    "NumericSolution",
     "Solutions",
     "fk",
     "fk_all",
@@ -64,6 +65,7 @@ __all__ = [
     "fk_from_table",
     "handles",
     "ik",
+    "ik_numeric",
     "jacobian",
     "jacobian_from_table",
 ]
@@ -472,13 +474,79 @@ def _evaluate(
     frames = _frames(xp, q, links, modified, start, every=True)
     if output == "fk_all":
         return xp.stack([_matrix(xp, where, frame) for frame in frames], axis=-3)
-    tool_origin = (frames[-1] if tool is None else _with_tool(frames[-1], tool))[3]
+    tip_frame = frames[-1] if tool is None else _with_tool(frames[-1], tool)
+    tool_origin = tip_frame[3]
     axes = frames[1:] if modified else frames[:-1]  # the frame that joint i turns
     z = [xp.stack([frame[2][k, ...] for frame in axes], axis=-1) for k in range(3)]
     o = [xp.stack([frame[3][k, ...] for frame in axes], axis=-1) for k in range(3)]
     tip = [xp.expand_dims(tool_origin[k, ...], axis=-1) for k in range(3)]
     revolute = xp.asarray([not link[0] for link in links], device=where)
-    return _jacobian(xp, z, o, tip, revolute)
+    J = _jacobian(xp, z, o, tip, revolute)
+    return (_matrix(xp, where, tip_frame), J) if output == "pose_and_jacobian" else J
+
+
+def _pose_and_jacobian(robot: Robot, q: Any) -> tuple[Any, Any]:
+    """The tool pose ``(..., 4, 4)`` and the Jacobian ``(..., 6, n)`` of ``q`` from one pass
+    of the recurrence (as :func:`dhkin.robot.pose_and_jacobian` on NumPy); ``q`` is trusted
+    (checked by the caller)."""
+    xp = _compat().array_namespace(q)
+    chain = robot._chain
+    base = chain.base.tolist() if chain.has_base else None
+    tool = chain.tool.tolist() if chain.has_tool else None
+    pose, J = _evaluate(xp, _compat().device(q), q, chain.terms, chain.modified, base, tool,
+                        "pose_and_jacobian")
+    return pose, J
 
 
 from dhkin.xp.ik import Solutions, ik  # noqa: E402  (the closed-form IK, issue 21 part 2)
+
+
+def _robot_ik(robot: Robot, T: Any, q_near: Any, limits: bool, method: str,
+              unsupported: dict[str, Any], options: dict[str, Any]) -> Any:
+    """:meth:`Robot.ik <dhkin.Robot.ik>` for poses of another array library than NumPy.
+
+    ``method="analytic"``: :func:`ik` (every closed-form branch, with masks; a robot without
+    a closed form raises :class:`~dhkin.NoClosedFormError`); ``"numeric"``:
+    :func:`ik_numeric` (one solution per pose); ``"auto"``: the closed form where the robot
+    has one, else the numerical IK. ``unsupported`` are the options of the NumPy path that
+    the array path does not take (``pose_tol``, ``fixed``, ``arm_angle``): one that is set
+    raises, as does an option that :func:`ik_numeric` does not take.
+    """
+    from dhkin.ik import METHODS
+    from dhkin.xp import numeric
+
+    if method not in METHODS:
+        raise DHKinError(f"`method` must be one of {', '.join(METHODS)}, got {method!r}.")
+    given = sorted(name for name, value in unsupported.items() if value is not None)
+    if given:
+        raise DHKinError(
+            f"{', '.join(f'`{name}`' for name in given)}: not taken on the array path "
+            "(arrays other than NumPy's); pass NumPy arrays for it."
+        )
+    unknown = sorted(set(options) - numeric._OPTIONS)
+    if unknown or (options and method == "analytic"):
+        raise DHKinError(
+            f"unknown option(s) {', '.join(map(repr, unknown or sorted(options)))} for ik on "
+            f"the array path; the numerical IK takes {', '.join(sorted(numeric._OPTIONS))}."
+        )
+    if method == "auto" and not options:
+        from dhkin.errors import NoClosedFormError
+        from dhkin.ik.closed_form import plan_of
+
+        try:
+            plan_of(robot)
+        except NoClosedFormError:
+            method = "numeric"
+    if method == "numeric" or options:
+        return numeric.ik_numeric(robot, T, q_near, limits=limits, **options)
+    return ik(robot, T, q_near, limits=limits)
+
+
+def __getattr__(name: str) -> Any:
+    """``ik_numeric`` and ``NumericSolution`` (:mod:`dhkin.xp.numeric`), imported on first
+    use: they import the numeric solver's constants, which import :mod:`dhkin.robot`."""
+    if name in ("ik_numeric", "NumericSolution"):
+        from dhkin.xp import numeric
+
+        return getattr(numeric, name)
+    raise AttributeError(f"module 'dhkin.xp' has no attribute {name!r}")
