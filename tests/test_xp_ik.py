@@ -211,3 +211,97 @@ def test_plan_is_the_robots():
     found = dhkin.xp.ik(robot, _poses(robot, 2, seed=1))
     assert found.q.shape[-2] == 8
     assert plan_of(robot).family == "spherical-wrist"
+
+
+def _pieper_robot() -> dhkin.Robot:
+    from tests.ik.arms import pieper_arm
+
+    return pieper_arm(np.random.default_rng(13))
+
+
+def _cartesian_robot() -> dhkin.Robot:
+    rows = [(0, -np.pi / 2, 0, 0), (0, -np.pi / 2, 0, -np.pi / 2), (0, 0, 0, 0),
+            (0, -np.pi / 2, 0.2, 0), (0, np.pi / 2, 0, 0), (0, 0, 0.1, 0)]
+    return dhkin.Robot.from_table(rows, joints="PPPRRR")
+
+
+def _reversed_robot() -> dhkin.Robot:
+    """A 6R arm whose spherical wrist is at joints 1-3 (solved on the reversed chain)."""
+    from dhkin import frames
+    from dhkin.ik.structure import chain_of
+    from tests.ik.arms import elbow_arm
+
+    chain = chain_of(elbow_arm(np.random.default_rng(3), frames=False)).reversed()
+    return frames.assign(chain.points, chain.axes, chain.kinds, tool=chain.M)
+
+
+TABLE_ARMS = {"pieper": _pieper_robot, "cartesian": _cartesian_robot,
+              "reversed": _reversed_robot}
+"""Arms (built from tables) of the plans that no model uses."""
+
+
+def _conditioned(robot: dhkin.Robot, q: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Per branch (N, m): ε / σ_min(J) at the solution, how far rounding of the pose alone
+    moves the solution (inf where the branch is not valid)."""
+    flat = np.where(valid[..., None], q, 0.0).reshape(-1, robot.n)
+    sigma = np.linalg.svd(robot.jacobian(flat), compute_uv=False)[:, -1]
+    spread = np.finfo(float).eps / np.maximum(sigma, 1e-300)
+    return np.where(valid, spread.reshape(valid.shape), np.inf)
+
+
+@pytest.mark.parametrize("backend", sorted(BACKENDS))
+@pytest.mark.parametrize("arm", sorted(TABLE_ARMS))
+def test_table_arms_equal_numpy_reference(arm, backend):
+    """Pieper's quartic, three prismatic joints and the reversed chain on every backend:
+    NumPy's masks and labels; solutions to 1e-12, or, where rounding of the pose moves them
+    more (1e3 ε/σ_min(J) above that: a near-singular wrist, an ill-conditioned root of
+    Pieper's quartic), within that; most to 1e-14; each reproduces its pose."""
+    from dhkin.ik.closed_form import plan_of as plan
+
+    robot = TABLE_ARMS[arm]()
+    used = plan(robot)
+    assert {"pieper": used.position == "pieper", "cartesian": used.position == "cartesian",
+            "reversed": used.reversed}[arm]
+    to_array, to_numpy = BACKENDS[backend]()
+    T = _poses(robot, 30, seed=7)
+    reference = dhkin.xp.ik(robot, T)
+    found = robot.ik(to_array(T))
+    q, valid, branches = (to_numpy(x) for x in (found.q, found.valid, found.branches))
+    np.testing.assert_array_equal(valid, reference.valid)
+    assert valid.any(axis=-1).all()
+    np.testing.assert_array_equal(branches[valid], reference.branches[valid])
+    spread = _conditioned(robot, reference.q, reference.valid)
+    gap = np.abs(q - reference.q).max(axis=-1)
+    assert np.all(gap[valid] <= np.maximum(1e3 * spread[valid], 1e-12))
+    assert np.median(gap[valid]) <= 1e-14
+    poses = robot.fk(q[valid])
+    T_each = np.broadcast_to(T[:, None], (*valid.shape, 4, 4))[valid]
+    assert np.abs(poses - T_each).max() <= 1e-10
+
+
+def test_ur5_near_singular_deviation_is_the_poses_conditioning():
+    """UR5 at a near-singular pose (s5 = 3e-5, elbow nearly folded): PyTorch's solutions
+    deviate from NumPy's by ~2e-10, within 1e3 ε/σ_min(J) (σ_min = 1.5e-7), because θ1
+    and θ5 differ by a few ulps (PyTorch's atan2/acos) and the pose determines θ6 only to
+    ε/s5; the masks agree and every solution reproduces the pose to 1e-15."""
+    torch = pytest.importorskip("torch")
+    robot = dhkin.models.ur5()
+    q_true = np.random.default_rng(10000).uniform(-np.pi, np.pi, (10000, 6))[5258]
+    T = robot.fk(np.stack([q_true, *_configurations_away(robot)]))
+    reference = dhkin.xp.ik(robot, T)
+    found = robot.ik(torch.asarray(T))
+    q, valid = found.q.numpy(), found.valid.numpy()
+    np.testing.assert_array_equal(valid, reference.valid)
+    spread = _conditioned(robot, reference.q, reference.valid)
+    gap = np.abs(q - reference.q).max(axis=-1)
+    assert np.all(gap[valid] <= np.maximum(1e3 * spread[valid], 1e-12))
+    assert gap[0][valid[0]].max() > 1e-11  # the near-singular pose: beyond 1e-12, as found
+    assert np.all(gap[1:][valid[1:]] <= 1e-12)  # the others: 1e-12
+    poses = robot.fk(q[valid])
+    T_each = np.broadcast_to(T[:, None], (*valid.shape, 4, 4))[valid]
+    assert np.abs(poses - T_each).max() <= 1e-14
+
+
+def _configurations_away(robot: dhkin.Robot) -> np.ndarray:
+    """Configurations away from the singular sets, for comparison."""
+    return np.random.default_rng(21).uniform(-2.5, 2.5, (5, robot.n))

@@ -150,13 +150,31 @@ def inverse(T: npt.ArrayLike) -> FloatArray:
     Uses the transpose of the rotation, not a general matrix inverse, so the result
     is exactly rigid again.
 
+    An array of another library than NumPy (:mod:`dhkin.xp`, issue 21) gives one of that
+    library, by the same formula in array-API operations.
+
     >>> T = homogeneous(rot_z(0.3)[:3, :3], [1.0, 2.0, 3.0])
     >>> bool(np.allclose(inverse(T) @ T, np.eye(4)))
     True
     """
-    T = np.asarray(T, dtype=float)
-    R_t = np.swapaxes(T[..., :3, :3], -1, -2)
-    return homogeneous(R_t, -np.einsum("...ij,...j->...i", R_t, T[..., :3, 3]))
+    from dhkin.ik.subproblems import _inputs
+
+    xp, T = _inputs(T)
+    if xp is np:
+        R_t = np.swapaxes(T[..., :3, :3], -1, -2)
+        return homogeneous(R_t, -np.einsum("...ij,...j->...i", R_t, T[..., :3, 3]))
+    R_t = xp.matrix_transpose(T[..., :3, :3])
+    o = -(R_t @ T[..., :3, 3:])
+    top = xp.concat([R_t, o], axis=-1)
+    bottom = xp.broadcast_to(xp.asarray([0.0, 0.0, 0.0, 1.0], dtype=T.dtype, device=_device(T)),
+                             (*top.shape[:-2], 1, 4))
+    return xp.concat([top, bottom], axis=-2)
+
+
+def _device(array: Any) -> Any:
+    from dhkin.xp import _compat
+
+    return _compat().device(array)
 
 
 def is_rotation(R: npt.ArrayLike, tol: float = DEFAULT_TOL) -> npt.NDArray[np.bool_]:

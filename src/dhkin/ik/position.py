@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -328,37 +329,113 @@ def cartesian(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     """Three prismatic joints: :math:`c + \\sum d_i h_i = o_c`, one linear solve."""
     chain = plan.chain
     N = pw.shape[0]
-    D = chain.axes[:3].T
-    d = np.asarray(np.linalg.solve(D, (pw - plan.point).T).T, dtype=np.float64)
+    xp = namespace(pw)
+    # d = D^-1 (o_c - c), D = [h1 h2 h3] (a property of the arm: inverted once)
+    D_inverse_t = np.linalg.inv(chain.axes[:3].T).T
+    d = (pw - constant(xp, plan.point, pw)) @ constant(xp, D_inverse_t, pw)
     q = d[:, None, :]
-    R = np.broadcast_to(np.eye(3), (N, 1, 3, 3))
-    return ArmSolution(q, np.ones((N, 1), dtype=bool), R, [], [], [])
+    R = xp.broadcast_to(constant(xp, np.eye(3), pw), (N, 1, 3, 3))
+    valid = constant(xp, np.ones((N, 1)), pw) > 0.5
+    return ArmSolution(q, valid, R, [], [], [])
 
 
-def _sinusoid(k: FloatArray, v: FloatArray, w: FloatArray) -> tuple[FloatArray, ...]:
+def _sinusoid(k: FloatArray, v: FloatArray, w: Any) -> tuple[Any, ...]:
     r"""``(a, b, c)`` with :math:`w \cdot \mathrm{rot}(k,\theta) v = a + b\cos\theta + c\sin\theta`.
 
-    Shapes ``(..., 3)`` broadcast.
+    ``k``, ``v`` (3,) are NumPy constants of the arm; ``w`` (3,) gives floats, (N, 3) of
+    any array library gives arrays (N,) of it.
     """
-    kv = np.einsum("...i,...i->...", k, v)
-    along = kv[..., None] * k
-    return (_dot(w, along), _dot(w, v - along), _dot(w, np.cross(k, v)))
+    along = float(k @ v) * k
+    vectors = (along, v - along, np.cross(k, v))
+    if isinstance(w, np.ndarray) and w.ndim == 1:
+        return tuple(float(w @ vector) for vector in vectors)
+    xp = namespace(w)
+    return tuple(dot(xp, w, constant(xp, vector, w)) for vector in vectors)
 
 
-def _pieper_quartic(K: FloatArray, f: FloatArray) -> tuple[FloatArray, FloatArray, BoolArray]:
+QUARTIC_STEPS = 40
+"""Aberth–Ehrlich iterations of the quartic's roots on the array path (cubic convergence
+from a circle that encloses every root: simple roots are exact to rounding long before)."""
+
+
+def _quartic_roots(monic: Any) -> tuple[Any, Any]:
+    r"""Real and imaginary parts (N, 4) of the roots of
+    :math:`t^4 + c_1 t^3 + c_2 t^2 + c_3 t + c_4`, ``monic`` (N, 4) the :math:`c_i`.
+
+    NumPy: the eigenvalues of the companion matrix. Other array libraries (no ``eigvals``
+    in the array API standard): the Aberth–Ehrlich iteration
+    :math:`z_k \leftarrow z_k - w_k / (1 - w_k \sum_{j \ne k} (z_k - z_j)^{-1})`,
+    :math:`w_k = p(z_k)/p'(z_k)`, :data:`QUARTIC_STEPS` times from four points on the circle
+    of Fujiwara's bound :math:`2 \max_i |c_i|^{1/i}`, then two Newton steps; a step that
+    would not be finite (coincident iterates) is skipped.
+    """
+    xp = namespace(monic)
+    complex_dtype = np.complex128 if xp is np else (
+        xp.complex128 if monic.dtype == xp.float64 else xp.complex64)
+    c = [xp.astype(monic[:, i:i + 1], complex_dtype) for i in range(4)]
+
+    def ratio(z: Any) -> Any:
+        value = (((z + c[0]) * z + c[1]) * z + c[2]) * z + c[3]
+        slope = ((4.0 * z + 3.0 * c[0]) * z + 2.0 * c[1]) * z + c[2]
+        return value / slope
+
+    def finite(z: Any) -> Any:
+        return xp.isfinite(xp.real(z)) & xp.isfinite(xp.imag(z))
+
+    z = _aberth_start(xp, monic, complex_dtype)
+    off = constant(xp, 1.0 - np.eye(4), monic) > 0.5
+    for _ in range(QUARTIC_STEPS):
+        w = ratio(z)
+        gap = z[:, :, None] - z[:, None, :]
+        gap = xp.where(off, gap, xp.ones_like(gap))
+        pull = xp.sum(xp.where(off, 1.0 / gap, xp.zeros_like(gap)), axis=-1)
+        moved = z - w / (1.0 - w * pull)
+        z = xp.where(finite(moved), moved, z)
+    for _ in range(2):  # both ways: the roots to rounding, whatever found them
+        moved = z - ratio(z)
+        z = xp.where(finite(moved), moved, z)
+    return xp.real(z), xp.imag(z)
+
+
+def _aberth_start(xp: Any, monic: Any, complex_dtype: Any) -> Any:
+    """Four points (N, 4) on the circle of Fujiwara's bound, off the real axis."""
+    bound = xp.max(xp.stack([xp.abs(monic[:, i]) ** (1.0 / (i + 1)) for i in range(4)],
+                            axis=-1), axis=-1)
+    radius = 2.0 * xp.maximum(bound, 1e-3)[:, None]
+    angle = constant(xp, 2.0 * np.pi * np.arange(4) / 4 + 0.4, monic)
+    return (xp.astype(radius * xp.cos(angle), complex_dtype)
+            + xp.astype(radius * xp.sin(angle), complex_dtype) * 1j)
+
+
+def _sorted_roots(t: Any, real: Any) -> tuple[Any, Any]:
+    """Roots ``t`` (N, 4) with mask ``real``, real roots first in ascending order: one order
+    for every way of finding them (five compare-exchanges, no data-dependent branch)."""
+    xp = namespace(t)
+    key = xp.where(real, t, float("inf"))
+    columns = [(key[:, i], t[:, i], real[:, i]) for i in range(4)]
+    for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):
+        first, second = columns[i], columns[j]
+        swap = second[0] < first[0]
+        columns[i] = tuple(xp.where(swap, b, a) for a, b in zip(first, second))
+        columns[j] = tuple(xp.where(swap, a, b) for a, b in zip(first, second))
+    return (xp.stack([column[1] for column in columns], axis=-1),
+            xp.stack([column[2] for column in columns], axis=-1))
+
+
+def _pieper_quartic(K: Any, f: Any) -> tuple[Any, Any, Any]:
     r"""Roots θ of :math:`|K u + f|^2 = 1`, :math:`u = (\cos\theta, \sin\theta)`, via t = tan(θ/2).
 
-    Returns θ (N, 4), the relative size of the leading coefficient (N,) and the
-    mask of real roots (N, 4).
+    Returns θ (N, 4) (real roots first, ascending), the relative size of the leading
+    coefficient (N,) and the mask of real roots (N, 4).
     """
-    N = K.shape[0]
-    Q = np.swapaxes(K, -1, -2) @ K
-    ell = np.einsum("nji,nj->ni", K, f)
-    r0 = np.einsum("ni,ni->n", f, f) - 1.0
+    xp = namespace(K)
+    Q = xp.matrix_transpose(K) @ K
+    ell = (xp.matrix_transpose(K) @ f[:, :, None])[:, :, 0]
+    r0 = dot(xp, f, f) - 1.0
     q11, q12, q22 = Q[:, 0, 0], Q[:, 0, 1], Q[:, 1, 1]
     l1, l2 = ell[:, 0], ell[:, 1]
     # (1-t^2)^2 q11 + 4 t (1-t^2) q12 + 4 t^2 q22 + 2 l1 (1-t^4) + 4 l2 t (1+t^2) + r0 (1+t^2)^2
-    coefficients = np.stack([
+    coefficients = xp.stack([
         q11 - 2 * l1 + r0,                    # t^4
         -4 * q12 + 4 * l2,                    # t^3
         -2 * q11 + 4 * q22 + 2 * r0,          # t^2
@@ -366,15 +443,59 @@ def _pieper_quartic(K: FloatArray, f: FloatArray) -> tuple[FloatArray, FloatArra
         q11 + 2 * l1 + r0,                    # t^0
     ], axis=-1)
     lead = coefficients[:, 0]
-    relative = np.abs(lead) / np.maximum(np.max(np.abs(coefficients), axis=-1), 1e-300)
+    relative = xp.abs(lead) / xp.maximum(xp.max(xp.abs(coefficients), axis=-1), 1e-300)
     safe = relative > 1e-12
-    monic = coefficients[:, 1:] / np.where(safe, lead, 1.0)[:, None]
-    companion = np.zeros((N, 4, 4))
-    companion[:, 0, :] = -monic
-    companion[:, 1, 0] = companion[:, 2, 1] = companion[:, 3, 2] = 1.0
-    roots = np.linalg.eigvals(companion)
-    real = (np.abs(roots.imag) <= 1e-7 * (1.0 + np.abs(roots.real))) & safe[:, None]
-    return 2.0 * np.arctan(roots.real), relative, real
+    monic = coefficients[:, 1:] / xp.where(safe, lead, 1.0)[:, None]
+    t, imaginary = _quartic_roots(monic)
+    real = (xp.abs(imaginary) <= 1e-7 * (1.0 + xp.abs(t))) & safe[:, None]
+    t, real = _sorted_roots(t, real)
+    return 2.0 * xp.atan(t), relative, real
+
+
+PIEPER_NEWTON_STEPS = 2
+"""Newton steps of :func:`_refine_arm` on every branch of Pieper's solution."""
+
+
+def _refine_arm(chain: Any, c: FloatArray, pw: Any, theta1: Any, theta2: Any, theta3: Any
+                ) -> tuple[Any, Any, Any]:
+    r"""θ1..θ3 (N, m) refined by Newton steps on the position of the wrist centre itself,
+    :math:`o(\theta) = E_1 E_2 E_3\, c = o_c` (3 equations, 3 unknowns, Cramer's rule).
+
+    Pieper's quartic can be worse conditioned than the arm: a root of it is as exact as
+    the polynomial's rounding, which θ2 and θ3 amplify. The Newton step
+    :math:`\Delta\theta = J^{-1}(o_c - o(\theta))`, with the columns
+    :math:`h_i' \times (o - p_i')` of the joints' world lines, brings every branch to the
+    rounding of the arm itself; a step that is not finite, not small (1e-6 rad) or of a
+    singular J (|det| ≤ 1e-12) is not taken.
+    """
+    xp = namespace(theta1)
+    h1, h2, h3 = chain.axes[:3]
+    p1, p2, p3 = chain.points[:3]
+    P1, P21, P32 = (constant(xp, point, pw) for point in (p1, p2 - p1, p3 - p2))
+    target = pw[:, None, :]
+    for _ in range(PIEPER_NEWTON_STEPS):
+        t1 = theta1
+        y3 = rotate(h2, theta2, rotate(h3, theta3, c - p3) + P32)  # from p2, before E1
+        o = P1 + rotate(h1, t1, y3 + P21)
+        h2w = rotate(h1, t1, h2)
+        p2w = P1 + rotate(h1, t1, p2 - p1)
+        h3w = rotate(h1, t1, rotate(h2, theta2, h3))
+        p3w = P1 + rotate(h1, t1, rotate(h2, theta2, p3 - p2) + P21)
+        H1 = xp.broadcast_to(constant(xp, h1, pw), o.shape)
+        j = [cross(xp, H1, o - P1), cross(xp, h2w, o - p2w), cross(xp, h3w, o - p3w)]
+        r = target - o
+        det = dot(xp, j[0], cross(xp, j[1], j[2]))
+        safe = xp.abs(det) > 1e-12
+        scale = xp.where(safe, det, 1.0)
+        steps = [dot(xp, r, cross(xp, j[1], j[2])) / scale,
+                 dot(xp, j[0], cross(xp, r, j[2])) / scale,
+                 dot(xp, j[0], cross(xp, j[1], r)) / scale]
+        small = safe & xp.isfinite(steps[0]) & xp.isfinite(steps[1]) & xp.isfinite(steps[2])
+        small = small & (xp.abs(steps[0]) < 1e-6) & (xp.abs(steps[1]) < 1e-6) \
+            & (xp.abs(steps[2]) < 1e-6)
+        theta1, theta2, theta3 = (xp.where(small, angle + step, angle)
+                                  for angle, step in zip((theta1, theta2, theta3), steps))
+    return theta1, theta2, theta3
 
 
 def pieper(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
@@ -391,8 +512,10 @@ def pieper(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     :math:`M_3 (c_3, s_3)^T = M_1 (c_1, s_1)^T + e`; with :math:`M_3` invertible (a
     property of the arm, checked when the structure is detected),
     :math:`|M_3^{-1}(M_1 u_1 + e)|^2 = 1` is a quartic in :math:`t = \tan(\theta_1/2)`
-    (Pieper's reduction [1]_), solved through its companion matrix. θ3 follows
-    linearly and θ2 by subproblem 1. Up to four branches.
+    (Pieper's reduction [1]_), solved through its companion matrix (NumPy) or by the
+    Aberth–Ehrlich iteration (other array libraries, :func:`_quartic_roots`). θ3 follows
+    linearly and θ2 by subproblem 1. Up to four branches, the real roots of the quartic
+    in ascending order.
 
     References
     ----------
@@ -403,52 +526,56 @@ def pieper(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
     h1, h2, h3 = chain.axes[:3]
     p1, p2, p3 = chain.points[:3]
     c = plan.point
-    x = pw - p1
+    xp = namespace(pw)
+    x = pw - constant(xp, p1, pw)
     w1 = p1 - p2
     v3, w3 = c - p3, p3 - p2
     # distance equation: (p1 - p2)·R1^T x = x·R1 (p1 - p2), a sinusoid in θ1
-    a1, b1, g1 = _sinusoid(h1, np.broadcast_to(w1, x.shape), x)
-    a3, b3, g3 = (float(value) for value in _sinusoid(h3, v3, w3))
-    e_dist = a1 - a3 + 0.5 * (w1 @ w1 + np.einsum("ni,ni->n", x, x) - w3 @ w3 - v3 @ v3)
+    a1, b1, g1 = _sinusoid(h1, w1, x)
+    a3, b3, g3 = _sinusoid(h3, v3, w3)
+    e_dist = a1 - a3 + 0.5 * (float(w1 @ w1) + dot(xp, x, x) - float(w3 @ w3 + v3 @ v3))
     # height equation along h2
-    ha1, hb1, hg1 = _sinusoid(h1, np.broadcast_to(h2, x.shape), x)
-    ha3, hb3, hg3 = (float(value) for value in _sinusoid(h3, v3, h2))
-    e_height = h2 @ p1 + ha1 - h2 @ p3 - ha3
+    ha1, hb1, hg1 = _sinusoid(h1, h2, x)
+    ha3, hb3, hg3 = _sinusoid(h3, v3, h2)
+    e_height = float(h2 @ p1) + ha1 - float(h2 @ p3) - ha3
     M3 = np.array([[b3, g3], [hb3, hg3]])
     inverse3 = np.linalg.inv(M3)
     # (c3, s3) = K (c1, s1) + f
-    M1 = np.stack([np.stack([b1, g1], axis=-1), np.stack([hb1, hg1], axis=-1)], axis=-2)
-    K = inverse3 @ M1  # (N, 2, 2)
-    f = np.einsum("ij,nj->ni", inverse3, np.stack([e_dist, e_height], axis=-1))
+    M1 = xp.stack([xp.stack([b1, g1], axis=-1), xp.stack([hb1, hg1], axis=-1)], axis=-2)
+    K = constant(xp, inverse3, pw) @ M1  # (N, 2, 2)
+    f = xp.stack([e_dist, e_height], axis=-1) @ constant(xp, inverse3.T, pw)
     # θ1 = φ0 + 2 atan(t); of φ0 = 0 and π/2 take, per pose, the one whose quartic
     # keeps its degree (a root near θ1 = φ0 + π sends t to infinity)
-    turn = np.array([[0.0, -1.0], [1.0, 0.0]])  # (c1, s1) = turn (c', s') for φ0 = π/2
+    turn = constant(xp, [[0.0, -1.0], [1.0, 0.0]], pw)  # (c1, s1) = turn (c', s'), φ0 = π/2
     first, lead_first, real_first = _pieper_quartic(K, f)
     second, lead_second, real_second = _pieper_quartic(K @ turn, f)
     use_second = (lead_second > lead_first)[:, None]
-    theta1 = np.where(use_second, second + 0.5 * np.pi, first)
-    real = np.where(use_second, real_second, real_first)
-    u1 = np.stack([np.cos(theta1), np.sin(theta1)], axis=-1)
-    u3 = np.einsum("nij,nbj->nbi", K, u1) + f[:, None, :]
-    theta3 = np.arctan2(u3[..., 1], u3[..., 0])
-    on_circle = np.abs(np.hypot(u3[..., 0], u3[..., 1]) - 1.0) <= 1e-6
-    x_rot = p1 + rotate(h1, -theta1, x[:, None, :])
-    y = p3 + rotate(h3, theta3, v3)
-    theta2 = rotation_to(h2, y - p2, x_rot - p2)
+    theta1 = xp.where(use_second, second + 0.5 * np.pi, first)
+    real = xp.where(use_second, real_second, real_first)
+    u1 = xp.stack([xp.cos(theta1), xp.sin(theta1)], axis=-1)
+    u3 = (K[:, None, :, :] @ u1[..., None])[..., 0] + f[:, None, :]
+    theta3 = xp.atan2(u3[..., 1], u3[..., 0])
+    on_circle = xp.abs(xp.sqrt(u3[..., 0] ** 2 + u3[..., 1] ** 2) - 1.0) <= 1e-6
+    P1, P2, P3 = (constant(xp, point, pw) for point in (p1, p2, p3))
+    x_rot = P1 + rotate(h1, -theta1, x[:, None, :])
+    y = P3 + rotate(h3, theta3, v3)
+    theta2 = rotation_to(h2, y - P2, x_rot - P2)
     valid = real & on_circle
-    q = np.stack([theta1, theta2, theta3], axis=-1)
+    theta1, theta2, theta3 = _refine_arm(chain, c, pw, theta1, theta2, theta3)
+    q = xp.stack([theta1, theta2, theta3], axis=-1)
     R = axis_rotation(h1, theta1) @ axis_rotation(h2, theta2) @ axis_rotation(h3, theta3)
-    shoulder_world = p1 + rotate(h1, theta1, p2 - p1)
+    shoulder_world = P1 + rotate(h1, theta1, p2 - p1)
     h2_world = rotate(h1, theta1, h2)
     elbow_world = shoulder_world + rotate(h1, theta1, rotate(h2, theta2, p3 - p2))
-    wrist = np.broadcast_to(pw[:, None, :], elbow_world.shape)
+    wrist = xp.broadcast_to(pw[:, None, :], elbow_world.shape)
+    H1 = constant(xp, h1, pw)
     labels = [
-        Label(arm_side(h1, h2_world, shoulder_world, wrist), "right", "left"),
-        Label(elbow_up(h1, shoulder_world, elbow_world, wrist), "elbow-up", "elbow-down"),
+        Label(arm_side(H1, h2_world, shoulder_world, wrist), "right", "left"),
+        Label(elbow_up(H1, shoulder_world, elbow_world, wrist), "elbow-up", "elbow-down"),
     ]
-    failures = [Note(~valid.any(axis=1), lambda k: (
+    failures = [Note(~xp.any(valid, axis=1), lambda k: (
         "the wrist centre is out of reach: Pieper's quartic in tan(θ1/2) has no real root"))]
-    return ArmSolution(q, valid, R, labels, [], failures)
+    return ArmSolution(q, owned(xp, valid), R, labels, [], failures)
 
 
 def solve(plan: Plan, pw: FloatArray, q_ref: FloatArray) -> ArmSolution:
