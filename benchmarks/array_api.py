@@ -34,8 +34,11 @@ Closed-form IK (``ik`` rows, every branch; ``--batches 1000 10000 --no-peer``, s
 and load): PUMA 560 at 10,000 poses, NumPy compiled ``Robot.ik`` 321 ms, torch eager 115 ms,
 jax jit 102 ms; UR5 at 10,000, 105 ms, 179 ms and 188 ms. Largest deviation from the NumPy
 reference 7e-13 (PUMA) and 2e-10 (UR5, torch: a near-singular pose among 10,000, where a
-different rounding of the same formula is amplified). jaik 0.0.3 installed, but its
-first-use sympy code generation did not finish within 400 s on this CPU: no jaik figures.
+different rounding of the same formula is amplified: ε/σ_min(J) there is 1.4e-9, and both
+reproduce the pose to 1e-15). jaik 0.0.3 installed, but its first-use sympy code generation
+for the UR5 on JAX (``jaik.make_robot("ur5")``) did not finish within 400 s, nor, tried
+again on 2026-12-18 in the background under ``timeout 1800`` at load ~7, within 1800 s (it
+was still in its FK common-subexpression pass): no jaik figures.
 """
 
 from __future__ import annotations

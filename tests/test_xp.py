@@ -27,6 +27,12 @@ STEP = 1e-6
 FLOAT32_EPS = float(np.finfo(np.float32).eps)
 BACKENDS = ["array_api_strict", "torch", "jax"]
 MODELS = models.names()
+JAX_MODELS = ("planar_elbow", "cylindrical", "scara", "stanford", "puma560", "gen3", "panda")
+"""JAX compiles each eager operation once per shape (seconds per model on a loaded CPU):
+it runs the one recurrence on these models, which have every joint kind, both conventions
+and 2 to 7 joints, while array-api-strict and PyTorch run every model."""
+BACKEND_MODELS = [(library, name) for library in BACKENDS for name in MODELS
+                  if library != "jax" or name in JAX_MODELS]
 
 
 class Backend:
@@ -100,6 +106,18 @@ def central_differences(function, x, step=STEP):
     return out.reshape(*out.shape[:-1], *x.shape)
 
 
+def test_jax_models_have_every_kind_of_chain() -> None:
+    """JAX's subset has both conventions, prismatic joints, and the fewest and most joints."""
+    def kinds(names):
+        chains = [models.get(name) for name in names]
+        return ({robot.convention.value for robot in chains},
+                {"P" in robot.kinds for robot in chains},
+                min(robot.n for robot in chains), max(robot.n for robot in chains))
+
+    assert set(JAX_MODELS) <= set(MODELS)
+    assert kinds(JAX_MODELS) == kinds(MODELS)
+
+
 # ---------------------------------------------------------------------- dispatch
 
 
@@ -126,9 +144,10 @@ def test_importing_dhkin_imports_no_array_library() -> None:
 # ---------------------------------------------------------------------- against NumPy
 
 
-@pytest.mark.parametrize("name", MODELS)
-def test_fk_fk_all_jacobian_equal_numpy_in_float64(lib: Backend, name: str) -> None:
+@pytest.mark.parametrize(("library", "name"), BACKEND_MODELS)
+def test_fk_fk_all_jacobian_equal_numpy_in_float64(library: str, name: str) -> None:
     """Every model: the backend's fk, fk_all and jacobian equal NumPy's to 1e-12 (float64)."""
+    lib = Backend(library)
     robot = models.get(name)
     q = sample_q(robot, np.random.default_rng(21))
     for method in ("fk", "fk_all", "jacobian"):
@@ -140,9 +159,10 @@ def test_fk_fk_all_jacobian_equal_numpy_in_float64(lib: Backend, name: str) -> N
         assert_allclose(actual, expected, rtol=0, atol=1e-12, err_msg=method)
 
 
-@pytest.mark.parametrize("name", MODELS)
-def test_float32_input_gives_float32_within_its_rounding(lib: Backend, name: str) -> None:
+@pytest.mark.parametrize(("library", "name"), BACKEND_MODELS)
+def test_float32_input_gives_float32_within_its_rounding(library: str, name: str) -> None:
     """float32 joint values give float32 results within float32 rounding of NumPy's."""
+    lib = Backend(library)
     robot = models.get(name)
     q = sample_q(robot, np.random.default_rng(32)).astype(np.float32)
     for method in ("fk", "fk_all", "jacobian"):

@@ -46,6 +46,14 @@ def _strict():
 
 BACKENDS = {"torch": _torch, "jax": _jax, "array_api_strict": _strict}
 
+JAX_MODELS = ("puma560", "stanford", "cylindrical_wrist", "cylindrical", "planar_elbow",
+              "scara", "spherical_wrist", "ur5")
+"""One model of each closed-form family and positioner for JAX (which compiles each eager
+operation once per shape, seconds per model on a loaded CPU); PyTorch and
+array-api-strict run every model."""
+BACKEND_MODELS = [(backend, name) for backend in sorted(BACKENDS) for name in CLOSED_FORM
+                  if backend != "jax" or name in JAX_MODELS]
+
 
 def _poses(robot: dhkin.Robot, count: int, seed: int) -> np.ndarray:
     """Poses of random configurations within the limits (and ±3 rad / ±1 m)."""
@@ -61,8 +69,17 @@ def test_every_closed_form_model_is_covered():
     assert {"puma560", "ur5", "stanford", "scara"} <= set(CLOSED_FORM)
 
 
-@pytest.mark.parametrize("backend", sorted(BACKENDS))
-@pytest.mark.parametrize("name", CLOSED_FORM)
+def test_jax_models_have_every_family():
+    """JAX's subset has every (family, positioner) of the closed-form models."""
+    def plans(names):
+        return {(plan_of(dhkin.models.get(n)).family, plan_of(dhkin.models.get(n)).position)
+                for n in names}
+
+    assert set(JAX_MODELS) <= set(CLOSED_FORM)
+    assert plans(JAX_MODELS) == plans(CLOSED_FORM)
+
+
+@pytest.mark.parametrize(("backend", "name"), BACKEND_MODELS)
 def test_backend_equals_numpy_reference(name, backend):
     """float64 solutions of each backend equal NumPy's to 1e-12, same masks and labels."""
     to_array, to_numpy = BACKENDS[backend]()
@@ -186,8 +203,13 @@ def test_jax_gradient_matches_central_differences(name):
         found = dhkin.xp.ik(robot, pose)
         return jnp.sum(jnp.where(valid[:, None], found.q, 0.0) * weights)
 
+    def value(pose: np.ndarray) -> float:  # the same solver on NumPy, which JAX equals
+        found = dhkin.xp.ik(robot, pose)
+        return float(np.sum(np.where(valid[:, None], found.q, 0.0) * weights))
+
     grad = np.asarray(jax.grad(total)(jnp.asarray(T)))
-    expected = _central(lambda pose: float(total(jnp.asarray(pose))), T)
+    assert float(total(jnp.asarray(T))) == pytest.approx(value(T), abs=1e-12)
+    expected = _central(value, T)
     np.testing.assert_allclose(grad, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
 
 

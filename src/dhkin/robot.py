@@ -441,8 +441,9 @@ class Robot:
         """
         if type(T) is not np.ndarray and _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
             unsupported = {"pose_tol": pose_tol, "fixed": fixed, "arm_angle": arm_angle}
-            return _xp._robot_ik(self, T, q_near, limits, method, unsupported,  # type: ignore[no-any-return]
-                                 options)
+            found: IKResult | IKBatchResult = _xp._robot_ik(self, T, q_near, limits, method,
+                                                            unsupported, options)
+            return found
         result = _ik_solve()(self, T, q_near, limits, method, pose_tol=pose_tol, fixed=fixed,
                              arm_angle=arm_angle, **options)
         object.__setattr__(result, "revolute", self._revolute)  # for result.nearest

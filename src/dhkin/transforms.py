@@ -159,16 +159,17 @@ def inverse(T: npt.ArrayLike) -> FloatArray:
     """
     from dhkin.ik.subproblems import _inputs
 
-    xp, T = _inputs(T)
+    xp, M = _inputs(T)  # NumPy's float array, or an array of another library
     if xp is np:
-        R_t = np.swapaxes(T[..., :3, :3], -1, -2)
-        return homogeneous(R_t, -np.einsum("...ij,...j->...i", R_t, T[..., :3, 3]))
-    R_t = xp.matrix_transpose(T[..., :3, :3])
-    o = -(R_t @ T[..., :3, 3:])
+        R_t = np.swapaxes(M[..., :3, :3], -1, -2)
+        return homogeneous(R_t, -np.einsum("...ij,...j->...i", R_t, M[..., :3, 3]))
+    R_t = xp.matrix_transpose(M[..., :3, :3])
+    o = -(R_t @ M[..., :3, 3:])
     top = xp.concat([R_t, o], axis=-1)
-    bottom = xp.broadcast_to(xp.asarray([0.0, 0.0, 0.0, 1.0], dtype=T.dtype, device=_device(T)),
+    bottom = xp.broadcast_to(xp.asarray([0.0, 0.0, 0.0, 1.0], dtype=M.dtype, device=_device(M)),
                              (*top.shape[:-2], 1, 4))
-    return xp.concat([top, bottom], axis=-2)
+    result: FloatArray = xp.concat([top, bottom], axis=-2)
+    return result
 
 
 def _device(array: Any) -> Any:
