@@ -207,7 +207,7 @@ def test_jax_gradient_matches_central_differences(name):
         found = dhkin.xp.ik(robot, pose)
         return float(np.sum(np.where(valid[:, None], found.q, 0.0) * weights))
 
-    grad = np.asarray(jax.grad(total)(jnp.asarray(T)))
+    grad = np.asarray(jax.jit(jax.grad(total))(jnp.asarray(T)))  # one compile, not op by op
     assert float(total(jnp.asarray(T))) == pytest.approx(value(T), abs=1e-12)
     expected = _central(value, T)
     np.testing.assert_allclose(grad, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
