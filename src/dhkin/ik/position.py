@@ -366,8 +366,9 @@ def _quartic_roots(monic: Any) -> tuple[Any, Any]:
     in the array API standard): the Aberth–Ehrlich iteration
     :math:`z_k \leftarrow z_k - w_k / (1 - w_k \sum_{j \ne k} (z_k - z_j)^{-1})`,
     :math:`w_k = p(z_k)/p'(z_k)`, :data:`QUARTIC_STEPS` times from four points on the circle
-    of Fujiwara's bound :math:`2 \max_i |c_i|^{1/i}`, then two Newton steps; a step that
-    would not be finite (coincident iterates) is skipped.
+    of Fujiwara's bound :math:`2 \max_i |c_i|^{1/i}`. Both then take two Newton steps (a
+    step that would not be finite, at coincident iterates, is skipped); :func:`_refine_arm`
+    then brings either to the arm's own rounding.
     """
     xp = namespace(monic)
     complex_dtype = np.complex128 if xp is np else (
@@ -382,9 +383,16 @@ def _quartic_roots(monic: Any) -> tuple[Any, Any]:
     def finite(z: Any) -> Any:
         return xp.isfinite(xp.real(z)) & xp.isfinite(xp.imag(z))
 
-    z = _aberth_start(xp, monic, complex_dtype)
+    if xp is np:
+        N = monic.shape[0]
+        companion = np.zeros((N, 4, 4))
+        companion[:, 0, :] = -monic
+        companion[:, 1, 0] = companion[:, 2, 1] = companion[:, 3, 2] = 1.0
+        z = np.linalg.eigvals(companion)
+    else:
+        z = _aberth_start(xp, monic, complex_dtype)
     off = constant(xp, 1.0 - np.eye(4), monic) > 0.5
-    for _ in range(QUARTIC_STEPS):
+    for _ in range(0 if xp is np else QUARTIC_STEPS):
         w = ratio(z)
         gap = z[:, :, None] - z[:, None, :]
         gap = xp.where(off, gap, xp.ones_like(gap))
