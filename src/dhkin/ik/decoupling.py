@@ -12,13 +12,17 @@ wrist rotation expressed in the wrist's own frame.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
 from dhkin.ik.subproblems import constant, namespace
-from dhkin.transforms import unit_axis_rotation, zyz_from_rotation
+from dhkin.tolerances import EXACT_TOL
+from dhkin.transforms import unit_axis_rotation, wrap_angle, zyz_from_rotation
 
-__all__ = ["FREE_TOL", "axis_rotation", "wrist_angles", "wrist_centre", "wrist_frame"]
+__all__ = ["FREE_TOL", "axis_rotation", "tilt_correction", "tilt_rotation", "wrist_angles",
+           "wrist_centre", "wrist_frame", "wrist_tilt"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -71,24 +75,76 @@ def wrist_centre(G: FloatArray, centre: FloatArray) -> FloatArray:
 
 
 def wrist_frame(h4: FloatArray, h5: FloatArray, h6: FloatArray) -> tuple[FloatArray, float]:
-    r"""The wrist's own frame F = [h5 × h4, h5, h4] and the angle β of axis 6 about h5.
+    r"""The wrist's own frame F = [y × h4, y, h4] and the angle β of axis 6 about axis 5.
 
-    In F the axes of joints 4 and 5 are z and y; axis 6, perpendicular to axis 5,
-    is :math:`R_{y,\beta}\, z`. Requires h4 ⟂ h5 ⟂ h6.
+    ``y`` is h5 made perpendicular to h4 (h5 itself where they are perpendicular), so
+    F is orthonormal; in F the axis of joint 4 is z and that of joint 5 is
+    :math:`R_{x,\epsilon_4}\, y`, tilted towards z by the twist's departure from 90°
+    (:func:`wrist_tilt`). Axis 6, tilted back by :math:`R_{x,-\epsilon_4}`, is
+    :math:`R_{y,\beta} R_{x,-\epsilon_6}\, z`.
     """
-    F = np.stack([np.cross(h5, h4), h5, h4], axis=1)
+    sine4 = float(h5 @ h4)
+    y, cosine4 = h5, 1.0
+    if sine4 != 0.0:
+        y = h5 - sine4 * h4
+        y = y / np.linalg.norm(y)
+        cosine4 = float(y @ h5)
+    F = np.stack([np.cross(y, h4), y, h4], axis=1)
     g = F.T @ h6
-    return F, float(np.arctan2(g[0], g[2]))
+    return F, float(np.arctan2(g[0], cosine4 * g[2] - sine4 * g[1]))
+
+
+def wrist_tilt(h4: FloatArray, h5: FloatArray, h6: FloatArray) -> tuple[float, float]:
+    r"""Sines of the departures :math:`\epsilon_4, \epsilon_6` of the wrist's twists from 90°.
+
+    :math:`\sin\epsilon_4 = h_4 \cdot h_5` and :math:`\sin\epsilon_6 = h_5 \cdot h_6` (0 for
+    the seed's wrist, Figure 4.12; 1.8e-9 where a robot file prints π/2 as
+    ``1.570796325``). Below :data:`dhkin.tolerances.EXACT_TOL` (rounding) they are 0.
+    With them the wrist's rotation is, in the frame of :func:`wrist_frame`,
+
+    .. math:: F^T R\, F\, R_{x,\epsilon_4} R_{y,\beta} R_{x,-\epsilon_6}
+              = R_{z,\theta_4} R_{x,\epsilon_4} R_{y,\theta_5+\beta} R_{x,-\epsilon_6}
+                R_{z,\theta_6},
+
+    the ZYZ angles of (4.37)–(4.44) with the middle axis tilted, which
+    :func:`wrist_angles` solves exactly.
+    """
+    tilts = (float(h4 @ h5), float(h5 @ h6))
+    sine4, sine6 = (0.0 if abs(t) <= EXACT_TOL else t for t in tilts)
+    return sine4, sine6
+
+
+def tilt_rotation(beta: float, tilt: tuple[float, float]) -> FloatArray:
+    r""":math:`K = R_{x,\epsilon_4} R_{y,\beta} R_{x,-\epsilon_6}` (3, 3), with
+    :math:`\sin\epsilon` = ``tilt`` (:func:`wrist_tilt`); :math:`R_{y,\beta}` without tilt."""
+    c, s = np.cos(beta), np.sin(beta)
+    K = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    sine4, sine6 = tilt
+    if sine4 == 0.0 and sine6 == 0.0:
+        return K
+    c4, c6 = np.sqrt(1.0 - sine4 * sine4), np.sqrt(1.0 - sine6 * sine6)
+    before = np.array([[1.0, 0.0, 0.0], [0.0, c4, -sine4], [0.0, sine4, c4]])
+    after = np.array([[1.0, 0.0, 0.0], [0.0, c6, sine6], [0.0, -sine6, c6]])
+    return before @ K @ after
 
 
 def wrist_angles(
-    R_wrist: FloatArray, F: FloatArray, beta: float, phi_free: FloatArray
+    R_wrist: FloatArray, F: FloatArray, beta: float, phi_free: FloatArray,
+    tilt: tuple[float, float] = (0.0, 0.0),
 ) -> tuple[FloatArray, BoolArray, FloatArray]:
     r"""θ4, θ5, θ6 with rot(h4, θ4) rot(h5, θ5) rot(h6, θ6) = R, both solutions.
 
-    In the wrist frame F this is :math:`F^T R F\, R_{y,\beta} = R_{z,\theta_4} R_{y,\theta_5+\beta}
-    R_{z,\theta_6}`, the ZYZ Euler angles of the seed's (4.37)–(4.44) (through
-    :func:`dhkin.transforms.zyz_from_rotation`), both solutions: θ5 and the "flip" −θ5.
+    In the wrist frame F this is :math:`X = F^T R F\, K = R_{z,\theta_4} R_{x,\epsilon_4}
+    R_{y,\theta_5+\beta} R_{x,-\epsilon_6} R_{z,\theta_6}` (:func:`wrist_tilt`,
+    :func:`tilt_rotation`); untilted, the ZYZ Euler angles of the seed's (4.37)–(4.44)
+    (through :func:`dhkin.transforms.zyz_from_rotation`), both solutions: θ5 and the "flip"
+    −θ5. A tilt changes three things, each exactly: the middle angle θ has
+    :math:`\cos\theta = (x_{33} - s_4 s_6) / (c_4 c_6)` and :math:`c_6 \sin\theta =
+    \sqrt{x_{13}^2 + x_{23}^2 - \kappa^2}`, :math:`\kappa = c_4 s_6 - s_4 c_6 \cos\theta`
+    (the image of axis 6, :math:`X e_z`, has these components); θ4 is the ZYZ φ less
+    :math:`a = \operatorname{atan2}(\kappa, c_6 \sin\theta)` and θ6 the ZYZ ψ less
+    :math:`b = \operatorname{atan2}(c_6 s_4 - s_6 c_4 \cos\theta, c_4 \sin\theta)`; the flip
+    adds π + a and π + b to φ and ψ. Untilted, a = b = 0 and θ is the ZYZ θ, bit for bit.
 
     Parameters
     ----------
@@ -98,6 +154,8 @@ def wrist_angles(
         From :func:`wrist_frame`.
     phi_free : (...) ndarray
         θ4 to use at the singular wrist, where only θ4 + θ6 (or θ4 − θ6) is fixed.
+    tilt : (float, float)
+        :math:`(\sin\epsilon_4, \sin\epsilon_6)` from :func:`wrist_tilt`.
 
     Returns
     -------
@@ -106,18 +164,40 @@ def wrist_angles(
     singular : (...) ndarray of bool
         Singular wrist (s5 below :data:`FREE_TOL`): both rows are equal.
     sin5 : (...) ndarray
-        ``|sin|`` of the middle Euler angle, to flag nearly singular wrists.
+        ``|sin|`` of the angle between axes 4 and 6 (of the middle Euler angle, untilted),
+        to flag nearly singular wrists.
     """
     xp = namespace(R_wrist)
-    c, s = np.cos(beta), np.sin(beta)
-    Ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-    X = constant(xp, F.T, R_wrist) @ R_wrist @ constant(xp, F @ Ry, R_wrist)
+    K = tilt_rotation(beta, tilt)
+    X = constant(xp, F.T, R_wrist) @ R_wrist @ constant(xp, F @ K, R_wrist)
     zyz = zyz_from_rotation(X, phi_singular=phi_free, tol=FREE_TOL)
-    if xp is np:
+    sin5 = xp.hypot(X[..., 0, 2], X[..., 1, 2])
+    sine4, sine6 = tilt
+    if sine4 != 0.0 or sine6 != 0.0:  # the tilted middle axis; untilted all of this is 0
+        theta, a, b = tilt_correction(xp, X, sin5, zyz.singular, sine4, sine6)
+        first = xp.stack([zyz.angles[..., 0, 0] - a, theta, zyz.angles[..., 0, 2] - b], axis=-1)
+        second = xp.stack([zyz.angles[..., 1, 0] + a, xp.where(zyz.singular, theta, -theta),
+                           zyz.angles[..., 1, 2] + b], axis=-1)
+        angles = wrap_angle(xp.stack([first, second], axis=-2))
+    elif xp is np:
         angles = zyz.angles.copy()
+    else:
+        angles = zyz.angles
+    if xp is np:
         angles[..., 1] -= beta
     else:
-        shift = constant(xp, [0.0, beta, 0.0], R_wrist)
-        angles = zyz.angles - shift
-    sin5 = xp.hypot(X[..., 0, 2], X[..., 1, 2])
+        angles = angles - constant(xp, [0.0, beta, 0.0], R_wrist)
     return angles, zyz.singular, sin5
+
+
+def tilt_correction(xp: Any, X: Any, sin5: Any, singular: Any, sine4: float,
+                    sine6: float) -> tuple[Any, Any, Any]:
+    """(θ, a, b) of a tilted wrist (:func:`wrist_angles`): the middle angle, and what θ4 and
+    θ6 differ by from the ZYZ φ and ψ of ``X`` (0 where ``singular``)."""
+    c4, c6 = float(np.sqrt(1.0 - sine4 * sine4)), float(np.sqrt(1.0 - sine6 * sine6))
+    cosine = (X[..., 2, 2] - sine4 * sine6) / (c4 * c6)
+    kappa = c4 * sine6 - sine4 * c6 * cosine
+    sine = xp.sqrt(xp.clip(sin5 * sin5 - kappa * kappa, 0.0, None)) / c6
+    a = xp.where(singular, 0.0, xp.atan2(kappa, c6 * sine))
+    b = xp.where(singular, 0.0, xp.atan2(c6 * sine4 - sine6 * c4 * cosine, c4 * sine))
+    return xp.atan2(sine, cosine), a, b

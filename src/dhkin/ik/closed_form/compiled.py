@@ -74,8 +74,8 @@ FAMILY_CODES = {("spherical-wrist", "elbow"): 0, ("spherical-wrist", "shoulder-R
                 ("spherical-wrist", "shoulder-P"): 2, ("three-parallel", "elbow"): 3}
 
 # layout of the constants vector
-_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _SIZE = (
-    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111)
+_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _SIZE = (
+    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113)
 
 
 def family_code(plan: Plan) -> int | None:
@@ -90,8 +90,8 @@ def family_code(plan: Plan) -> int | None:
 
 def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
     """The plan's constants packed for :func:`kernel`."""
-    from dhkin.ik.decoupling import wrist_frame
-    from dhkin.transforms import inverse, rot_y
+    from dhkin.ik.decoupling import tilt_rotation, wrist_frame, wrist_tilt
+    from dhkin.transforms import inverse
 
     chain = plan.chain
     out = np.zeros(_SIZE)
@@ -102,9 +102,11 @@ def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
         out[_S:_S + 3] = plan.shoulder
     if plan.family == "spherical-wrist":
         F, beta = wrist_frame(*chain.axes[3:])
+        tilt = wrist_tilt(*chain.axes[3:])
         out[_F:_F + 9] = F.ravel()
         out[_BETA] = beta
-        out[_FY:_FY + 9] = (F @ rot_y(beta)[:3, :3]).ravel()
+        out[_FY:_FY + 9] = (F @ tilt_rotation(beta, tilt)).ravel()
+        out[_TILT:_TILT + 2] = tilt
     out[_MINV:_MINV + 16] = inverse(chain.M).ravel()
     out[_M:_M + 16] = chain.M.ravel()
     out[_LO:_LO + 6] = qlim[0]
@@ -129,26 +131,47 @@ def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> bool:
     return dot(off, up) > 0.0
 
 
+def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
+                    sine6: float) -> tuple[float, float, float]:
+    """(θ, a, b) of a tilted wrist (:func:`dhkin.ik.decoupling.tilt_correction`)."""
+    c4, c6 = math.sqrt(1.0 - sine4 * sine4), math.sqrt(1.0 - sine6 * sine6)
+    cosine = (X[8] - sine4 * sine6) / (c4 * c6)
+    kappa = c4 * sine6 - sine4 * c6 * cosine
+    sine = math.sqrt(max(sin5 * sin5 - kappa * kappa, 0.0)) / c6
+    if singular:
+        return math.atan2(sine, cosine), 0.0, 0.0
+    return (math.atan2(sine, cosine), math.atan2(kappa, c6 * sine),
+            math.atan2(c6 * sine4 - sine6 * c4 * cosine, c4 * sine))
+
+
 def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any,
-           phi_free: float, out: Any, ok: Any, slot: int) -> float:
+           phi_free: float, sine4: float, sine6: float, out: Any, ok: Any, slot: int) -> float:
     """One branch of the arm, ``arm`` = (θ1, θ2, θ3) with R12 R3 its rotation, and both
-    wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns sin of θ5 + β."""
+    wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns the sine
+    of the angle between axes 4 and 6 (of θ5 + β, untilted).
+
+    ``sine4``, ``sine6``: the wrist's tilt (:func:`dhkin.ik.decoupling.wrist_tilt`), 0 for
+    the seed's wrist; :func:`dhkin.ik.decoupling.wrist_angles` is the NumPy twin."""
     for w in range(2):
         out[slot + w, 0], out[slot + w, 1], out[slot + w, 2] = arm
         ok[slot + w] = valid
-    # X = F^T (R123^T R_G) F R_y(beta) = (R123 F)^T B, B = R_G F R_y(beta) per pose (4.13)
+    # X = F^T (R123^T R_G) F K = (R123 F)^T B, B = R_G F K per pose (4.13), K = R_y(beta)
+    # untilted (dhkin.ik.decoupling.tilt_rotation)
     X = transposed_product(rotation_product(rotation_product(R12, R3), F), B)
     phi, theta, psi, sin_t = zyz_from_rotation(X, phi_free, FREE_TOL)
-    out[slot, 3] = wrap_angle(phi)
+    a = b = 0.0
+    if sine4 != 0.0 or sine6 != 0.0:  # the tilted middle axis; untilted all of this is 0
+        theta, a, b = tilt_correction(X, sin_t, sin_t < FREE_TOL, sine4, sine6)
+    out[slot, 3] = wrap_angle(phi - a)
     out[slot, 4] = wrap_angle(theta) - beta
-    out[slot, 5] = wrap_angle(psi)
+    out[slot, 5] = wrap_angle(psi - b)
     if sin_t < FREE_TOL:
         for j in range(3, 6):
             out[slot + 1, j] = out[slot, j]
     else:
-        out[slot + 1, 3] = wrap_angle(phi + math.pi)
+        out[slot + 1, 3] = wrap_angle(phi + math.pi + a)
         out[slot + 1, 4] = wrap_angle(-theta) - beta
-        out[slot + 1, 5] = wrap_angle(psi + math.pi)
+        out[slot + 1, 5] = wrap_angle(psi + math.pi + b)
     return sin_t
 
 
@@ -171,7 +194,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
     pw = add(rotate_vector(RG, point), pG)
     beta = c[_BETA]
     F = rotation_at(c, _F)
-    B = RG  # R_G F R_y(beta), shared by the wrist solutions of every branch
+    B = RG  # R_G F K, shared by the wrist solutions of every branch
+    sine4, sine6 = c[_TILT], c[_TILT + 1]
     if family <= 2:
         B = rotation_product(RG, rotation_at(c, _FY))
     delicate = False
@@ -202,8 +226,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 t2 = rotation_to(h2, subtract(y, p2), xd)
                 R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
                 slot = 4 * i1 + 2 * i3
-                if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], cand, valid,
-                          slot) < NEAR_SINGULAR:
+                if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], sine4, sine6,
+                          cand, valid, slot) < NEAR_SINGULAR:
                     delicate = True
                 elbow = add(shoulder, rotate_vector(R12, subtract(p3, p2)))
                 up = elbow_up(h1, shoulder, elbow, pw)
@@ -246,8 +270,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 t2 = t2p if ig == 0 else t2m
                 R12 = rotation_product(unit_axis_rotation(h1, t1), unit_axis_rotation(h2, t2))
                 slot = 4 * i3 + 2 * ig
-                if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], cand, valid,
-                          slot) < NEAR_SINGULAR:
+                if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], sine4, sine6,
+                          cand, valid, slot) < NEAR_SINGULAR:
                     delicate = True
                 h2w = rotate(h1, t1, h2)
                 right = arm_side(h1, h2w, sh, pw)
@@ -461,7 +485,8 @@ def kernel() -> Any:
         return None
     _kernels.announce("closed-form")
     namespace = globals()
-    helpers = compile_functions(namespace, ("arm_side", "elbow_up", "_wrist", "_candidates"))
+    helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
+                                             "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # numba cannot be imported

@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from dhkin.ik import position
 from dhkin.ik.closed_form.candidates import Candidates, Label, Note
-from dhkin.ik.decoupling import FREE_TOL, wrist_angles, wrist_centre, wrist_frame
+from dhkin.ik.decoupling import FREE_TOL, wrist_angles, wrist_centre, wrist_frame, wrist_tilt
 from dhkin.ik.parallel import planar, three_parallel
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.structure import Plan
@@ -38,7 +38,8 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     m = arm.q.shape[1]
     R_wrist = xp.matrix_transpose(arm.R) @ G[:, None, :3, :3]  # (N, m, 3, 3), (4.13)
     F, beta = wrist_frame(*chain.axes[3:])
-    angles, _, sin5 = wrist_angles(R_wrist, F, beta, xp.broadcast_to(q_ref[:, None, 3], (N, m)))
+    angles, _, sin5 = wrist_angles(R_wrist, F, beta, xp.broadcast_to(q_ref[:, None, 3], (N, m)),
+                                   wrist_tilt(*chain.axes[3:]))
     q = xp.reshape(xp.concat([
         xp.broadcast_to(arm.q[:, :, None, :], (N, m, 2, 3)), angles], axis=-1), (N, 2 * m, 6))
     valid = xp.reshape(xp.broadcast_to(arm.valid[:, :, None], (N, m, 2)), (N, 2 * m))
@@ -63,7 +64,8 @@ def wrist_only(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     N = G.shape[0]
     xp = namespace(G)
     F, beta = wrist_frame(*plan.chain.axes)
-    angles, _, sin5 = wrist_angles(G[:, :3, :3], F, beta, q_ref[:, 0])
+    angles, _, sin5 = wrist_angles(G[:, :3, :3], F, beta, q_ref[:, 0],
+                                   wrist_tilt(*plan.chain.axes))
     flip = Label(xp.broadcast_to(constant(xp, [0.0, 1.0], G) > 0.5, (N, 2)), "flip", "no-flip")
     singular = [Note(sin5 < NEAR_SINGULAR, lambda k: _wrist_text(float(sin5[k]), "2"))]
     return Candidates(angles, xp.ones_like(angles[..., 0]) > 0.5 if xp is not np
