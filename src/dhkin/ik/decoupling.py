@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from dhkin.ik.subproblems import constant, namespace
+from dhkin.ik.subproblems import constant, namespace, rotate
 from dhkin.tolerances import EXACT_TOL
 from dhkin.transforms import unit_axis_rotation, wrap_angle, zyz_from_rotation
 
-__all__ = ["FREE_TOL", "axis_rotation", "tilt_correction", "tilt_rotation", "wrist_angles",
+__all__ = ["FREE_TOL", "UNREACHED_TOL", "axis_rotation", "offset_centre",
+           "tilt_correction", "tilt_rotation", "wrist_angles",
            "wrist_centre", "wrist_frame", "wrist_tilt"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -35,6 +36,12 @@ sine, while any value reproduces the pose to within twice the sine; it is set to
 its value in ``q_near`` and the last angle absorbs the rest (§4.4, Figure 4.12).
 The same bound frees θ6 of a UR-type arm when axis 6 lines up with axes 2–4.
 """
+
+
+UNREACHED_TOL = FREE_TOL * FREE_TOL
+"""How far below 0 :math:`x_{13}^2 + x_{23}^2 - \\kappa^2` of a tilted wrist may fall by
+rounding (:func:`tilt_correction`): the sine of its middle angle squared, so a wrist
+within :data:`FREE_TOL` of its singularity still has its (double) solution."""
 
 
 def axis_rotation(k: npt.ArrayLike, theta: npt.ArrayLike) -> FloatArray:
@@ -72,6 +79,40 @@ def wrist_centre(G: FloatArray, centre: FloatArray) -> FloatArray:
     if xp is np:
         return np.einsum("nij,j->ni", G[:, :3, :3], centre) + G[:, :3, 3]
     return G[:, :3, :3] @ constant(xp, centre, G) + G[:, :3, 3]
+
+
+def offset_centre(G: Any, o5: FloatArray, d: float, h5: FloatArray, h6: FloatArray,
+                  theta6: Any) -> Any:
+    r"""Where joints 1–3 must put :math:`o_4` of a wrist whose centre is split along axis 5.
+
+    Axes 4 and 6 cross axis 5 at :math:`o_4` and :math:`o_5 = o_4 + d\, h_5`
+    (:func:`dhkin.ik.structure.wrist_offset`). Joints 4 and 5 leave :math:`o_4` in place
+    and joint 6 turns it about axis 6, so :math:`G\, e^{-[\xi_6]\theta_6} o_4
+    = G\,(o_5 - d\, \mathrm{rot}(h_6, -\theta_6)\, h_5)` is where joints 1–3 carry it:
+    (4.10) with θ6 in it. The decoupling solves the wrist centre :math:`G c` first; its θ6,
+    off by about d / (the arm's size), gives this centre to d² / size, exact for d ≲ 1e-8 m.
+
+    Parameters
+    ----------
+    G : (N, 4, 4) ndarray
+        The target with the tool at q = 0 removed (:func:`wrist_centre`).
+    o5, d, h5, h6
+        The wrist's point on axes 5 and 6, the split [m], and the axes (q = 0, world).
+    theta6 : (N, ...) ndarray
+        θ6 of each solution [rad].
+
+    Returns
+    -------
+    (N, ..., 3) ndarray
+        :math:`o_4` of each solution in the target [m].
+    """
+    xp = namespace(G, theta6)
+    back = rotate(h6, -theta6, constant(xp, h5, G))  # rot(h6, -θ6) h5, (N, ..., 3)
+    local = constant(xp, o5, G) - d * back
+    extra = (1,) * (len(theta6.shape) - 1)
+    R = xp.reshape(G[:, :3, :3], (G.shape[0], *extra, 3, 3))
+    p = xp.reshape(G[:, :3, 3], (G.shape[0], *extra, 3))
+    return (R @ local[..., None])[..., 0] + p
 
 
 def wrist_frame(h4: FloatArray, h5: FloatArray, h6: FloatArray) -> tuple[FloatArray, float]:
@@ -164,8 +205,8 @@ def wrist_angles(
     singular : (...) ndarray of bool
         Singular wrist (s5 below :data:`FREE_TOL`): both rows are equal.
     sin5 : (...) ndarray
-        ``|sin|`` of the angle between axes 4 and 6 (of the middle Euler angle, untilted),
-        to flag nearly singular wrists.
+        ``|sin|`` of the middle Euler angle (θ5 + β), to flag nearly singular wrists;
+        tilted, the rows are NaN where no solution reaches R (:func:`tilt_correction`).
     """
     xp = namespace(R_wrist)
     K = tilt_rotation(beta, tilt)
@@ -174,7 +215,7 @@ def wrist_angles(
     sin5 = xp.hypot(X[..., 0, 2], X[..., 1, 2])
     sine4, sine6 = tilt
     if sine4 != 0.0 or sine6 != 0.0:  # the tilted middle axis; untilted all of this is 0
-        theta, a, b = tilt_correction(xp, X, sin5, zyz.singular, sine4, sine6)
+        theta, a, b, sin5 = tilt_correction(xp, X, sin5, zyz.singular, sine4, sine6)
         first = xp.stack([zyz.angles[..., 0, 0] - a, theta, zyz.angles[..., 0, 2] - b], axis=-1)
         second = xp.stack([zyz.angles[..., 1, 0] + a, xp.where(zyz.singular, theta, -theta),
                            zyz.angles[..., 1, 2] + b], axis=-1)
@@ -191,13 +232,18 @@ def wrist_angles(
 
 
 def tilt_correction(xp: Any, X: Any, sin5: Any, singular: Any, sine4: float,
-                    sine6: float) -> tuple[Any, Any, Any]:
-    """(θ, a, b) of a tilted wrist (:func:`wrist_angles`): the middle angle, and what θ4 and
-    θ6 differ by from the ZYZ φ and ψ of ``X`` (0 where ``singular``)."""
+                    sine6: float) -> tuple[Any, Any, Any, Any]:
+    """(θ, a, b, sin θ) of a tilted wrist (:func:`wrist_angles`): the middle angle, what θ4
+    and θ6 differ by from the ZYZ φ and ψ of ``X`` (0 where ``singular``), and the sine of
+    the middle angle, 0 at the tilted wrist's singularity (its two θ5 meet). θ is NaN
+    where no tilted middle angle reaches X: within the tilt of the singular wrist, where
+    axes 4 and 6 cannot line up as X has them."""
     c4, c6 = float(np.sqrt(1.0 - sine4 * sine4)), float(np.sqrt(1.0 - sine6 * sine6))
     cosine = (X[..., 2, 2] - sine4 * sine6) / (c4 * c6)
     kappa = c4 * sine6 - sine4 * c6 * cosine
-    sine = xp.sqrt(xp.clip(sin5 * sin5 - kappa * kappa, 0.0, None)) / c6
+    rest = sin5 * sin5 - kappa * kappa
+    sine = xp.sqrt(xp.clip(rest, 0.0, None)) / c6
     a = xp.where(singular, 0.0, xp.atan2(kappa, c6 * sine))
     b = xp.where(singular, 0.0, xp.atan2(c6 * sine4 - sine6 * c4 * cosine, c4 * sine))
-    return xp.atan2(sine, cosine), a, b
+    theta = xp.where(rest < -UNREACHED_TOL, np.nan, xp.atan2(sine, cosine))
+    return theta, a, b, sine

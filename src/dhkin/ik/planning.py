@@ -52,9 +52,10 @@ class SolverPlan:
     tol : float
         The structure tolerance the decision was made at.
     deviation : float or None
-        The largest deviation from the family's structure that was tolerated [rad, or
-        m per metre of the arm's size]; above :data:`dhkin.tolerances.EXACT_TOL`
-        every solution is refined by Newton on the exact arm.
+        The largest deviation from the family's structure that was tolerated and that
+        the closed form does not solve as it is [rad, or m per metre of the arm's size];
+        above :data:`dhkin.tolerances.EXACT_TOL` every solution is refined by Newton on
+        the exact arm.
     refined : bool
         The closed-form solutions are refined (the structure holds within ``tol``,
         not exactly).
@@ -65,6 +66,10 @@ class SolverPlan:
         The near-structured (calibrated) path: what
         :func:`dhkin.ik.calibrated.nominal` returns (the nominal structured arm and
         what was snapped), else None.
+    exact_deviation : float
+        The largest deviation from the family's structure that the closed form solves
+        as it is, with no refinement (a wrist's twists off 90°, its centre split along
+        axis 5: :attr:`dhkin.ik.structure.Check.exact`) [rad, or m per metre of size].
     """
 
     robot: str
@@ -76,6 +81,7 @@ class SolverPlan:
     refined: bool
     findings: tuple[Finding, ...]
     calibrated: Any = None
+    exact_deviation: float = 0.0
 
     def __str__(self) -> str:
         lines = [f"IK plan for {self.robot}, structure tolerance {self.tol:.2g}:"]
@@ -89,6 +95,10 @@ class SolverPlan:
                     f"  tolerated deviation {self.deviation:.2g} (above {EXACT_TOL:g}): every "
                     f"solution is refined by Newton on the exact arm to {SOLUTION_TOL:g}; "
                     "a pose where that fails goes to the general 6R")
+            elif self.exact_deviation > EXACT_TOL:
+                lines.append(
+                    f"  structure within {self.exact_deviation:.2g} of exact, solved as it is by "
+                    "the closed form (no refinement)")
             else:
                 lines.append(f"  exact structure (deviation {self.deviation:.2g})")
         else:
@@ -105,6 +115,7 @@ class SolverPlan:
         return {
             "solver": self.solver, "method": self.method, "family": self.family,
             "tol": self.tol, "deviation": self.deviation, "refined": self.refined,
+            "exact_deviation": self.exact_deviation,
             "findings": [finding.as_dict() for finding in self.findings],
             "calibrated": None if self.calibrated is None else _describe(self.calibrated),
         }
@@ -159,7 +170,8 @@ def plan(robot: Robot, *, tol: float | None = None) -> SolverPlan:
         refined = refine.needed(chosen)
         method = refine.method_of(chosen) if refined else f"closed-form: {chosen.description}"
         return SolverPlan(label, "closed-form", method, f"{chosen.family}/{chosen.position}",
-                          tol, chosen.deviation, refined, found.findings, calibrated)
+                          tol, chosen.deviation, refined, found.findings, calibrated,
+                          chosen.exact_deviation)
     from dhkin.ik import general6r
 
     if calibrated is not None:

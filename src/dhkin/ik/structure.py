@@ -17,7 +17,7 @@ family, with its constants) and caches it per robot.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -26,11 +26,11 @@ import numpy.typing as npt
 from dhkin.errors import NoClosedFormError
 from dhkin.joints import Convention
 from dhkin.robot import Robot
-from dhkin.tolerances import GEOMETRY_TOL
+from dhkin.tolerances import EXACT_TOL, GEOMETRY_TOL
 from dhkin.transforms import inverse
 
 __all__ = ["GEOMETRY_TOL", "Chain", "Check", "Finding", "Plan", "Survey", "chain_of",
-           "closed_form", "intersection", "survey"]
+           "closed_form", "intersection", "survey", "wrist_offset"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -132,6 +132,36 @@ def intersection(
     return found[0]
 
 
+def _nearest_on(p: FloatArray, h: FloatArray, q: FloatArray,
+                k: FloatArray) -> tuple[FloatArray, float]:
+    """The point of the line (p, h) nearest the line (q, k) (unit directions, not
+    parallel), and the distance between the lines [m]."""
+    w = p - q
+    b = float(h @ k)
+    t = (b * float(k @ w) - float(h @ w)) / (1.0 - b * b)
+    u = float(k @ w) + t * b
+    point = p + t * h
+    return point, float(np.linalg.norm(point - (q + u * k)))
+
+
+def wrist_offset(chain: Chain) -> tuple[float, FloatArray, FloatArray, float]:
+    r"""Where axes 4 and 6 cross axis 5: ``(d, o4, o5, miss)`` (q = 0, world).
+
+    ``o4`` is the point of axis 5 nearest axis 4 and ``o5`` the one nearest axis 6,
+    ``d`` = :math:`h_5 \cdot (o_5 - o_4)` [m] how far apart they lie along axis 5 (the
+    :math:`d_5` of a standard DH table; 1e-10 m where rtb-data's PUMA 560 file prints
+    π/2 as ``1.570796325``) and ``miss`` the larger distance of axes 4 and 6 from
+    axis 5 [m] (:math:`a_4`, :math:`a_5`). A seed wrist (§4.4) has all of them 0. With
+    ``miss`` 0 and ``d`` small, the closed form takes the centre :math:`o_4` that joints
+    1–3 place where the target puts it given θ6 (:func:`dhkin.ik.decoupling.offset_centre`).
+    """
+    h4, h5, h6 = chain.axes[3:6]
+    p4, p5, p6 = chain.points[3:6]
+    o4, miss4 = _nearest_on(p5, h5, p4, h4)
+    o5, miss6 = _nearest_on(p5, h5, p6, h6)
+    return float(h5 @ (o5 - o4)), o4, o5, max(miss4, miss6)
+
+
 def _names(joints: tuple[int, ...]) -> str:
     numbers = [str(j + 1) for j in joints]
     return ", ".join(numbers[:-1]) + " and " + numbers[-1]
@@ -157,6 +187,11 @@ class Check:
     wanted : bool
         True where the family needs the property, False where it needs its absence
         (axes 1 and 2 of an elbow arm must not be parallel).
+    exact : bool
+        The closed form solves the arm as it is, whatever ``value`` (within ``tol``):
+        the wrist's twists (a tilted middle axis, :func:`dhkin.ik.decoupling.wrist_tilt`)
+        and a wrist centre split along axis 5 (:func:`wrist_offset`). Such a deviation
+        costs no refinement.
     """
 
     name: str
@@ -164,6 +199,7 @@ class Check:
     unit: str
     tol: float
     wanted: bool = True
+    exact: bool = False
 
     @property
     def holds(self) -> bool:
@@ -178,6 +214,8 @@ class Check:
     def __str__(self) -> str:
         if self.value == np.inf:
             return f"{self.name}"
+        if self.wanted and self.ok and self.exact and self.value > 0:
+            return f"{self.name} to {self.value:.2g} {self.unit}, solved as it is"
         if self.wanted and self.ok:
             return f"{self.name} to {self.value:.2g} {self.unit}"
         if self.wanted:
@@ -191,7 +229,7 @@ class Check:
     def as_dict(self) -> dict[str, object]:
         """The check as plain data (for ``--json``)."""
         return {"property": self.name, "value": self.value, "unit": self.unit, "tol": self.tol,
-                "wanted": self.wanted, "ok": self.ok}
+                "wanted": self.wanted, "ok": self.ok, "exact": self.exact}
 
 
 class _Probe:
@@ -212,9 +250,11 @@ class _Probe:
                                   self.tol, wanted))
 
     def perpendicular(self, i: int, j: int) -> bool:
+        """Axes i and j of a wrist are perpendicular; any twist within the tolerance is
+        solved as it is (the tilted wrist of :func:`dhkin.ik.decoupling.wrist_angles`)."""
         cosine = abs(float(self.chain.axes[i] @ self.chain.axes[j]))
         return self._record(Check(f"axes {i + 1} and {j + 1} are perpendicular", cosine, "rad",
-                                  self.tol))
+                                  self.tol, exact=True))
 
     def meet(self, joints: tuple[int, ...]) -> FloatArray | None:
         """The common point of the axes ``joints`` (recorded as a check), or None."""
@@ -237,11 +277,17 @@ class _Probe:
         self.tried.extend(self.checks[start:])
         del self.checks[start:]
 
-    def deviation(self) -> float:
-        """Largest tolerated deviation of the checks used, relative (distances / size)."""
+    def deviation(self, exact: bool = False) -> float:
+        """Largest tolerated deviation of the checks used, relative (distances / size):
+        of those the closed form does not solve as they are (``exact`` False), or of those
+        it does."""
         values = [check.value / (self.size if check.unit == "m" else 1.0)
-                  for check in self.checks if check.wanted and check.ok]
+                  for check in self.checks if check.wanted and check.ok and check.exact == exact]
         return max(values, default=0.0)
+
+    def solved_as_is(self, start: int) -> None:
+        """The check at ``start`` is solved as it is (marked ``exact``)."""
+        self.checks[start] = replace(self.checks[start], exact=True)
 
 
 MAX_SOLUTIONS = {"spherical-wrist": 8, "three-parallel": 8, "arm": 4, "wrist": 2, "planar": 2}
@@ -278,9 +324,16 @@ class Plan:
     tol : float
         The structure tolerance the plan was found at.
     deviation : float
-        The largest deviation from the structure that was tolerated [rad, or m per
-        metre of the arm's size]; above :data:`dhkin.tolerances.EXACT_TOL` the
-        solutions are refined on the exact arm.
+        The largest deviation from the structure that was tolerated and that the
+        closed form does not solve as it is [rad, or m per metre of the arm's size];
+        above :data:`dhkin.tolerances.EXACT_TOL` the solutions are refined on the
+        exact arm (:mod:`dhkin.ik.refine`).
+    exact_deviation : float
+        The largest deviation the closed form solves as it is, with no refinement
+        (the wrist's twists, its centre split along axis 5: :attr:`Check.exact`).
+    wrist_offset : (float, (3,) ndarray, (3,) ndarray) or None
+        ``(d, o4, o5)`` of :func:`wrist_offset` where the wrist centre is split along
+        axis 5 by more than rounding and the closed form takes it as it is.
     checks : tuple of Check
         The structural properties the plan rests on, as measured.
     """
@@ -296,6 +349,8 @@ class Plan:
     tol: float = GEOMETRY_TOL
     deviation: float = 0.0
     checks: tuple[Check, ...] = ()
+    exact_deviation: float = 0.0
+    wrist_offset: tuple[float, FloatArray, FloatArray] | None = None
 
     @property
     def max_solutions(self) -> int:
@@ -309,12 +364,30 @@ def _spherical_wrist(probe: _Probe) -> tuple[Plan | None, str]:
         return None, f"a spherical wrist needs 6 joints, this robot has {chain.n}"
     if chain.kinds[3:] != "RRR":
         return None, "the last three joints are not revolute"
+    meet = probe.option()
     centre = probe.meet((3, 4, 5))
     if centre is None:
         return None, "the last three axes do not meet in a point (no spherical wrist)"
     if not (probe.perpendicular(3, 4) and probe.perpendicular(4, 5)):
         return None, "the wrist axes are not mutually perpendicular (axis 5 ⟂ axes 4 and 6)"
-    return _positioner(probe, centre, "spherical-wrist", " + spherical wrist")
+    plan, why = _positioner(probe, centre, "spherical-wrist", " + spherical wrist")
+    if plan is None:
+        return plan, why
+    d, o4, o5, miss = wrist_offset(chain)
+    rounding = EXACT_TOL * probe.size
+    as_is = []
+    tilt = max(probe.checks[meet + 1].value, probe.checks[meet + 2].value)
+    if tilt > EXACT_TOL:
+        as_is.append(f"twists {tilt:.2g} rad off 90°")
+    if miss <= rounding and (abs(d) <= rounding or plan.position == "elbow"):
+        probe.solved_as_is(meet)  # axes 4 and 6 cross axis 5, maybe at two points
+        if abs(d) > rounding:
+            plan = replace(plan, wrist_offset=(d, o4, o5))
+            as_is.append(f"centre split by {abs(d):.2g} m along axis 5")
+    if as_is:
+        plan = replace(plan, description=f"{plan.description} ({' and '.join(as_is)}, "
+                                         "solved as they are)")
+    return plan, why
 
 
 def _positioner(
@@ -499,9 +572,8 @@ def _try(chain: Chain, tol: float, reversed_chain: bool) -> tuple[Plan | None, l
                 continue
             checks = tuple(probe.checks)
             findings.append(Finding(label, True, "", checks))
-            plan = Plan(plan.family, plan.position, plan.chain, plan.reversed, plan.point,
-                        plan.shoulder, plan.description, plan.extra, tol, probe.deviation(),
-                        checks)
+            plan = replace(plan, tol=tol, deviation=probe.deviation(), checks=checks,
+                           exact_deviation=probe.deviation(exact=True))
             return plan, findings
         findings.append(Finding(label, False, why, tuple(probe.tried + probe.checks)))
     return None, findings
@@ -521,10 +593,8 @@ def survey(robot: Robot, tol: float = GEOMETRY_TOL) -> Survey:
         plan_reversed, more = _try(chain.reversed(), tol, True)
         findings += more
         if plan_reversed is not None:
-            plan = Plan(plan_reversed.family, plan_reversed.position, plan_reversed.chain, True,
-                        plan_reversed.point, plan_reversed.shoulder,
-                        plan_reversed.description + ", solved from the tool (reversed chain)",
-                        plan_reversed.extra, tol, plan_reversed.deviation, plan_reversed.checks)
+            plan = replace(plan_reversed, reversed=True, description=plan_reversed.description
+                           + ", solved from the tool (reversed chain)")
     forward = [finding.why for finding in findings if not finding.family.endswith("chain)")]
     return Survey(plan, tuple(findings), tol, "; ".join(dict.fromkeys(forward)))
 

@@ -59,7 +59,7 @@ from dhkin._compiled.transforms import (
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
 from dhkin.ik.closed_form.assemble import ACCEPT_TOL, NEAR_DUPLICATE_TOL
-from dhkin.ik.decoupling import FREE_TOL
+from dhkin.ik.decoupling import FREE_TOL, UNREACHED_TOL
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.result import LIMIT_TOL
 from dhkin.ik.structure import Plan
@@ -74,8 +74,8 @@ FAMILY_CODES = {("spherical-wrist", "elbow"): 0, ("spherical-wrist", "shoulder-R
                 ("spherical-wrist", "shoulder-P"): 2, ("three-parallel", "elbow"): 3}
 
 # layout of the constants vector
-_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _SIZE = (
-    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113)
+_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _OFFSET, _SIZE = (
+    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113, 120)
 
 
 def family_code(plan: Plan) -> int | None:
@@ -107,6 +107,11 @@ def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
         out[_BETA] = beta
         out[_FY:_FY + 9] = (F @ tilt_rotation(beta, tilt)).ravel()
         out[_TILT:_TILT + 2] = tilt
+    if plan.wrist_offset is not None:  # (d, o4, o5): see _recentred
+        d, o4, o5 = plan.wrist_offset
+        out[_OFFSET] = d
+        out[_OFFSET + 1:_OFFSET + 4] = o4
+        out[_OFFSET + 4:_OFFSET + 7] = o5
     out[_MINV:_MINV + 16] = inverse(chain.M).ravel()
     out[_M:_M + 16] = chain.M.ravel()
     out[_LO:_LO + 6] = qlim[0]
@@ -132,23 +137,28 @@ def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> bool:
 
 
 def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
-                    sine6: float) -> tuple[float, float, float]:
-    """(θ, a, b) of a tilted wrist (:func:`dhkin.ik.decoupling.tilt_correction`)."""
+                    sine6: float) -> tuple[float, float, float, float]:
+    """(θ, a, b, sin θ) of a tilted wrist (:func:`dhkin.ik.decoupling.tilt_correction`);
+    sin θ is 0 where no middle angle reaches X (for NumPy, which says so)."""
     c4, c6 = math.sqrt(1.0 - sine4 * sine4), math.sqrt(1.0 - sine6 * sine6)
     cosine = (X[8] - sine4 * sine6) / (c4 * c6)
     kappa = c4 * sine6 - sine4 * c6 * cosine
-    sine = math.sqrt(max(sin5 * sin5 - kappa * kappa, 0.0)) / c6
+    rest = sin5 * sin5 - kappa * kappa
+    sine = math.sqrt(max(rest, 0.0)) / c6
+    theta = math.atan2(sine, cosine)
+    if rest < -UNREACHED_TOL:
+        return theta, 0.0, 0.0, 0.0
     if singular:
-        return math.atan2(sine, cosine), 0.0, 0.0
-    return (math.atan2(sine, cosine), math.atan2(kappa, c6 * sine),
-            math.atan2(c6 * sine4 - sine6 * c4 * cosine, c4 * sine))
+        return theta, 0.0, 0.0, sine
+    return (theta, math.atan2(kappa, c6 * sine),
+            math.atan2(c6 * sine4 - sine6 * c4 * cosine, c4 * sine), sine)
 
 
 def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any,
            phi_free: float, sine4: float, sine6: float, out: Any, ok: Any, slot: int) -> float:
     """One branch of the arm, ``arm`` = (θ1, θ2, θ3) with R12 R3 its rotation, and both
     wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns the sine
-    of the angle between axes 4 and 6 (of θ5 + β, untilted).
+    of the middle Euler angle θ5 + β (0 where a tilted wrist cannot reach the pose).
 
     ``sine4``, ``sine6``: the wrist's tilt (:func:`dhkin.ik.decoupling.wrist_tilt`), 0 for
     the seed's wrist; :func:`dhkin.ik.decoupling.wrist_angles` is the NumPy twin."""
@@ -160,8 +170,9 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
     X = transposed_product(rotation_product(rotation_product(R12, R3), F), B)
     phi, theta, psi, sin_t = zyz_from_rotation(X, phi_free, FREE_TOL)
     a = b = 0.0
+    sine = sin_t
     if sine4 != 0.0 or sine6 != 0.0:  # the tilted middle axis; untilted all of this is 0
-        theta, a, b = tilt_correction(X, sin_t, sin_t < FREE_TOL, sine4, sine6)
+        theta, a, b, sine = tilt_correction(X, sin_t, sin_t < FREE_TOL, sine4, sine6)
     out[slot, 3] = wrap_angle(phi - a)
     out[slot, 4] = wrap_angle(theta) - beta
     out[slot, 5] = wrap_angle(psi - b)
@@ -172,7 +183,44 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
         out[slot + 1, 3] = wrap_angle(phi + math.pi + a)
         out[slot + 1, 4] = wrap_angle(-theta) - beta
         out[slot + 1, 5] = wrap_angle(psi + math.pi + b)
-    return sin_t
+    return sine
+
+
+def _recentred(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: Any) -> None:
+    """Family 0 with its wrist centre split along axis 5 (``c[_OFFSET]`` = d): each valid
+    solution in ``cand`` solved again on its own branch, joints 1–3 placing o4 where its
+    θ6 puts it (:func:`dhkin.ik.decoupling.offset_centre`; the NumPy twin is
+    :func:`dhkin.ik.closed_form.reference._recentred`)."""
+    d = c[_OFFSET]
+    o4, o5 = vector_at(c, _OFFSET + 1), vector_at(c, _OFFSET + 4)
+    h1, h2, h3 = vector_at(c, _AXES), vector_at(c, _AXES + 3), vector_at(c, _AXES + 6)
+    h5, h6 = vector_at(c, _AXES + 12), vector_at(c, _AXES + 15)
+    p1, p2, p3 = vector_at(c, _POINTS), vector_at(c, _POINTS + 3), vector_at(c, _POINTS + 6)
+    F = rotation_at(c, _F)
+    height = dot(h2, subtract(o4, p1))
+    two = np.empty((2, 6))
+    two_ok = np.empty(2, dtype=np.bool_)
+    for s in range(8):
+        if not valid[s]:
+            continue
+        pw = add(rotate_vector(RG, subtract(o5, scale(d, rotate(h6, -cand[s, 5], h5)))), pG)
+        a, b, ok1, deg1, _, _ = rotation_in_plane(h2, h1, subtract(pw, p1), height)
+        t1 = q_ref[0] if deg1 else -(a if s < 4 else b)
+        R1 = unit_axis_rotation(h1, t1)
+        xd = subtract(add(p1, inverse_rotate_vector(R1, subtract(pw, p1))), p2)
+        u, v, ok3, _ = rotation_at_distance(h3, subtract(o4, p3), subtract(p2, p3),
+                                            math.sqrt(dot(xd, xd)))
+        t3 = u if (s // 2) % 2 == 0 else v
+        R3 = unit_axis_rotation(h3, t3)
+        y = add(p3, rotate_vector(R3, subtract(o4, p3)))
+        t2 = rotation_to(h2, subtract(y, p2), xd)
+        R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
+        _wrist(c[_BETA], R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], c[_TILT],
+               c[_TILT + 1], two, two_ok, 0)
+        w = s % 2
+        for j in range(6):
+            cand[s, j] = two[w, j]
+        valid[s] = two_ok[w]
 
 
 def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
@@ -234,6 +282,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 code = (1 if right else 0) | (2 if up else 0)
                 codes[slot] = code
                 codes[slot + 1] = code | 4
+        if c[_OFFSET] != 0.0:
+            _recentred(c, RG, pG, B, q_ref, cand, valid)
     elif family == 1 or family == 2:
         sh = vector_at(c, _S)
         dist = math.sqrt(dot(subtract(pw, sh), subtract(pw, sh)))
@@ -486,7 +536,7 @@ def kernel() -> Any:
     _kernels.announce("closed-form")
     namespace = globals()
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
-                                             "_candidates"))
+                                             "_recentred", "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # numba cannot be imported

@@ -8,12 +8,21 @@ with its masks. A spherical wrist at joints 1–3 is solved on the reversed chai
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import numpy.typing as npt
 
 from dhkin.ik import position
 from dhkin.ik.closed_form.candidates import Candidates, Label, Note
-from dhkin.ik.decoupling import FREE_TOL, wrist_angles, wrist_centre, wrist_frame, wrist_tilt
+from dhkin.ik.decoupling import (
+    FREE_TOL,
+    offset_centre,
+    wrist_angles,
+    wrist_centre,
+    wrist_frame,
+    wrist_tilt,
+)
 from dhkin.ik.parallel import planar, three_parallel
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.structure import Plan
@@ -28,7 +37,9 @@ FloatArray = npt.NDArray[np.float64]
 def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     r"""Kinematic decoupling (§4.2): wrist centre (4.10), inverse position, then ZYZ (4.13).
 
-    Every positioning branch (up to 4) times both wrist solutions: up to 8.
+    Every positioning branch (up to 4) times both wrist solutions: up to 8. A wrist
+    whose centre is split along axis 5 (``plan.wrist_offset``) solves each of them once
+    more from the centre its θ6 gives (:func:`_recentred`).
     """
     chain = plan.chain
     N = G.shape[0]
@@ -38,11 +49,15 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     m = arm.q.shape[1]
     R_wrist = xp.matrix_transpose(arm.R) @ G[:, None, :3, :3]  # (N, m, 3, 3), (4.13)
     F, beta = wrist_frame(*chain.axes[3:])
+    tilt = wrist_tilt(*chain.axes[3:])
     angles, _, sin5 = wrist_angles(R_wrist, F, beta, xp.broadcast_to(q_ref[:, None, 3], (N, m)),
-                                   wrist_tilt(*chain.axes[3:]))
-    q = xp.reshape(xp.concat([
-        xp.broadcast_to(arm.q[:, :, None, :], (N, m, 2, 3)), angles], axis=-1), (N, 2 * m, 6))
-    valid = xp.reshape(xp.broadcast_to(arm.valid[:, :, None], (N, m, 2)), (N, 2 * m))
+                                   tilt)
+    q = xp.concat([xp.broadcast_to(arm.q[:, :, None, :], (N, m, 2, 3)), angles], axis=-1)
+    valid = xp.broadcast_to(arm.valid[:, :, None], (N, m, 2))
+    if plan.wrist_offset is not None:
+        q, valid = _recentred(plan, G, q_ref, q, valid, F, beta, tilt)
+    q = xp.reshape(q, (N, 2 * m, 6))
+    valid = xp.reshape(valid, (N, 2 * m))
     labels = [Label(xp.reshape(xp.broadcast_to(label.mask[:, :, None], (N, m, 2)), (N, 2 * m)),
                     label.when_true, label.when_false) for label in arm.labels]
     flip = constant(xp, [0.0, 1.0], G) > 0.5
@@ -51,6 +66,38 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     near = xp.any((sin5 < NEAR_SINGULAR) & arm.valid, axis=1)
     singular = [*arm.singular, Note(near, lambda k: _wrist_text(float(np.min(sin5[k])), "5"))]
     return Candidates(q, owned(xp, valid), labels, singular, arm.failures)
+
+
+def _recentred(plan: Plan, G: FloatArray, q_ref: FloatArray, q: FloatArray, valid: FloatArray,
+               F: FloatArray, beta: float, tilt: tuple[float, float]
+               ) -> tuple[FloatArray, FloatArray]:
+    r"""Each solution ``q`` (N, m, 2, 6) of a wrist split along axis 5, solved again on its
+    own branch with joints 1–3 placing :math:`o_4` where its θ6 puts it
+    (:func:`dhkin.ik.decoupling.offset_centre`); the new ``q`` and ``valid`` (N, m, 2)."""
+    chain = plan.chain
+    xp = namespace(G)
+    N, m = q.shape[:2]
+    d, o4, o5 = plan.wrist_offset  # type: ignore[misc]
+    pw = offset_centre(G, o5, d, chain.axes[4], chain.axes[5], q[..., 5])  # (N, m, 2, 3)
+    rows = N * m * 2
+    repeated = xp.reshape(xp.broadcast_to(q_ref[:, None, None, :], (N, m, 2, q_ref.shape[-1])),
+                          (rows, q_ref.shape[-1]))
+    arm = position.solve(replace(plan, point=o4), xp.reshape(pw, (rows, 3)), repeated)
+    # row (k, b, w) keeps branch b of its own solve
+    own = xp.reshape(xp.broadcast_to(
+        (xp.arange(m)[:, None] == xp.arange(m)[None, :])[None, :, None, :], (N, m, 2, m)),
+        (rows, m))
+    arm_q = xp.sum(xp.where(own[..., None], arm.q, 0.0), axis=1)  # (rows, 3)
+    arm_R = xp.sum(xp.where(own[..., None, None], arm.R, 0.0), axis=1)  # (rows, 3, 3)
+    arm_valid = xp.any(own & arm.valid, axis=1)
+    G_rows = xp.reshape(xp.broadcast_to(G[:, None, None, :3, :3], (N, m, 2, 3, 3)), (rows, 3, 3))
+    R_wrist = xp.matrix_transpose(arm_R) @ G_rows
+    angles, _, _ = wrist_angles(R_wrist, F, beta, repeated[:, 3], tilt)  # (rows, 2, 3)
+    flip = xp.reshape(xp.broadcast_to(constant(xp, [0.0, 1.0], G)[None, None, :] > 0.5,
+                                      (N, m, 2)), (rows,))
+    wrist = xp.where(flip[:, None], angles[:, 1], angles[:, 0])
+    q = xp.reshape(xp.concat([arm_q, wrist], axis=-1), (N, m, 2, 6))
+    return q, valid & xp.reshape(arm_valid, (N, m, 2))
 
 
 def positioning_arm(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
