@@ -377,22 +377,28 @@ def _rtb_path(relative: str) -> Path:
 
 
 def test_rtbdata_puma560_urdf_gets_its_closed_form_exact_on_the_file():
-    """rtb-data's PUMA writes π/2 as 1.570796325 (1.8e-9 off): the closed form runs (plan and
-    method say so and how far off), 8 solutions per generic pose, each exact to 1e-10 on the
-    arm of the file, the same count as the arm typed as a DH table and as the general 6R."""
+    """rtb-data's PUMA writes π/2 as 1.570796325 (1.8e-9 off; its wrist centre splits by
+    1e-10 m along axis 5): the closed form of the arm as it is runs, with no refinement (plan
+    and method say so and how far off), 8 solutions per generic pose, each exact to 1e-12 on
+    the arm of the file, the same count as the arm typed as a DH table and as the general 6R
+    (issue 14)."""
     robot = from_urdf(_rtb_path("unimation_puma560_description/urdf/puma560_robot.urdf"))
     plan = dhkin.ik.plan(robot)
     assert plan.solver == "closed-form"
     assert plan.family == "spherical-wrist/elbow"
-    assert plan.refined
-    assert 1e-9 < plan.deviation < 1e-8
-    assert "refined by Newton" in plan.method
+    assert not plan.refined
+    assert plan.deviation <= 1e-12
+    assert 1e-9 < plan.exact_deviation < 1e-8
+    assert "refined" not in plan.method
+    assert "twists 1.8e-09 rad off 90°" in plan.method
+    assert "centre split by 1e-10 m along axis 5" in plan.method
+    assert "solved as it is by the closed form (no refinement)" in str(plan)
     _q, T = _reachable(robot, 60, 3)
     result = robot.ik(T, limits=False)
     assert result.method == plan.method
     assert np.all(result.count == 8)
-    _every_solution_exact(robot, result, T, 1e-10)
-    assert np.nanmax(result.error) <= 1e-10
+    _every_solution_exact(robot, result, T, 1e-12)
+    assert np.nanmax(result.error) <= 1e-12
     typed = _typed(robot)
     assert dhkin.ik.plan(typed).family == plan.family
     assert not dhkin.ik.plan(typed).refined
@@ -406,7 +412,7 @@ def test_rtbdata_puma560_urdf_gets_its_closed_form_exact_on_the_file():
         assert np.all(np.min(np.max(gaps, axis=-1), axis=1) < 1e-6)
     single = robot.ik(T[0], limits=False)
     assert len(single) == 8
-    assert np.max(single.error) <= 1e-10
+    assert np.max(single.error) <= 1e-12
 
 
 def test_rtbdata_puma560_urdf_at_a_tight_structure_tolerance_says_why_not():

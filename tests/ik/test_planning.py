@@ -57,12 +57,15 @@ def test_plan_of_a_redundant_arm_is_the_numerical_solver():
 
 
 def test_tolerated_deviation_is_reported_and_the_tight_tolerance_says_why_not():
-    """α off by 2e-9: closed form within the default tolerance (refined, deviation 2e-9);
-    at tol=1e-9 the plan names the property and both numbers."""
+    """α off by 2e-9: closed form within the default tolerance (deviation 2e-9, at the wrist,
+    which the closed form solves as it is: not refined, issue 14); at tol=1e-9 the plan names
+    the property and both numbers."""
     robot = puma_with_twist_error(2e-9)
     loose = dhkin.ik.plan(robot)
-    assert loose.refined
-    assert loose.deviation == pytest.approx(2e-9, rel=1e-3)
+    assert not loose.refined
+    assert loose.exact_deviation == pytest.approx(2e-9, rel=1e-3)
+    assert loose.deviation <= 1e-12
+    assert "structure within 2e-09 of exact, solved as it is" in str(loose)
     tight = dhkin.ik.plan(robot, tol=1e-9)
     assert tight.solver == "general-6r"
     assert "axes 4 and 5 are perpendicular only to 2e-09 rad; the structure tolerance is 1e-09" \
