@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
+import dhkin
 from dhkin import DHKinError, InvalidPoseError, NoClosedFormError, Robot, models
 from dhkin.ik import IKBatchResult, IKResult, solve
 from dhkin.transforms import rot_z
-from tests.ik.arms import joint_gap, random_q, unlimited
+from tests.ik.arms import as_modified, elbow_arm, joint_gap, random_q, shoulder_arm, unlimited
 
 ATOL = 1e-10
 
@@ -532,3 +533,62 @@ def test_q_near_turns_in_the_general_6r():
     robot = models.get("jaco")
     q = np.array([0.3, 2.9, 1.0, 0.4, 1.2, 5.0])  # joint 6 unlimited: 5.0 is its own turn
     assert np.allclose(robot.ik(robot.fk(q), q_near=q).q[0], q, atol=1e-9)
+
+
+def _wrist_twists_off(robot: Robot, error: float, rng: np.random.Generator) -> Robot:
+    """``robot`` with the twists α3, α4, α5 moved by up to ``error`` [rad] each (a file that
+    prints π/2 to 9 digits), base and tool kept."""
+    rows = np.array(robot.table)
+    rows[2:5, 1] += error * rng.uniform(-1.0, 1.0, size=3)
+    return Robot.from_table(rows, joints=robot.kinds, base=robot.base, tool=robot.tool)
+
+
+@pytest.mark.parametrize("numba", [True, False])
+@pytest.mark.parametrize("error", [1e-9, 1e-8, 1e-7])
+@pytest.mark.parametrize("make", [elbow_arm, lambda rng: shoulder_arm(rng, prismatic=False)],
+                         ids=["elbow", "shoulder"])
+def test_wrist_twists_off_90_degrees_are_solved_as_they_are(make, error, numba, monkeypatch):
+    """Wrist twists 1e-9..1e-7 off ±90° in either convention (issue 14): the closed form of
+    the arm as it is, not refined, every solution exact to 1e-12, the pose's own q among
+    them, as many as the general 6R finds; compiled and NumPy alike."""
+    from dhkin.ik import general6r
+
+    if not numba:
+        monkeypatch.setenv("DHKIN_NUMBA", "0")
+    rng = np.random.default_rng(int(error * 1e10) + 5)
+    standard = _wrist_twists_off(make(rng), error, rng)
+    for robot in (standard, as_modified(standard)):
+        plan = dhkin.ik.plan(robot)
+        assert plan.solver == "closed-form"
+        assert not plan.refined
+        assert 0.0 < plan.exact_deviation <= error
+        q = random_q(robot, rng, 30)
+        T = robot.fk(q)
+        result = robot.ik(T, limits=False)
+        assert "refined" not in result.method
+        rows = np.nonzero(result.valid)
+        assert np.max(np.abs(robot.fk(result.q[rows]) - T[rows[0]])) <= 1e-12
+        for k in range(30):
+            assert np.min(joint_gap(robot, result.q[k][result.valid[k]], q[k])) < 1e-9
+        general = general6r.solve(robot, T[:3], limits=False)
+        assert np.array_equal(general.count, result.count[:3])
+
+
+@pytest.mark.parametrize("numba", [True, False])
+def test_tilted_wrist_at_theta5_zero_is_still_flagged_singular(numba, monkeypatch):
+    """The PUMA with wrist twists 2e-9 off 90°: at θ5 = 0 (axes 4, 5, 6 in one plane) the
+    result is singular with the wrist's reason, and its solutions reproduce the pose."""
+    if not numba:
+        monkeypatch.setenv("DHKIN_NUMBA", "0")
+    rows = np.array(models.puma560().table)
+    rows[2:5, 1] -= 2e-9 * np.sign(rows[2:5, 1])
+    robot = Robot.from_table(rows)
+    q = np.array([0.2, 0.4, -0.3, 0.5, -rows[4, 3], -0.2])
+    for single in (True, False):
+        result = robot.ik(robot.fk(q) if single else robot.fk(q)[None], limits=False)
+        if not single:
+            assert result.singular.tolist() == [True]
+            result = result[0]
+        assert result.singular
+        assert "the wrist is singular" in result.reason
+        assert np.max(np.abs(robot.fk(result.q) - robot.fk(q))) <= 1e-10

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dhkin import NoClosedFormError, Robot, models
-from dhkin.ik.structure import chain_of, closed_form, intersection
+from dhkin.ik.structure import chain_of, closed_form, intersection, wrist_offset
 from tests.ik.arms import as_modified, elbow_arm, pieper_arm, scara_arm, shoulder_arm, ur_arm
 
 DEG = np.pi / 180
@@ -106,3 +106,65 @@ def test_no_closed_form_names_the_missing_property(name):
     with pytest.raises(NoClosedFormError, match="no closed-form") as error:
         closed_form(robot)
     assert "spherical wrist" in error.value.missing or "not revolute" in error.value.missing
+
+
+def _with_split(robot: Robot, d5: float) -> Robot:
+    rows = np.array(robot.table)
+    rows[4, 2] = d5
+    return Robot.from_table(rows, joints=robot.kinds, base=robot.base, tool=robot.tool)
+
+
+@pytest.mark.parametrize("numba", [True, False])
+def test_wrist_centre_split_along_axis_5_is_solved_as_it_is(numba, monkeypatch):
+    """d5 = 1e-10 m (rtb-data's PUMA file, issue 14): axes 4 and 6 cross axis 5 1e-10 m
+    apart; wrist_offset measures it, the elbow plan takes it as it is (no refinement: the
+    meet check is exact, the method says by how much) and every solution is exact to 1e-12."""
+    if not numba:
+        monkeypatch.setenv("DHKIN_NUMBA", "0")
+    robot = _with_split(models.puma560(), 1e-10)
+    d, o4, o5, miss = wrist_offset(chain_of(robot))
+    assert abs(d) == pytest.approx(1e-10, rel=1e-6)
+    assert miss < 1e-15
+    np.testing.assert_allclose(o5 - o4, d * chain_of(robot).axes[4], atol=1e-16)
+    plan = closed_form(robot)
+    assert plan.wrist_offset is not None and plan.wrist_offset[0] == d
+    assert plan.deviation <= 1e-12
+    assert plan.exact_deviation == pytest.approx(5e-11, rel=0.1)  # the centre's miss
+    assert plan.checks[0].exact and plan.checks[0].name == "axes 4, 5 and 6 meet in a point"
+    assert "centre split by 1e-10 m along axis 5" in plan.description
+    q = np.random.default_rng(3).uniform(-2, 2, size=(40, 6))
+    T = robot.fk(q)
+    result = robot.ik(T, limits=False)
+    assert np.all(result.count == 8)
+    rows = np.nonzero(result.valid)
+    assert np.max(np.abs(robot.fk(result.q[rows]) - T[rows[0]])) <= 1e-12
+
+
+def test_wrist_centre_split_beyond_what_the_closed_form_takes_is_refined():
+    """A split the closed form does not take as it is keeps its deviation (refined): 1e-6 m
+    on the elbow arm (above SPLIT_MAX), 1e-10 m on the Stanford arm (no elbow)."""
+    far = closed_form(_with_split(models.puma560(), 1e-6))
+    assert far.wrist_offset is None
+    assert far.deviation == pytest.approx(5e-7, rel=0.1)
+    stanford = closed_form(_with_split(models.stanford(), 1e-10))
+    assert stanford.position == "shoulder"
+    assert stanford.wrist_offset is None
+    assert stanford.deviation == pytest.approx(5e-11, rel=0.1)
+    assert not stanford.checks[0].exact
+
+
+def test_wrist_twists_off_90_degrees_are_exact_checks():
+    """The perpendicular checks of a wrist are solved as they are (the tilted wrist): they
+    count in exact_deviation, not in deviation, and say so in words."""
+    rows = np.array(models.puma560().table)
+    rows[3, 1] += 3e-9
+    plan = closed_form(Robot.from_table(rows))
+    perpendicular = [check for check in plan.checks if "perpendicular" in check.name]
+    assert perpendicular and all(check.exact for check in perpendicular)
+    assert plan.deviation <= 1e-12
+    assert plan.exact_deviation == pytest.approx(3e-9, rel=1e-3)
+    assert "solved as it is" in str(perpendicular[0])
+    assert "twists 3e-09 rad off 90°" in plan.description
+    assert closed_form(models.puma560()).exact_deviation == 0.0
+    assert closed_form(models.puma560()).description == \
+        "articulated arm (axes 2 ∥ 3) + spherical wrist"

@@ -29,7 +29,7 @@ from dhkin.robot import Robot
 from dhkin.tolerances import EXACT_TOL, GEOMETRY_TOL
 from dhkin.transforms import inverse
 
-__all__ = ["GEOMETRY_TOL", "Chain", "Check", "Finding", "Plan", "Survey", "chain_of",
+__all__ = ["GEOMETRY_TOL", "SPLIT_MAX", "Chain", "Check", "Finding", "Plan", "Survey", "chain_of",
            "closed_form", "intersection", "survey", "wrist_offset"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -130,6 +130,13 @@ def intersection(
     if found is None or found[1] > tol * _size(chain):
         return None
     return found[0]
+
+
+SPLIT_MAX = 1e-7
+"""Largest split of a wrist centre along axis 5 [m per metre of the arm's size] that the
+closed form solves as it is (:func:`dhkin.ik.decoupling.offset_centre`: one more pass per
+solution, exact to about the split squared over the arm's size, 1e-14 here). A larger
+split within the structure tolerance is refined by Newton (:mod:`dhkin.ik.refine`)."""
 
 
 def _nearest_on(p: FloatArray, h: FloatArray, q: FloatArray,
@@ -379,7 +386,8 @@ def _spherical_wrist(probe: _Probe) -> tuple[Plan | None, str]:
     tilt = max(probe.checks[meet + 1].value, probe.checks[meet + 2].value)
     if tilt > EXACT_TOL:
         as_is.append(f"twists {tilt:.2g} rad off 90°")
-    if miss <= rounding and (abs(d) <= rounding or plan.position == "elbow"):
+    if miss <= rounding and (abs(d) <= rounding
+                             or (plan.position == "elbow" and abs(d) <= SPLIT_MAX * probe.size)):
         probe.solved_as_is(meet)  # axes 4 and 6 cross axis 5, maybe at two points
         if abs(d) > rounding:
             plan = replace(plan, wrist_offset=(d, o4, o5))
