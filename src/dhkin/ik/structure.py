@@ -132,11 +132,12 @@ def intersection(
     return found[0]
 
 
-SPLIT_MAX = 1e-7
+SPLIT_MAX = 1e-9
 """Largest split of a wrist centre along axis 5 [m per metre of the arm's size] that the
-closed form solves as it is (:func:`dhkin.ik.decoupling.offset_centre`: one more pass per
-solution, exact to about the split squared over the arm's size, 1e-14 here). A larger
-split within the structure tolerance is refined by Newton (:mod:`dhkin.ik.refine`)."""
+closed form solves as it is (:func:`dhkin.ik.decoupling.offset_centre`: one first-order
+step per solution in the compiled kernel, a second pass per solution in NumPy, each exact
+to about the split squared over the arm's size). A larger split within the structure
+tolerance is refined by Newton (:mod:`dhkin.ik.refine`)."""
 
 
 def _nearest_on(p: FloatArray, h: FloatArray, q: FloatArray,

@@ -74,8 +74,15 @@ FAMILY_CODES = {("spherical-wrist", "elbow"): 0, ("spherical-wrist", "shoulder-R
                 ("spherical-wrist", "shoulder-P"): 2, ("three-parallel", "elbow"): 3}
 
 # layout of the constants vector
-_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _OFFSET, _SIZE = (
-    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113, 120)
+_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _OFFSET = (
+    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113)
+_SPLIT_SIZE, _SIZE = 120, 121
+
+SPLIT_STEPS = 100.0
+"""Largest step of :func:`_recentred` [rad or m, times the split d per metre of the arm's
+size] kept in the kernel; what the first-order step leaves grows as the step cubed over d,
+and a larger step (near a singular pose) has the branch solved again instead
+(:func:`_resolved`)."""
 
 
 def family_code(plan: Plan) -> int | None:
@@ -112,6 +119,7 @@ def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
         out[_OFFSET] = d
         out[_OFFSET + 1:_OFFSET + 4] = o4
         out[_OFFSET + 4:_OFFSET + 7] = o5
+        out[_SPLIT_SIZE] = max(1.0, float(np.max(np.abs(chain.points))))
     out[_MINV:_MINV + 16] = inverse(chain.M).ravel()
     out[_M:_M + 16] = chain.M.ravel()
     out[_LO:_LO + 6] = qlim[0]
@@ -186,11 +194,65 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
     return sine
 
 
-def _recentred(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: Any) -> None:
-    """Family 0 with its wrist centre split along axis 5 (``c[_OFFSET]`` = d): each valid
-    solution in ``cand`` solved again on its own branch, joints 1–3 placing o4 where its
-    θ6 puts it (:func:`dhkin.ik.decoupling.offset_centre`; the NumPy twin is
-    :func:`dhkin.ik.closed_form.reference._recentred`)."""
+def _recentred(c: Any, RG: Any, o5: Any, h6w: Any, R1: Any, R12: Any, R3: Any, pw: Any,
+               shoulder: Any, elbow: Any, cand: Any, slot: int) -> bool:
+    r"""Solutions ``slot``, ``slot + 1`` of family 0 moved onto a wrist whose centre is split
+    by d along axis 5 (``c[_OFFSET]``, :func:`dhkin.ik.structure.wrist_offset`).
+
+    The decoupling placed the wrist centre c at ``pw``; joints 1–3 must put :math:`o_4`
+    at :math:`G(o_5 - d\, \mathrm{rot}(h_6, -\theta_6) h_5)` instead
+    (:func:`dhkin.ik.decoupling.offset_centre`), a gap δ of about d. The joints 1–3 that
+    close it to first order solve :math:`\sum_i (h_i \times (o_4 - p_i))\, \Delta\theta_i
+    = \delta` (world axes of the solution), and joints 4–6 undo the turn that adds,
+    :math:`\sum_{i \ge 4} h_i \Delta\theta_i = -\sum_{i \le 3} h_i \Delta\theta_i`
+    (they turn about lines through :math:`o_4` and :math:`o_5`, so δ stays closed).
+    What is left grows as the cube of the steps over d: about 1e-20 m for rtb-data's
+    PUMA 560 (d = 1e-10 m, steps of about d); near a singular pose the steps grow, and a
+    step of joints 1–3 above :data:`SPLIT_STEPS` times d / (the arm's size) returns True:
+    the caller then solves the branch again from that centre (:func:`_resolved`, as the
+    NumPy twin :func:`dhkin.ik.closed_form.reference._recentred` always does).
+    :data:`dhkin.ik.structure.SPLIT_MAX` bounds d."""
+    d = c[_OFFSET]
+    h1, h2, h3 = vector_at(c, _AXES), vector_at(c, _AXES + 3), vector_at(c, _AXES + 6)
+    R123 = rotation_product(R12, R3)
+    o4 = add(pw, rotate_vector(R123, subtract(vector_at(c, _OFFSET + 1), vector_at(c, _C))))
+    h2w, h3w = rotate_vector(R1, h2), rotate_vector(R12, h3)
+    j1 = cross(h1, subtract(o4, vector_at(c, _POINTS)))
+    j2 = cross(h2w, subtract(o4, shoulder))
+    j3 = cross(h3w, subtract(o4, elbow))
+    a1, a2, a3 = cross(j2, j3), cross(j3, j1), cross(j1, j2)  # Cramer's rule, shared
+    det = dot(j1, a1)
+    h4w = rotate_vector(R123, vector_at(c, _AXES + 9))
+    # axis 5 of the no-flip solution; the flip's is its opposite (to the wrist's tilt)
+    h5w = rotate_vector(RG, rotate(vector_at(c, _AXES + 15), -cand[slot, 5],
+                                   vector_at(c, _AXES + 12)))
+    b1, b2, b3 = cross(h5w, h6w), cross(h6w, h4w), cross(h4w, h5w)
+    det_w = dot(h4w, b1)
+    largest = SPLIT_STEPS * abs(d) / c[_SPLIT_SIZE]
+    far = False
+    for w in range(2):
+        sign = 1.0 if w == 0 else -1.0
+        gap = subtract(subtract(o5, scale(sign * d, h5w)), o4)
+        d1, d2, d3 = dot(gap, a1) / det, dot(gap, a2) / det, dot(gap, a3) / det
+        turn = add(add(scale(d1, h1), scale(d2, h2w)), scale(d3, h3w))
+        cand[slot + w, 0] += d1
+        cand[slot + w, 1] += d2
+        cand[slot + w, 2] += d3
+        cand[slot + w, 3] -= dot(turn, b1) / det_w
+        cand[slot + w, 4] -= sign * dot(turn, b2) / det_w
+        cand[slot + w, 5] -= dot(turn, b3) / det_w
+        if not max(abs(d1), abs(d2), abs(d3)) <= largest:
+            far = True
+    return far
+
+
+def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: Any,
+              slot: int) -> None:
+    """Solutions ``slot``, ``slot + 1`` of family 0 with its wrist centre split along axis 5
+    (``c[_OFFSET]`` = d) solved again on their own branch, joints 1–3 placing o4 where
+    their θ6 puts it (:func:`dhkin.ik.decoupling.offset_centre`), as the NumPy twin
+    :func:`dhkin.ik.closed_form.reference._recentred` does: exact where the first-order
+    step of :func:`_recentred` is not (near a singular pose)."""
     d = c[_OFFSET]
     o4, o5 = vector_at(c, _OFFSET + 1), vector_at(c, _OFFSET + 4)
     h1, h2, h3 = vector_at(c, _AXES), vector_at(c, _AXES + 3), vector_at(c, _AXES + 6)
@@ -200,7 +262,7 @@ def _recentred(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: A
     height = dot(h2, subtract(o4, p1))
     two = np.empty((2, 6))
     two_ok = np.empty(2, dtype=np.bool_)
-    for s in range(8):
+    for s in range(slot, slot + 2):
         if not valid[s]:
             continue
         pw = add(rotate_vector(RG, subtract(o5, scale(d, rotate(h6, -cand[s, 5], h5)))), pG)
@@ -255,6 +317,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                                                     dot(h2, subtract(point, p1)))
         if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:
             delicate = True
+        o5w = add(rotate_vector(RG, vector_at(c, _OFFSET + 4)), pG)  # a split wrist's o5, h6
+        h6w = rotate_vector(RG, h6)
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
             R1 = unit_axis_rotation(h1, t1)
@@ -282,8 +346,9 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 code = (1 if right else 0) | (2 if up else 0)
                 codes[slot] = code
                 codes[slot + 1] = code | 4
-        if c[_OFFSET] != 0.0:
-            _recentred(c, RG, pG, B, q_ref, cand, valid)
+                if c[_OFFSET] != 0.0 and _recentred(c, RG, o5w, h6w, R1, R12, R3, pw,
+                                                    shoulder, elbow, cand, slot):
+                    _resolved(c, RG, pG, B, q_ref, cand, valid, slot)  # near singular
     elif family == 1 or family == 2:
         sh = vector_at(c, _S)
         dist = math.sqrt(dot(subtract(pw, sh), subtract(pw, sh)))
@@ -536,7 +601,8 @@ def kernel() -> Any:
     _kernels.announce("closed-form")
     namespace = globals()
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
-                                             "_recentred", "_candidates"))
+                                             "_recentred", "_resolved",
+                                             "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # numba cannot be imported
