@@ -130,7 +130,7 @@ def test_offset_centre_is_where_joints_1_to_3_put_o4():
     rows[4, 2] = 2e-4  # d5
     robot = Robot.from_table(rows)
     chain = chain_of(robot)
-    d, o4, o5, miss = wrist_offset(chain)
+    d, _o4, o5, miss = wrist_offset(chain)
     assert d == pytest.approx(2e-4, rel=1e-9) or d == pytest.approx(-2e-4, rel=1e-9)
     assert miss < 1e-15
     q = np.random.default_rng(2).uniform(-2, 2, size=(5, 6))

@@ -127,10 +127,12 @@ def test_wrist_centre_split_along_axis_5_is_solved_as_it_is(numba, monkeypatch):
     assert miss < 1e-15
     np.testing.assert_allclose(o5 - o4, d * chain_of(robot).axes[4], atol=1e-16)
     plan = closed_form(robot)
-    assert plan.wrist_offset is not None and plan.wrist_offset[0] == d
+    assert plan.wrist_offset is not None
+    assert plan.wrist_offset[0] == d
     assert plan.deviation <= 1e-12
     assert plan.exact_deviation == pytest.approx(5e-11, rel=0.1)  # the centre's miss
-    assert plan.checks[0].exact and plan.checks[0].name == "axes 4, 5 and 6 meet in a point"
+    assert plan.checks[0].exact
+    assert plan.checks[0].name == "axes 4, 5 and 6 meet in a point"
     assert "centre split by 1e-10 m along axis 5" in plan.description
     q = np.random.default_rng(3).uniform(-2, 2, size=(40, 6))
     T = robot.fk(q)
@@ -160,7 +162,8 @@ def test_wrist_twists_off_90_degrees_are_exact_checks():
     rows[3, 1] += 3e-9
     plan = closed_form(Robot.from_table(rows))
     perpendicular = [check for check in plan.checks if "perpendicular" in check.name]
-    assert perpendicular and all(check.exact for check in perpendicular)
+    assert perpendicular
+    assert all(check.exact for check in perpendicular)
     assert plan.deviation <= 1e-12
     assert plan.exact_deviation == pytest.approx(3e-9, rel=1e-3)
     assert "solved as it is" in str(perpendicular[0])
