@@ -1,9 +1,10 @@
 """A robot file nobody here wrote against the built-in model of the same arm (issue 14).
 
-rtb-data's ``puma560_robot.urdf`` writes π/2 as ``1.570796325`` (1.8e-9 off): its
-structure holds within the structure tolerance but not exactly, so dhkin solves it
-in closed form and refines every solution by Newton on the exact arm
-(:mod:`dhkin.ik.refine`). This prints, for it and for ``dhkin.models.puma560()``:
+rtb-data's ``puma560_robot.urdf`` writes π/2 as ``1.570796325`` (1.8e-9 off; its
+wrist centre splits by 1e-10 m along axis 5): its structure holds within the
+structure tolerance but not exactly, and dhkin solves the arm as it is in closed form
+(a tilted wrist, the split closed from θ6), with no Newton refinement. This prints,
+for it and for ``dhkin.models.puma560()``:
 the solver (``dhkin.ik.plan``), time per pose one pose per call and in one batched
 call, solutions per pose and the worst pose error (position [m] + angle [rad]) of
 every solution, and the ratio of the URDF's time to the model's (target: 1.2 at

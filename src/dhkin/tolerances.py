@@ -14,7 +14,9 @@ last bit. The same number serves
 
 so that what ``from_urdf`` accepts as parallel, the structure check accepts too.
 A structure accepted within the tolerance but not exactly (a deviation above
-:data:`EXACT_TOL`) is solved in closed form on the arm as it is, and every solution
+:data:`EXACT_TOL`) is solved in closed form on the arm as it is. Where the closed form
+takes the deviation exactly (a spherical wrist's twists off 90°, its centre split along
+axis 5: :attr:`dhkin.ik.structure.Check.exact`) that is all; otherwise every solution
 that misses the pose by more than :data:`SOLUTION_TOL` is refined by Newton steps on
 the exact forward kinematics until it reproduces the pose to that; a pose where that
 fails is handed to the solver of
@@ -66,7 +68,8 @@ EXACT_TOL = 1e-12
 exact (rounding of a table typed with π/2 as ``np.pi / 2``): the closed-form solutions
 are used as computed. Above it, and up to :data:`GEOMETRY_TOL`, each solution that
 misses the pose by more than :data:`SOLUTION_TOL` is refined by Newton steps on the
-exact forward kinematics."""
+exact forward kinematics, unless the closed form takes the deviation as it is (a
+spherical wrist's twists and a split of its centre along axis 5)."""
 
 SOLUTION_TOL = 1e-10
 """Pose error [m + rad, per metre of the arm's size] that every refined closed-form

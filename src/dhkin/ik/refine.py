@@ -1,10 +1,12 @@
 r"""Closed-form solutions of a structure accepted within tolerance, made exact on the arm.
 
-A robot file that prints π/2 as ``1.570796325`` has wrist axes perpendicular only to
-1.8e-9 rad. :mod:`dhkin.ik.structure` accepts such a structure within
-:data:`dhkin.tolerances.GEOMETRY_TOL` and the closed form runs on the arm as it is,
-as if the structure were exact; its solutions may then miss the pose by about the
-deviation times the arm's size. :func:`refine` takes every solution that misses by
+A robot file that prints π/2 as ``1.570796325`` has axes parallel or perpendicular
+only to 1.8e-9 rad. :mod:`dhkin.ik.structure` accepts such a structure within
+:data:`dhkin.tolerances.GEOMETRY_TOL` and the closed form runs on the arm as it is.
+A spherical wrist's twists and a split of its centre along axis 5 it solves exactly
+(:attr:`dhkin.ik.structure.Check.exact`: not refined); for any other deviation (axes 2
+and 3 parallel only to 1e-7, say) it runs as if the structure were exact, and its
+solutions may then miss the pose by about the deviation times the arm's size. :func:`refine` takes every solution that misses by
 more than :data:`dhkin.tolerances.SOLUTION_TOL` the rest of the way with
 Newton steps :math:`\Delta q = J^{-1} e` on the exact forward kinematics (the
 compiled polish of :func:`dhkin.ik.polish.newton_polish` where it runs, else
@@ -47,7 +49,8 @@ NEWTON_STEPS = 6
 
 
 def needed(plan: Plan) -> bool:
-    """The plan tolerated a deviation from its structure beyond rounding."""
+    """The plan tolerated a deviation from its structure beyond rounding that the closed
+    form does not solve as it is (:attr:`dhkin.ik.structure.Plan.deviation`)."""
     return plan.deviation > EXACT_TOL
 
 
