@@ -210,7 +210,7 @@ def _recentred(c: Any, RG: Any, o5: Any, h6w: Any, R1: Any, R12: Any, R3: Any, p
     PUMA 560 (d = 1e-10 m, steps of about d); near a singular pose the steps grow, and a
     step of joints 1–3 above :data:`SPLIT_STEPS` times d / (the arm's size) returns True:
     the caller then solves the branch again from that centre (:func:`_resolved`, as the
-    NumPy twin :func:`dhkin.ik.closed_form.reference._recentred` always does).
+    NumPy twin :func:`dhkin.ik.closed_form.reference._resolved` always does).
     :data:`dhkin.ik.structure.SPLIT_MAX` bounds d."""
     d = c[_OFFSET]
     h1, h2, h3 = vector_at(c, _AXES), vector_at(c, _AXES + 3), vector_at(c, _AXES + 6)
@@ -251,7 +251,7 @@ def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: An
     """Solutions ``slot``, ``slot + 1`` of family 0 with its wrist centre split along axis 5
     (``c[_OFFSET]`` = d) solved again on their own branch, joints 1–3 placing o4 where
     their θ6 puts it (:func:`dhkin.ik.decoupling.offset_centre`), as the NumPy twin
-    :func:`dhkin.ik.closed_form.reference._recentred` does: exact where the first-order
+    :func:`dhkin.ik.closed_form.reference._resolved` does: exact where the first-order
     step of :func:`_recentred` is not (near a singular pose)."""
     d = c[_OFFSET]
     o4, o5 = vector_at(c, _OFFSET + 1), vector_at(c, _OFFSET + 4)

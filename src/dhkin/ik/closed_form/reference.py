@@ -39,7 +39,7 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
 
     Every positioning branch (up to 4) times both wrist solutions: up to 8. A wrist
     whose centre is split along axis 5 (``plan.wrist_offset``) solves each of them once
-    more from the centre its θ6 gives (:func:`_recentred`).
+    more from the centre its θ6 gives (:func:`_resolved`).
     """
     chain = plan.chain
     N = G.shape[0]
@@ -55,7 +55,7 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     q = xp.concat([xp.broadcast_to(arm.q[:, :, None, :], (N, m, 2, 3)), angles], axis=-1)
     valid = xp.broadcast_to(arm.valid[:, :, None], (N, m, 2))
     if plan.wrist_offset is not None:
-        q, valid = _recentred(plan, G, q_ref, q, valid, F, beta, tilt)
+        q, valid = _resolved(plan, G, q_ref, q, valid, F, beta, tilt)
     q = xp.reshape(q, (N, 2 * m, 6))
     valid = xp.reshape(valid, (N, 2 * m))
     labels = [Label(xp.reshape(xp.broadcast_to(label.mask[:, :, None], (N, m, 2)), (N, 2 * m)),
@@ -68,7 +68,7 @@ def spherical_wrist(plan: Plan, G: FloatArray, q_ref: FloatArray) -> Candidates:
     return Candidates(q, owned(xp, valid), labels, singular, arm.failures)
 
 
-def _recentred(plan: Plan, G: FloatArray, q_ref: FloatArray, q: FloatArray, valid: FloatArray,
+def _resolved(plan: Plan, G: FloatArray, q_ref: FloatArray, q: FloatArray, valid: FloatArray,
                F: FloatArray, beta: float, tilt: tuple[float, float]
                ) -> tuple[FloatArray, FloatArray]:
     r"""Each solution ``q`` (N, m, 2, 6) of a wrist split along axis 5, solved again on its
