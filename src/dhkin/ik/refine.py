@@ -6,10 +6,11 @@ only to 1.8e-9 rad. :mod:`dhkin.ik.structure` accepts such a structure within
 A spherical wrist's twists and a split of its centre along axis 5 it solves exactly
 (:attr:`dhkin.ik.structure.Check.exact`: not refined); for any other deviation (axes 2
 and 3 parallel only to 1e-7, say) it runs as if the structure were exact, and its
-solutions may then miss the pose by about the deviation times the arm's size. :func:`refine` takes every solution that misses by
-more than :data:`dhkin.tolerances.SOLUTION_TOL` the rest of the way with
-Newton steps :math:`\Delta q = J^{-1} e` on the exact forward kinematics (the
-compiled polish of :func:`dhkin.ik.polish.newton_polish` where it runs, else
+solutions may then miss the pose by about the deviation times the arm's size.
+:func:`refine` takes every solution that misses by more than
+:data:`dhkin.tolerances.SOLUTION_TOL` the rest of the way with Newton steps
+:math:`\Delta q = J^{-1} e` on the exact forward kinematics (the compiled polish of
+:func:`dhkin.ik.polish.newton_polish` where it runs, else
 :func:`dhkin.ik.polish.polish`), and certifies them: every solution must reproduce
 the pose to :data:`dhkin.tolerances.SOLUTION_TOL` (per metre of the arm's size). A
 pose where one does not is solved by the general 6R (:mod:`dhkin.ik.general6r`)
