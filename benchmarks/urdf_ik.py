@@ -10,7 +10,9 @@ call, solutions per pose and the worst pose error (position [m] + angle [rad]) o
 every solution, and the ratio of the URDF's time to the model's (target: 1.2 at
 most). Joint limits are off (``limits=False``): the two files limit the joints
 differently, and poses without a solution inside the limits cost the explanation of
-why. Times are the best of three runs.
+why. Times are the best of three runs, with the compiled kernels made first
+(``dhkin.compile()``, where numba is installed): otherwise the first robot measured
+runs NumPy until the size rule of ``DHKIN_NUMBA`` unset decides to compile.
 
 Usage: ``python benchmarks/urdf_ik.py [--single 2000] [--batch 20000]``
 (needs ``rtb-data``: ``pip install ".[compare]"``).
@@ -19,6 +21,7 @@ Usage: ``python benchmarks/urdf_ik.py [--single 2000] [--batch 20000]``
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from pathlib import Path
 
@@ -59,6 +62,9 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=20000)
     args = parser.parse_args()
     import rtbdata
+
+    with contextlib.suppress(ImportError):  # no numba: both robots run NumPy
+        dhkin.compile()
 
     path = (Path(rtbdata.__file__).parent / "xacro" / "unimation_puma560_description" / "urdf"
             / "puma560_robot.urdf")
