@@ -1,15 +1,18 @@
 """A robot file nobody here wrote against the built-in model of the same arm (issue 14).
 
-rtb-data's ``puma560_robot.urdf`` writes π/2 as ``1.570796325`` (1.8e-9 off): its
-structure holds within the structure tolerance but not exactly, so dhkin solves it
-in closed form and refines every solution by Newton on the exact arm
-(:mod:`dhkin.ik.refine`). This prints, for it and for ``dhkin.models.puma560()``:
+rtb-data's ``puma560_robot.urdf`` writes π/2 as ``1.570796325`` (1.8e-9 off; its
+wrist centre splits by 1e-10 m along axis 5): its structure holds within the
+structure tolerance but not exactly, and dhkin solves the arm as it is in closed form
+(a tilted wrist, the split closed from θ6), with no Newton refinement. This prints,
+for it and for ``dhkin.models.puma560()``:
 the solver (``dhkin.ik.plan``), time per pose one pose per call and in one batched
 call, solutions per pose and the worst pose error (position [m] + angle [rad]) of
 every solution, and the ratio of the URDF's time to the model's (target: 1.2 at
 most). Joint limits are off (``limits=False``): the two files limit the joints
 differently, and poses without a solution inside the limits cost the explanation of
-why. Times are the best of three runs.
+why. Times are the best of three runs, with the compiled kernels made first
+(``dhkin.compile()``, where numba is installed): otherwise the first robot measured
+runs NumPy until the size rule of ``DHKIN_NUMBA`` unset decides to compile.
 
 Usage: ``python benchmarks/urdf_ik.py [--single 2000] [--batch 20000]``
 (needs ``rtb-data``: ``pip install ".[compare]"``).
@@ -18,6 +21,7 @@ Usage: ``python benchmarks/urdf_ik.py [--single 2000] [--batch 20000]``
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from pathlib import Path
 
@@ -58,6 +62,9 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=20000)
     args = parser.parse_args()
     import rtbdata
+
+    with contextlib.suppress(ImportError):  # no numba: both robots run NumPy
+        dhkin.compile()
 
     path = (Path(rtbdata.__file__).parent / "xacro" / "unimation_puma560_description" / "urdf"
             / "puma560_robot.urdf")

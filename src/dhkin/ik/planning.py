@@ -54,9 +54,10 @@ class SolverPlan:
     tol : float
         The structure tolerance the decision was made at.
     deviation : float or None
-        The largest deviation from the family's structure that was tolerated [rad, or
-        m per metre of the arm's size]; above :data:`dhkin.tolerances.EXACT_TOL`
-        every solution is refined by Newton on the exact arm.
+        The largest deviation from the family's structure that was tolerated and that
+        the closed form does not solve as it is [rad, or m per metre of the arm's size];
+        above :data:`dhkin.tolerances.EXACT_TOL` every solution is refined by Newton on
+        the exact arm.
     refined : bool
         The closed-form solutions are refined (the structure holds within ``tol``,
         not exactly).
@@ -74,6 +75,10 @@ class SolverPlan:
         7-joint arm (``fixed={k: value}``, CLI ``--fixed K=V``: the method of the
         6-joint chain left), and ``"q_near"`` (what ``"auto"`` does given ``q_near``).
         Empty for six joints or fewer.
+    exact_deviation : float
+        The largest deviation from the family's structure that the closed form solves
+        as it is, with no refinement (a wrist's twists off 90°, its centre split along
+        axis 5: :attr:`dhkin.ik.structure.Check.exact`) [rad, or m per metre of size].
     """
 
     robot: str
@@ -86,6 +91,7 @@ class SolverPlan:
     findings: tuple[Finding, ...]
     calibrated: Any = None
     redundant: dict[str, str] = field(default_factory=dict)
+    exact_deviation: float = 0.0
 
     def __str__(self) -> str:
         lines = [f"IK plan for {self.robot}, structure tolerance {self.tol:.2g}:"]
@@ -99,6 +105,10 @@ class SolverPlan:
                     f"  tolerated deviation {self.deviation:.2g} (above {EXACT_TOL:g}): every "
                     f"solution is refined by Newton on the exact arm to {SOLUTION_TOL:g}; "
                     "a pose where that fails goes to the general 6R")
+            elif self.exact_deviation > EXACT_TOL:
+                lines.append(
+                    f"  structure within {self.exact_deviation:.2g} of exact, solved as it is by "
+                    "the closed form (no refinement)")
             else:
                 lines.append(f"  exact structure (deviation {self.deviation:.2g})")
         else:
@@ -128,6 +138,7 @@ class SolverPlan:
         return {
             "solver": self.solver, "method": self.method, "family": self.family,
             "tol": self.tol, "deviation": self.deviation, "refined": self.refined,
+            "exact_deviation": self.exact_deviation,
             "findings": [finding.as_dict() for finding in self.findings],
             "calibrated": None if self.calibrated is None else _describe(self.calibrated),
             "redundant": dict(self.redundant),
@@ -195,7 +206,8 @@ def _plan(robot: Robot, tol: float) -> SolverPlan:
         refined = refine.needed(chosen)
         method = refine.method_of(chosen) if refined else f"closed-form: {chosen.description}"
         return SolverPlan(label, "closed-form", method, f"{chosen.family}/{chosen.position}",
-                          tol, chosen.deviation, refined, found.findings, calibrated)
+                          tol, chosen.deviation, refined, found.findings, calibrated,
+                          chosen.exact_deviation)
     from dhkin.ik import general6r
 
     if calibrated is not None:

@@ -66,7 +66,7 @@ from dhkin._compiled.transforms import (
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
 from dhkin._validate import MAX_LENGTH
 from dhkin.ik.closed_form.assemble import ACCEPT_TOL, NEAR_DUPLICATE_TOL
-from dhkin.ik.decoupling import FREE_TOL
+from dhkin.ik.decoupling import FREE_TOL, UNREACHED_TOL
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.result import LIMIT_TOL
 from dhkin.ik.structure import Plan
@@ -81,8 +81,16 @@ FAMILY_CODES = {("spherical-wrist", "elbow"): 0, ("spherical-wrist", "shoulder-R
                 ("spherical-wrist", "shoulder-P"): 2, ("three-parallel", "elbow"): 3}
 
 # layout of the constants vector
-_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _SIZE = (
-    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111)
+_AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _OFFSET = (
+    0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113)
+_SPLIT_SIZE, _SIZE = 120, 121
+
+SPLIT_STEPS = 100.0
+"""Largest step of :func:`_recentred` [rad or m, times the split d per metre of the arm's
+size] kept in the kernel; what the first-order step leaves grows as the step cubed over d
+(at 100, at most 1.2e-13 over 20,000 poses of rtb-data's PUMA 560 file, where about 3 %
+of the branches step further), and a larger step (near a singular pose) has the branch
+solved again instead (:func:`_resolved`)."""
 
 
 def family_code(plan: Plan) -> int | None:
@@ -97,8 +105,8 @@ def family_code(plan: Plan) -> int | None:
 
 def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
     """The plan's constants packed for :func:`kernel`."""
-    from dhkin.ik.decoupling import wrist_frame
-    from dhkin.transforms import inverse, rot_y
+    from dhkin.ik.decoupling import tilt_rotation, wrist_frame, wrist_tilt
+    from dhkin.transforms import inverse
 
     chain = plan.chain
     out = np.zeros(_SIZE)
@@ -109,9 +117,17 @@ def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
         out[_S:_S + 3] = plan.shoulder
     if plan.family == "spherical-wrist":
         F, beta = wrist_frame(*chain.axes[3:])
+        tilt = wrist_tilt(*chain.axes[3:])
         out[_F:_F + 9] = F.ravel()
         out[_BETA] = beta
-        out[_FY:_FY + 9] = (F @ rot_y(beta)[:3, :3]).ravel()
+        out[_FY:_FY + 9] = (F @ tilt_rotation(beta, tilt)).ravel()
+        out[_TILT:_TILT + 2] = tilt
+    if plan.wrist_offset is not None:  # (d, o4, o5): see _recentred
+        d, o4, o5 = plan.wrist_offset
+        out[_OFFSET] = d
+        out[_OFFSET + 1:_OFFSET + 4] = o4
+        out[_OFFSET + 4:_OFFSET + 7] = o5
+        out[_SPLIT_SIZE] = max(1.0, float(np.max(np.abs(chain.points))))
     out[_MINV:_MINV + 16] = inverse(chain.M).ravel()
     out[_M:_M + 16] = chain.M.ravel()
     out[_LO:_LO + 6] = qlim[0]
@@ -136,27 +152,145 @@ def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> bool:
     return dot(off, up) > 0.0
 
 
+def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
+                    sine6: float) -> tuple[float, float, float, float]:
+    """(θ, a, b, sin θ) of a tilted wrist (:func:`dhkin.ik.decoupling.tilt_correction`);
+    sin θ is 0 where no middle angle reaches X (for NumPy, which says so)."""
+    c4, c6 = math.sqrt(1.0 - sine4 * sine4), math.sqrt(1.0 - sine6 * sine6)
+    cosine = (X[8] - sine4 * sine6) / (c4 * c6)
+    kappa = c4 * sine6 - sine4 * c6 * cosine
+    rest = sin5 * sin5 - kappa * kappa
+    sine = math.sqrt(max(rest, 0.0)) / c6
+    theta = math.atan2(sine, cosine)
+    if rest < -UNREACHED_TOL:
+        return theta, 0.0, 0.0, 0.0
+    if singular:
+        return theta, 0.0, 0.0, sine
+    return (theta, math.atan2(kappa, c6 * sine),
+            math.atan2(c6 * sine4 - sine6 * c4 * cosine, c4 * sine), sine)
+
+
 def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any,
-           phi_free: float, out: Any, ok: Any, slot: int) -> float:
+           phi_free: float, sine4: float, sine6: float, out: Any, ok: Any, slot: int) -> float:
     """One branch of the arm, ``arm`` = (θ1, θ2, θ3) with R12 R3 its rotation, and both
-    wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns sin of θ5 + β."""
+    wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns the sine
+    of the middle Euler angle θ5 + β (0 where a tilted wrist cannot reach the pose).
+
+    ``sine4``, ``sine6``: the wrist's tilt (:func:`dhkin.ik.decoupling.wrist_tilt`), 0 for
+    the seed's wrist; :func:`dhkin.ik.decoupling.wrist_angles` is the NumPy twin."""
     for w in range(2):
         out[slot + w, 0], out[slot + w, 1], out[slot + w, 2] = arm
         ok[slot + w] = valid
-    # X = F^T (R123^T R_G) F R_y(beta) = (R123 F)^T B, B = R_G F R_y(beta) per pose (4.13)
+    # X = F^T (R123^T R_G) F K = (R123 F)^T B, B = R_G F K per pose (4.13), K = R_y(beta)
+    # untilted (dhkin.ik.decoupling.tilt_rotation)
     X = transposed_product(rotation_product(rotation_product(R12, R3), F), B)
     phi, theta, psi, sin_t = zyz_from_rotation(X, phi_free, FREE_TOL)
-    out[slot, 3] = wrap_angle(phi)
+    a = b = 0.0
+    sine = sin_t
+    if sine4 != 0.0 or sine6 != 0.0:  # the tilted middle axis; untilted all of this is 0
+        theta, a, b, sine = tilt_correction(X, sin_t, sin_t < FREE_TOL, sine4, sine6)
+    out[slot, 3] = wrap_angle(phi - a)
     out[slot, 4] = wrap_angle(theta) - beta
-    out[slot, 5] = wrap_angle(psi)
+    out[slot, 5] = wrap_angle(psi - b)
     if sin_t < FREE_TOL:
         for j in range(3, 6):
             out[slot + 1, j] = out[slot, j]
     else:
-        out[slot + 1, 3] = wrap_angle(phi + math.pi)
+        out[slot + 1, 3] = wrap_angle(phi + math.pi + a)
         out[slot + 1, 4] = wrap_angle(-theta) - beta
-        out[slot + 1, 5] = wrap_angle(psi + math.pi)
-    return sin_t
+        out[slot + 1, 5] = wrap_angle(psi + math.pi + b)
+    return sine
+
+
+def _recentred(c: Any, RG: Any, o5: Any, h6w: Any, R1: Any, R12: Any, R3: Any, pw: Any,
+               shoulder: Any, elbow: Any, cand: Any, slot: int) -> bool:
+    r"""Solutions ``slot``, ``slot + 1`` of family 0 moved onto a wrist whose centre is split
+    by d along axis 5 (``c[_OFFSET]``, :func:`dhkin.ik.structure.wrist_offset`).
+
+    The decoupling placed the wrist centre c at ``pw``; joints 1–3 must put :math:`o_4`
+    at :math:`G(o_5 - d\, \mathrm{rot}(h_6, -\theta_6) h_5)` instead
+    (:func:`dhkin.ik.decoupling.offset_centre`), a gap δ of about d. The joints 1–3 that
+    close it to first order solve :math:`\sum_i (h_i \times (o_4 - p_i))\, \Delta\theta_i
+    = \delta` (world axes of the solution), and joints 4–6 undo the turn that adds,
+    :math:`\sum_{i \ge 4} h_i \Delta\theta_i = -\sum_{i \le 3} h_i \Delta\theta_i`
+    (they turn about lines through :math:`o_4` and :math:`o_5`, so δ stays closed).
+    What is left grows as the cube of the steps over d: about 1e-20 m for rtb-data's
+    PUMA 560 (d = 1e-10 m, steps of about d); near a singular pose the steps grow, and a
+    step of joints 1–3 above :data:`SPLIT_STEPS` times d / (the arm's size) returns True:
+    the caller then solves the branch again from that centre (:func:`_resolved`, as the
+    NumPy twin :func:`dhkin.ik.closed_form.reference._resolved` always does).
+    :data:`dhkin.ik.structure.SPLIT_MAX` bounds d."""
+    d = c[_OFFSET]
+    h1, h2, h3 = vector_at(c, _AXES), vector_at(c, _AXES + 3), vector_at(c, _AXES + 6)
+    R123 = rotation_product(R12, R3)
+    o4 = add(pw, rotate_vector(R123, subtract(vector_at(c, _OFFSET + 1), vector_at(c, _C))))
+    h2w, h3w = rotate_vector(R1, h2), rotate_vector(R12, h3)
+    j1 = cross(h1, subtract(o4, vector_at(c, _POINTS)))
+    j2 = cross(h2w, subtract(o4, shoulder))
+    j3 = cross(h3w, subtract(o4, elbow))
+    a1, a2, a3 = cross(j2, j3), cross(j3, j1), cross(j1, j2)  # Cramer's rule, shared
+    det = dot(j1, a1)
+    h4w = rotate_vector(R123, vector_at(c, _AXES + 9))
+    # axis 5 of the no-flip solution; the flip's is its opposite (to the wrist's tilt)
+    h5w = rotate_vector(RG, rotate(vector_at(c, _AXES + 15), -cand[slot, 5],
+                                   vector_at(c, _AXES + 12)))
+    b1, b2, b3 = cross(h5w, h6w), cross(h6w, h4w), cross(h4w, h5w)
+    det_w = dot(h4w, b1)
+    largest = SPLIT_STEPS * abs(d) / c[_SPLIT_SIZE]
+    far = False
+    for w in range(2):
+        sign = 1.0 if w == 0 else -1.0
+        gap = subtract(subtract(o5, scale(sign * d, h5w)), o4)
+        d1, d2, d3 = dot(gap, a1) / det, dot(gap, a2) / det, dot(gap, a3) / det
+        turn = add(add(scale(d1, h1), scale(d2, h2w)), scale(d3, h3w))
+        cand[slot + w, 0] += d1
+        cand[slot + w, 1] += d2
+        cand[slot + w, 2] += d3
+        cand[slot + w, 3] -= dot(turn, b1) / det_w
+        cand[slot + w, 4] -= sign * dot(turn, b2) / det_w
+        cand[slot + w, 5] -= dot(turn, b3) / det_w
+        if not max(abs(d1), abs(d2), abs(d3)) <= largest:
+            far = True
+    return far
+
+
+def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: Any,
+              slot: int) -> None:
+    """Solutions ``slot``, ``slot + 1`` of family 0 with its wrist centre split along axis 5
+    (``c[_OFFSET]`` = d) solved again on their own branch, joints 1–3 placing o4 where
+    their θ6 puts it (:func:`dhkin.ik.decoupling.offset_centre`), as the NumPy twin
+    :func:`dhkin.ik.closed_form.reference._resolved` does: exact where the first-order
+    step of :func:`_recentred` is not (near a singular pose)."""
+    d = c[_OFFSET]
+    o4, o5 = vector_at(c, _OFFSET + 1), vector_at(c, _OFFSET + 4)
+    h1, h2, h3 = vector_at(c, _AXES), vector_at(c, _AXES + 3), vector_at(c, _AXES + 6)
+    h5, h6 = vector_at(c, _AXES + 12), vector_at(c, _AXES + 15)
+    p1, p2, p3 = vector_at(c, _POINTS), vector_at(c, _POINTS + 3), vector_at(c, _POINTS + 6)
+    F = rotation_at(c, _F)
+    height = dot(h2, subtract(o4, p1))
+    two = np.empty((2, 6))
+    two_ok = np.empty(2, dtype=np.bool_)
+    for s in range(slot, slot + 2):
+        if not valid[s]:
+            continue
+        pw = add(rotate_vector(RG, subtract(o5, scale(d, rotate(h6, -cand[s, 5], h5)))), pG)
+        a, b, ok1, deg1, _, _ = rotation_in_plane(h2, h1, subtract(pw, p1), height)
+        t1 = q_ref[0] if deg1 else -(a if s < 4 else b)
+        R1 = unit_axis_rotation(h1, t1)
+        xd = subtract(add(p1, inverse_rotate_vector(R1, subtract(pw, p1))), p2)
+        u, v, ok3, _ = rotation_at_distance(h3, subtract(o4, p3), subtract(p2, p3),
+                                            math.sqrt(dot(xd, xd)))
+        t3 = u if (s // 2) % 2 == 0 else v
+        R3 = unit_axis_rotation(h3, t3)
+        y = add(p3, rotate_vector(R3, subtract(o4, p3)))
+        t2 = rotation_to(h2, subtract(y, p2), xd)
+        R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
+        _wrist(c[_BETA], R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], c[_TILT],
+               c[_TILT + 1], two, two_ok, 0)
+        w = s % 2
+        for j in range(6):
+            cand[s, j] = two[w, j]
+        valid[s] = two_ok[w]
 
 
 def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
@@ -178,7 +312,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
     pw = add(rotate_vector(RG, point), pG)
     beta = c[_BETA]
     F = rotation_at(c, _F)
-    B = RG  # R_G F R_y(beta), shared by the wrist solutions of every branch
+    B = RG  # R_G F K, shared by the wrist solutions of every branch
+    sine4, sine6 = c[_TILT], c[_TILT + 1]
     if family <= 2:
         B = rotation_product(RG, rotation_at(c, _FY))
     delicate = False
@@ -190,6 +325,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                                                     dot(h2, subtract(point, p1)))
         if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:
             delicate = True
+        o5w = add(rotate_vector(RG, vector_at(c, _OFFSET + 4)), pG)  # a split wrist's o5, h6
+        h6w = rotate_vector(RG, h6)
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
             R1 = unit_axis_rotation(h1, t1)
@@ -209,14 +346,17 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 t2 = rotation_to(h2, subtract(y, p2), xd)
                 R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
                 slot = 4 * i1 + 2 * i3
-                if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], cand, valid,
-                          slot) < NEAR_SINGULAR:
+                if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], sine4, sine6,
+                          cand, valid, slot) < NEAR_SINGULAR:
                     delicate = True
                 elbow = add(shoulder, rotate_vector(R12, subtract(p3, p2)))
                 up = elbow_up(h1, shoulder, elbow, pw)
                 code = (1 if right else 0) | (2 if up else 0)
                 codes[slot] = code
                 codes[slot + 1] = code | 4
+                if c[_OFFSET] != 0.0 and _recentred(c, RG, o5w, h6w, R1, R12, R3, pw,
+                                                    shoulder, elbow, cand, slot):
+                    _resolved(c, RG, pG, B, q_ref, cand, valid, slot)  # near singular
     elif family == 1 or family == 2:
         sh = vector_at(c, _S)
         dist = math.sqrt(dot(subtract(pw, sh), subtract(pw, sh)))
@@ -253,8 +393,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 t2 = t2p if ig == 0 else t2m
                 R12 = rotation_product(unit_axis_rotation(h1, t1), unit_axis_rotation(h2, t2))
                 slot = 4 * i3 + 2 * ig
-                if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], cand, valid,
-                          slot) < NEAR_SINGULAR:
+                if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], sine4, sine6,
+                          cand, valid, slot) < NEAR_SINGULAR:
                     delicate = True
                 h2w = rotate(h1, t1, h2)
                 right = arm_side(h1, h2w, sh, pw)
@@ -540,7 +680,9 @@ def kernel() -> Any:
         return None
     _kernels.announce("closed-form")
     namespace = globals()
-    helpers = compile_functions(namespace, ("arm_side", "elbow_up", "_wrist", "_candidates"))
+    helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
+                                             "_recentred", "_resolved",
+                                             "_candidates"))
     single = compile_functions(namespace, ("_solve_range", "_solve_one"), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # numba cannot be imported
