@@ -244,43 +244,57 @@ def _deflate(companion: FloatArray, null: Any, nullity: int, basis: FloatArray,
             a, b = null[i, v].real, null[i, v].imag
             basis[i, 2 * v], basis[S + i, 2 * v] = a, -b
             basis[i, 2 * v + 1], basis[S + i, 2 * v + 1] = b, a
-    for j in range(width):  # Householder QR of the basis first: all or nothing
-        norm = 0.0
-        for i in range(j, n):
-            norm += basis[i, j] * basis[i, j]
-        norm = math.sqrt(norm)
-        if not norm > 1e-6:  # columns of unit size (|v| = 1): a dependent one is lost
-            return 0
-        alpha = -norm if basis[j, j] >= 0.0 else norm
-        size = 0.0
-        for i in range(n):
-            reflector[i, j] = 0.0 if i < j else basis[i, j]
-        reflector[j, j] -= alpha
-        for i in range(j, n):
-            size += reflector[i, j] * reflector[i, j]
-        size = math.sqrt(size)
-        for i in range(j, n):
-            reflector[i, j] /= size
-        for k in range(j, width):  # H = I − 2 u uᵀ on the remaining columns
-            dot = 0.0
-            for i in range(j, n):
-                dot += reflector[i, j] * basis[i, k]
-            for i in range(j, n):
-                basis[i, k] -= 2.0 * dot * reflector[i, j]
+    # Householder QR of the basis first, all or nothing: its columns have unit size
+    # (|v| = 1), so a remaining norm below 1e-6 means a dependent one is lost
+    if not _householder(basis, n, width, reflector, 1e-6):
+        return 0
     for j in range(width):  # companion ← H companion H, reflector after reflector
         for k in range(n):
             dot = 0.0
             for i in range(j, n):
-                dot += reflector[i, j] * companion[i, k]
+                dot += reflector[j, i] * companion[i, k]
             for i in range(j, n):
-                companion[i, k] -= 2.0 * dot * reflector[i, j]
+                companion[i, k] -= 2.0 * dot * reflector[j, i]
         for i in range(n):
             dot = 0.0
             for k in range(j, n):
-                dot += companion[i, k] * reflector[k, j]
+                dot += companion[i, k] * reflector[j, k]
             for k in range(j, n):
-                companion[i, k] -= 2.0 * dot * reflector[k, j]
+                companion[i, k] -= 2.0 * dot * reflector[j, k]
     return width
+
+
+def _householder(matrix: FloatArray, m: int, n: int, reflectors: FloatArray,
+                 smallest: float) -> bool:  # pragma: no cover - numba
+    r"""Householder QR of the first ``n`` columns of ``matrix`` (``m`` rows) in place: it
+    becomes R on and above its diagonal, and ``reflectors[j, :m]`` the unit vectors
+    :math:`u_j` of :math:`H_j = I - 2 u_j u_j^T` (:math:`Q = H_0 \cdots H_{n-1}`). False,
+    the reduction left partway, where a column's remaining norm is not above ``smallest``."""
+    for j in range(n):
+        norm = 0.0
+        for i in range(j, m):
+            norm += matrix[i, j] * matrix[i, j]
+        norm = math.sqrt(norm)
+        if not norm > smallest:
+            return False
+        alpha = -norm if matrix[j, j] >= 0.0 else norm
+        size = 0.0
+        for i in range(m):
+            reflectors[j, i] = 0.0 if i < j else matrix[i, j]
+        reflectors[j, j] -= alpha
+        for i in range(j, m):
+            size += reflectors[j, i] * reflectors[j, i]
+        size = math.sqrt(size)
+        if size > 0.0:  # a zero column: H_j = I
+            for i in range(j, m):
+                reflectors[j, i] /= size
+        for k in range(j, n):  # H = I − 2 u uᵀ on the remaining columns
+            dot = 0.0
+            for i in range(j, m):
+                dot += reflectors[j, i] * matrix[i, k]
+            for i in range(j, m):
+                matrix[i, k] -= 2.0 * dot * reflectors[j, i]
+    return True
 
 
 def _right_inverse(others: FloatArray, U: FloatArray, columns: FloatArray, vt: FloatArray,
@@ -293,28 +307,7 @@ def _right_inverse(others: FloatArray, U: FloatArray, columns: FloatArray, vt: F
     the same as an SVD of the 14×8 matrix, which numba's would form in full."""
     m, n = 14, 8
     reflectors = np.empty((n, m))
-    for j in range(n):
-        norm = 0.0
-        for i in range(j, m):
-            norm += others[i, j] * others[i, j]
-        norm = math.sqrt(norm)
-        alpha = -norm if others[j, j] >= 0.0 else norm
-        size = 0.0
-        for i in range(m):
-            reflectors[j, i] = 0.0 if i < j else others[i, j]
-        reflectors[j, j] -= alpha
-        for i in range(j, m):
-            size += reflectors[j, i] * reflectors[j, i]
-        size = math.sqrt(size)
-        if size > 0.0:
-            for i in range(j, m):
-                reflectors[j, i] /= size
-        for k in range(j, n):  # H = I − 2 u uᵀ on the remaining columns
-            dot = 0.0
-            for i in range(j, m):
-                dot += reflectors[j, i] * others[i, k]
-            for i in range(j, m):
-                others[i, k] -= 2.0 * dot * reflectors[j, i]
+    _householder(others, m, n, reflectors, -1.0)  # every column, zero ones too
     for i in range(m):  # U = H_0 ... H_7, applied to the identity
         for k in range(m):
             U[i, k] = 1.0 if i == k else 0.0
@@ -464,7 +457,8 @@ def kernel() -> Any:
     global _GEEV, _GESDD
     _GEEV, _GESDD = _lapack()
     compile_functions(globals(), ("_singular_values", "_eigenvalues", "_keep_alive",
-                                  "_spurious_null", "_deflate", "_jacobi", "_right_inverse"))
+                                  "_spurious_null", "_householder", "_deflate", "_jacobi",
+                                  "_right_inverse"))
     compiled = compile_functions(globals(), ("_pencil",), nogil=True)
     assert compiled is not None  # numba imported: the other stages compiled
     return compiled[0]
