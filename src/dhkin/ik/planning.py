@@ -207,7 +207,7 @@ def _plan(robot: Robot, tol: float) -> SolverPlan:
         method = refine.method_of(chosen) if refined else f"closed-form: {chosen.description}"
         return SolverPlan(label, "closed-form", method, f"{chosen.family}/{chosen.position}",
                           tol, chosen.deviation, refined, found.findings, calibrated,
-                          chosen.exact_deviation)
+                          exact_deviation=chosen.exact_deviation)
     from dhkin.ik import general6r
 
     if calibrated is not None:
