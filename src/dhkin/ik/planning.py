@@ -233,7 +233,7 @@ structure of that chain does not depend on it, except at special values)."""
 def _redundant(robot: Robot, tol: float) -> dict[str, str]:
     """The closed forms of a redundant arm on request (:attr:`SolverPlan.redundant`): the
     arm angle of an S-R-S arm, each locked joint of a 7-joint arm, and ``q_near``."""
-    from dhkin.errors import NoClosedFormError
+    from dhkin.errors import DHKinError, NoClosedFormError
     from dhkin.ik import redundant, srs
     from dhkin.ik.locked import fold
 
@@ -247,7 +247,11 @@ def _redundant(robot: Robot, tol: float) -> dict[str, str]:
             out["arm_angle"] = ("S-R-S arm (spherical shoulder, elbow, spherical wrist): every "
                                 "solution, up to 8, at that arm angle")
         for k in range(1, robot.n + 1):
-            chain = fold(robot, {k: np.array(LOCKED_VALUE)}).chain
+            try:
+                chain = fold(robot, {k: np.array(LOCKED_VALUE)}).chain
+            except DHKinError as error:  # the plan says why; robot.ik(fixed=) raises it
+                out[f"fixed {k}"] = f"none: {error}"
+                continue
             out[f"fixed {k}"] = _plan(chain, tol).method
         if redundant.applies(robot):
             swept = redundant.sweep_joint(robot)
