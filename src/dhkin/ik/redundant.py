@@ -16,7 +16,8 @@ set of branch curves :math:`q_b(v)`. :func:`nearest` minimises
 3. polished on the self-motion itself: steps along the null space of the Jacobian
    (the tangent of the curve) towards ``q_near`` together with Newton steps
    :math:`\Delta q = J^{+} e` on the pose, kept only where they end nearer with the
-   pose reproduced;
+   pose reproduced.
+
 Where the chain left by joint k has a compiled closed form, steps 1-3 are one call of
 :mod:`dhkin.ik.redundant_compiled` instead: each candidate walked down its branch on the
 grid, then Brent's minimisation along it (every value solved in closed form, so the
