@@ -64,13 +64,14 @@ REPEAT = 3
 """Each timing is the best of this many runs (the machine is shared)."""
 
 
-def best_time(run, count: int) -> tuple[float, object]:
-    """Best wall time per item of ``run()`` over REPEAT runs, and the last result."""
+def best_time(run, count: int, clock=time.perf_counter) -> tuple[float, object]:
+    """Best time per item of ``run()`` over REPEAT runs by ``clock`` (the wall clock, or
+    ``time.process_time`` for CPU time), and the last result."""
     best, result = float("inf"), None
     for _ in range(REPEAT):
-        start = time.perf_counter()
+        start = clock()
         result = run()
-        best = min(best, (time.perf_counter() - start) / count)
+        best = min(best, (clock() - start) / count)
     return best, result
 
 

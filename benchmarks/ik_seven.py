@@ -35,8 +35,7 @@ import numpy as np
 
 import dhkin
 from dhkin.ik.structure import chain_of
-from ik import REPEAT
-from ik import best_time as best_wall_time  # benchmarks/ik.py's timing: best of REPEAT runs
+from ik import best_time as best_of_runs  # benchmarks/ik.py's timing: best of REPEAT runs
 
 LOCKED = {"panda": (7, 0.3), "gen3": (1, 0.3)}
 
@@ -48,14 +47,7 @@ instead of the wall clock, for a machine shared with other work."""
 def best_time(run, count: int) -> tuple[float, object]:
     """Best time per item of ``run()`` over REPEAT runs (wall clock, or CPU with ``--cpu``),
     and the last result."""
-    if not CPU[0]:
-        return best_wall_time(run, count)
-    best, result = float("inf"), None
-    for _ in range(REPEAT):
-        start = time.process_time()
-        result = run()
-        best = min(best, (time.process_time() - start) / count)
-    return best, result
+    return best_of_runs(run, count, time.process_time if CPU[0] else time.perf_counter)
 
 
 YARDSTICK = [float("nan")]
