@@ -10,7 +10,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from dhkin import _compiled, joints, transforms
-from dhkin._compiled import chain, ordering, subproblems, vectors
+from dhkin._compiled import chain, linalg, ordering, subproblems, vectors
 from dhkin._compiled import transforms as compiled_transforms
 from dhkin.ik import subproblems as reference_subproblems
 from dhkin.ik.polish import pose_distance as reference_pose_distance
@@ -51,6 +51,20 @@ def test_vectors_match_numpy():
         assert_allclose(vectors.scale(s, ta), s * a, atol=1e-12)
         packed = np.concatenate([b, a])
         assert_allclose(vectors.vector_at(packed, 3), a, atol=0)
+
+
+def test_cholesky_matches_numpy_and_refuses_indefinite_matrices():
+    """linalg.cholesky is numpy.linalg.cholesky's L on positive definite matrices, and
+    False on one with a negative eigenvalue (numpy raises LinAlgError there)."""
+    rng = np.random.default_rng(161)
+    for n in (1, 3, 6):
+        J = rng.normal(size=(n + 2, n))
+        A = J.T @ J + 1e-3 * np.eye(n)
+        work = A.copy()
+        assert linalg.cholesky(work, n)
+        assert_allclose(np.tril(work), np.linalg.cholesky(A), atol=1e-12)
+        indefinite = A - (np.linalg.eigvalsh(A)[0] + 1.0) * np.eye(n)  # one eigenvalue −1
+        assert not linalg.cholesky(indefinite.copy(), n)
 
 
 def test_rotation_products_match_numpy():

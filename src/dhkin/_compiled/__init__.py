@@ -40,7 +40,7 @@ from typing import Any
 
 __all__ = ["CORE", "compile_functions", "numba_module"]
 
-CORE = ("vectors", "transforms", "chain", "subproblems", "ordering")
+CORE = ("vectors", "transforms", "chain", "subproblems", "ordering", "linalg")
 """The modules of the core, compiled together the first time any kernel is."""
 
 _compiled: dict[types.FunctionType, Any] = {}

@@ -24,6 +24,7 @@ import numpy.typing as npt
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import jacobian, pose_distance, write_pose
+from dhkin._compiled.linalg import cholesky
 from dhkin._compiled.ordering import nearest_turn
 from dhkin.ik import general6r
 from dhkin.ik.calibrated.reference import (
@@ -311,21 +312,7 @@ def _psd_range(J: Any, bound_sq: float, out: Any) -> None:  # pragma: no cover -
                     total += J[k, r, i] * J[k, r, j]
                 A[i, j] = total
             A[i, i] -= bound_sq
-        ok = True
-        for j in range(n):
-            diagonal = A[j, j]
-            for p in range(j):
-                diagonal -= A[j, p] * A[j, p]
-            if not diagonal > 0.0:
-                ok = False
-                break
-            A[j, j] = np.sqrt(diagonal)
-            for i in range(j + 1, n):
-                total = A[i, j]
-                for p in range(j):
-                    total -= A[i, p] * A[j, p]
-                A[i, j] = total / A[j, j]
-        out[k] = ok
+        out[k] = cholesky(A, n)
 
 
 def _together_range(x: Any, valid: Any, revolute: Any, separation: float,

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from dhkin import _kernels
 from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import BASE, LINKS, TOOL, jacobian, pose_error
+from dhkin._compiled.linalg import cholesky
 from dhkin.ik.numeric.reference import (
     _ATTEMPT_STRIDE,
     _S11,
@@ -325,18 +326,8 @@ def _nb_sigma_bound(J: FloatArray, A: FloatArray) -> float:  # pragma: no cover 
                 for i in range(6):
                     total += J[i, r] * J[i, c]
             A[r, c] = total
-    for c in range(m):
-        total = A[c, c]
-        for k in range(c):
-            total -= A[c, k] * A[c, k]
-        if not total > 0.0:
-            return 0.0
-        A[c, c] = np.sqrt(total)
-        for r in range(c + 1, m):
-            total = A[r, c]
-            for k in range(c):
-                total -= A[r, k] * A[c, k]
-            A[r, c] = total / A[c, c]
+    if not cholesky(A, m):
+        return 0.0
     # trace of A^-1 = squared Frobenius norm of L^-1, column by column
     trace = 0.0
     column = np.zeros(m)
