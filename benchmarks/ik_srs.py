@@ -7,19 +7,26 @@ per pose and the worst error (largest |fk(q) - T| entry over every returned
 solution). For the iiwa also the exact feasible intervals of ψ of one pose
 (:func:`dhkin.ik.srs.arm_angle_intervals`) and the self-motion on the default grid
 (``robot.ik_family``). Times are the best of three runs, on one machine in one run.
+Beside each time is its ratio to EAIK's PUMA 560 call per pose (``benchmarks/ik.py``'s
+yardstick, measured in the same run at the start and at the end, the faster taken),
+so that figures from different machines (or a loaded one) compare; without EAIK
+the column is empty.
 
-Usage: ``python benchmarks/ik_srs.py [--batch 10000] [--single 1000]``
+Usage: ``python benchmarks/ik_srs.py [--batch 10000] [--single 1000] [--cpu]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import time
 
 import numpy as np
 
 import dhkin
 from dhkin.ik.srs import arm_angle, arm_angle_intervals
-from ik import best_time  # benchmarks/ik.py's timing: best of its REPEAT runs
+from ik import YARDSTICK, eaik_robot, unlimited  # benchmarks/ik.py's yardstick
+from ik import best_time as best_of_runs
 
 
 def poses(robot: dhkin.Robot, count: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -33,18 +40,70 @@ def worst(robot: dhkin.Robot, q: np.ndarray, T: np.ndarray) -> float:
     return float(np.max(np.abs(robot.fk(q) - T))) if len(q) else float("nan")
 
 
-def row(label: str, us: float, solutions: float, error: float) -> str:
-    return f"  {label:<44s} {us:>10.2f} {solutions:>10.2f} {error:>12.1e}"
+CPU = [False]
+"""``--cpu``: time by ``time.process_time`` (the CPU time of every thread of this process)
+instead of the wall clock, for a machine shared with other work."""
+
+
+def best_time(run, count: int) -> tuple[float, object]:
+    """Best time per item of ``run()`` over benchmarks/ik.py's REPEAT runs (wall clock, or
+    CPU with ``--cpu``), and the last result."""
+    return best_of_runs(run, count, time.process_time if CPU[0] else time.perf_counter)
+
+
+def measure_yardstick(single: int) -> None:
+    """EAIK's PUMA 560 call per pose (benchmarks/ik.py's ``measure_yardstick``, by this
+    script's clock), into ``YARDSTICK``."""
+    robot = unlimited(dhkin.models.puma560())
+    _, T = poses(robot, single)
+    try:
+        solver, M = eaik_robot(robot)
+    except ImportError:
+        return
+    T_e = T.copy()
+    T_e[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T
+    elapsed, _ = best_time(lambda: [solver.IK(T_e[k]) for k in range(single)], single)
+    YARDSTICK.append(elapsed * 1e6)
+
+
+LINES: list[tuple[str, float, float, float]] = []
+"""(label, µs per pose, solutions per pose, worst error) of each row, printed at the end,
+when the yardstick has been measured twice."""
+
+
+def row(label: str, us: float, solutions: float, error: float) -> None:
+    LINES.append((label, us, solutions, error))
+
+
+def section(title: str) -> None:
+    LINES.append((title, float("nan"), float("nan"), float("nan")))
+
+
+def table() -> str:
+    head = f"{'':46s} {'µs/pose':>10s} {'/EAIK':>9s} {'sol/pose':>10s} {'worst err':>12s}"
+    lines = [head]
+    for label, us, solutions, error in LINES:
+        if np.isnan(us):
+            lines.append(label)
+            continue
+        ratio = f"{us / min(YARDSTICK):>8.2f}x" if YARDSTICK else f"{'':>9s}"
+        lines.append(f"  {label:<44s} {us:>10.2f} {ratio} {solutions:>10.2f} {error:>12.1e}")
+    return "\n".join(lines)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=10_000)
     parser.add_argument("--single", type=int, default=1_000)
+    parser.add_argument("--cpu", action="store_true",
+                        help="time by CPU time (process_time), not the wall clock")
     args = parser.parse_args()
+    CPU[0] = args.cpu
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; "
+          f"{'CPU time' if args.cpu else 'wall clock'}, best of runs")
     dhkin.compile(["closed-form"])  # steady state: compiled kernels at every size (issue 15's rule
     # would keep small calls on NumPy in a fresh process)
-    print(f"{'':46s} {'µs/pose':>10s} {'sol/pose':>10s} {'worst err':>12s}")
+    measure_yardstick(args.single)
 
     puma = dhkin.models.puma560()
     _, T = poses(puma, args.batch)
@@ -54,35 +113,43 @@ def main() -> None:
                               args.single)
     q = np.concatenate([r.q for r in found])
     counts = [len(r) for r in found]
-    print("PUMA 560, robot.ik(T)")
-    print(row("one pose per call", single * 1e6, float(np.mean(counts)),
-              worst(puma, q, np.repeat(T[:args.single], counts, axis=0))))
+    section("PUMA 560, robot.ik(T)")
+    row("one pose per call", single * 1e6, float(np.mean(counts)),
+        worst(puma, q, np.repeat(T[:args.single], counts, axis=0)))
     batched, result = best_time(lambda: puma.ik(T, limits=False), args.batch)
-    print(row(f"batch of {args.batch}", batched * 1e6, float(np.mean(result.count)),
-              worst(puma, result.q[result.valid], T[np.nonzero(result.valid)[0]])))
+    row(f"batch of {args.batch}", batched * 1e6, float(np.mean(result.count)),
+        worst(puma, result.q[result.valid], T[np.nonzero(result.valid)[0]]))
 
     iiwa = dhkin.models.iiwa14()
     q_true, T = poses(iiwa, args.batch, seed=1)
     psi = arm_angle(iiwa, q_true)
     iiwa.ik(T[0], arm_angle=psi[0], limits=False)
+    iiwa.ik(T[:300], arm_angle=psi[:300], limits=False)  # compile
     single, found = best_time(
         lambda: [iiwa.ik(t, arm_angle=p, limits=False) for t, p in zip(T[:args.single],
                                                                        psi[:args.single])],
         args.single)
     q = np.concatenate([r.q for r in found])
     counts = [len(r) for r in found]
-    print("KUKA iiwa 14, robot.ik(T, arm_angle=psi)")
-    print(row("one pose per call", single * 1e6, float(np.mean(counts)),
-              worst(iiwa, q, np.repeat(T[:args.single], counts, axis=0))))
+    section("KUKA iiwa 14, robot.ik(T, arm_angle=psi)")
+    row("one pose per call", single * 1e6, float(np.mean(counts)),
+        worst(iiwa, q, np.repeat(T[:args.single], counts, axis=0)))
     batched, result = best_time(lambda: iiwa.ik(T, arm_angle=psi, limits=False), args.batch)
-    print(row(f"batch of {args.batch}", batched * 1e6, float(np.mean(result.count)),
-              worst(iiwa, result.q[result.valid], T[np.nonzero(result.valid)[0]])))
+    row(f"batch of {args.batch}", batched * 1e6, float(np.mean(result.count)),
+        worst(iiwa, result.q[result.valid], T[np.nonzero(result.valid)[0]]))
     few = min(args.single, 100)
     intervals, _ = best_time(lambda: [arm_angle_intervals(iiwa, t) for t in T[:few]], few)
-    print(row("feasible intervals of ψ (one pose)", intervals * 1e6, float("nan"), float("nan")))
+    row("feasible intervals of ψ (one pose)", intervals * 1e6, float("nan"), float("nan"))
     family, fam = best_time(lambda: [iiwa.ik_family(t) for t in T[:few]], few)
-    print(row("ik_family, 361 + ends arm angles (one pose)", family * 1e6, 8.0,
-              max(float(np.nanmax(f.error)) for f in fam)))
+    row("ik_family, 361 + ends arm angles (one pose)", family * 1e6, 8.0,
+        max(float(np.nanmax(f.error)) for f in fam))
+    measure_yardstick(args.single)
+    if YARDSTICK:
+        print(f"yardstick: EAIK's PUMA 560 call, one pose per call: {min(YARDSTICK):.2f} µs "
+              f"(start {YARDSTICK[0]:.2f}, end {YARDSTICK[-1]:.2f})")
+    else:
+        print("yardstick: EAIK is not installed (pip install '.[compare]'): no ratios")
+    print(table())
 
 
 if __name__ == "__main__":
