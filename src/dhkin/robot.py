@@ -448,6 +448,13 @@ class Robot:
                     if limits:  # for IKResult.outside_limits, as below
                         one.__dict__["asked"] = (self, method, None, None, options)
                     return one
+            elif arm_angle is not None and method == "auto" and pose_tol is None \
+                    and fixed is None and not options:  # issue 18: one pose at an arm angle
+                one = (_SRS_ONE or _srs_one())(self, T, arm_angle, q_near, limits)
+                if one is not None:
+                    if limits:
+                        one.__dict__["asked"] = (self, method, None, arm_angle, options)
+                    return one
         elif _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
             unsupported = {"pose_tol": pose_tol, "fixed": fixed, "arm_angle": arm_angle}
             found: IKResult | IKBatchResult = _xp._robot_ik(self, T, q_near, limits, method,
@@ -645,6 +652,19 @@ def _ik_one() -> Any:
 
 
 _IK_ONE: Any = None
+
+
+def _srs_one() -> Any:
+    """:func:`dhkin.ik.srs.solve_one`, imported on first use (as :func:`_ik_one`) and kept
+    in :data:`_SRS_ONE`."""
+    global _SRS_ONE
+    from dhkin.ik.srs import solve_one
+
+    _SRS_ONE = solve_one
+    return solve_one
+
+
+_SRS_ONE: Any = None
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:

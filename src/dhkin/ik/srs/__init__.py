@@ -84,7 +84,7 @@ from dhkin.transforms import inverse
 
 __all__ = ["BRANCH_NAMES", "SRS", "ArmAngleIntervals", "PoseGeometry", "applies", "arm_angle",
            "arm_angle_intervals", "branch_angles", "candidates", "detect", "pose_geometry",
-           "solve"]
+           "solve", "solve_one"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -436,43 +436,132 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
         Branches labelled ``(elbow, shoulder, wrist)``, see :data:`BRANCH_NAMES`.
     """
     from dhkin.ik.poses import rigid, with_defect
-    from dhkin.ik.srs import compiled as _srs_fast
 
     srs = detect(robot, tol)
-    consts = srs.compiled
-    if consts is not None and _srs_fast.kernel_for(1) is not None and type(T) is np.ndarray \
-            and T.dtype == np.float64 and T.shape == (4, 4) \
-            and isinstance(arm_angle, (float, np.floating)) and np.isfinite(arm_angle):
-        # one pose: the compiled kernel checks rigidity, a clear pose is answered at once
-        check_translation(T)
-        near = as_near_values(q_near, robot.n, 1)
-        found = _single(robot, consts, T, float(arm_angle), near, limits)
+    if tol == GEOMETRY_TOL:  # one clear pose: the compiled kernel answers at once
+        found = solve_one(robot, T, arm_angle, q_near, limits)
         if found is not None:
             return found
     T, defect = rigid(T, pose_tol)
     check_translation(T)
-    return with_defect(_solve_rigid(robot, srs, T, arm_angle, q_near, limits), defect)
+    result = with_defect(_solve_rigid(robot, srs, T, arm_angle, q_near, limits), defect)
+    if tol == GEOMETRY_TOL and srs.compiled is not None and id(robot) not in _ONE \
+            and _fast()._compiled is not None:
+        _remember(robot, srs)  # the next one-pose call of this robot: solve_one
+    return result
+
+
+class _One:
+    """What :func:`solve_one` needs of one S-R-S robot: its plan for the compiled
+    one-pose kernel, the label tuples by kernel status, the method string."""
+
+    __slots__ = ("labels", "method", "plan", "robot")
+
+    def __init__(self, robot: Robot, plan: FloatArray) -> None:
+        self.robot = weakref.ref(robot)
+        self.plan = plan
+        self.labels: dict[int, tuple[tuple[str, ...], ...]] = {}
+        self.method = f"closed-form: {DESCRIPTION}"
+
+    def label(self, status: int) -> tuple[tuple[str, ...], ...]:
+        """The branch labels of the one-pose kernel's ``status``, kept for the next pose
+        with the same branches in the same order (the table starts again past
+        :data:`LABEL_CACHE` of them)."""
+        bits = _fast().CODE_BITS
+        mask = (1 << bits) - 1
+        codes = status >> 4
+        labels = tuple(_LABELS_BY_CODE[(codes >> (bits * k)) & mask] for k in range(status & 15))
+        if len(self.labels) >= LABEL_CACHE:
+            self.labels.clear()
+        self.labels[status] = labels
+        return labels
+
+
+LABEL_CACHE = 4096
+"""Most label tuples kept per robot by :meth:`_One.label`."""
+
+_ONE: dict[int, _One] = {}
+"""The S-R-S robots (at the default structure tolerance) whose compiled kernel runs, by
+``id(robot)``: the entries of :func:`solve_one`."""
+
+
+def _remember(robot: Robot, srs: SRS) -> None:
+    """Make ``robot`` an entry of :data:`_ONE` (until it is collected)."""
+    assert srs.compiled is not None
+    _ONE[id(robot)] = _One(robot, _fast().one_plan(srs.compiled, robot.packed_chain))
+    weakref.finalize(robot, _ONE.pop, id(robot), None)
+
+
+def _fast() -> Any:
+    """:mod:`dhkin.ik.srs.compiled`, imported on first use (an import statement per call
+    costs a microsecond on the one-pose path)."""
+    global _FAST
+    if _FAST is None:
+        from dhkin.ik.srs import compiled
+
+        _FAST = compiled
+    return _FAST
+
+
+_FAST: Any = None
+_FLOAT64 = np.dtype(np.float64)
+_NO_NEAR = np.zeros(7)
+_ALL_INSIDE = np.ones(8, dtype=bool)
+_ALL_INSIDE.setflags(write=False)
+_INSIDE_BY_COUNT = tuple(_ALL_INSIDE[:m] for m in range(9))
+"""``within_limits`` of m solutions with ``limits=True``, read-only (all of them are)."""
+
+
+def solve_one(robot: Robot, T: Any, arm_angle: Any, q_near: Any = None, limits: bool = True
+              ) -> IKResult | None:
+    """``robot.ik(T, arm_angle=psi)`` (and with ``q_near``) for the common call, or None
+    where it does not apply and :func:`solve` answers.
+
+    It applies to a float64 (4, 4) ndarray ``T`` (C-ordered), a float ``arm_angle``,
+    ``q_near`` None or joint values for one pose, and an S-R-S robot whose compiled
+    kernel runs (after a first call of :func:`solve` for it). The one-pose kernel
+    (``compiled._solve_one``) checks everything the general path checks of such a
+    call — finite, rigid, the translation within :data:`dhkin._validate.MAX_LENGTH`,
+    ψ and ``q_near`` finite — solves, checks every solution by forward kinematics,
+    wraps into the limits and orders by ``q_near``, and hands back every pose that
+    needs words (refused, rounded to be projected, singular, stretched, no solution),
+    which the general path then solves and explains. The result is the general
+    path's, field for field.
+    """
+    entry = _ONE.get(id(robot))
+    if entry is None or entry.robot() is not robot or type(T) is not np.ndarray \
+            or T.dtype is not _FLOAT64 or T.shape != (4, 4) or not T.flags.carray \
+            or not isinstance(arm_angle, float) or (limits is not True and limits is not False):
+        return None
+    if q_near is None:
+        near, has_near = _NO_NEAR, False
+    else:
+        near, has_near = q_near, True
+        if not (type(near) is np.ndarray and near.dtype is _FLOAT64 and near.shape == (7,)
+                and near.flags.carray):
+            try:
+                near = np.array(as_near_values(q_near, 7, 1), dtype=float).reshape(7)
+            except DHKinError:
+                return None  # the general path says what is wrong, after checking T
+    fast = _FAST
+    out = np.empty(fast.ONE_SIZE)
+    status = fast._compiled[2](entry.plan, T, arm_angle, near, has_near, limits, out)
+    if status < 0:
+        return None
+    out.setflags(write=False)  # and so every view of it below
+    m = status & 15
+    error = fast.ONE_ERROR
+    inside = _INSIDE_BY_COUNT[m]
+    if not limits:
+        inside = out[fast.ONE_INSIDE:fast.ONE_INSIDE + m] > 0.5
+        inside.setflags(write=False)
+    return IKResult._of(out[:7 * m].reshape(m, 7), entry.labels.get(status) or entry.label(status),
+                        entry.method, out[error:error + m], inside, robot._revolute)
 
 
 _LABELS_BY_CODE = tuple(tuple(BRANCH_NAMES[j][(code >> j) & 1] for j in range(3))
                         for code in range(8))
 """The branch label of each code of the compiled kernel (bit j: label j takes its second name)."""
-
-
-def _single(robot: Robot, consts: FloatArray, T: FloatArray, psi: float,
-            near: FloatArray | None, limits: bool) -> IKResult | None:
-    """One pose by the compiled kernel, or None where NumPy must answer (see _srs_fast)."""
-    from dhkin.ik.srs import compiled as _srs_fast
-
-    q, codes, error, inside, count, delicate, ok = _srs_fast.run(
-        consts, robot.packed_chain, T[None], np.array([psi]), near, limits)
-    if not ok or delicate[0]:
-        return None
-    m = int(count[0])
-    return IKResult(q=q[0, :m], branches=tuple(map(_LABELS_BY_CODE.__getitem__,
-                                                   codes[0, :m].tolist())),
-                    method=f"closed-form: {DESCRIPTION}", error=error[0, :m],
-                    within_limits=inside[0, :m], owned=True)
 
 
 def _solve_rigid(robot: Robot, srs: SRS, T: FloatArray, arm_angle: npt.ArrayLike,

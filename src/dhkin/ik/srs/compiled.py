@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
+from dhkin._validate import MAX_LENGTH
 from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_distance
 from dhkin._compiled.ordering import (
@@ -50,7 +51,7 @@ from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.result import LIMIT_TOL
 from dhkin.transforms import DEFAULT_TOL
 
-__all__ = ["constants", "kernel", "run"]
+__all__ = ["constants", "kernel", "one_plan", "run"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -247,6 +248,63 @@ def _solve_batch(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     return bool(np.all(ok))
 
 
+ONE_ERROR, ONE_INSIDE, ONE_SIZE = 56, 64, 72
+"""Layout of the output of :func:`_solve_one`: q (8 × 7, row-major), error (8), within
+the limits (8, 1.0 or 0.0)."""
+
+CODE_BITS = 3
+"""Bits of one solution's branch code in the status of :func:`_solve_one`."""
+
+
+def one_plan(consts: FloatArray, packed: FloatArray) -> FloatArray:
+    """The constants (:func:`constants`) and the packed chain in one array, as
+    :func:`_solve_one` takes them (one argument instead of two: each costs the call
+    about 0.1 µs)."""
+    return np.concatenate((consts, packed))
+
+
+def _solve_one(plan: Any, T: Any, psi: float, q_near: Any, has_near: bool, limits: bool,
+               out: Any) -> int:
+    """One pose ``T`` (4, 4) at arm angle ``psi`` by :func:`_solve_range`, for the
+    one-pose call (:func:`dhkin.ik.srs.solve_one`); ``plan`` from :func:`one_plan`.
+
+    Writes the m solutions into ``out`` (:data:`ONE_SIZE`; layout :data:`ONE_ERROR`,
+    :data:`ONE_INSIDE`) and returns m + 16 × the branch codes, :data:`CODE_BITS` per
+    solution, the first lowest; or -1 where the pose is for the general path, which
+    says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
+    :data:`MAX_LENGTH`, ψ or ``q_near`` not finite, no solution, or delicate.
+    """
+    if not math.isfinite(psi):
+        return -1
+    for i in range(3):
+        if not abs(T[i, 3]) <= MAX_LENGTH:  # NaN too
+            return -1
+    if has_near:
+        for j in range(7):
+            if not math.isfinite(q_near[j]):
+                return -1
+    c = plan[:_SIZE]
+    packed = plan[_SIZE:]
+    angle = np.empty(1)
+    angle[0] = psi
+    codes = np.empty((1, 8), dtype=np.int64)
+    inside = np.empty((1, 8), dtype=np.bool_)
+    count = np.zeros(1, dtype=np.int64)
+    delicate = np.zeros(1, dtype=np.bool_)
+    ok = _solve_range(c, T.reshape((1, 4, 4)), angle, q_near.reshape((1, 7)), has_near, limits,
+                      out[:ONE_ERROR].reshape((1, 8, 7)), codes,  # q and error in place
+                      out[ONE_ERROR:ONE_INSIDE].reshape((1, 8)), inside, count, delicate, 0, 1,
+                      packed)
+    m = count[0]
+    if not ok or delicate[0] or m == 0:
+        return -1
+    key = 0
+    for k in range(m):
+        out[ONE_INSIDE + k] = 1.0 if inside[0, k] else 0.0
+        key |= codes[0, k] << (CODE_BITS * k)
+    return m + 16 * key
+
+
 prange = range  # numba.prange once compiled
 _compiled: Any = None
 _failed = False
@@ -262,7 +320,8 @@ def kernel_for(count: int) -> Any:
 
 
 def kernel() -> Any:
-    """The compiled (batch, range) solvers, or None where numba is missing or disabled."""
+    """The compiled (batch, range, one-pose) solvers, or None where numba is missing or
+    disabled."""
     global _compiled, _failed
     if _compiled is not None or _failed:
         return _compiled
@@ -274,10 +333,11 @@ def kernel() -> Any:
     helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
-    if helpers is None or single is None or batch is None:  # numba cannot be imported
+    one = compile_functions(namespace, ("_solve_one",))
+    if helpers is None or single is None or batch is None or one is None:  # no numba
         _failed = True
         return None
-    _compiled = (batch[0], single[0])
+    _compiled = (batch[0], single[0], one[0])
     return _compiled
 
 
@@ -288,7 +348,7 @@ def run(consts: FloatArray, packed: FloatArray, T: FloatArray, psi: FloatArray,
         q_near: FloatArray | None, limits: bool) -> tuple[Any, ...]:
     """The compiled solver on T (N, 4, 4) at ψ (N,): ``q`` (N, 8, 7) NaN-padded, ``codes``,
     ``error``, ``inside`` (N, 8), ``count``, ``delicate`` (N,) and whether all were rigid."""
-    batch, single = kernel()
+    batch, single, _ = kernel()
     N = T.shape[0]
     out_q = np.empty((N, 8, 7))
     out_codes = np.empty((N, 8), dtype=np.int64)
