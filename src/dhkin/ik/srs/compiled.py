@@ -22,7 +22,18 @@ import numpy.typing as npt
 from dhkin import _kernels
 from dhkin._validate import MAX_LENGTH
 from dhkin._compiled import compile_functions
-from dhkin._compiled.chain import apply_joint, apply_tool, base_frame, pose_distance
+from dhkin._compiled.chain import (
+    A,
+    COS_ALPHA,
+    D,
+    LINKS,
+    SIN_ALPHA,
+    THETA,
+    apply_link,
+    apply_tool,
+    base_frame,
+    pose_distance,
+)
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
@@ -108,19 +119,22 @@ def _euler(X: Any, beta: float, phi_free: float, out: Any, row: int, first: int)
     return sin_t
 
 
+def _g(c: Any, T: Any, n: int, i: int, j: int, start: float) -> float:
+    """Entry (i, j) of T[n] M⁻¹ (M⁻¹ in the constants), from ``start`` (T[n, i, 3] for j = 3)."""
+    return start + T[n, i, 0] * c[_MINV + j] + T[n, i, 1] * c[_MINV + 4 + j] \
+        + T[n, i, 2] * c[_MINV + 8 + j]
+
+
 def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
                 shoulder: Any, wrist: Any) -> bool:
     """The 8 branches of pose T[n] at ψ into cand (8, 7); True where the pose is delicate."""
     line_tol = c[_TOL]
-    g = np.empty(12)  # G = T M⁻¹, rows 0..2
-    for i in range(3):
-        for j in range(4):
-            x = T[n, i, 3] if j == 3 else 0.0
-            for k in range(3):
-                x += T[n, i, k] * c[_MINV + 4 * k + j]
-            g[4 * i + j] = x
-    RG = (g[0], g[1], g[2], g[4], g[5], g[6], g[8], g[9], g[10])
-    pG = (g[3], g[7], g[11])
+    # G = T M⁻¹ (M⁻¹'s bottom row is 0 0 0 1), in registers
+    RG = (_g(c, T, n, 0, 0, 0.0), _g(c, T, n, 0, 1, 0.0), _g(c, T, n, 0, 2, 0.0),
+          _g(c, T, n, 1, 0, 0.0), _g(c, T, n, 1, 1, 0.0), _g(c, T, n, 1, 2, 0.0),
+          _g(c, T, n, 2, 0, 0.0), _g(c, T, n, 2, 1, 0.0), _g(c, T, n, 2, 2, 0.0))
+    pG = (_g(c, T, n, 0, 3, T[n, 0, 3]), _g(c, T, n, 1, 3, T[n, 1, 3]),
+          _g(c, T, n, 2, 3, T[n, 2, 3]))
     S = vector_at(c, _S)
     W0 = vector_at(c, _W)
     w = add(rotate_vector(RG, W0), pG)
@@ -173,6 +187,13 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
     return False
 
 
+def _same_arm(cand: Any, s: int) -> bool:
+    """Whether row s of the candidates (8, 7) is a wrist flip (odd) with the q1..q4 of the
+    row before: the check's product of the first four links serves both."""
+    return (s & 1) == 1 and cand[s, 0] == cand[s - 1, 0] and cand[s, 1] == cand[s - 1, 1] \
+        and cand[s, 2] == cand[s - 1, 2] and cand[s, 3] == cand[s - 1, 3]
+
+
 def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, start: int, stop: int, packed: Any) -> bool:
@@ -188,6 +209,21 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         codes[s] = ((s >> 2) & 1) | (((s >> 1) & 1) << 1) | ((s & 1) << 2)
     revolute = np.ones(7, dtype=np.bool_)
     q_ref = np.zeros(7)
+    # the check's chain: every joint revolute (an S-R-S arm), its link constants read once
+    modified = packed[0] == 1.0
+    has_tool = packed[1] == 1.0
+    link = np.empty((7, 5))  # a, cos α, sin α, d, θ offset
+    for j in range(7):
+        row = LINKS + 6 * j
+        link[j, 0] = packed[row + A]
+        link[j, 1] = packed[row + COS_ALPHA]
+        link[j, 2] = packed[row + SIN_ALPHA]
+        link[j, 3] = packed[row + D]
+        link[j, 4] = packed[row + THETA]
+    base = base_frame(packed)
+    prefix = base
+    cos_t = np.empty((8, 7))
+    sin_t = np.empty((8, 7))
     all_ok = True
     for n in range(start, stop):
         out_count[n] = 0
@@ -204,21 +240,43 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
             delicate[n] = True
             continue
         for s in range(8):
-            key[s] = np.inf
             # the turn nearest q_near within the limits, as assemble.pack
             row_into_limits(cand, s, c, _LO, _HI, revolute, q_ref, has_near, LIMIT_TOL)
-            ins = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
-            inside[s] = ins
-            state = base_frame(packed)
+            inside[s] = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
+            # the sines of the check, all first (the processor overlaps them); a joint
+            # value equal to the row before's (q1..q4 of the other wrist flip) or to the
+            # row two before's (q4..q7 of the other shoulder flip) takes its sines
             for j in range(7):
-                state = apply_joint(state, packed, j, cand[s, j])
-            if packed[1] == 1.0:
+                x = cand[s, j]
+                if s >= 1 and x == cand[s - 1, j]:
+                    cos_t[s, j] = cos_t[s - 1, j]
+                    sin_t[s, j] = sin_t[s - 1, j]
+                elif s >= 2 and x == cand[s - 2, j]:
+                    cos_t[s, j] = cos_t[s - 2, j]
+                    sin_t[s, j] = sin_t[s - 2, j]
+                else:
+                    theta = x + link[j, 4]
+                    cos_t[s, j] = math.cos(theta)
+                    sin_t[s, j] = math.sin(theta)
+        for s in range(8):
+            key[s] = np.inf
+            # the check: the robot's own forward kinematics (the DH recurrence (3.5))
+            if not _same_arm(cand, s):
+                prefix = base
+                for j in range(4):
+                    prefix = apply_link(prefix, modified, link[j, 0], link[j, 1], link[j, 2],
+                                        link[j, 3], cos_t[s, j], sin_t[s, j])
+            state = prefix
+            for j in range(4, 7):
+                state = apply_link(state, modified, link[j, 0], link[j, 1], link[j, 2],
+                                   link[j, 3], cos_t[s, j], sin_t[s, j])
+            if has_tool:
                 state = apply_tool(state, packed)
             err = pose_distance(state, T, n)
             error[s] = err
             if not err <= POLISH_TOL:
                 flag = True  # rounding-damaged: NumPy polishes it
-            if limits and not ins:
+            if limits and not inside[s]:
                 continue
             key[s] = distance(cand, s, q_ref) if has_near else s
         count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
@@ -330,11 +388,12 @@ def kernel() -> Any:
         _failed = True
         return None
     namespace = globals()
+    inline = compile_functions(namespace, ("_g", "_same_arm"), inline="always")
     helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     one = compile_functions(namespace, ("_solve_one",))
-    if helpers is None or single is None or batch is None or one is None:  # no numba
+    if helpers is None or inline is None or single is None or batch is None or one is None:
         _failed = True
         return None
     _compiled = (batch[0], single[0], one[0])
