@@ -460,25 +460,30 @@ class _One:
     def __init__(self, robot: Robot, plan: FloatArray) -> None:
         self.robot = weakref.ref(robot)
         self.plan = plan
-        self.labels: dict[int, tuple[tuple[str, ...], ...]] = {}
+        self.labels: dict[int, tuple[tuple[tuple[str, ...], ...], BoolArray]] = {}
         self.method = f"closed-form: {DESCRIPTION}"
 
-    def label(self, status: int) -> tuple[tuple[str, ...], ...]:
-        """The branch labels of the one-pose kernel's ``status``, kept for the next pose
-        with the same branches in the same order (the table starts again past
-        :data:`LABEL_CACHE` of them)."""
-        bits = _fast().CODE_BITS
+    def label(self, status: int) -> tuple[tuple[tuple[str, ...], ...], BoolArray]:
+        """The branch labels and ``within_limits`` (read-only) of the one-pose kernel's
+        ``status``, kept for the next pose with the same branches in the same order
+        (the table starts again past :data:`LABEL_CACHE` of them)."""
+        fast = _fast()
+        bits = fast.CODE_BITS
         mask = (1 << bits) - 1
+        m = status & 15
         codes = status >> 4
-        labels = tuple(_LABELS_BY_CODE[(codes >> (bits * k)) & mask] for k in range(status & 15))
+        labels = tuple(_LABELS_BY_CODE[(codes >> (bits * k)) & mask] for k in range(m))
+        inside = np.array([(status >> (fast.INSIDE_SHIFT + k)) & 1 == 1 for k in range(m)],
+                          dtype=bool)
+        inside.setflags(write=False)
         if len(self.labels) >= LABEL_CACHE:
             self.labels.clear()
-        self.labels[status] = labels
-        return labels
+        self.labels[status] = (labels, inside)
+        return labels, inside
 
 
 LABEL_CACHE = 4096
-"""Most label tuples kept per robot by :meth:`_One.label`."""
+"""Most (labels, within_limits) kept per robot by :meth:`_One.label`."""
 
 _ONE: dict[int, _One] = {}
 """The S-R-S robots (at the default structure tolerance) whose compiled kernel runs, by
@@ -506,10 +511,6 @@ def _fast() -> Any:
 _FAST: Any = None
 _FLOAT64 = np.dtype(np.float64)
 _NO_NEAR = np.zeros(7)
-_ALL_INSIDE = np.ones(8, dtype=bool)
-_ALL_INSIDE.setflags(write=False)
-_INSIDE_BY_COUNT = tuple(_ALL_INSIDE[:m] for m in range(9))
-"""``within_limits`` of m solutions with ``limits=True``, read-only (all of them are)."""
 
 
 def solve_one(robot: Robot, T: Any, arm_angle: Any, q_near: Any = None, limits: bool = True
@@ -551,12 +552,9 @@ def solve_one(robot: Robot, T: Any, arm_angle: Any, q_near: Any = None, limits: 
     out.setflags(write=False)  # and so every view of it below
     m = status & 15
     error = fast.ONE_ERROR
-    inside = _INSIDE_BY_COUNT[m]
-    if not limits:
-        inside = out[fast.ONE_INSIDE:fast.ONE_INSIDE + m] > 0.5
-        inside.setflags(write=False)
-    return IKResult._of(out[:7 * m].reshape(m, 7), entry.labels.get(status) or entry.label(status),
-                        entry.method, out[error:error + m], inside, robot._revolute)
+    labels, inside = entry.labels.get(status) or entry.label(status)
+    return IKResult._of(out[:7 * m].reshape(m, 7), labels, entry.method, out[error:error + m],
+                        inside, robot._revolute)
 
 
 _LABELS_BY_CODE = tuple(tuple(BRANCH_NAMES[j][(code >> j) & 1] for j in range(3))

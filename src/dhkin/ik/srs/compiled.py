@@ -198,21 +198,28 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, start: int, stop: int, packed: Any) -> bool:
     """Poses start..stop-1; returns False if one is not a rigid transform."""
-    cand = np.empty((8, 7))
-    shoulder = np.empty((2, 3))
-    wrist = np.empty((2, 3))
-    key = np.empty(8)
-    inside = np.empty(8, dtype=np.bool_)
-    error = np.empty(8)
+    # the scratch arrays: views of three allocations (each costs the one-pose call)
+    work = np.empty(243)
+    cand = work[0:56].reshape((8, 7))
+    shoulder = work[56:62].reshape((2, 3))
+    wrist = work[62:68].reshape((2, 3))
+    key = work[68:76]
+    error = work[76:84]
+    q_ref = work[84:91]
+    link = work[91:126].reshape((7, 5))  # the check's: a, cos α, sin α, d, θ offset
+    cos_t = work[126:182].reshape((8, 7))
+    sin_t = work[182:238].reshape((8, 7))
+    flags = np.empty(15, dtype=np.bool_)
+    inside = flags[0:8]
+    revolute = flags[8:15]
     codes = np.empty(8, dtype=np.int64)  # row 4e + 2s + w: elbow e, shoulder s, wrist w
     for s in range(8):
         codes[s] = ((s >> 2) & 1) | (((s >> 1) & 1) << 1) | ((s & 1) << 2)
-    revolute = np.ones(7, dtype=np.bool_)
-    q_ref = np.zeros(7)
+    revolute[:] = True
+    q_ref[:] = 0.0
     # the check's chain: every joint revolute (an S-R-S arm), its link constants read once
     modified = packed[0] == 1.0
     has_tool = packed[1] == 1.0
-    link = np.empty((7, 5))  # a, cos α, sin α, d, θ offset
     for j in range(7):
         row = LINKS + 6 * j
         link[j, 0] = packed[row + A]
@@ -222,8 +229,6 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         link[j, 4] = packed[row + THETA]
     base = base_frame(packed)
     prefix = base
-    cos_t = np.empty((8, 7))
-    sin_t = np.empty((8, 7))
     all_ok = True
     for n in range(start, stop):
         out_count[n] = 0
@@ -306,12 +311,15 @@ def _solve_batch(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     return bool(np.all(ok))
 
 
-ONE_ERROR, ONE_INSIDE, ONE_SIZE = 56, 64, 72
-"""Layout of the output of :func:`_solve_one`: q (8 × 7, row-major), error (8), within
-the limits (8, 1.0 or 0.0)."""
+ONE_ERROR, ONE_SIZE = 56, 64
+"""Layout of the output of :func:`_solve_one`: q (8 × 7, row-major), error (8)."""
 
 CODE_BITS = 3
 """Bits of one solution's branch code in the status of :func:`_solve_one`."""
+
+INSIDE_SHIFT = 4 + 8 * CODE_BITS
+"""First bit of the status of :func:`_solve_one` that says which solutions lie within the
+limits (bit k: solution k)."""
 
 
 def one_plan(consts: FloatArray, packed: FloatArray) -> FloatArray:
@@ -326,9 +334,9 @@ def _solve_one(plan: Any, T: Any, psi: float, q_near: Any, has_near: bool, limit
     """One pose ``T`` (4, 4) at arm angle ``psi`` by :func:`_solve_range`, for the
     one-pose call (:func:`dhkin.ik.srs.solve_one`); ``plan`` from :func:`one_plan`.
 
-    Writes the m solutions into ``out`` (:data:`ONE_SIZE`; layout :data:`ONE_ERROR`,
-    :data:`ONE_INSIDE`) and returns m + 16 × the branch codes, :data:`CODE_BITS` per
-    solution, the first lowest; or -1 where the pose is for the general path, which
+    Writes the m solutions into ``out`` (:data:`ONE_SIZE`; layout :data:`ONE_ERROR`) and
+    returns m + 16 × the branch codes, :data:`CODE_BITS` per solution, the first lowest,
+    plus, from bit :data:`INSIDE_SHIFT`, one bit per solution within the limits; or -1 where the pose is for the general path, which
     says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
     :data:`MAX_LENGTH`, ψ or ``q_near`` not finite, no solution, or delicate.
     """
@@ -345,22 +353,26 @@ def _solve_one(plan: Any, T: Any, psi: float, q_near: Any, has_near: bool, limit
     packed = plan[_SIZE:]
     angle = np.empty(1)
     angle[0] = psi
-    codes = np.empty((1, 8), dtype=np.int64)
-    inside = np.empty((1, 8), dtype=np.bool_)
-    count = np.zeros(1, dtype=np.int64)
-    delicate = np.zeros(1, dtype=np.bool_)
+    numbers = np.zeros(9, dtype=np.int64)
+    codes = numbers[0:8].reshape((1, 8))
+    count = numbers[8:9]
+    flags = np.zeros(9, dtype=np.bool_)
+    inside = flags[0:8].reshape((1, 8))
+    delicate = flags[8:9]
     ok = _solve_range(c, T.reshape((1, 4, 4)), angle, q_near.reshape((1, 7)), has_near, limits,
                       out[:ONE_ERROR].reshape((1, 8, 7)), codes,  # q and error in place
-                      out[ONE_ERROR:ONE_INSIDE].reshape((1, 8)), inside, count, delicate, 0, 1,
+                      out[ONE_ERROR:ONE_SIZE].reshape((1, 8)), inside, count, delicate, 0, 1,
                       packed)
     m = count[0]
     if not ok or delicate[0] or m == 0:
         return -1
     key = 0
+    mask = 0
     for k in range(m):
-        out[ONE_INSIDE + k] = 1.0 if inside[0, k] else 0.0
         key |= codes[0, k] << (CODE_BITS * k)
-    return m + 16 * key
+        if inside[0, k]:
+            mask |= 1 << k
+    return m + 16 * key + (mask << INSIDE_SHIFT)
 
 
 prange = range  # numba.prange once compiled
