@@ -312,3 +312,54 @@ def test_wrist_above_the_shoulder_is_flagged_and_still_solved() -> None:
         assert "wrist centre lies on axis 1" in result.reason
         assert np.all(_pose_gap(robot, result.q, T) < POSE_TOL)
         assert_allclose(np.sin(srs.arm_angle(robot, result.q) - psi), 0.0, atol=1e-9)
+
+
+def _fields(result: dhkin.IKResult) -> tuple:
+    return (result.q.tolist(), result.branches, result.error.tolist(),
+            result.within_limits.tolist(), result.singular, result.reason, result.method,
+            result.pose_defect, result.revolute)
+
+
+@pytest.mark.parametrize("name", ["iiwa14", "iiwa-moved", "iiwa-mdh"])
+def test_one_pose_call_is_the_general_path_field_for_field(name: str) -> None:
+    """robot.ik(T, arm_angle=psi) of one pose (the compiled one-pose call, solve_one, once
+    the robot's kernel runs) gives what the general path gives a batch of one: q, labels,
+    errors, limit flags, for poses with and without q_near and limits, in both
+    conventions, with base and tool; the poses it hands on (stretched, out of reach, a
+    q_near outside the limits' order) are answered by the general path, with reasons."""
+    robot = ARMS[name]
+    geometry = srs.detect(robot)
+    if geometry.compiled is None or srs._fast().kernel() is None:
+        pytest.skip("numba is not installed (or DHKIN_NUMBA=0)")
+    rng = np.random.default_rng(31)
+    q = _random_q(robot, rng, 40)
+    T = robot.fk(q)
+    T[0] = robot.fk(np.zeros(7))                              # stretched: singular
+    T[1, :3, 3] += 5.0                                        # out of reach
+    psi = srs.arm_angle(robot, q)
+    psi[2:20] = rng.uniform(-np.pi, np.pi, 18)
+    robot.ik(T[5], arm_angle=float(psi[5]))
+    robot.ik(T[5], arm_angle=float(psi[5]))                   # the kernel runs now
+    assert srs.solve_one(robot, T[5], float(psi[5])) is not None
+    assert srs.solve_one(robot, T[0], 0.3) is None            # singular: the general path
+    fast_count = 0
+    for k in range(len(T)):
+        for near in (None, q[(k + 7) % len(q)]):
+            for limits in (True, False):
+                one = robot.ik(T[k], arm_angle=float(psi[k]), q_near=near, limits=limits)
+                general = srs._solve_rigid(robot, geometry, T[k], float(psi[k]), near, limits)
+                object.__setattr__(general, "revolute", robot._revolute)
+                assert _fields(one) == _fields(general)
+                assert not one.q.flags.writeable and not one.within_limits.flags.writeable
+                fast_count += srs.solve_one(robot, T[k], float(psi[k]), near, limits) is not None
+    assert fast_count > 100  # most of them took the compiled call
+    assert robot.ik(T[0], arm_angle=0.3).singular
+    assert "the elbow reaches" in robot.ik(T[1], arm_angle=0.3).reason
+    with pytest.raises(DHKinError, match="`arm_angle` must be finite"):
+        robot.ik(T[5], arm_angle=float("inf"))
+    bad = T[5].copy()
+    bad[0, 3] = np.nan
+    with pytest.raises(dhkin.InvalidPoseError):
+        robot.ik(bad, arm_angle=0.3)
+    with pytest.raises(DHKinError, match="q_near"):
+        robot.ik(T[5], arm_angle=0.3, q_near=np.full(7, np.nan))

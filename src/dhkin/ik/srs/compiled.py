@@ -20,15 +20,14 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin._validate import MAX_LENGTH
 from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import (
-    A,
     COS_ALPHA,
-    D,
     LINKS,
     SIN_ALPHA,
     THETA,
+    A,
+    D,
     apply_link,
     apply_tool,
     base_frame,
@@ -55,6 +54,7 @@ from dhkin._compiled.transforms import (
     zyz_from_rotation,
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
+from dhkin._validate import MAX_LENGTH
 from dhkin.ik.closed_form import compiled as closed_form_compiled
 from dhkin.ik.closed_form.assemble import NEAR_DUPLICATE_TOL, POLISH_TOL
 from dhkin.ik.decoupling import FREE_TOL
@@ -336,9 +336,10 @@ def _solve_one(plan: Any, T: Any, psi: float, q_near: Any, has_near: bool, limit
 
     Writes the m solutions into ``out`` (:data:`ONE_SIZE`; layout :data:`ONE_ERROR`) and
     returns m + 16 × the branch codes, :data:`CODE_BITS` per solution, the first lowest,
-    plus, from bit :data:`INSIDE_SHIFT`, one bit per solution within the limits; or -1 where the pose is for the general path, which
-    says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
-    :data:`MAX_LENGTH`, ψ or ``q_near`` not finite, no solution, or delicate.
+    plus, from bit :data:`INSIDE_SHIFT`, one bit per solution within the limits; or -1
+    where the pose is for the general path, which says why: not finite, not rigid to
+    :data:`DEFAULT_TOL`, a translation beyond :data:`MAX_LENGTH`, ψ or ``q_near`` not
+    finite, no solution, or delicate.
     """
     if not math.isfinite(psi):
         return -1
