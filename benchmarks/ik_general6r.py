@@ -24,6 +24,12 @@ Run with the reference libraries installed (``pip install ".[compare]"``; ik-geo
 roboticstoolbox-python 1.5 with SymPy), or dhkin alone:
     python benchmarks/ik_general6r.py [--poses 10000] [--single 100] [--arms 2] [--ssik]
                                       [--no-rtb]
+
+``--batch-only`` prints dhkin's four timings alone, in CPU time (``time.process_time``,
+which the other processes of a shared machine do not inflate), beside EAIK's PUMA call
+timed the same way in the same process: one pose per call, batches of 200 and 500 and
+the first pose of a new arm, for ``--arms`` random 6R arms (seconds, not minutes):
+    python benchmarks/ik_general6r.py --batch-only [--arms 3] [--single 50]
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ import numpy as np
 
 import dhkin
 from dhkin.ik import general6r
-from ik import eaik_robot
+from ik import best_time, eaik_robot
 from ik import poses as random_poses
 from ik import unlimited as without_limits
 
@@ -255,6 +261,53 @@ def no_miss(total: int, rng: np.random.Generator) -> tuple[int, int, float, np.n
     return n, missed, seconds / n, np.bincount(np.concatenate(counts), minlength=17)
 
 
+def cpu_yardstick(count: int = 300) -> float:
+    """EAIK's C++ call for the PUMA 560, one pose per call [CPU s] (best of
+    ``benchmarks/ik.py``'s repeats), or NaN where EAIK is not installed."""
+    robot = without_limits(dhkin.models.puma560())
+    try:
+        solver, M = eaik_robot(robot)
+    except ImportError:
+        return float("nan")
+    _, T = random_poses(robot, count)
+    T[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T  # EAIK's tool frame, as benchmarks/ik.py
+    seconds, _ = best_time(lambda: [solver.IK(T[k]) for k in range(count)], count,
+                           time.process_time)
+    return seconds
+
+
+def batch_only(arms: int, single: int, rng: np.random.Generator) -> None:
+    """``--batch-only``: dhkin's one pose per call, batches of 200 and 500 and first pose
+    of a new arm on random 6R arms, in CPU time beside EAIK's PUMA call (same clock, same
+    process, measured before and after; the smaller is used)."""
+    if os.environ.get("DHKIN_NUMBA") != "0":
+        dhkin.compile(["general-6r"])
+    before = cpu_yardstick()
+    rows = []
+    for _ in range(arms):
+        robot = random_arm(rng)
+        T = robot.fk(rng.uniform(-np.pi, np.pi, (500, 6)))
+        start = time.process_time()
+        general6r.solve(robot, T[0], limits=False)  # the first pose: set-up included
+        first = time.process_time() - start
+        general6r.solve(robot, T[:2], limits=False)  # warm up
+        one, _ = best_time(lambda robot=robot, T=T: [general6r.solve(robot, T[k], limits=False)
+                                                     for k in range(single)], single,
+                           time.process_time)
+        sizes = [best_time(lambda robot=robot, T=T, n=n: general6r.solve(robot, T[:n],
+                                                                          limits=False),
+                           n, time.process_time)[0] for n in (200, 500)]
+        rows.append((one, *sizes, first))
+    eaik = min(before, cpu_yardstick())
+    print(f"EAIK's PUMA 560 call (CPU time): {eaik * 1e6:.2f} µs")
+    labels = ("one pose per call", "batch of 200, per pose", "batch of 500, per pose",
+              "first pose of a new arm")
+    for k, label in enumerate(labels):
+        cells = ", ".join(f"{row[k] * 1e3:.3f} ms ({row[k] / eaik:,.1f}x)" for row in rows)
+        median = float(np.median([row[k] for row in rows]))
+        print(f"  {label:<24s} median {median * 1e3:.3f} ms ({median / eaik:,.1f}x)  [{cells}]")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--single", type=int, default=100, help="poses per arm for the table")
@@ -264,9 +317,14 @@ def main() -> None:
                         help="leave out rtb (its symbolic derivation takes minutes per arm)")
     parser.add_argument("--ssik", action="store_true",
                         help="add ssik's general 6R (its per-arm symbolic set-up takes minutes)")
+    parser.add_argument("--batch-only", action="store_true",
+                        help="dhkin's CPU times alone beside EAIK's (random arms; seconds)")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     rng = np.random.default_rng(2024)
+    if args.batch_only:
+        batch_only(args.arms, args.single, rng)
+        return
     robots = [unlimited(dhkin.models.jaco())] + [random_arm(rng) for _ in range(args.arms)]
     before = yardstick()
     measured, firsts = [], []

@@ -91,10 +91,12 @@ def kernel() -> Any:
     _jacobi = pencil.jacobi_kernel()
     fused = compile_functions(globals(), ("_regular_range", "_finish", "_left_side"),
                               nogil=True)
+    compile_functions(globals(), ("_conclude",))
     batch = compile_functions(globals(), ("_solve_regular",), nogil=True, parallel=True)
+    serial = compile_functions(globals(), ("_solve_serial",), nogil=True)
     assert fused is not None
-    assert batch is not None
-    fused = (batch[0], *fused[1:])
+    assert batch is not None and serial is not None
+    fused = (batch[0], *fused[1:], serial[0])
     _compiled = (*stages, _pencil_stage, *fused)
     _kernels.acquired("general-6r")
     return _compiled
@@ -632,7 +634,8 @@ def solve_regular(T: FloatArray, closing: FloatArray, chain: Any, order: tuple[i
     smallest, valid = np.empty((N, C)), np.empty((N, C), dtype=np.bool_)
     cond, fallback = np.empty(N), np.empty(N, dtype=np.bool_)
     reference = np.zeros((1, 6)) if near is None else np.ascontiguousarray(near, dtype=float)
-    handed_back, (done, rows, tidied, *ranked) = compiled[6](
+    entry = compiled[6] if N > SERIAL else compiled[9]
+    handed_back, (done, rows, tidied, *ranked) = entry(
         T, closing, chain.base, chain.a, chain.alpha, chain.d, chain.theta, chain.prismatic,
         np.array(order, dtype=np.int64), samples, left, Q_right, weight,
         bool(chain.prismatic[order[2]]), angles, tolerances, probe, polish.links, polish.kinds,
@@ -655,7 +658,7 @@ def _solve_regular(
     tol: float, reference: FloatArray, has_near: bool, limits: bool, singular_tol: float,
 ) -> Any:  # pragma: no cover - numba
     """:func:`solve_regular`: the poses in chunks of :data:`CHUNK` spread over the threads
-    (:func:`_regular_range` each), then :func:`_finish` of them all."""
+    (:func:`_regular_range` each), then :func:`_finish` of them all (:func:`_conclude`)."""
     N = T.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     for k in prange(chunks):
@@ -663,6 +666,38 @@ def _solve_regular(
                        Q_right, weight, hidden_prismatic, angles, tolerances, probe, links, kinds,
                        modified, robot_base, tool, steps, stall_steps, q, error, smallest, valid,
                        cond, fallback, k * CHUNK, min(N, (k + 1) * CHUNK))
+    return _conclude(q, error, smallest, valid, fallback, revolute, qlim, tol, reference,
+                     has_near, limits, singular_tol)
+
+
+def _solve_serial(
+    T: FloatArray, closing: FloatArray, base: FloatArray, a: FloatArray, alpha: FloatArray,
+    d: FloatArray, theta: FloatArray, prismatic: Any, order: Any, samples: FloatArray,
+    left: FloatArray, Q_right: FloatArray, weight: FloatArray, hidden_prismatic: bool,
+    angles: FloatArray, tolerances: FloatArray, probe: FloatArray, links: FloatArray,
+    kinds: Any, modified: bool, robot_base: FloatArray, tool: FloatArray, steps: int,
+    stall_steps: int, q: FloatArray, error: FloatArray, smallest: FloatArray,
+    valid: BoolArray, cond: FloatArray, fallback: BoolArray, revolute: Any, qlim: FloatArray,
+    tol: float, reference: FloatArray, has_near: bool, limits: bool, singular_tol: float,
+) -> Any:  # pragma: no cover - numba
+    """:func:`_solve_regular` on the calling thread alone, for batches of at most
+    :data:`SERIAL` poses: numba's threads, woken for a chunk or two, cost more than
+    they share (they spin for milliseconds after the loop, in CPU time)."""
+    _regular_range(T, closing, base, a, alpha, d, theta, prismatic, order, samples, left,
+                   Q_right, weight, hidden_prismatic, angles, tolerances, probe, links, kinds,
+                   modified, robot_base, tool, steps, stall_steps, q, error, smallest, valid,
+                   cond, fallback, 0, T.shape[0])
+    return _conclude(q, error, smallest, valid, fallback, revolute, qlim, tol, reference,
+                     has_near, limits, singular_tol)
+
+
+def _conclude(q: FloatArray, error: FloatArray, smallest: FloatArray, valid: BoolArray,
+              fallback: BoolArray, revolute: Any, qlim: FloatArray, tol: float,
+              reference: FloatArray, has_near: bool, limits: bool,
+              singular_tol: float) -> Any:  # pragma: no cover - numba
+    """Whether some pose goes back to NumPy and, where none does, :func:`_finish` of the
+    candidates (else of none: the caller finishes, after the NumPy forms)."""
+    N = q.shape[0]
     handed_back = False
     for n in range(N):
         handed_back = handed_back or fallback[n]
@@ -675,6 +710,8 @@ def _solve_regular(
 
 CHUNK = 4
 """Poses per task of :func:`_solve_regular`'s parallel loop (a pose takes ~0.2 ms)."""
+SERIAL = 8
+"""Batches of at most this many poses take :func:`_solve_serial` (no threads)."""
 prange = range  # numba.prange once compiled
 
 

@@ -159,6 +159,213 @@ def _eigenvalues(matrix: FloatArray, wr: FloatArray, wi: FloatArray) -> int:  # 
     return int(info)
 
 
+def _balance(a: FloatArray, n: int) -> None:  # pragma: no cover - numba
+    """Scale the rows and columns of ``a[:n, :n]`` by powers of 2 (a diagonal similarity,
+    exact in floating point) until each row and its column have similar norms: the
+    balancing of LAPACK's dgebal (its scaling; no permutations), Parlett and Reinsch's."""
+    for _sweep in range(64):
+        done = True
+        for i in range(n):
+            c = r = 0.0
+            for j in range(n):
+                if j != i:
+                    c += abs(a[j, i])
+                    r += abs(a[i, j])
+            if not (c > 0.0 and r > 0.0 and c + r < math.inf):
+                continue
+            f, total = 1.0, c + r
+            g = r / 2.0
+            while c < g:
+                f *= 2.0
+                c *= 4.0
+            g = r * 2.0
+            while c > g:
+                f /= 2.0
+                c /= 4.0
+            if (c + r) / f < 0.95 * total:
+                done = False
+                for j in range(n):
+                    a[i, j] /= f
+                for j in range(n):
+                    a[j, i] *= f
+        if done:
+            return
+
+
+def _hessenberg(a: FloatArray, n: int, v: FloatArray) -> None:  # pragma: no cover - numba
+    """``a[:n, :n]`` to upper Hessenberg form in place by Householder similarities (as
+    LAPACK's dgehrd; entries below the subdiagonal set to zero); ``v`` (n,) scratch."""
+    for k in range(n - 2):
+        norm = 0.0
+        for i in range(k + 1, n):
+            norm += a[i, k] * a[i, k]
+        norm = math.sqrt(norm)
+        if norm == 0.0:
+            continue
+        alpha = -norm if a[k + 1, k] >= 0.0 else norm
+        size = 0.0
+        for i in range(k + 1, n):
+            v[i] = a[i, k]
+        v[k + 1] -= alpha
+        for i in range(k + 1, n):
+            size += v[i] * v[i]
+        if not size > 0.0:
+            continue
+        scale = 2.0 / size
+        for j in range(k, n):  # a ← (I − scale v vᵀ) a, rows k+1 .. n−1
+            dot = 0.0
+            for i in range(k + 1, n):
+                dot += v[i] * a[i, j]
+            dot *= scale
+            for i in range(k + 1, n):
+                a[i, j] -= dot * v[i]
+        for i in range(n):  # a ← a (I − scale v vᵀ), columns k+1 .. n−1
+            dot = 0.0
+            for j in range(k + 1, n):
+                dot += a[i, j] * v[j]
+            dot *= scale
+            for j in range(k + 1, n):
+                a[i, j] -= dot * v[j]
+        a[k + 1, k] = alpha
+        for i in range(k + 2, n):
+            a[i, k] = 0.0
+
+
+def _hessenberg_qr(a: FloatArray, n: int, wr: FloatArray,
+                   wi: FloatArray) -> bool:  # pragma: no cover - numba
+    """Eigenvalues wr + i wi of the upper Hessenberg ``a[:n, :n]`` (destroyed) by Francis'
+    double-shift QR iteration without vectors (EISPACK's hqr, the algorithm of LAPACK's
+    dlahqr for small matrices), complex pairs conjugate; False where an eigenvalue takes
+    more than 60 iterations (the caller then asks LAPACK)."""
+    norm = 0.0
+    for i in range(n):
+        for j in range(max(i - 1, 0), n):
+            norm += abs(a[i, j])
+    nn, t = n - 1, 0.0
+    x = y = z = w = p = q = r = 0.0
+    while nn >= 0:
+        its = 0
+        while True:
+            low = nn  # the start of the active block: a negligible subdiagonal above it
+            while low >= 1:
+                s = abs(a[low - 1, low - 1]) + abs(a[low, low])
+                if s == 0.0:
+                    s = norm
+                if abs(a[low, low - 1]) + s == s:
+                    a[low, low - 1] = 0.0
+                    break
+                low -= 1
+            x = a[nn, nn]
+            if low == nn:  # one root
+                wr[nn], wi[nn] = x + t, 0.0
+                nn -= 1
+                break
+            y = a[nn - 1, nn - 1]
+            w = a[nn, nn - 1] * a[nn - 1, nn]
+            if low == nn - 1:  # a 2×2 block: two real roots or a complex pair
+                p = 0.5 * (y - x)
+                q = p * p + w
+                z = math.sqrt(abs(q))
+                x += t
+                if q >= 0.0:
+                    z = p + math.copysign(z, p)
+                    wr[nn - 1] = wr[nn] = x + z
+                    if z != 0.0:
+                        wr[nn] = x - w / z
+                    wi[nn - 1] = wi[nn] = 0.0
+                else:
+                    wr[nn - 1] = wr[nn] = x + p
+                    wi[nn - 1], wi[nn] = z, -z
+                nn -= 2
+                break
+            if its == 60 or not math.isfinite(x + y + w):
+                return False
+            if its == 10 or its == 20 or its == 40:  # exceptional shift
+                t += x
+                for i in range(nn + 1):
+                    a[i, i] -= x
+                s = abs(a[nn, nn - 1]) + abs(a[nn - 1, nn - 2])
+                x = y = 0.75 * s
+                w = -0.4375 * s * s
+            its += 1
+            m = nn - 2  # where two small subdiagonals let the double step start
+            while True:
+                z = a[m, m]
+                r, s = x - z, y - z
+                p = (r * s - w) / a[m + 1, m] + a[m, m + 1]
+                q = a[m + 1, m + 1] - z - r - s
+                r = a[m + 2, m + 1]
+                s = abs(p) + abs(q) + abs(r)
+                p, q, r = p / s, q / s, r / s
+                if m == low:
+                    break
+                u = abs(a[m, m - 1]) * (abs(q) + abs(r))
+                v = abs(p) * (abs(a[m - 1, m - 1]) + abs(z) + abs(a[m + 1, m + 1]))
+                if u + v == v:
+                    break
+                m -= 1
+            for i in range(m + 2, nn + 1):
+                a[i, i - 2] = 0.0
+                if i != m + 2:
+                    a[i, i - 3] = 0.0
+            for k in range(m, nn):  # the bulge chased down by 3×3 reflectors
+                if k != m:
+                    p, q = a[k, k - 1], a[k + 1, k - 1]
+                    r = a[k + 2, k - 1] if k != nn - 1 else 0.0
+                    x = abs(p) + abs(q) + abs(r)
+                    if x != 0.0:
+                        p, q, r = p / x, q / x, r / x
+                s = math.copysign(math.sqrt(p * p + q * q + r * r), p)
+                if s == 0.0:
+                    continue
+                if k == m:
+                    if low != m:
+                        a[k, k - 1] = -a[k, k - 1]
+                else:
+                    a[k, k - 1] = -s * x
+                p += s
+                x, y, z = p / s, q / s, r / s
+                q, r = q / p, r / p
+                for j in range(k, nn + 1):
+                    p = a[k, j] + q * a[k + 1, j]
+                    if k != nn - 1:
+                        p += r * a[k + 2, j]
+                        a[k + 2, j] -= p * z
+                    a[k + 1, j] -= p * y
+                    a[k, j] -= p * x
+                for i in range(low, min(nn, k + 3) + 1):
+                    p = x * a[i, k] + y * a[i, k + 1]
+                    if k != nn - 1:
+                        p += z * a[i, k + 2]
+                        a[i, k + 2] -= p * r
+                    a[i, k + 1] -= p * q
+                    a[i, k] -= p
+    return True
+
+
+def _fast_eigenvalues(matrix: FloatArray, a: FloatArray, v: FloatArray, wr: FloatArray,
+                      wi: FloatArray) -> int:  # pragma: no cover - numba
+    """Eigenvalues wr + i wi of a small real square ``matrix`` (left unchanged) as
+    LAPACK's dgeev without vectors: balancing (:func:`_balance`), Householder reduction
+    to Hessenberg form (:func:`_hessenberg`), double-shift QR (:func:`_hessenberg_qr`),
+    in compiled loops on the scratch ``a`` (at least n×n) and ``v`` (n,), without
+    dgeev's workspace queries and allocations (~4× faster at 16×16). Where the QR
+    iteration does not converge, LAPACK's dgeev (:func:`_eigenvalues`) decides; its info
+    is returned (0: done)."""
+    n = matrix.shape[0]
+    finite = True
+    for i in range(n):
+        for j in range(n):
+            a[i, j] = matrix[i, j]
+            finite = finite and math.isfinite(matrix[i, j])
+    if finite:
+        _balance(a, n)
+        _hessenberg(a, n, v)
+        if _hessenberg_qr(a, n, wr, wi):
+            return 0
+    return _eigenvalues(matrix, wr, wi)
+
+
 def _keep_alive(size: int) -> int:  # pragma: no cover - numba
     """Uses the arrays whose ``.ctypes`` pointers LAPACK took (``.ctypes`` keeps none alive)."""
     return size
@@ -358,6 +565,7 @@ def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: 
     companion = np.empty((2 * S, 2 * S))
     sigma = np.empty(S)
     wr, wi = np.empty(2 * S), np.empty(2 * S)
+    scratch, v = np.empty((2 * S, 2 * S)), np.empty(2 * S)
     work = np.empty((S, S), dtype=np.complex128)
     null = np.empty((S, S), dtype=np.complex128)
     perm = np.empty(S, dtype=np.int64)
@@ -432,7 +640,7 @@ def _pencil(left: FloatArray, f_right: FloatArray, Q_right: FloatArray, weight: 
         nullity = _spurious_null(constant, middle, lead, work, perm, null, rank_tol, residual_tol)
         gone = _deflate(companion, null, nullity, basis, reflector) if nullity else 0
         size = 2 * S - gone
-        if _eigenvalues(companion[gone:, gone:], wr[:size], wi[:size]) != 0:
+        if _fast_eigenvalues(companion[gone:, gone:], scratch, v, wr[:size], wi[:size]) != 0:
             cond[n] = np.inf  # LAPACK did not converge: as a hopeless pencil
             continue
         count = 0
@@ -456,7 +664,8 @@ def kernel() -> Any:
     """The compiled :func:`pencil` (numba's LAPACK entry points bound as globals first)."""
     global _GEEV, _GESDD
     _GEEV, _GESDD = _lapack()
-    compile_functions(globals(), ("_singular_values", "_eigenvalues", "_keep_alive",
+    compile_functions(globals(), ("_singular_values", "_eigenvalues", "_keep_alive", "_balance",
+                                  "_hessenberg", "_hessenberg_qr", "_fast_eigenvalues",
                                   "_spurious_null", "_householder", "_deflate", "_jacobi",
                                   "_right_inverse"))
     compiled = compile_functions(globals(), ("_pencil",), nogil=True)
