@@ -202,6 +202,52 @@ def test_spurious_roots_are_deflated_exactly():
         assert distance.min(axis=0).max() < tol
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 16, 24])
+def test_compiled_eigenvalues_match_lapack(n):
+    """The compiled balancing + Hessenberg + double-shift QR gives numpy's (LAPACK's dgeev)
+    eigenvalues, on badly scaled matrices, on deflated companions of real poses, and
+    leaves the matrix as it was."""
+    rng = np.random.default_rng(n)
+    matrices = [rng.normal(size=(n, n)) * np.exp(3 * rng.normal(size=(n, 1)))
+                * np.exp(3 * rng.normal(size=(n, 1))).T for _ in range(30)]
+    if n == 16:  # the deflated companions of test_spurious_roots_are_deflated_exactly
+        _, chain, _, K = loop_and_chain(5, "RRRRRR", poses=6)
+        elimination = rr._eliminate(rr.loop_of_closing(chain, K), chain.prismatic, 0)
+        constant, middle, lead = rr._mobius(elimination.M, rr._leading_condition(elimination)[1])
+        for k in range(6):
+            companion = np.zeros((24, 24))
+            companion[:12, 12:] = np.eye(12)
+            companion[12:] = -np.linalg.solve(lead[k], np.concatenate([constant[k], middle[k]],
+                                                                      -1))
+            null = np.empty((12, 12), complex)
+            nullity = pencil._spurious_null(constant[k], middle[k], lead[k],
+                                            np.empty((12, 12), complex), np.empty(12, np.int64),
+                                            null, 1e-11, 1e-10)
+            assert pencil._deflate(companion, null, nullity, np.empty((24, 24)),
+                                   np.empty((24, 24))) == 8
+            matrices.append(companion[8:, 8:])
+    for matrix in matrices:
+        before = matrix.copy()
+        wr, wi = np.empty(n), np.empty(n)
+        assert pencil._fast_eigenvalues(matrix, np.empty((24, 24)), np.empty(24), wr, wi) == 0
+        assert np.array_equal(matrix, before)
+        ours, theirs = wr + 1j * wi, np.linalg.eigvals(matrix)
+        distance = np.abs(ours[:, None] - theirs[None, :]) / (
+            np.abs(theirs[None, :]) + 1e-3 * np.linalg.norm(matrix))
+        assert distance.min(axis=1).max() < 1e-10
+        assert distance.min(axis=0).max() < 1e-10
+        assert np.array_equal(np.sort(wi[wi > 0]), np.sort(-wi[wi < 0]))  # conjugate pairs
+
+
+def test_compiled_eigenvalues_hand_non_finite_matrices_to_lapack():
+    """A matrix with a NaN skips the QR iteration: LAPACK's dgeev answers (its info)."""
+    matrix = np.eye(4)
+    matrix[1, 2] = np.nan
+    wr, wi = np.zeros(4), np.zeros(4)
+    info = pencil._fast_eigenvalues(matrix, np.empty((4, 4)), np.empty(4), wr, wi)
+    assert info == pencil._eigenvalues(matrix.copy(), np.zeros(4), np.zeros(4))
+
+
 def test_inverse_iteration_through_an_exactly_zero_pivot():
     """A matrix exactly singular in floating point (a zero pivot) still gives its null
     vector, as LAPACK's inverse iteration does, instead of sending a batch to NumPy."""

@@ -455,13 +455,18 @@ def _deflate(companion: FloatArray, null: Any, nullity: int, basis: FloatArray,
     # (|v| = 1), so a remaining norm below 1e-6 means a dependent one is lost
     if not _householder(basis, n, width, reflector, 1e-6):
         return 0
+    dots = np.empty(n)
     for j in range(width):  # companion ← H companion H, reflector after reflector
-        for k in range(n):
-            dot = 0.0
-            for i in range(j, n):
-                dot += reflector[j, i] * companion[i, k]
-            for i in range(j, n):
-                companion[i, k] -= 2.0 * dot * reflector[j, i]
+        for k in range(n):  # uᵀ companion, row after row (contiguous)
+            dots[k] = 0.0
+        for i in range(j, n):
+            u = reflector[j, i]
+            for k in range(n):
+                dots[k] += u * companion[i, k]
+        for i in range(j, n):
+            u = 2.0 * reflector[j, i]
+            for k in range(n):
+                companion[i, k] -= u * dots[k]
         for i in range(n):
             dot = 0.0
             for k in range(j, n):
