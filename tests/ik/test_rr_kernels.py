@@ -326,3 +326,19 @@ def test_handed_back_poses_match_numpy(monkeypatch, numpy_only):
         np.testing.assert_array_equal(got.singular, want.singular)
         assert tuple(got.reason) == tuple(want.reason)
         assert got.count.sum() >= 48
+
+
+@pytest.mark.parametrize("threaded", [False, True])
+def test_threaded_and_serial_batches_agree(monkeypatch, threaded):
+    """A batch over numba's threads (chunks of CHUNK poses) and the same batch on the
+    calling thread give the same bits as pose-by-pose calls."""
+    rng = np.random.default_rng(12)
+    robot = random_arm(rng)
+    T = robot.fk(random_q(rng, robot, 2 * _rr_kernels.SERIAL + 3))
+    monkeypatch.setattr(_rr_kernels, "SHARED_THREADS", 0 if threaded else 10**6)
+    batch = general6r.solve(robot, T, limits=False)
+    assert batch.count.sum() >= 2 * len(T)
+    for k in range(len(T)):
+        one = general6r.solve(robot, T[k], limits=False)  # at most SERIAL: the serial entry
+        np.testing.assert_array_equal(one.q, batch[k].q)
+        np.testing.assert_array_equal(one.error, batch[k].error)

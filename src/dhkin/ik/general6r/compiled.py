@@ -95,7 +95,8 @@ def kernel() -> Any:
     batch = compile_functions(globals(), ("_solve_regular",), nogil=True, parallel=True)
     serial = compile_functions(globals(), ("_solve_serial",), nogil=True)
     assert fused is not None
-    assert batch is not None and serial is not None
+    assert batch is not None
+    assert serial is not None
     fused = (batch[0], *fused[1:], serial[0])
     _compiled = (*stages, _pencil_stage, *fused)
     _kernels.acquired("general-6r")
@@ -634,7 +635,7 @@ def solve_regular(T: FloatArray, closing: FloatArray, chain: Any, order: tuple[i
     smallest, valid = np.empty((N, C)), np.empty((N, C), dtype=np.bool_)
     cond, fallback = np.empty(N), np.empty(N, dtype=np.bool_)
     reference = np.zeros((1, 6)) if near is None else np.ascontiguousarray(near, dtype=float)
-    entry = compiled[6] if N > SERIAL else compiled[9]
+    entry = compiled[6] if N > SERIAL and _threads() > SHARED_THREADS else compiled[9]
     handed_back, (done, rows, tidied, *ranked) = entry(
         T, closing, chain.base, chain.a, chain.alpha, chain.d, chain.theta, chain.prismatic,
         np.array(order, dtype=np.int64), samples, left, Q_right, weight,
@@ -681,8 +682,9 @@ def _solve_serial(
     tol: float, reference: FloatArray, has_near: bool, limits: bool, singular_tol: float,
 ) -> Any:  # pragma: no cover - numba
     """:func:`_solve_regular` on the calling thread alone, for batches of at most
-    :data:`SERIAL` poses: numba's threads, woken for a chunk or two, cost more than
-    they share (they spin for milliseconds after the loop, in CPU time)."""
+    :data:`SERIAL` poses and wherever numba has at most :data:`SHARED_THREADS` threads:
+    numba's threads, woken for a chunk or two, cost more than they share (they spin for
+    milliseconds after the loop, in CPU time)."""
     _regular_range(T, closing, base, a, alpha, d, theta, prismatic, order, samples, left,
                    Q_right, weight, hidden_prismatic, angles, tolerances, probe, links, kinds,
                    modified, robot_base, tool, steps, stall_steps, q, error, smallest, valid,
@@ -712,6 +714,16 @@ CHUNK = 4
 """Poses per task of :func:`_solve_regular`'s parallel loop (a pose takes ~0.2 ms)."""
 SERIAL = 8
 """Batches of at most this many poses take :func:`_solve_serial` (no threads)."""
+SHARED_THREADS = 2
+"""With at most this many numba threads every batch takes :func:`_solve_serial`: on a
+2-vCPU machine the second thread saved ~10 % of the wall time of a batch of 500 when the
+machine was idle, and cost ~7 % of CPU time (its spinning after the loop) always."""
+
+
+def _threads() -> int:
+    """numba's thread count now (``NUMBA_NUM_THREADS``, ``numba.set_num_threads``)."""
+    numba = _kernels.numba_module()
+    return 1 if numba is None else int(numba.get_num_threads())
 prange = range  # numba.prange once compiled
 
 
