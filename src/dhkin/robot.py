@@ -443,10 +443,10 @@ class Robot:
         if type(T) is np.ndarray:
             if method == "auto" and pose_tol is None and fixed is None and arm_angle is None \
                     and not options:  # the common call: one pose, a compiled closed form
-                one = (_IK_ONE or _ik_one())(self, T, q_near, limits)
+                one = (_IK_ONE or _ik_one())(  # with limits: for IKResult.outside_limits,
+                    self, T, q_near, limits,     # as below
+                    (self, method, None, None, options) if limits else None)
                 if one is not None:
-                    if limits:  # for IKResult.outside_limits, as below
-                        one.__dict__["asked"] = (self, method, None, None, options)
                     return one
         elif _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
             unsupported = {"pose_tol": pose_tol, "fixed": fixed, "arm_angle": arm_angle}

@@ -290,8 +290,9 @@ class IKResult:
     @classmethod
     def _of(cls, q: FloatArray, branches: tuple[tuple[str, ...], ...], method: str,
             error: FloatArray, within_limits: BoolArray,
-            revolute: tuple[bool, ...] | None) -> IKResult:
-        """:meth:`_from_solver` of arrays that are read-only already."""
+            revolute: tuple[bool, ...] | None, asked: Any = None) -> IKResult:
+        """:meth:`_from_solver` of arrays that are read-only already; ``asked`` is
+        :attr:`asked` (set here: a second assignment costs the one-pose call 0.2 µs)."""
         result = object.__new__(cls)
         fields = result.__dict__
         fields.update(_SOLVED)
@@ -301,6 +302,8 @@ class IKResult:
         fields["error"] = error
         fields["within_limits"] = within_limits
         fields["revolute"] = revolute
+        if asked is not None:
+            fields["asked"] = asked
         return result
 
     @property

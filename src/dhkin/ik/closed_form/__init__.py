@@ -213,8 +213,33 @@ _NO_NEAR = np.zeros(6)
 _FLOAT64 = np.dtype(np.float64)
 
 
-def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
-              ) -> IKResult | None:
+def _one_call(kernels: Any, entry: _Prepared) -> Any:
+    """The one-pose kernel (``compiled._solve_one``) as its compiled entry point for the
+    argument types :func:`solve_one` passes (float64 C arrays, two bools), kept in
+    :data:`_ONE_CALL`; or its numba dispatcher where numba keeps no entry point.
+
+    The dispatcher works out the types of its six arguments at every call (1.3 µs of a
+    one-pose call of 16 here, the entry point 0.6 µs); :func:`solve_one` has checked
+    them already (``T`` a C-ordered float64 (4, 4) array, ``q_near`` a float64 (6,) one).
+    """
+    global _ONE_CALL
+    dispatcher = kernels._compiled[2]
+    args = (entry.one, np.eye(4), _NO_NEAR, False, True, np.empty(kernels.ONE_SIZE))
+    dispatcher(*args)  # compiled (or loaded) for these types, if it was not yet
+    try:
+        key = tuple(dispatcher.typeof_pyval(a) for a in args)
+        call = dispatcher.overloads[key].entry_point
+    except (AttributeError, KeyError, TypeError):  # another numba: the dispatcher
+        call = dispatcher
+    _ONE_CALL = call
+    return call
+
+
+_ONE_CALL: Any = None
+
+
+def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True,
+              asked: Any = None) -> IKResult | None:
     """``robot.ik(T)`` and ``robot.ik(T, q_near)`` for the common call, or None where
     it does not apply and :func:`dhkin.ik.solve` answers.
 
@@ -226,7 +251,8 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
     within :data:`dhkin._validate.MAX_LENGTH`, ``q_near`` finite — and hands back every
     pose that needs words (refused, rounded to be projected, singular, no solution),
     which the general path then solves and explains. The result is the general path's,
-    field for field.
+    field for field; ``asked`` is its :attr:`~dhkin.ik.result.IKResult.asked`
+    (:meth:`dhkin.Robot.ik` passes it).
     """
     entry = _ONE.get(id(robot))
     if entry is None or entry.robot() is not robot or T.dtype is not _FLOAT64 \
@@ -247,7 +273,7 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
             except DHKinError:
                 return None  # the general path says what is wrong, after checking T
     out = np.empty(kernels.ONE_SIZE)
-    status = kernels._compiled[2](entry.one, T, near, has_near, limits, out)
+    status = (_ONE_CALL or _one_call(kernels, entry))(entry.one, T, near, has_near, limits, out)
     if status < 0:
         return None
     out.setflags(write=False)  # and so every view of it below
@@ -258,7 +284,7 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
         inside = out[kernels.ONE_INSIDE:kernels.ONE_INSIDE + m] > 0.5
         inside.setflags(write=False)
     return IKResult._of(out[:6 * m].reshape(m, 6), entry.labels.get(status) or entry.label(status),
-                        entry.method, out[error:error + m], inside, robot._revolute)
+                        entry.method, out[error:error + m], inside, robot._revolute, asked)
 
 
 def solve(
