@@ -85,6 +85,13 @@ _AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _OFFSE
     0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113)
 _SPLIT_SIZE, _SIZE = 120, 121
 
+TWO_PI = 2.0 * math.pi
+
+SAME_ANGLE_TOL = 1e-14
+"""Largest gap [rad] from a half turn or the opposite at which the check of
+:func:`_solve_range` takes a wrist angle's cosine and sine from its other solution's
+(the gaps of the closed forms' wrist solutions are rounding, below 1e-15)."""
+
 SPLIT_STEPS = 100.0
 """Largest step of :func:`_recentred` [rad or m, times the split d per metre of the arm's
 size] kept in the kernel; what the first-order step leaves grows as the step cubed over d
@@ -503,6 +510,19 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     product of the first three links shared by the solutions that share q1..q3, and the
     sines and cosines of every solution's joints computed first, in one loop (where the
     processor overlaps them: a third of the check's time).
+
+    The two wrist solutions of one arm branch differ by a half turn of θ4 and θ6 and
+    the opposite θ5 (the seed's (2.55)–(2.56)): where a wrist angle of the second is,
+    to :data:`SAME_ANGLE_TOL`, the half turn or the opposite of the first's, its cosine
+    and sine are the first's with their signs changed (exact), not computed again (a
+    third of the check's sines and cosines). The forward kinematics evaluated is then
+    that of a q̃ with :math:`|\tilde q_j - q_j| \le` SAME_ANGLE_TOL (the angle whose
+    cosine and sine those are), and since a joint's turn δ moves the tool by at most
+    :math:`\delta (1 + r_j)` in :func:`~dhkin._compiled.chain.pose_distance`'s measure
+    (r_j the distance from axis j to the tool), the error reported differs from that of
+    q by at most :math:`3 \cdot` SAME_ANGLE_TOL :math:`\cdot (1 + \max_j r_j)`: 3e-13 for
+    an arm of 10 m, six orders below :data:`ACCEPT_TOL`. Every solution is still checked
+    against the pose by the whole chain, tool included.
     """
     cand = np.empty((8, 6))
     valid = np.empty(8, dtype=np.bool_)
@@ -544,6 +564,20 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 for j in range(3 if same else 0, 6):
                     d, theta = joint_link(packed, j, cand[s, j])
                     link_d[s, j] = d
+                    if same:  # the wrist's other solution: its angles from the row before's
+                        _, before = joint_link(packed, j, cand[s - 1, j])
+                        turn = theta - before - math.pi  # a half turn (θ4, θ6)?
+                        turn -= TWO_PI * math.floor(turn / TWO_PI + 0.5)
+                        if abs(turn) <= SAME_ANGLE_TOL:
+                            cos_t[s, j] = -cos_t[s - 1, j]
+                            sin_t[s, j] = -sin_t[s - 1, j]
+                            continue
+                        mirror = theta + before  # the opposite angle (θ5)?
+                        mirror -= TWO_PI * math.floor(mirror / TWO_PI + 0.5)
+                        if abs(mirror) <= SAME_ANGLE_TOL:
+                            cos_t[s, j] = cos_t[s - 1, j]
+                            sin_t[s, j] = -sin_t[s - 1, j]
+                            continue
                     cos_t[s, j] = np.cos(theta)
                     sin_t[s, j] = np.sin(theta)
         for s in range(8):
