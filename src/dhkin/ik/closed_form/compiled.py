@@ -524,16 +524,14 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     an arm of 10 m, six orders below :data:`ACCEPT_TOL`. Every solution is still checked
     against the pose by the whole chain, tool included.
     """
-    cand = np.empty((8, 6))
-    valid = np.empty(8, dtype=np.bool_)
+    rows = np.empty((4, 8, 6))  # fewer allocations (each costs a one-pose call 40 ns);
+    cand, link_d, cos_t, sin_t = rows[0], rows[1], rows[2], rows[3]  # C-ordered views
+    per_row = np.empty((2, 8))
+    key, error = per_row[0], per_row[1]
+    marks = np.empty((2, 8), dtype=np.bool_)
+    valid, inside = marks[0], marks[1]
     codes = np.empty(8, dtype=np.int64)
-    key = np.empty(8)
-    inside = np.empty(8, dtype=np.bool_)
-    error = np.empty(8)
     revolute = np.empty(6, dtype=np.bool_)
-    link_d = np.empty((8, 6))
-    cos_t = np.empty((8, 6))
-    sin_t = np.empty((8, 6))
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     prefix = base_frame(packed)
