@@ -233,3 +233,51 @@ def test_one_pose_call_hands_back_what_needs_words():
         assert closed_form.solve_one(robot, pose) is None
     assert closed_form.solve_one(robot, T, None, 1) is None
     assert np.array_equal(robot.ik(np.asfortranarray(T)).q, robot.ik(T).q)
+
+
+def test_one_pose_call_takes_only_the_types_it_was_compiled_for():
+    """The one-pose kernel is called through its compiled entry point, which does not
+    check types: a read-only, big-endian or strided T, and a read-only, float32, strided
+    or integer q_near, are converted or left to the general path, with its answer."""
+    robot = models.puma560()
+    q = np.array([0.1, 0.2, -0.3, 0.4, 0.5, 0.6])
+    T = robot.fk(q)
+    expected = robot.ik(T, q + 0.1)
+    readonly = T.copy()
+    readonly.setflags(write=False)
+    strided = np.zeros((4, 8))
+    strided[:, ::2] = T
+    for pose in (readonly, T.astype(">f8"), strided[:, ::2]):
+        assert closed_form.solve_one(robot, pose) is None
+        _same_result(robot.ik(pose, q + 0.1), expected)
+    near = q + 0.1
+    frozen = near.copy()
+    frozen.setflags(write=False)
+    wide = np.zeros(12)
+    wide[::2] = near
+    for given in (frozen, near.astype(np.float32), wide[::2], list(near)):
+        found = closed_form.solve_one(robot, T, given)
+        assert found is not None
+        assert np.allclose(found.q, expected.q, atol=1e-6)  # float32: q_near to 1e-7
+        assert found.branches == expected.branches
+    assert closed_form.solve_one(robot, T, np.array([0, 0, 0, 1, 1, 1])) is not None
+
+
+@pytest.mark.parametrize("name", ["puma560", "ur5", "stanford", "irb140"])
+@pytest.mark.parametrize("limits", [True, False])
+def test_kernel_error_is_the_forward_kinematics_error(name, limits):
+    """The error the kernel reports for every solution (its second wrist solution's
+    cosines and sines taken from the first's) is the pose error of the robot's own
+    forward kinematics at the q it returns, to 1e-13."""
+    from dhkin.ik.polish import pose_distance
+
+    robot = models.get(name)
+    rng = np.random.default_rng(5)
+    lower, upper = np.maximum(robot.qlim[0], -3.0), np.minimum(robot.qlim[1], 3.0)
+    T = robot.fk(rng.uniform(lower, upper, size=(50, 6)))
+    result = robot.ik(T, limits=limits)
+    rows = np.nonzero(result.valid)
+    assert rows[0].size > 100
+    measured = pose_distance(robot.fk(result.q[rows]), T[rows[0]])
+    np.testing.assert_allclose(result.error[rows], measured, rtol=0, atol=1e-13)
+    assert np.all(result.error[rows] < 1e-9)

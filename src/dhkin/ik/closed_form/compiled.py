@@ -503,7 +503,7 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, start: int, stop: int, packed: Any,
                  check: bool) -> bool:
-    """Poses start..stop-1; returns False if one is not a rigid transform.
+    r"""Poses start..stop-1; returns False if one is not a rigid transform.
 
     The check of each solution is the robot's own forward kinematics (the DH
     recurrence of :mod:`dhkin._compiled.chain`, ``packed`` its compiled chain), with the
