@@ -281,3 +281,26 @@ def test_kernel_error_is_the_forward_kinematics_error(name, limits):
     measured = pose_distance(robot.fk(result.q[rows]), T[rows[0]])
     np.testing.assert_allclose(result.error[rows], measured, rtol=0, atol=1e-13)
     assert np.all(result.error[rows] < 1e-9)
+
+
+def test_batch_kernel_refuses_a_translation_beyond_the_bound():
+    """The batch kernel checks the translation bound itself (NumPy no longer does before
+    it): a batch through the kernel with one pose beyond MAX_LENGTH is an InvalidPoseError
+    naming that pose, with or without a rounded pose beside it, and the same batch within
+    the bound is solved, the rounded pose projected."""
+    from dhkin._validate import MAX_LENGTH
+    from dhkin.errors import InvalidPoseError
+
+    robot = models.puma560()
+    rng = np.random.default_rng(8)
+    T = robot.fk(rng.uniform(-2.0, 2.0, size=(300, 6)))
+    T[7, :3, :3] = np.round(T[7, :3, :3], 6)
+    assert closed_form.compiled_plan(robot, closed_form.plan_of(robot), len(T)) is not None
+    result = robot.ik(T, limits=False)
+    assert result.pose_defect[7] > 0
+    assert result.count[7] > 0
+    for rounded in (False, True):
+        bad = T.copy() if rounded else robot.fk(rng.uniform(-2.0, 2.0, size=(300, 6)))
+        bad[200, 1, 3] = 2.0 * MAX_LENGTH
+        with pytest.raises(InvalidPoseError, match=r"`T` at index \(200,\).*beyond"):
+            robot.ik(bad)

@@ -297,7 +297,7 @@ def solve(
     ``pose_tol`` None: ``T`` is a checked (4, 4) or (N, 4, 4) float array
     (:func:`dhkin.ik.poses.rigid`). Given: ``T`` is as the caller passed it, checked
     here to that bound and projected where rounded; the compiled kernel checks rigidity
-    itself, so a pose it accepts pays no check in Python.
+    and the translation bound itself, so a pose it accepts pays no check in Python.
     """
     if pose_tol is None:
         return _solve(robot, plan, np.asarray(T), q_near, limits, check)
@@ -306,7 +306,7 @@ def solve(
         entry = _PREPARED.get((id(robot), plan.tol))
         fast = entry.compiled if entry is not None and entry.robot() is robot else None
         if fast is not None and _kernels()._compiled is not None:
-            check_translation(T)  # the kernel checks the rotation and the bottom row
+            # the kernel checks the rotation, the bottom row and the translation
             return _solve(robot, plan, T, q_near, limits, check, pose_tol, entry)
     T, defect = rigid(T, pose_tol)
     check_translation(T)
@@ -354,6 +354,7 @@ def _solve_as_is(
             if tol is None:
                 as_transform(T)  # raises, naming the defect
             else:  # rounded rotations: projected, and solved (the kernel only refused them)
+                check_translation(T)  # or a translation beyond MAX_LENGTH: raises, naming it
                 T, defect = rigid(T, tol)
                 poses = T[None] if single else T
                 found = _resolved(fast, found, poses, defect.reshape(N), near, limits, check)

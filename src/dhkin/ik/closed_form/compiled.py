@@ -503,7 +503,9 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, start: int, stop: int, packed: Any,
                  check: bool) -> bool:
-    r"""Poses start..stop-1; returns False if one is not a rigid transform.
+    r"""Poses start..stop-1; returns False if one is not a rigid transform, or has a
+    translation beyond :data:`~dhkin._validate.MAX_LENGTH` (the caller's NumPy check
+    then names it).
 
     The check of each solution is the robot's own forward kinematics (the DH
     recurrence of :mod:`dhkin._compiled.chain`, ``packed`` its compiled chain), with the
@@ -538,7 +540,8 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     q_ref = np.zeros(6)
     all_ok = True
     for n in range(start, stop):
-        if not is_rigid(T, n, DEFAULT_TOL):
+        if not (is_rigid(T, n, DEFAULT_TOL) and abs(T[n, 0, 3]) <= MAX_LENGTH
+                and abs(T[n, 1, 3]) <= MAX_LENGTH and abs(T[n, 2, 3]) <= MAX_LENGTH):
             all_ok = False
             delicate[n] = True
             out_count[n] = 0
@@ -660,9 +663,6 @@ def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
     says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
     :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, or delicate.
     """
-    for i in range(3):
-        if not abs(T[i, 3]) <= MAX_LENGTH:  # NaN too
-            return -1
     if has_near:
         for j in range(6):
             if not math.isfinite(q_near[j]):
@@ -746,7 +746,8 @@ class Solutions(NamedTuple):
     delicate: npt.NDArray[np.bool_]
     """(N,) poses the NumPy reference must solve: singular or nearly so, or not rigid."""
     ok: bool
-    """Every pose was a rigid transform (to :data:`POSE_TOL`)."""
+    """Every pose was a rigid transform (to :data:`POSE_TOL`) with its translation within
+    :data:`~dhkin._validate.MAX_LENGTH`."""
 
 
 def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
@@ -755,8 +756,8 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
 
     ``packed`` is the robot's DH chain for the check (:attr:`dhkin.Robot.packed_chain`);
     ``check=False`` skips the forward-kinematics check of each solution (``error`` is
-    then NaN). Poses that are not rigid are ``delicate`` with no solution, and ``ok``
-    is False.
+    then NaN). Poses that are not rigid, or beyond :data:`~dhkin._validate.MAX_LENGTH`,
+    are ``delicate`` with no solution, and ``ok`` is False.
     """
     solver = _compiled if _compiled is not None else kernel()
     N = T.shape[0]
