@@ -85,6 +85,13 @@ _AXES, _POINTS, _C, _S, _F, _BETA, _MINV, _M, _LO, _HI, _REV, _FY, _TILT, _OFFSE
     0, 18, 36, 39, 42, 51, 52, 68, 84, 90, 96, 102, 111, 113)
 _SPLIT_SIZE, _SIZE = 120, 121
 
+TWO_PI = 2.0 * math.pi
+
+SAME_ANGLE_TOL = 1e-14
+"""Largest gap [rad] from a half turn or the opposite at which the check of
+:func:`_solve_range` takes a wrist angle's cosine and sine from its other solution's
+(the gaps of the closed forms' wrist solutions are rounding, below 1e-15)."""
+
 SPLIT_STEPS = 100.0
 """Largest step of :func:`_recentred` [rad or m, times the split d per metre of the arm's
 size] kept in the kernel; what the first-order step leaves grows as the step cubed over d
@@ -496,31 +503,45 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, start: int, stop: int, packed: Any,
                  check: bool) -> bool:
-    """Poses start..stop-1; returns False if one is not a rigid transform.
+    r"""Poses start..stop-1; returns False if one is not a rigid transform, or has a
+    translation beyond :data:`~dhkin._validate.MAX_LENGTH` (the caller's NumPy check
+    then names it).
 
     The check of each solution is the robot's own forward kinematics (the DH
     recurrence of :mod:`dhkin._compiled.chain`, ``packed`` its compiled chain), with the
     product of the first three links shared by the solutions that share q1..q3, and the
     sines and cosines of every solution's joints computed first, in one loop (where the
     processor overlaps them: a third of the check's time).
+
+    The two wrist solutions of one arm branch differ by a half turn of θ4 and θ6 and
+    the opposite θ5 (the seed's (2.55)–(2.56)): where a wrist angle of the second is,
+    to :data:`SAME_ANGLE_TOL`, the half turn or the opposite of the first's, its cosine
+    and sine are the first's with their signs changed (exact), not computed again (a
+    third of the check's sines and cosines). The forward kinematics evaluated is then
+    that of a q̃ with :math:`|\tilde q_j - q_j| \le` SAME_ANGLE_TOL (the angle whose
+    cosine and sine those are), and since a joint's turn δ moves the tool by at most
+    :math:`\delta (1 + r_j)` in :func:`~dhkin._compiled.chain.pose_distance`'s measure
+    (r_j the distance from axis j to the tool), the error reported differs from that of
+    q by at most :math:`3 \cdot` SAME_ANGLE_TOL :math:`\cdot (1 + \max_j r_j)`: 3e-13 for
+    an arm of 10 m, six orders below :data:`ACCEPT_TOL`. Every solution is still checked
+    against the pose by the whole chain, tool included.
     """
-    cand = np.empty((8, 6))
-    valid = np.empty(8, dtype=np.bool_)
+    rows = np.empty((4, 8, 6))  # fewer allocations (each costs a one-pose call 40 ns);
+    cand, link_d, cos_t, sin_t = rows[0], rows[1], rows[2], rows[3]  # C-ordered views
+    per_row = np.empty((2, 8))
+    key, error = per_row[0], per_row[1]
+    marks = np.empty((2, 8), dtype=np.bool_)
+    valid, inside = marks[0], marks[1]
     codes = np.empty(8, dtype=np.int64)
-    key = np.empty(8)
-    inside = np.empty(8, dtype=np.bool_)
-    error = np.empty(8)
     revolute = np.empty(6, dtype=np.bool_)
-    link_d = np.empty((8, 6))
-    cos_t = np.empty((8, 6))
-    sin_t = np.empty((8, 6))
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     prefix = base_frame(packed)
     q_ref = np.zeros(6)
     all_ok = True
     for n in range(start, stop):
-        if not is_rigid(T, n, DEFAULT_TOL):
+        if not (is_rigid(T, n, DEFAULT_TOL) and abs(T[n, 0, 3]) <= MAX_LENGTH
+                and abs(T[n, 1, 3]) <= MAX_LENGTH and abs(T[n, 2, 3]) <= MAX_LENGTH):
             all_ok = False
             delicate[n] = True
             out_count[n] = 0
@@ -544,6 +565,20 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 for j in range(3 if same else 0, 6):
                     d, theta = joint_link(packed, j, cand[s, j])
                     link_d[s, j] = d
+                    if same:  # the wrist's other solution: its angles from the row before's
+                        _, before = joint_link(packed, j, cand[s - 1, j])
+                        turn = theta - before - math.pi  # a half turn (θ4, θ6)?
+                        turn -= TWO_PI * math.floor(turn / TWO_PI + 0.5)
+                        if abs(turn) <= SAME_ANGLE_TOL:
+                            cos_t[s, j] = -cos_t[s - 1, j]
+                            sin_t[s, j] = -sin_t[s - 1, j]
+                            continue
+                        mirror = theta + before  # the opposite angle (θ5)?
+                        mirror -= TWO_PI * math.floor(mirror / TWO_PI + 0.5)
+                        if abs(mirror) <= SAME_ANGLE_TOL:
+                            cos_t[s, j] = cos_t[s - 1, j]
+                            sin_t[s, j] = -sin_t[s - 1, j]
+                            continue
                     cos_t[s, j] = np.cos(theta)
                     sin_t[s, j] = np.sin(theta)
         for s in range(8):
@@ -628,9 +663,6 @@ def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
     says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
     :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, or delicate.
     """
-    for i in range(3):
-        if not abs(T[i, 3]) <= MAX_LENGTH:  # NaN too
-            return -1
     if has_near:
         for j in range(6):
             if not math.isfinite(q_near[j]):
@@ -714,7 +746,8 @@ class Solutions(NamedTuple):
     delicate: npt.NDArray[np.bool_]
     """(N,) poses the NumPy reference must solve: singular or nearly so, or not rigid."""
     ok: bool
-    """Every pose was a rigid transform (to :data:`POSE_TOL`)."""
+    """Every pose was a rigid transform (to :data:`POSE_TOL`) with its translation within
+    :data:`~dhkin._validate.MAX_LENGTH`."""
 
 
 def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
@@ -723,8 +756,8 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
 
     ``packed`` is the robot's DH chain for the check (:attr:`dhkin.Robot.packed_chain`);
     ``check=False`` skips the forward-kinematics check of each solution (``error`` is
-    then NaN). Poses that are not rigid are ``delicate`` with no solution, and ``ok``
-    is False.
+    then NaN). Poses that are not rigid, or beyond :data:`~dhkin._validate.MAX_LENGTH`,
+    are ``delicate`` with no solution, and ``ok`` is False.
     """
     solver = _compiled if _compiled is not None else kernel()
     N = T.shape[0]
