@@ -395,6 +395,8 @@ def _solve_poses(robot: Robot, T: FloatArray, folded: _FoldedOne, q_near: Any,
     chain_near = None if near is None else near[:, folded.free]
     result = _solve_chain(folded.part.chain, _solve_frame(folded.part, T), chain_near, limits,
                           method, check, pose_tol, structure_tol, options)
+    if not (folded.outside and limits):
+        return _unfold_poses(robot, folded, result)
     wrapped = np.broadcast_to(folded.wrapped, (N, folded.wrapped.size))
     outside = np.full(N, folded.outside and limits)
     return _unfold_batch(robot, [(np.arange(N), folded.part, result)], folded.columns, wrapped,
@@ -635,6 +637,27 @@ def _unfold_one(robot: Robot, folded: _FoldedOne, result: IKResult) -> IKResult:
                     singular=result.singular, reason=_renumbered(result.reason, part),
                     error=result.error, within_limits=result.within_limits,
                     pose_defect=result.pose_defect, owned=True)
+
+
+def _unfold_poses(robot: Robot, folded: _FoldedOne, result: IKBatchResult) -> IKBatchResult:
+    """:func:`_unfold_batch` of one chain's batch with every locked value usable: the
+    chain's arrays (flags, errors, labels) kept as they are, only q widened to the arm's."""
+    part = folded.part
+    valid = result.valid
+    q = np.empty((*valid.shape, robot.n))
+    q[:, :, folded.free] = result.q
+    q[:, :, folded.held] = np.where(valid[:, :, None], folded.wrapped, np.nan)
+    chain_reasons = result.reason
+
+    def explain(k: int) -> str:
+        return _renumbered(chain_reasons[k], part)
+
+    return IKBatchResult(
+        q=q, valid=valid, branches=result.branches,
+        method=f"{folded.described_batch}; {_how(part)}{result.method}",
+        singular=result.singular, reason=ReasonTable(_due(chain_reasons), explain),  # type: ignore[arg-type]
+        error=result.error, within_limits=result.within_limits,
+        pose_defect=result.pose_defect, owned=True)
 
 
 def _unfold_batch(robot: Robot, parts: list[tuple[np.ndarray, Folded, Any]],
