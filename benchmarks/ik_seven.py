@@ -17,6 +17,26 @@ locked-joint rows (EAIK has none), this prints, per pose:
   (by more than 1e-9 rad) to q_near than dhkin's numerical answer, and whether it is
   ever farther.
 
+For the KUKA iiwa 14 at one arm angle (``robot.ik(T, arm_angle=psi)``, the S-R-S arm's
+closed form of :mod:`dhkin.ik.srs`, limits removed), one pose per call and batched, beside
+EAIK's locked-joint solver with q3 locked (the nearest problem its Python API offers:
+EAIK has no arm angle).
+
+ssik (``pip install ssik``; its prebuilt artifacts ``ssik.prebuilt.franka.panda_ik`` and
+``ssik.prebuilt.kuka.iiwa14_ik``, whose forward kinematics equal dhkin's ``models.panda``
+and ``models.iiwa14``), the strongest every-solution peer for 7R arms: ``solve(T)``
+returns a sampled set of the self-motion (the Panda swept over a locked joint, the iiwa
+over the swivel angle), within the joint limits, per pose; its solutions per pose and
+worst error by dhkin's forward kinematics are printed beside its time. Its prebuilt arms
+need no derivation (a ``Manipulator.from_dh`` arm would: that route is not timed; a
+solve slower than :data:`SSIK_CAP` seconds is skipped with a message). ssik's Gen3
+artifact is another geometry (its URDF, 0.3 mm from dhkin's ``models.gen3``): not
+compared. What ssik offers that dhkin does not: a ``TolerancePolicy`` (one tolerance
+per subproblem stage, set per call), ``explain=True`` (a ``Diagnostic`` of the dispatch
+and of which filter dropped each candidate), ``solve_path``/``Tracker`` (a path followed
+on one branch of the self-motion, with a rate limit), ``seed_tolerance`` (a hard bound
+on the move from ``q_seed``) and a T-perturbation rescue at degenerate poses.
+
 Poses come from random q inside the joint limits with the locked joint at its value.
 Times are the best of three runs; the machine may be shared (the load is printed).
 Each is also given as a multiple of EAIK's PUMA 560 call measured in the same run (the
@@ -38,6 +58,16 @@ from dhkin.ik.structure import chain_of
 from ik import best_time as best_of_runs  # benchmarks/ik.py's timing: best of REPEAT runs
 
 LOCKED = {"panda": (7, 0.3), "gen3": (1, 0.3)}
+
+ARM_ANGLE = ("iiwa14", 0.5, 3)
+"""The S-R-S arm, its arm angle [rad], and the joint EAIK locks in its place (at q3 = the
+same number)."""
+
+SSIK = {"panda": "ssik.prebuilt.franka.panda_ik", "iiwa14": "ssik.prebuilt.kuka.iiwa14_ik"}
+"""ssik's prebuilt artifacts of dhkin's models (the same forward kinematics)."""
+
+SSIK_CAP = 5.0
+"""Longest first ssik solve [s] before its rows are skipped (the script never hangs on it)."""
 
 CPU = [False]
 """``--cpu``: time by ``time.process_time`` (the CPU time of every thread of this process)
@@ -142,6 +172,56 @@ def bench_eaik(robot, T, k, value, single):
     return lines
 
 
+def bench_arm_angle(robot, T, psi, single):
+    """dhkin ``robot.ik(T, arm_angle=psi)``, one pose per call and one call for a batch."""
+    robot.ik(T[0], arm_angle=psi)
+    robot.ik(T[:50], arm_angle=psi)  # compile and cache
+    lines = []
+    elapsed, results = best_time(lambda: [robot.ik(T[i], arm_angle=psi) for i in range(single)],
+                                 single)
+    q = np.concatenate([r.q for r in results])
+    targets = np.concatenate([np.broadcast_to(T[i], (len(r), 4, 4))
+                              for i, r in enumerate(results)])
+    lines.append(row(f"dhkin ik(T, arm_angle={psi}) one pose", elapsed * 1e6,
+                     np.mean([len(r) for r in results]), worst(robot, q, targets),
+                     results[0].method[:60]))
+    elapsed, batch = best_time(lambda: robot.ik(T, arm_angle=psi), len(T))
+    rows = np.nonzero(batch.valid)
+    lines.append(row(f"dhkin same, batch of {len(T)}", elapsed * 1e6, float(batch.count.mean()),
+                     worst(robot, batch.q[rows], T[rows[0]])))
+    return lines
+
+
+def bench_ssik(name, robot, T, single):
+    """ssik's prebuilt artifact of ``name``: ``solve(T)`` per pose (its sampled solution set
+    within the joint limits), solutions per pose and the worst error by dhkin's fk."""
+    import importlib
+
+    try:
+        artifact = importlib.import_module(SSIK[name])
+    except ImportError:
+        return ["  ssik: not installed"]
+    start = time.perf_counter()
+    first = artifact.solve(T[0])  # its native extension loads on the first call
+    if time.perf_counter() - start > SSIK_CAP:
+        return [f"  ssik {SSIK[name]}.solve: first call over {SSIK_CAP:.0f} s, skipped"]
+    count = min(single, 50)
+    start = time.perf_counter()
+    artifact.solve(T[1 % len(T)])
+    if (time.perf_counter() - start) * count * 3 > 20 * SSIK_CAP:  # keep the row under ~100 s
+        count = max(1, int(20 * SSIK_CAP / (3 * (time.perf_counter() - start))))
+    elapsed, found = best_time(lambda: [artifact.solve(T[i]) for i in range(count)], count)
+    found = found or [first]
+    q = [np.array([s.q for s in solutions]).reshape(-1, robot.n) for solutions in found]
+    solved = [i for i, x in enumerate(q) if len(x)]
+    error = worst(robot, np.concatenate([q[i] for i in solved]),
+                  np.concatenate([np.broadcast_to(T[i], (len(q[i]), 4, 4)) for i in solved])) \
+        if solved else float("nan")
+    return [row(f"ssik {SSIK[name].rsplit('.', 1)[1]}.solve per pose", elapsed * 1e6,
+                np.mean([len(x) for x in q]), error,
+                f"sampled self-motion within the limits, {count} poses")]
+
+
 def bench_numeric(robot, T, q_near, single):
     lines = []
     elapsed, results = best_time(
@@ -237,6 +317,23 @@ def main() -> None:
             print(line)
         for line in bench_nearest(robot, T_free, near, min(args.single, 100), args.cases):
             print(line)
+        if name in SSIK:
+            for line in bench_ssik(name, robot, T_free, args.single):
+                print(line)
+    name, psi, k = ARM_ANGLE
+    robot = dhkin.models.get(name)
+    free = unlimited(robot)
+    q = configurations(robot, args.batch)
+    print(f"{name}, arm angle {psi} (joint limits removed); EAIK with q{k} locked at {psi}")
+    for line in bench_arm_angle(free, robot.fk(q), psi, args.single):
+        print(line)
+    q[:, k - 1] = psi
+    for line in bench_eaik(free, free.fk(q), k, psi, args.single):
+        print(line)
+    print(f"{name}, within the joint limits")
+    for line in bench_ssik(name, robot, robot.fk(configurations(robot, args.single, seed=2)),
+                           args.single):
+        print(line)
 
 
 if __name__ == "__main__":
