@@ -143,10 +143,11 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     assert k is not None
     values, swept = _grid_fold(robot, k, limits)
     G = values.size
-    searched = _compiled_nearest(robot, k, values, swept.part, poses, near, limits)
+    searched = _compiled_search(robot, k, values, swept.part, poses, near, limits)
     label: Callable[[int], tuple[str, ...]]
+    found_error = None
     if searched is not None:  # steps 1-3 in one compiled call
-        best, best_distance, label = searched
+        best, best_distance, label, found_error = searched
     else:
         best, best_distance, label = _nearest_numpy(robot, k, values, swept, poses, near,
                                                     limits)
@@ -158,8 +159,18 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     use_numeric = numeric_distance < best_distance
     q = np.where(use_numeric[:, None], q_numeric, best)
     ok = np.isfinite(np.minimum(best_distance, numeric_distance))
-    error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses), np.nan)
-    inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
+    if found_error is None:
+        error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses),
+                         np.nan)
+    else:  # the errors the compiled search and the numerical solver measured
+        numeric_error = answer.error[:, 0] if answer.q.shape[1] else np.full(N, np.nan)
+        error = np.where(ok, np.where(use_numeric, numeric_error, found_error), np.nan)
+    if limits and found_error is not None:  # the search keeps only solutions inside them
+        numeric_inside = answer.within_limits[:, 0] if answer.q.shape[1] \
+            else np.zeros(N, dtype=bool)
+        inside = ok & np.where(use_numeric, numeric_inside, True)
+    else:
+        inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
     branch = _Branches(label, use_numeric, ok)
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
     if single:
@@ -220,6 +231,16 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
     :func:`_nearest_numpy`; the poses whose nearest is not a minimum that a search
     converged to (a grid value, or a search stopped at its step limit) are polished
     (:func:`_polish`)."""
+    searched = _compiled_search(robot, k, values, part, poses, near, limits)
+    return None if searched is None else searched[:3]
+
+
+def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses: FloatArray,
+                     near: FloatArray, limits: bool
+                     ) -> tuple[FloatArray, FloatArray, Callable[[int], tuple[str, ...]],
+                                FloatArray] | None:
+    """:func:`_compiled_nearest` and the pose error (N,) of each configuration it returns
+    (by the arm's forward kinematics: in the kernel, or after the polish; NaN where none)."""
     from dhkin.ik import closed_form
 
     chain = part.chain
@@ -245,11 +266,11 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
         X = locked._inverse(X)
     free = list(part.free)
     lower, upper = robot.qlim[:, k - 1]
-    q_chain, held, distance, codes, converged = kernels.run(
+    q_chain, held, distance, codes, converged, error = kernels.run(
         fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
         (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
         float(lower), float(upper), robot.kinds[k - 1] == "R", limits,
-        values, _periodic(robot, k, limits))
+        values, _periodic(robot, k, limits), poses, np.array(free, dtype=np.int64))
     found = np.isfinite(distance)
     q = np.empty((N, n))
     q[:, free] = q_chain
@@ -261,8 +282,9 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
     if rough.size:
         q[rough] = _polish(robot, q[rough], poses[rough], near[rough], limits, SEARCH_CONVERGED)
         distance[rough] = joint_distance(q[rough], near[rough])
+        error[rough] = pose_distance(robot.fk(q[rough]), poses[rough])
     by_code = closed_form._prepared(chain, plan.tol).by_code
-    return q, distance, lambda i: by_code[int(codes[i])]
+    return q, distance, lambda i: by_code[int(codes[i])], error
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -182,11 +182,14 @@ def _grid_distance(grid_q: Any, grid_held: Any, g: int, s: int, ref: Any, near_k
 
 def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
-                  limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
-                  out_distance: Any, out_code: Any, out_converged: Any, start: int, stop: int
+                  limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+                  out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
+                  out_converged: Any, out_error: Any, start: int, stop: int
                   ) -> None:  # pragma: no cover - compiled by numba
     """Poses start..stop-1: the nearest solution (the chain's values ``out_q`` (N, 6), the
-    locked value ``out_held``, its distance and branch code), or an infinite distance."""
+    locked value ``out_held``, its distance and branch code), or an infinite distance;
+    ``out_error`` the arm's pose error there (its forward kinematics against ``poses``,
+    the chain's joint j being the arm's ``free[j]``)."""
     G = values.shape[0]
     step = values[1] - values[0]
     tgt = np.zeros((1, 4, 4))
@@ -202,6 +205,7 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     best = np.empty(4)
     best_q = np.empty(6)
     revolute = np.empty(6, dtype=np.bool_)
+    arm_q = np.empty(7)
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     for n in range(start, stop):
@@ -326,6 +330,16 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
         out_code[n] = np.int64(best[2])
         for j in range(6):
             out_q[n, j] = best_q[j]
+            arm_q[free[j]] = best_q[j]
+        arm_q[k] = best[1]
+        out_error[n] = np.nan
+        if best[0] < np.inf:  # the arm's own forward kinematics at the answer
+            state = base_frame(packed)
+            for j in range(arm_q.shape[0]):
+                state = apply_joint(state, packed, j, arm_q[j])
+            if packed[1] == 1.0:
+                state = apply_tool(state, packed)
+            out_error[n] = pose_distance(state, poses, n)
 
 
 CHUNK = 16
@@ -334,16 +348,17 @@ CHUNK = 16
 
 def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
-                  limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
-                  out_distance: Any, out_code: Any, out_converged: Any
-                  ) -> None:  # pragma: no cover - numba
+                  limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+                  out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
+                  out_converged: Any, out_error: Any) -> None:  # pragma: no cover - numba
     """All poses, in chunks spread over the threads."""
     N = X.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     for i in prange(chunks):
         _search_range(family, c, chain, packed, k, X, left, invert, ref, near_k, lo, hi,
-                      revolute_k, limits, values, periodic, out_q, out_held, out_distance,
-                      out_code, out_converged, i * CHUNK, min(N, (i + 1) * CHUNK))
+                      revolute_k, limits, values, periodic, poses, free, out_q, out_held,
+                      out_distance, out_code, out_converged, out_error, i * CHUNK,
+                      min(N, (i + 1) * CHUNK))
 
 
 prange = range  # numba.prange once compiled
@@ -396,12 +411,15 @@ def _drop_stale_cache() -> None:
 def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, k: int,
         X: FloatArray, left: bool, invert: bool, ref: FloatArray, near_k: FloatArray,
         lo: float, hi: float, revolute_k: bool, limits: bool, values: FloatArray,
-        periodic: bool) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64],
-                                 npt.NDArray[np.bool_]]:
+        periodic: bool, poses: FloatArray, free: npt.NDArray[np.int64]
+        ) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64],
+                   npt.NDArray[np.bool_], FloatArray]:
     """The search for poses ``X`` (N, 4, 4) (see the module): the free chain's values
     (N, 6), the locked value (N,), the distance to q_near (N,; inf: none found), the
-    branch code (N,) of the nearest solution of each pose, and (N,) whether it is the
-    minimum a Brent search converged to inside its bracket."""
+    branch code (N,) of the nearest solution of each pose, (N,) whether it is the
+    minimum a Brent search converged to inside its bracket, and (N,) the arm's pose error
+    there against ``poses`` (N, 4, 4) (NaN where none), the chain's joint j being the
+    arm's ``free[j]`` (0-based)."""
     batch, single = kernel()
     N = X.shape[0]
     out_q = np.empty((N, 6))
@@ -409,11 +427,13 @@ def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, 
     out_distance = np.empty(N)
     out_code = np.empty(N, dtype=np.int64)
     out_converged = np.empty(N, dtype=np.bool_)
+    out_error = np.empty(N)
     args = (family, consts, chain, packed, k, np.ascontiguousarray(X), left, invert,
             np.ascontiguousarray(ref), np.ascontiguousarray(near_k), lo, hi, revolute_k,
-            limits, values, periodic, out_q, out_held, out_distance, out_code, out_converged)
+            limits, values, periodic, np.ascontiguousarray(poses), free, out_q, out_held,
+            out_distance, out_code, out_converged, out_error)
     if N > CHUNK:
         batch(*args)
     else:
         single(*args, 0, N)
-    return out_q, out_held, out_distance, out_code, out_converged
+    return out_q, out_held, out_distance, out_code, out_converged, out_error
