@@ -259,18 +259,21 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
         return None
     from dhkin.ik import locked
 
+    setup = _search_setup(robot, k, part, limits)
+    base_inverse, tool_inverse, free, free_columns, lower, upper, revolute, periodic = setup
     # the chain's target is X A_k(v)^{+-1} or A_k(v)^{+-1} X, X = base^-1 T tool^-1 (or its
     # inverse for a chain run from the tool)
-    X = locked._inverse(robot.base) @ poses @ locked._inverse(robot.tool)
-    if part.inverted:
-        X = locked._inverse(X)
-    free = list(part.free)
-    lower, upper = robot.qlim[:, k - 1]
+    if N == 1:  # one pose: (4, 4) products and inverse
+        X = base_inverse @ poses[0] @ tool_inverse
+        X = (locked._inverse(X) if part.inverted else X)[None]
+    else:
+        X = base_inverse @ poses @ tool_inverse
+        if part.inverted:
+            X = locked._inverse(X)
     q_chain, held, distance, codes, converged, error = kernels.run(
         fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
         (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
-        float(lower), float(upper), robot.kinds[k - 1] == "R", limits,
-        values, _periodic(robot, k, limits), poses, np.array(free, dtype=np.int64))
+        lower, upper, revolute, limits, values, periodic, poses, free_columns)
     found = np.isfinite(distance)
     q = np.empty((N, n))
     q[:, free] = q_chain
@@ -285,6 +288,29 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
         error[rough] = pose_distance(robot.fk(q[rough]), poses[rough])
     by_code = closed_form._prepared(chain, plan.tol).by_code
     return q, distance, lambda i: by_code[int(codes[i])], error
+
+
+_SETUPS: dict[tuple[int, int, bool], tuple[Any, tuple[Any, ...]]] = {}
+
+
+def _search_setup(robot: Robot, k: int, part: Any, limits: bool) -> tuple[Any, ...]:
+    """What :func:`_compiled_search` hands the kernel besides the poses, kept per robot:
+    base⁻¹ and tool⁻¹, the free chain's columns (list and int64 array), joint k's limits,
+    whether it is revolute and whether its range is periodic."""
+    from dhkin.ik import locked
+
+    key = (id(robot), k, limits)
+    entry = _SETUPS.get(key)
+    if entry is None or entry[0]() is not robot:
+        free = list(part.free)
+        lower, upper = robot.qlim[:, k - 1]
+        setup = (locked._inverse(robot.base), locked._inverse(robot.tool), free,
+                 np.array(free, dtype=np.int64), float(lower), float(upper),
+                 robot.kinds[k - 1] == "R", _periodic(robot, k, limits))
+        entry = (weakref.ref(robot), setup)
+        _SETUPS[key] = entry
+        weakref.finalize(robot, _SETUPS.pop, key, None)
+    return entry[1]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

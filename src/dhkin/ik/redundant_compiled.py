@@ -206,6 +206,7 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     best_q = np.empty(6)
     revolute = np.empty(6, dtype=np.bool_)
     arm_q = np.empty(7)
+    ends = np.empty((CANDIDATES, 2), dtype=np.int64)
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     for n in range(start, stop):
@@ -225,6 +226,7 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                     grid_q[g, s, j] = cand[s, j] if dist[s] < np.inf else np.nan
         # 2. the best grid solutions, each walked down its branch on the grid and
         # followed by Brent's search around the grid minimum it reaches
+        searched = 0
         for _ in range(CANDIDATES):
             g0, s0 = -1, -1
             for g in range(G):
@@ -248,6 +250,15 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                     g0, s0, x, fx = gr, sr, x + step, fr
                 else:
                     break
+            # a walk that ends where an earlier one did would repeat its search exactly
+            repeated = False
+            for i in range(searched):
+                if ends[i, 0] == g0 and ends[i, 1] == s0:
+                    repeated = True
+            if repeated:
+                continue
+            ends[searched, 0], ends[searched, 1] = g0, s0
+            searched += 1
             for j in range(6):
                 anchor[j] = grid_q[g0, s0, j]
             anchor[6] = grid_held[g0]
