@@ -16,8 +16,10 @@ with ``X`` computed once per pose (:func:`dhkin.ik.redundant._compiled_nearest`)
 2. the :data:`CANDIDATES` best grid solutions, each followed on its branch (at each
    value the solution nearest the candidate) by Brent's minimisation (golden sections
    and parabolic steps) over the two grid steps around it, moved on where the minimum
-   lies at an end of that bracket;
-3. the nearest of every solution evaluated on the way.
+   lies at an end of that bracket (a candidate whose walk ends where an earlier one's
+   did is skipped: its search would repeat exactly);
+3. the nearest of every solution evaluated on the way, and the arm's pose error there
+   (its own forward kinematics against the pose, so no check is left to NumPy).
 
 Every solution evaluated is a closed-form one at its own locked value, exact to
 rounding, so the one kept needs no polish on the pose; Brent's tolerance
