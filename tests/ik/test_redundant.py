@@ -221,3 +221,32 @@ def test_compiled_search_with_base_and_tool(name):
     assert found.sum() >= 10
     np.testing.assert_allclose(robot.fk(q[found]), T[found], atol=1e-9)
     assert np.sum(distance[found] > slow_distance[found] + 1e-9) <= 1
+
+
+@pytest.mark.parametrize(("name", "limits"), [("panda", True), ("gen3", False)])
+def test_reported_error_and_limit_flags_are_those_of_the_answer(name, limits):
+    """The pose error and the limit flag the result reports (the compiled search measures
+    the error, the numerical answer brings its own) are the forward kinematics' and the
+    limits' own, with a base and a tool, one pose and a batch."""
+    from dhkin.ik.polish import pose_distance
+    from dhkin.ik.result import LIMIT_TOL
+    from dhkin.transforms import homogeneous, rotation_from_zyz
+
+    base = homogeneous(rotation_from_zyz(0.2, -0.4, 0.1), [0.2, 0.1, -0.3])
+    tool = homogeneous(rotation_from_zyz(0.5, 0.3, -0.6), [0.02, 0.0, 0.12])
+    robot = models.get(name).replace(base=base, tool=tool)
+    T, near = _cases(robot, 8, 20)
+    batch = robot.ik(T, q_near=near, limits=limits)
+    assert isinstance(batch, IKBatchResult)
+    rows = np.flatnonzero(batch.valid[:, 0])
+    assert rows.size >= 18
+    q = batch.q[rows, 0]
+    np.testing.assert_allclose(batch.error[rows, 0], pose_distance(robot.fk(q), T[rows]),
+                               atol=1e-12)
+    assert (batch.error[rows, 0] < 1e-9).all()
+    np.testing.assert_array_equal(batch.within_limits[rows, 0],
+                                  robot.within_limits(q, tol=LIMIT_TOL))
+    one = robot.ik(T[rows[0]], q_near=near[rows[0]], limits=limits)
+    assert isinstance(one, IKResult)
+    np.testing.assert_allclose(one.error, pose_distance(robot.fk(one.q), T[rows[0]]),
+                               atol=1e-12)
