@@ -152,6 +152,10 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         best, best_distance, label = _nearest_numpy(robot, k, values, swept, poses, near,
                                                     limits)
     # 4. never farther than the numerical solver from the same q_near
+    if single:
+        return _nearest_one(robot, T, near[0], limits, k, G, best[0],
+                            float(best_distance[0]), label,
+                            None if found_error is None else float(found_error[0]))
     answer = numeric.solve(robot, poses, q_near=near, limits=limits)
     assert isinstance(answer, IKBatchResult)
     q_numeric = answer.q[:, 0] if answer.q.shape[1] else np.full((N, n), np.nan)
@@ -173,18 +177,7 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
     branch = _Branches(label, use_numeric, ok)
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
-    if single:
-        if not ok[0]:
-            return IKResult(q=np.zeros((0, n)), method=described,
-                            reason=answer[0].reason or "no configuration reaches the pose "
-                            f"at any of {G} values of q{k}.")
-        if use_numeric[0]:
-            method = f"{described}; the numerical solver's answer was nearer"
-        else:
-            method = (f"{described}: q{k} = {q[0, k - 1]:.6g} on branch "
-                      f"{'/'.join(branch[0][0]) or '-'}")
-        return IKResult(q=q[:1], branches=branch[0], method=method, error=error[:1],
-                        within_limits=inside[:1])
+
     def explain(i: int) -> str:
         return answer.reason[i] or f"no configuration reaches the pose at any of {G} values " \
             f"of q{k}."
@@ -193,6 +186,40 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
                          branches=branch, method=described, error=error[:, None],
                          within_limits=inside[:, None],
                          reason=ReasonTable(~ok, explain))  # type: ignore[arg-type]
+
+
+def _nearest_one(robot: Robot, T: FloatArray, near: FloatArray, limits: bool, k: int, G: int,
+                 best: FloatArray, best_distance: float, label: Callable[[int], tuple[str, ...]],
+                 found_error: float | None) -> IKResult:
+    """Step 4 of :func:`nearest` for one pose ``T`` (4, 4) with the search's nearest
+    ``best`` (n,) at ``best_distance`` (inf: none) and its pose error (None: not
+    measured): the numerical solver's answer instead where it is nearer, in plain
+    floats rather than arrays of one."""
+    from dhkin.ik import numeric
+
+    answer = numeric.solve(robot, T, q_near=near, limits=limits)
+    assert isinstance(answer, IKResult)
+    numeric_distance = float(joint_distance(answer.q[0], near)) if len(answer) else np.inf
+    described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
+    if numeric_distance < best_distance:
+        return IKResult._from_solver(
+            answer.q[:1].copy(), ((),), f"{described}; the numerical solver's answer was "
+            "nearer", answer.error[:1].copy(), answer.within_limits[:1].copy())
+    if not best_distance < np.inf:
+        return IKResult(q=np.zeros((0, robot.n)), method=described,
+                        reason=answer.reason or "no configuration reaches the pose at any "
+                        f"of {G} values of q{k}.")
+    q = best[None].copy()
+    error = pose_distance(robot.fk(q), T[None]) if found_error is None \
+        else np.array([found_error])
+    if limits and found_error is not None:  # the search keeps only solutions inside them
+        inside = np.ones(1, dtype=bool)
+    else:
+        inside = np.asarray(robot.within_limits(q, tol=LIMIT_TOL)).reshape(1)
+    branch = label(0)
+    return IKResult._from_solver(
+        q, (branch,), f"{described}: q{k} = {best[k - 1]:.6g} on branch "
+        f"{'/'.join(branch) or '-'}", error, inside)
 
 
 def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, poses: FloatArray,
