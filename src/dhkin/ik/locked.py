@@ -396,6 +396,7 @@ def _solve_poses(robot: Robot, T: FloatArray, folded: _FoldedOne, q_near: Any,
     result = _solve_chain(folded.part.chain, _solve_frame(folded.part, T), chain_near, limits,
                           method, check, pose_tol, structure_tol, options)
     if not (folded.outside and limits):
+        assert isinstance(result, IKBatchResult)
         return _unfold_poses(robot, folded, result)
     wrapped = np.broadcast_to(folded.wrapped, (N, folded.wrapped.size))
     outside = np.full(N, folded.outside and limits)

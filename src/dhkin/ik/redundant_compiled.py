@@ -75,18 +75,22 @@ _LO, _HI, _REV = closed_form_compiled._LO, closed_form_compiled._HI, closed_form
 _candidates: Any = None  # the closed forms' compiled candidates, bound by kernel()
 
 
-def _evaluate(v: float, family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, n: int,
-              left: bool, invert: bool, ref: Any, near_k: float, lo: float, hi: float,
-              revolute_k: bool, limits: bool, revolute: Any, tgt: Any, cand: Any, valid: Any,
-              codes: Any, dist: Any) -> float:  # pragma: no cover - compiled by numba
+def _evaluate(v: float, eager: bool, family: int, c: Any, chain: Any, packed: Any, k: int,
+              X: Any, n: int, left: bool, invert: bool, ref: Any, near_k: float, lo: float,
+              hi: float, revolute_k: bool, limits: bool, revolute: Any, tgt: Any, cand: Any,
+              valid: Any, codes: Any, dist: Any, checked: Any
+              ) -> float:  # pragma: no cover - compiled by numba
     """Every solution of pose ``n`` with joint ``k`` (0-based) locked at v: the chain's
     values into ``cand`` (8, 6), their distance to q_near into ``dist`` (8,) (inf where
-    there is none, or outside the limits); returns the locked value as held (wrapped)."""
+    there is none, or outside the limits); returns the locked value as held (wrapped).
+    ``eager``: each solution checked by the chain's forward kinematics here; else only
+    where it is used (:func:`_check`), ``checked`` (8,) saying which are."""
     held = v
     if revolute_k:
         held = into_limits(v, lo, hi, near_k, True, LIMIT_TOL)
     for s in range(8):
         dist[s] = np.inf
+        checked[s] = eager
     if limits and (held < lo - LIMIT_TOL or held > hi + LIMIT_TOL):
         return held
     f = apply_joint(_IDENTITY, packed, k, held)  # columns x, y, z, p
@@ -108,18 +112,57 @@ def _evaluate(v: float, family: int, c: Any, chain: Any, packed: Any, k: int, X:
             continue
         if limits and not within_limits(cand, s, c, _LO, _HI, LIMIT_TOL):
             continue
-        state = base_frame(chain)
-        for j in range(6):
-            state = apply_joint(state, chain, j, cand[s, j])
-        if chain[1] == 1.0:
-            state = apply_tool(state, chain)
-        if not pose_distance(state, tgt, 0) <= ACCEPT_TOL:
+        if eager and not _reaches(chain, tgt, cand, s):
             continue
         total = offset
         for j in range(6):
             total += (cand[s, j] - ref[j]) ** 2
         dist[s] = math.sqrt(total)
     return held
+
+
+def _reaches(chain: Any, tgt: Any, cand: Any, s: int) -> bool:  # pragma: no cover - numba
+    """Whether solution s of ``cand`` reaches the chain's target ``tgt[0]`` (its forward
+    kinematics within the closed forms' acceptance tolerance)."""
+    state = base_frame(chain)
+    for j in range(6):
+        state = apply_joint(state, chain, j, cand[s, j])
+    if chain[1] == 1.0:
+        state = apply_tool(state, chain)
+    return pose_distance(state, tgt, 0) <= ACCEPT_TOL
+
+
+def _check(chain: Any, tgt: Any, cand: Any, dist: Any, checked: Any, s: int
+           ) -> bool:  # pragma: no cover - compiled by numba
+    """Whether solution s of the last evaluation (an unchecked one checked now, and
+    dropped, its distance inf, where it does not reach the target) is one."""
+    if not checked[s]:
+        checked[s] = True
+        if dist[s] < np.inf and not _reaches(chain, tgt, cand, s):
+            dist[s] = np.inf
+    return dist[s] < np.inf
+
+
+def _keep_checked(held: float, cand: Any, codes: Any, dist: Any, best: Any, best_q: Any,
+                  chain: Any, tgt: Any, checked: Any) -> None:  # pragma: no cover - numba
+    """:func:`_keep` of a lazily checked evaluation: a solution nearer than the one kept
+    is checked before it is taken."""
+    for s in range(8):
+        if dist[s] < best[0] and _check(chain, tgt, cand, dist, checked, s):
+            best[0], best[1], best[2] = dist[s], held, codes[s]
+            for j in range(6):
+                best_q[j] = cand[s, j]
+
+
+def _on_branch_checked(held: float, cand: Any, dist: Any, anchor: Any, chain: Any, tgt: Any,
+                       checked: Any) -> tuple[float, int]:  # pragma: no cover - numba
+    """:func:`_on_branch` of a lazily checked evaluation: the solution it picks is
+    checked, and the next nearest taken where that one does not reach the target."""
+    for _ in range(8):
+        fu, slot = _on_branch(held, cand, dist, anchor)
+        if slot < 0 or _check(chain, tgt, cand, dist, checked, slot):
+            return fu, slot
+    return np.inf, -1
 
 
 def _keep(held: float, cand: Any, codes: Any, dist: Any, best: Any, best_q: Any
@@ -200,6 +243,7 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     valid = np.empty(8, dtype=np.bool_)
     codes = np.empty(8, dtype=np.int64)
     dist = np.empty(8)
+    checked = np.empty(8, dtype=np.bool_)
     grid_q = np.empty((G, 8, 6))
     grid_held = np.empty(G)
     grid_d = np.empty((G, 8))
@@ -217,10 +261,10 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
             best_q[j] = np.nan
         r = ref[n]
         args = (family, c, chain, packed, k, X, n, left, invert, r, near_k[n], lo, hi,
-                revolute_k, limits, revolute, tgt, cand, valid, codes, dist)
+                revolute_k, limits, revolute, tgt, cand, valid, codes, dist, checked)
         # 1. the grid
         for g in range(G):
-            grid_held[g] = _evaluate(values[g], *args)
+            grid_held[g] = _evaluate(values[g], True, *args)
             _keep(grid_held[g], cand, codes, dist, best, best_q)
             for s in range(8):
                 grid_d[g, s] = dist[s]
@@ -307,9 +351,9 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                         e = a - x if x >= xm else b - x
                         d = _GOLDEN * e
                     u = x + d if abs(d) >= tol1 else x + (tol1 if d >= 0.0 else -tol1)
-                    held = _evaluate(u, *args)
-                    _keep(held, cand, codes, dist, best, best_q)
-                    fu, slot = _on_branch(held, cand, dist, anchor)
+                    held = _evaluate(u, False, *args)
+                    _keep_checked(held, cand, codes, dist, best, best_q, chain, tgt, checked)
+                    fu, slot = _on_branch_checked(held, cand, dist, anchor, chain, tgt, checked)
                     if fu <= fx:
                         if u >= x:
                             a = x
@@ -391,8 +435,9 @@ def kernel() -> Any:
     _candidates = closed_form_compiled._candidates  # the compiled dispatcher
     _drop_stale_cache()
     namespace = globals()
-    helpers = compile_functions(namespace, ("_evaluate", "_keep", "_on_branch", "_grid_distance",
-                                            "_neighbour"))
+    helpers = compile_functions(namespace, ("_reaches", "_check", "_evaluate", "_keep",
+                                            "_keep_checked", "_on_branch", "_on_branch_checked",
+                                            "_grid_distance", "_neighbour"))
     single = compile_functions(namespace, ("_search_range",), nogil=True)
     batch = compile_functions(namespace, ("_search_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # pragma: no cover
