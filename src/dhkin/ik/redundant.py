@@ -143,14 +143,19 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     assert k is not None
     values, swept = _grid_fold(robot, k, limits)
     G = values.size
-    searched = _compiled_nearest(robot, k, values, swept.part, poses, near, limits)
+    searched = _compiled_search(robot, k, values, swept.part, poses, near, limits)
     label: Callable[[int], tuple[str, ...]]
+    found_error = None
     if searched is not None:  # steps 1-3 in one compiled call
-        best, best_distance, label = searched
+        best, best_distance, label, found_error = searched
     else:
         best, best_distance, label = _nearest_numpy(robot, k, values, swept, poses, near,
                                                     limits)
     # 4. never farther than the numerical solver from the same q_near
+    if single:
+        return _nearest_one(robot, T, near[0], limits, k, G, best[0],
+                            float(best_distance[0]), label,
+                            None if found_error is None else float(found_error[0]))
     answer = numeric.solve(robot, poses, q_near=near, limits=limits)
     assert isinstance(answer, IKBatchResult)
     q_numeric = answer.q[:, 0] if answer.q.shape[1] else np.full((N, n), np.nan)
@@ -158,22 +163,21 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     use_numeric = numeric_distance < best_distance
     q = np.where(use_numeric[:, None], q_numeric, best)
     ok = np.isfinite(np.minimum(best_distance, numeric_distance))
-    error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses), np.nan)
-    inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
+    if found_error is None:
+        error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses),
+                         np.nan)
+    else:  # the errors the compiled search and the numerical solver measured
+        numeric_error = answer.error[:, 0] if answer.q.shape[1] else np.full(N, np.nan)
+        error = np.where(ok, np.where(use_numeric, numeric_error, found_error), np.nan)
+    if limits and found_error is not None:  # the search keeps only solutions inside them
+        numeric_inside = answer.within_limits[:, 0] if answer.q.shape[1] \
+            else np.zeros(N, dtype=bool)
+        inside = ok & np.where(use_numeric, numeric_inside, True)
+    else:
+        inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
     branch = _Branches(label, use_numeric, ok)
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
-    if single:
-        if not ok[0]:
-            return IKResult(q=np.zeros((0, n)), method=described,
-                            reason=answer[0].reason or "no configuration reaches the pose "
-                            f"at any of {G} values of q{k}.")
-        if use_numeric[0]:
-            method = f"{described}; the numerical solver's answer was nearer"
-        else:
-            method = (f"{described}: q{k} = {q[0, k - 1]:.6g} on branch "
-                      f"{'/'.join(branch[0][0]) or '-'}")
-        return IKResult(q=q[:1], branches=branch[0], method=method, error=error[:1],
-                        within_limits=inside[:1])
+
     def explain(i: int) -> str:
         return answer.reason[i] or f"no configuration reaches the pose at any of {G} values " \
             f"of q{k}."
@@ -182,6 +186,40 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
                          branches=branch, method=described, error=error[:, None],
                          within_limits=inside[:, None],
                          reason=ReasonTable(~ok, explain))  # type: ignore[arg-type]
+
+
+def _nearest_one(robot: Robot, T: FloatArray, near: FloatArray, limits: bool, k: int, G: int,
+                 best: FloatArray, best_distance: float, label: Callable[[int], tuple[str, ...]],
+                 found_error: float | None) -> IKResult:
+    """Step 4 of :func:`nearest` for one pose ``T`` (4, 4) with the search's nearest
+    ``best`` (n,) at ``best_distance`` (inf: none) and its pose error (None: not
+    measured): the numerical solver's answer instead where it is nearer, in plain
+    floats rather than arrays of one."""
+    from dhkin.ik import numeric
+
+    answer = numeric.solve(robot, T, q_near=near, limits=limits)
+    assert isinstance(answer, IKResult)
+    numeric_distance = float(joint_distance(answer.q[0], near)) if len(answer) else np.inf
+    described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
+    if numeric_distance < best_distance:
+        return IKResult._from_solver(
+            answer.q[:1].copy(), ((),), f"{described}; the numerical solver's answer was "
+            "nearer", answer.error[:1].copy(), answer.within_limits[:1].copy())
+    if not best_distance < np.inf:
+        return IKResult(q=np.zeros((0, robot.n)), method=described,
+                        reason=answer.reason or "no configuration reaches the pose at any "
+                        f"of {G} values of q{k}.")
+    q = best[None].copy()
+    error = pose_distance(robot.fk(q), T[None]) if found_error is None \
+        else np.array([found_error])
+    if limits and found_error is not None:  # the search keeps only solutions inside them
+        inside = np.ones(1, dtype=bool)
+    else:
+        inside = np.asarray(robot.within_limits(q, tol=LIMIT_TOL)).reshape(1)
+    branch = label(0)
+    return IKResult._from_solver(
+        q, (branch,), f"{described}: q{k} = {best[k - 1]:.6g} on branch "
+        f"{'/'.join(branch) or '-'}", error, inside)
 
 
 def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, poses: FloatArray,
@@ -220,6 +258,16 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
     :func:`_nearest_numpy`; the poses whose nearest is not a minimum that a search
     converged to (a grid value, or a search stopped at its step limit) are polished
     (:func:`_polish`)."""
+    searched = _compiled_search(robot, k, values, part, poses, near, limits)
+    return None if searched is None else searched[:3]
+
+
+def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses: FloatArray,
+                     near: FloatArray, limits: bool
+                     ) -> tuple[FloatArray, FloatArray, Callable[[int], tuple[str, ...]],
+                                FloatArray] | None:
+    """:func:`_compiled_nearest` and the pose error (N,) of each configuration it returns
+    (by the arm's forward kinematics: in the kernel, or after the polish; NaN where none)."""
     from dhkin.ik import closed_form
 
     chain = part.chain
@@ -238,18 +286,21 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
         return None
     from dhkin.ik import locked
 
+    setup = _search_setup(robot, k, part, limits)
+    base_inverse, tool_inverse, free, free_columns, lower, upper, revolute, periodic = setup
     # the chain's target is X A_k(v)^{+-1} or A_k(v)^{+-1} X, X = base^-1 T tool^-1 (or its
     # inverse for a chain run from the tool)
-    X = locked._inverse(robot.base) @ poses @ locked._inverse(robot.tool)
-    if part.inverted:
-        X = locked._inverse(X)
-    free = list(part.free)
-    lower, upper = robot.qlim[:, k - 1]
-    q_chain, held, distance, codes, converged = kernels.run(
+    if N == 1:  # one pose: (4, 4) products and inverse
+        X = base_inverse @ poses[0] @ tool_inverse
+        X = (locked._inverse(X) if part.inverted else X)[None]
+    else:
+        X = base_inverse @ poses @ tool_inverse
+        if part.inverted:
+            X = locked._inverse(X)
+    q_chain, held, distance, codes, converged, error = kernels.run(
         fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
         (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
-        float(lower), float(upper), robot.kinds[k - 1] == "R", limits,
-        values, _periodic(robot, k, limits))
+        lower, upper, revolute, limits, values, periodic, poses, free_columns)
     found = np.isfinite(distance)
     q = np.empty((N, n))
     q[:, free] = q_chain
@@ -261,8 +312,32 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
     if rough.size:
         q[rough] = _polish(robot, q[rough], poses[rough], near[rough], limits, SEARCH_CONVERGED)
         distance[rough] = joint_distance(q[rough], near[rough])
+        error[rough] = pose_distance(robot.fk(q[rough]), poses[rough])
     by_code = closed_form._prepared(chain, plan.tol).by_code
-    return q, distance, lambda i: by_code[int(codes[i])]
+    return q, distance, lambda i: by_code[int(codes[i])], error
+
+
+_SETUPS: dict[tuple[int, int, bool], tuple[Any, tuple[Any, ...]]] = {}
+
+
+def _search_setup(robot: Robot, k: int, part: Any, limits: bool) -> tuple[Any, ...]:
+    """What :func:`_compiled_search` hands the kernel besides the poses, kept per robot:
+    base⁻¹ and tool⁻¹, the free chain's columns (list and int64 array), joint k's limits,
+    whether it is revolute and whether its range is periodic."""
+    from dhkin.ik import locked
+
+    key = (id(robot), k, limits)
+    entry = _SETUPS.get(key)
+    if entry is None or entry[0]() is not robot:
+        free = list(part.free)
+        lower, upper = robot.qlim[:, k - 1]
+        setup = (locked._inverse(robot.base), locked._inverse(robot.tool), free,
+                 np.array(free, dtype=np.int64), float(lower), float(upper),
+                 robot.kinds[k - 1] == "R", _periodic(robot, k, limits))
+        entry = (weakref.ref(robot), setup)
+        _SETUPS[key] = entry
+        weakref.finalize(robot, _SETUPS.pop, key, None)
+    return entry[1]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -16,8 +16,10 @@ with ``X`` computed once per pose (:func:`dhkin.ik.redundant._compiled_nearest`)
 2. the :data:`CANDIDATES` best grid solutions, each followed on its branch (at each
    value the solution nearest the candidate) by Brent's minimisation (golden sections
    and parabolic steps) over the two grid steps around it, moved on where the minimum
-   lies at an end of that bracket;
-3. the nearest of every solution evaluated on the way.
+   lies at an end of that bracket (a candidate whose walk ends where an earlier one's
+   did is skipped: its search would repeat exactly);
+3. the nearest of every solution evaluated on the way, and the arm's pose error there
+   (its own forward kinematics against the pose, so no check is left to NumPy).
 
 Every solution evaluated is a closed-form one at its own locked value, exact to
 rounding, so the one kept needs no polish on the pose; Brent's tolerance
@@ -73,18 +75,22 @@ _LO, _HI, _REV = closed_form_compiled._LO, closed_form_compiled._HI, closed_form
 _candidates: Any = None  # the closed forms' compiled candidates, bound by kernel()
 
 
-def _evaluate(v: float, family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, n: int,
-              left: bool, invert: bool, ref: Any, near_k: float, lo: float, hi: float,
-              revolute_k: bool, limits: bool, revolute: Any, tgt: Any, cand: Any, valid: Any,
-              codes: Any, dist: Any) -> float:  # pragma: no cover - compiled by numba
+def _evaluate(v: float, eager: bool, family: int, c: Any, chain: Any, packed: Any, k: int,
+              X: Any, n: int, left: bool, invert: bool, ref: Any, near_k: float, lo: float,
+              hi: float, revolute_k: bool, limits: bool, revolute: Any, tgt: Any, cand: Any,
+              valid: Any, codes: Any, dist: Any, checked: Any
+              ) -> float:  # pragma: no cover - compiled by numba
     """Every solution of pose ``n`` with joint ``k`` (0-based) locked at v: the chain's
     values into ``cand`` (8, 6), their distance to q_near into ``dist`` (8,) (inf where
-    there is none, or outside the limits); returns the locked value as held (wrapped)."""
+    there is none, or outside the limits); returns the locked value as held (wrapped).
+    ``eager``: each solution checked by the chain's forward kinematics here; else only
+    where it is used (:func:`_check`), ``checked`` (8,) saying which are."""
     held = v
     if revolute_k:
         held = into_limits(v, lo, hi, near_k, True, LIMIT_TOL)
     for s in range(8):
         dist[s] = np.inf
+        checked[s] = eager
     if limits and (held < lo - LIMIT_TOL or held > hi + LIMIT_TOL):
         return held
     f = apply_joint(_IDENTITY, packed, k, held)  # columns x, y, z, p
@@ -106,18 +112,57 @@ def _evaluate(v: float, family: int, c: Any, chain: Any, packed: Any, k: int, X:
             continue
         if limits and not within_limits(cand, s, c, _LO, _HI, LIMIT_TOL):
             continue
-        state = base_frame(chain)
-        for j in range(6):
-            state = apply_joint(state, chain, j, cand[s, j])
-        if chain[1] == 1.0:
-            state = apply_tool(state, chain)
-        if not pose_distance(state, tgt, 0) <= ACCEPT_TOL:
+        if eager and not _reaches(chain, tgt, cand, s):
             continue
         total = offset
         for j in range(6):
             total += (cand[s, j] - ref[j]) ** 2
         dist[s] = math.sqrt(total)
     return held
+
+
+def _reaches(chain: Any, tgt: Any, cand: Any, s: int) -> bool:  # pragma: no cover - numba
+    """Whether solution s of ``cand`` reaches the chain's target ``tgt[0]`` (its forward
+    kinematics within the closed forms' acceptance tolerance)."""
+    state = base_frame(chain)
+    for j in range(6):
+        state = apply_joint(state, chain, j, cand[s, j])
+    if chain[1] == 1.0:
+        state = apply_tool(state, chain)
+    return pose_distance(state, tgt, 0) <= ACCEPT_TOL
+
+
+def _check(chain: Any, tgt: Any, cand: Any, dist: Any, checked: Any, s: int
+           ) -> bool:  # pragma: no cover - compiled by numba
+    """Whether solution s of the last evaluation (an unchecked one checked now, and
+    dropped, its distance inf, where it does not reach the target) is one."""
+    if not checked[s]:
+        checked[s] = True
+        if dist[s] < np.inf and not _reaches(chain, tgt, cand, s):
+            dist[s] = np.inf
+    return dist[s] < np.inf
+
+
+def _keep_checked(held: float, cand: Any, codes: Any, dist: Any, best: Any, best_q: Any,
+                  chain: Any, tgt: Any, checked: Any) -> None:  # pragma: no cover - numba
+    """:func:`_keep` of a lazily checked evaluation: a solution nearer than the one kept
+    is checked before it is taken."""
+    for s in range(8):
+        if dist[s] < best[0] and _check(chain, tgt, cand, dist, checked, s):
+            best[0], best[1], best[2] = dist[s], held, codes[s]
+            for j in range(6):
+                best_q[j] = cand[s, j]
+
+
+def _on_branch_checked(held: float, cand: Any, dist: Any, anchor: Any, chain: Any, tgt: Any,
+                       checked: Any) -> tuple[float, int]:  # pragma: no cover - numba
+    """:func:`_on_branch` of a lazily checked evaluation: the solution it picks is
+    checked, and the next nearest taken where that one does not reach the target."""
+    for _ in range(8):
+        fu, slot = _on_branch(held, cand, dist, anchor)
+        if slot < 0 or _check(chain, tgt, cand, dist, checked, slot):
+            return fu, slot
+    return np.inf, -1
 
 
 def _keep(held: float, cand: Any, codes: Any, dist: Any, best: Any, best_q: Any
@@ -182,11 +227,14 @@ def _grid_distance(grid_q: Any, grid_held: Any, g: int, s: int, ref: Any, near_k
 
 def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
-                  limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
-                  out_distance: Any, out_code: Any, out_converged: Any, start: int, stop: int
+                  limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+                  out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
+                  out_converged: Any, out_error: Any, start: int, stop: int
                   ) -> None:  # pragma: no cover - compiled by numba
     """Poses start..stop-1: the nearest solution (the chain's values ``out_q`` (N, 6), the
-    locked value ``out_held``, its distance and branch code), or an infinite distance."""
+    locked value ``out_held``, its distance and branch code), or an infinite distance;
+    ``out_error`` the arm's pose error there (its forward kinematics against ``poses``,
+    the chain's joint j being the arm's ``free[j]``)."""
     G = values.shape[0]
     step = values[1] - values[0]
     tgt = np.zeros((1, 4, 4))
@@ -195,6 +243,7 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     valid = np.empty(8, dtype=np.bool_)
     codes = np.empty(8, dtype=np.int64)
     dist = np.empty(8)
+    checked = np.empty(8, dtype=np.bool_)
     grid_q = np.empty((G, 8, 6))
     grid_held = np.empty(G)
     grid_d = np.empty((G, 8))
@@ -202,6 +251,8 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     best = np.empty(4)
     best_q = np.empty(6)
     revolute = np.empty(6, dtype=np.bool_)
+    arm_q = np.empty(7)
+    ends = np.empty((CANDIDATES, 2), dtype=np.int64)
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
     for n in range(start, stop):
@@ -210,10 +261,10 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
             best_q[j] = np.nan
         r = ref[n]
         args = (family, c, chain, packed, k, X, n, left, invert, r, near_k[n], lo, hi,
-                revolute_k, limits, revolute, tgt, cand, valid, codes, dist)
+                revolute_k, limits, revolute, tgt, cand, valid, codes, dist, checked)
         # 1. the grid
         for g in range(G):
-            grid_held[g] = _evaluate(values[g], *args)
+            grid_held[g] = _evaluate(values[g], True, *args)
             _keep(grid_held[g], cand, codes, dist, best, best_q)
             for s in range(8):
                 grid_d[g, s] = dist[s]
@@ -221,6 +272,7 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                     grid_q[g, s, j] = cand[s, j] if dist[s] < np.inf else np.nan
         # 2. the best grid solutions, each walked down its branch on the grid and
         # followed by Brent's search around the grid minimum it reaches
+        searched = 0
         for _ in range(CANDIDATES):
             g0, s0 = -1, -1
             for g in range(G):
@@ -244,6 +296,15 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                     g0, s0, x, fx = gr, sr, x + step, fr
                 else:
                     break
+            # a walk that ends where an earlier one did would repeat its search exactly
+            repeated = False
+            for i in range(searched):
+                if ends[i, 0] == g0 and ends[i, 1] == s0:
+                    repeated = True
+            if repeated:
+                continue
+            ends[searched, 0], ends[searched, 1] = g0, s0
+            searched += 1
             for j in range(6):
                 anchor[j] = grid_q[g0, s0, j]
             anchor[6] = grid_held[g0]
@@ -290,9 +351,9 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                         e = a - x if x >= xm else b - x
                         d = _GOLDEN * e
                     u = x + d if abs(d) >= tol1 else x + (tol1 if d >= 0.0 else -tol1)
-                    held = _evaluate(u, *args)
-                    _keep(held, cand, codes, dist, best, best_q)
-                    fu, slot = _on_branch(held, cand, dist, anchor)
+                    held = _evaluate(u, False, *args)
+                    _keep_checked(held, cand, codes, dist, best, best_q, chain, tgt, checked)
+                    fu, slot = _on_branch_checked(held, cand, dist, anchor, chain, tgt, checked)
                     if fu <= fx:
                         if u >= x:
                             a = x
@@ -326,6 +387,16 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
         out_code[n] = np.int64(best[2])
         for j in range(6):
             out_q[n, j] = best_q[j]
+            arm_q[free[j]] = best_q[j]
+        arm_q[k] = best[1]
+        out_error[n] = np.nan
+        if best[0] < np.inf:  # the arm's own forward kinematics at the answer
+            state = base_frame(packed)
+            for j in range(arm_q.shape[0]):
+                state = apply_joint(state, packed, j, arm_q[j])
+            if packed[1] == 1.0:
+                state = apply_tool(state, packed)
+            out_error[n] = pose_distance(state, poses, n)
 
 
 CHUNK = 16
@@ -334,16 +405,17 @@ CHUNK = 16
 
 def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
-                  limits: bool, values: Any, periodic: bool, out_q: Any, out_held: Any,
-                  out_distance: Any, out_code: Any, out_converged: Any
-                  ) -> None:  # pragma: no cover - numba
+                  limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+                  out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
+                  out_converged: Any, out_error: Any) -> None:  # pragma: no cover - numba
     """All poses, in chunks spread over the threads."""
     N = X.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     for i in prange(chunks):
         _search_range(family, c, chain, packed, k, X, left, invert, ref, near_k, lo, hi,
-                      revolute_k, limits, values, periodic, out_q, out_held, out_distance,
-                      out_code, out_converged, i * CHUNK, min(N, (i + 1) * CHUNK))
+                      revolute_k, limits, values, periodic, poses, free, out_q, out_held,
+                      out_distance, out_code, out_converged, out_error, i * CHUNK,
+                      min(N, (i + 1) * CHUNK))
 
 
 prange = range  # numba.prange once compiled
@@ -363,8 +435,9 @@ def kernel() -> Any:
     _candidates = closed_form_compiled._candidates  # the compiled dispatcher
     _drop_stale_cache()
     namespace = globals()
-    helpers = compile_functions(namespace, ("_evaluate", "_keep", "_on_branch", "_grid_distance",
-                                            "_neighbour"))
+    helpers = compile_functions(namespace, ("_reaches", "_check", "_evaluate", "_keep",
+                                            "_keep_checked", "_on_branch", "_on_branch_checked",
+                                            "_grid_distance", "_neighbour"))
     single = compile_functions(namespace, ("_search_range",), nogil=True)
     batch = compile_functions(namespace, ("_search_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # pragma: no cover
@@ -396,12 +469,15 @@ def _drop_stale_cache() -> None:
 def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, k: int,
         X: FloatArray, left: bool, invert: bool, ref: FloatArray, near_k: FloatArray,
         lo: float, hi: float, revolute_k: bool, limits: bool, values: FloatArray,
-        periodic: bool) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64],
-                                 npt.NDArray[np.bool_]]:
+        periodic: bool, poses: FloatArray, free: npt.NDArray[np.int64]
+        ) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64],
+                   npt.NDArray[np.bool_], FloatArray]:
     """The search for poses ``X`` (N, 4, 4) (see the module): the free chain's values
     (N, 6), the locked value (N,), the distance to q_near (N,; inf: none found), the
-    branch code (N,) of the nearest solution of each pose, and (N,) whether it is the
-    minimum a Brent search converged to inside its bracket."""
+    branch code (N,) of the nearest solution of each pose, (N,) whether it is the
+    minimum a Brent search converged to inside its bracket, and (N,) the arm's pose error
+    there against ``poses`` (N, 4, 4) (NaN where none), the chain's joint j being the
+    arm's ``free[j]`` (0-based)."""
     batch, single = kernel()
     N = X.shape[0]
     out_q = np.empty((N, 6))
@@ -409,11 +485,13 @@ def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, 
     out_distance = np.empty(N)
     out_code = np.empty(N, dtype=np.int64)
     out_converged = np.empty(N, dtype=np.bool_)
+    out_error = np.empty(N)
     args = (family, consts, chain, packed, k, np.ascontiguousarray(X), left, invert,
             np.ascontiguousarray(ref), np.ascontiguousarray(near_k), lo, hi, revolute_k,
-            limits, values, periodic, out_q, out_held, out_distance, out_code, out_converged)
+            limits, values, periodic, np.ascontiguousarray(poses), free, out_q, out_held,
+            out_distance, out_code, out_converged, out_error)
     if N > CHUNK:
         batch(*args)
     else:
         single(*args, 0, N)
-    return out_q, out_held, out_distance, out_code, out_converged
+    return out_q, out_held, out_distance, out_code, out_converged, out_error
