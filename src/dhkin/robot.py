@@ -444,6 +444,8 @@ class Robot:
             if method == "auto" and pose_tol is None and fixed is None and arm_angle is None \
                     and not options:  # the common call: one pose, a compiled closed form
                 one = (_IK_ONE or _ik_one())(self, T, q_near, limits)
+                if one is None and self.n == 6:  # a calibrated arm (issue 14)
+                    one = _ik_calibrated()(self, T, q_near, limits)
                 if one is not None:
                     if limits:  # for IKResult.outside_limits, as below
                         one.__dict__["asked"] = (self, method, None, None, options)
@@ -645,6 +647,14 @@ def _ik_one() -> Any:
 
 
 _IK_ONE: Any = None
+
+
+@cache
+def _ik_calibrated() -> Any:
+    """:func:`dhkin.ik.calibrated.solve_one`, imported on first use (as :func:`_ik_solve`)."""
+    from dhkin.ik.calibrated import solve_one
+
+    return solve_one
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:

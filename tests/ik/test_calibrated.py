@@ -158,6 +158,46 @@ def test_single_pose_matches_batch_with_labels_and_q_near() -> None:
     assert not single.singular
 
 
+@pytest.mark.parametrize("limits", [True, False])
+def test_one_pose_call_is_the_general_path_field_for_field(limits: bool) -> None:
+    """calibrated.solve_one (robot.ik of one pose): the result of calibrated.solve, field
+    for field, with and without q_near; the poses it hands back (handed on to the general
+    6R, unreachable, not rigid) are None, and robot.ik answers them as before."""
+    rng = np.random.default_rng(12)
+    robot = perturb(models.puma560(), rng, 5e-4, 1e-3)  # with the PUMA's limits
+    q = rng.uniform(-np.pi, np.pi, (30, 6))
+    T = robot.fk(q)
+    robot.ik(T)  # sets the robot up, as a first call does
+    why = calibrated.handed_on(robot, T)
+    assert np.any(why == 0)
+    for k in range(len(T)):
+        for near in (None, q[k] + 0.05, list(q[k])):
+            one = calibrated.solve_one(robot, T[k], near, limits)
+            general = calibrated.solve(robot, T[k], q_near=near, limits=limits)
+            assert isinstance(general, IKResult)
+            if why[k] or len(general) == 0:
+                assert one is None
+                continue
+            assert one is not None
+            assert one.method == general.method
+            assert one.branches == general.branches
+            np.testing.assert_array_equal(one.q, general.q)
+            np.testing.assert_array_equal(one.error, general.error)
+            np.testing.assert_array_equal(one.within_limits, general.within_limits)
+            assert (one.singular, one.reason, one.pose_defect) == (
+                general.singular, general.reason, general.pose_defect)
+            assert np.all(robot.fk(one.q) - T[k] < POSE_TOL)
+    certified = int(np.flatnonzero(why == 0)[0])
+    rounded = T[certified].round(6)  # not rigid to RIGID_TOL: the general path projects it
+    assert calibrated.solve_one(robot, rounded, None, limits) is None
+    assert robot.ik(rounded).pose_defect > 0  # type: ignore[union-attr]
+    far = T[certified].copy()
+    far[0, 3] = 5.0
+    assert calibrated.solve_one(robot, far, None, limits) is None
+    assert "unreachable" in robot.ik(far).reason  # type: ignore[union-attr]
+    assert calibrated.solve_one(models.puma560(), T[certified], None, limits) is None
+
+
 def joint_distance_first(solutions: np.ndarray, q: np.ndarray) -> float:
     return float(gap(solutions[:1], q[None])[0, 0])
 

@@ -25,7 +25,10 @@ closed form of the same arm. This module solves it as follows.
 4. **Certificate**, per pose: every solution reproduces the pose to
    :data:`dhkin.ik.general6r.ACCEPT_TOL` (1e-10 per metre of size), moved by at most
    :data:`STEP_LIMIT` from its nominal start and is not near-singular
-   (:data:`SINGULAR_FACTOR` × ε), no two converged to the same solution, the nominal pose
+   (σ_min of its Jacobian at least :data:`SINGULAR_FACTOR` × ε, or × its local margin
+   δ(x) + :data:`~dhkin.ik.calibrated.reference.MARGIN_RADIUS` × ε where that is less:
+   the argument of the missing branches below, at the solution x),
+   no two converged to the same solution, the nominal pose
    is not singular, and no branch missing at the nominal arm comes within its own margin
    of the pose (below). ε is how far the true arm's pose is from the nominal arm's at the
    same q (position [m] + angle [rad]), measured once per robot on sampled
@@ -39,7 +42,9 @@ closed form of the same arm. This module solves it as follows.
    Where numba is installed, steps 2–4 and the wrapping into the limits and ordering of
    the solutions are one compiled call (:func:`dhkin.ik.calibrated.compiled.solve_pass`;
    batches of more than :data:`~dhkin.ik.calibrated.compiled.CHUNK` poses in chunks
-   over the threads), with a Cholesky test of :math:`J^TJ - b^2 I` instead of an SVD.
+   over the threads), with a Cholesky test of :math:`J^TJ - b^2 I` instead of an SVD;
+   ``robot.ik`` of one pose calls it directly (:func:`solve_one`, as the closed form's
+   one-pose call), and only a pose it hands back takes the general path.
 
 **The margin of a missing branch.** Let :math:`q_c` be the clamped candidate of a
 branch that the nominal arm lacks at T (its subproblems at their closest approach), and
@@ -130,7 +135,7 @@ if TYPE_CHECKING:
     from dhkin.robot import Robot
 
 __all__ = ["ANGLE_BOUND", "LENGTH_BOUND", "MARGIN_FACTOR", "SINGULAR_FACTOR", "STEP_LIMIT", "WHY",
-           "Nominal", "applies", "handed_on", "nominal", "solve", "solve_valid"]
+           "Nominal", "applies", "handed_on", "nominal", "solve", "solve_one", "solve_valid"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -181,6 +186,8 @@ class _Setup(NamedTuple):
     """The true arm's lower and upper joint limits (n,) and whether any is finite."""
     packed: tuple[FloatArray, npt.NDArray[np.int64]]
     """The constants of the compiled pass, packed (:func:`dhkin.ik.calibrated.compiled.pack`)."""
+    method: str
+    """The ``method`` of a pose solved by the nominal arm's closed form and Newton."""
 
 
 def applies(robot: Robot) -> bool:
@@ -280,7 +287,8 @@ def _build(robot: Robot) -> _Setup | None:
     limited = bool(np.any(np.isfinite(low) | np.isfinite(high)))
     return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, family,
                   labels, revolute, by_code, (low, high, limited),
-                  compiled.pack(robot, candidate, margin, size_of_tolerances))
+                  compiled.pack(robot, candidate, margin, size_of_tolerances),
+                  f"closed-form on the nominal arm ({description}) + Newton")
 
 
 def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]
@@ -402,7 +410,7 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
         cand, valid, codes, delicate = _raw(setup, poses, near)
         x, error, why, missed = _carry(robot, setup, poses, cand, valid, delicate)
         handed = np.flatnonzero(why)
-    method = f"closed-form on the nominal arm ({setup.nominal.description}) + Newton"
+    method = setup.method
     if single and handed.size:
         result = general6r.solve(robot, T, q_near=q_near, limits=limits)
         assert isinstance(result, IKResult)
@@ -450,6 +458,56 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
     return IKBatchResult(
         q=q, valid=keep, branches=_Labels(codes, keep, setup.names), method=method,
         singular=singular, reason=reasons, error=error, within_limits=within, owned=True)
+
+
+_FLOAT64 = np.dtype(np.float64)
+_NO_NEAR = np.zeros(6)
+"""The one-pose kernel's ``near`` when there is none (read only with ``has_near``)."""
+
+
+def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
+              ) -> IKResult | None:
+    """``robot.ik(T)`` and ``robot.ik(T, q_near)`` of one pose of a calibrated arm in one
+    compiled call, or None where it does not apply and :func:`dhkin.ik.solve` answers.
+
+    As :func:`dhkin.ik.closed_form.solve_one`: it applies to a float64 (4, 4) C-ordered
+    ndarray ``T``, ``q_near`` None or joint values for one pose, and a robot set up by an
+    earlier ``robot.ik`` (:func:`applies`) whose nominal family runs compiled. The kernel
+    (:func:`dhkin.ik.calibrated.compiled.solve_one`: the nominal candidates, Newton, the
+    certificate and the tidy of :func:`solve`) checks what the general path checks of such
+    a call — finite, rigid, the translation within :data:`dhkin._validate.MAX_LENGTH`,
+    ``q_near`` finite — and hands back every pose that needs words or the general 6R
+    (not rigid, uncertified, no solution); the general path then solves and explains it.
+    The result is the general path's, field for field.
+    """
+    entry = _SETUPS.get(id(robot))
+    if entry is None or entry[0]() is not robot:
+        return None
+    setup = entry[1]
+    if setup is None or setup.compiled is None or type(T) is not np.ndarray \
+            or T.dtype is not _FLOAT64 or T.shape != (4, 4) or not T.flags.carray \
+            or (limits is not True and limits is not False) or _backend("solve", setup) is reference:
+        return None
+    if q_near is None:
+        near, has_near = _NO_NEAR, False
+    else:
+        near, has_near = q_near, True
+        if not (type(near) is np.ndarray and near.dtype is _FLOAT64 and near.shape == (6,)
+                and near.flags.carray):
+            try:
+                near = np.array(as_near_values(q_near, 6, 1), dtype=float).reshape(6)
+            except DHKinError:
+                return None  # the general path says what is wrong, after checking T
+    m, out = compiled.solve_one(setup, T, near, has_near, limits)
+    if m <= 0:
+        return None
+    out.setflags(write=False)  # and so every view of it below
+    by_code = setup.by_code
+    labels = tuple([by_code[int(code)] for code in out[compiled.ONE_CODES:compiled.ONE_CODES + m]])
+    inside = out[compiled.ONE_INSIDE:compiled.ONE_INSIDE + m] > 0.5
+    inside.setflags(write=False)
+    return IKResult._of(out[:6 * m].reshape(m, 6), labels, setup.method,
+                        out[compiled.ONE_ERROR:compiled.ONE_ERROR + m], inside, robot._revolute)
 
 
 def handed_on(robot: Robot, T: npt.ArrayLike) -> npt.NDArray[np.int64]:

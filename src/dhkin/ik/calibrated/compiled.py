@@ -16,6 +16,7 @@ reference's. :func:`runs` says which stage is compiled in this process, and
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,6 +27,8 @@ from dhkin._compiled import compile_functions
 from dhkin._compiled.chain import jacobian, pose_distance, write_pose
 from dhkin._compiled.linalg import cholesky
 from dhkin._compiled.ordering import nearest_turn
+from dhkin._compiled.transforms import is_rigid
+from dhkin._validate import MAX_LENGTH
 from dhkin.ik import general6r
 from dhkin.ik.calibrated.reference import (
     DELICATE,
@@ -43,6 +46,7 @@ from dhkin.ik.calibrated.reference import (
 from dhkin.ik.closed_form import compiled as closed_form_compiled
 from dhkin.ik.closed_form.compiled import CHUNK
 from dhkin.ik.polish import polish_constants, polish_kernel
+from dhkin.tolerances import RIGID_TOL
 
 if TYPE_CHECKING:
     from dhkin.ik.calibrated import _Setup
@@ -50,7 +54,7 @@ if TYPE_CHECKING:
     from dhkin.robot import Robot
 
 __all__ = ["CHUNK", "carry", "converged_together", "family_constants", "nominal_candidates",
-           "pack", "runs", "solve_pass", "tidy", "well_conditioned"]
+           "pack", "runs", "solve_one", "solve_pass", "tidy", "well_conditioned"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -222,6 +226,17 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
             nominal_tool, 0, 0.0, 0, 1.0, damping, gap_found, gap_jacobians)
     conditioned = np.empty(carried, dtype=np.bool_)
     _psd(jacobians, bound_sq, conditioned)
+    # those below the global bound: against their own, SINGULAR_FACTOR × the local margin
+    J, work, q, pose = np.empty((6, n)), np.empty((n, 6)), np.empty(n), np.empty((1, 4, 4))
+    factor_sq = bound_sq / (margin * margin) if margin > 0.0 else 0.0
+    for r in range(carried):
+        if conditioned[r]:
+            continue
+        for j in range(n):
+            q[j] = rows[r, j]
+        write_pose(pose[0], jacobian(q, nominal_chain, J, work))
+        local = pose_distance(jacobian(q, chain, J, work), pose, 0) + MARGIN_RADIUS * margin
+        _psd(jacobians[r:r + 1], factor_sq * local * local, conditioned[r:r + 1])
     for k in range(N):
         why[k] = DELICATE if delicate[k] else 0
         missed[k] = np.inf
@@ -244,7 +259,6 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
         if together[k]:
             why[k] |= TOGETHER
     # the missing branches: each against its own margin δ(q_c) + MARGIN_RADIUS ε (reference)
-    J, work, q, pose = np.empty((6, n)), np.empty((n, 6)), np.empty(n), np.empty((1, 4, 4))
     for r in range(absent):
         k = gap_owner[r]
         missed[k] = min(missed[k], gap_found[r])
@@ -567,6 +581,54 @@ def _solve_batch(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
     return out_q, out_error, out_inside, out_keep, out_codes, count, valid, why, missed
 
 
+ONE_ERROR, ONE_INSIDE, ONE_CODES, ONE_SIZE = 48, 56, 64, 72
+"""The layout of :func:`_solve_one`'s ``out``: q (8, 6), then the errors (8,), within the
+limits (8,, 1.0 or 0.0) and the nominal branch codes (8,) of the m solutions."""
+
+
+def _solve_one(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
+               has_near: bool, limits: bool, out: Any) -> int:  # pragma: no cover - numba
+    """One pose ``T`` (4, 4) by :func:`_solve_range`, for the one-pose call
+    (:func:`dhkin.ik.calibrated.solve_one`): writes the m solutions into ``out``
+    (:data:`ONE_SIZE`) and returns m; or -1 where the pose is for the general path, which
+    checks, explains or hands it on: not finite, not rigid to
+    :data:`~dhkin.tolerances.RIGID_TOL`, a translation beyond
+    :data:`~dhkin._validate.MAX_LENGTH`, ``q_near`` not finite, uncertified (any bit of
+    ``why``) or no solution (the general path says why)."""
+    if not is_rigid(T.reshape((1, 4, 4)), 0, RIGID_TOL):
+        return -1
+    for i in range(3):
+        if not abs(T[i, 3]) <= MAX_LENGTH:
+            return -1
+    if has_near:
+        for j in range(6):
+            if not math.isfinite(near[j]):
+                return -1
+    q, error, inside, keep, codes, count, valid, why, missed = _solve_nb(
+        family, c, floats, ints, T.reshape((1, 4, 4)), near.reshape((1, 6)), has_near, limits)
+    m = count[0]
+    if why[0] != 0 or m == 0:
+        return -1
+    for s in range(m):
+        for j in range(6):
+            out[6 * s + j] = q[0, s, j]
+        out[ONE_ERROR + s] = error[0, s]
+        out[ONE_INSIDE + s] = 1.0 if inside[0, s] else 0.0
+        out[ONE_CODES + s] = codes[0, s]
+    return m
+
+
+def solve_one(setup: _Setup, T: FloatArray, near: FloatArray, has_near: bool,
+              limits: bool) -> tuple[int, FloatArray]:
+    """:func:`_solve_one` of a float64 C-ordered (4, 4) ``T`` and (6,) ``near``: m (-1: the
+    general path) and ``out``. ``setup.compiled`` must be set and :func:`runs` ``("solve")``."""
+    code, constants = setup.compiled  # type: ignore[misc]
+    floats, ints = setup.packed
+    out = np.empty(ONE_SIZE)
+    return _solve_kernel()[2](code, constants, floats, ints, T, near, has_near, limits,
+                              out), out
+
+
 prange = range  # numba.prange once compiled
 _raw_nb: Any = None
 _carry_nb: Any = None
@@ -576,7 +638,7 @@ _solve_nb: Any = None
 
 def _solve_kernel() -> Any:
     """The compiled :func:`_solve_range` and :func:`_solve_batch` (indexed by "more than
-    :data:`CHUNK` poses"), or None (as :func:`_carry_kernel`)."""
+    :data:`CHUNK` poses"), then :func:`_solve_one`; or None (as :func:`_carry_kernel`)."""
     if "solve" in _raw_state:
         return _raw_state["solve"]
     carry_kernel = _carry_kernel()
@@ -587,7 +649,8 @@ def _solve_kernel() -> Any:
     _raw_nb, _carry_nb, _tidy_nb = _raw_kernel(), carry_kernel, _check_kernels()[2]
     _solve_nb = numba.njit(cache=True, nogil=True)(_solve_range)
     prange = numba.prange
-    compiled = (_solve_nb, numba.njit(cache=True, nogil=True, parallel=True)(_solve_batch))
+    compiled = (_solve_nb, numba.njit(cache=True, nogil=True, parallel=True)(_solve_batch),
+                numba.njit(cache=True, nogil=True)(_solve_one))
     _raw_state["solve"] = compiled
     return compiled
 

@@ -43,12 +43,21 @@ STEP_LIMIT = 0.1
 """Largest move [rad or m, any joint] of a solution from its nominal start; a larger one
 means an ill-conditioned (near-singular) solution, and the pose goes to the general 6R."""
 SINGULAR_FACTOR = 1.5
-"""A solution whose Jacobian's smallest singular value is below this × the perturbation
-ε is near-singular within it (a stretched elbow and a shoulder boundary at once, s5 near
-0): there the true arm can have more solutions than the nominal one without a nominal
-branch missing nearby, and the pose goes to the general 6R. Chosen from measurement:
-those poses had ratios up to 0.74 (the calibrations of :data:`MARGIN_FACTOR`; only the
-PUMA 560 and the IRB 140 had any)."""
+"""A solution x whose Jacobian's smallest singular value is below this × the perturbation
+at x is near-singular within it (a stretched elbow and a shoulder boundary at once, s5
+near 0): there the true arm can have more solutions than the nominal one without a
+nominal branch missing nearby, and the pose goes to the general 6R. The perturbation at x
+is the global ε, and where σ_min falls below SINGULAR_FACTOR × ε, the local margin
+:func:`local_margin` δ(x) + :data:`MARGIN_RADIUS` × ε instead: what separates the two arms
+near x is their pose difference there, δ(x), plus its change over the neighbourhood in
+which the extra solutions would lie (a Newton step, at most :data:`STEP_LIMIT` =
+:data:`MARGIN_RADIUS`, over which δ changes by at most 0.47 ε per radian, measured: the
+module docstring of :mod:`dhkin.ik.calibrated`), the argument of the missing branches'
+margin. Chosen from measurement: those poses had ratios up to 0.74 against ε (the
+calibrations of :data:`MARGIN_FACTOR`; only the PUMA 560 and the IRB 140 had any); the
+local margin is a third to two thirds of ε at the solutions, so 20–45 % fewer poses go to
+the general 6R for this check, with the same solution sets on 10,000 poses of each arm
+(``benchmarks/ik_calibrated.py``)."""
 MARGIN_RADIUS = 0.1
 """The allowance [rad or m] for the move from a missing branch's closest approach q_c to
 a solution of the true arm near it: the local margin of that branch is
@@ -106,6 +115,11 @@ def carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: B
     # near-singular solutions: the true arm may have more there
     well = near.copy()
     well[near] = well_conditioned(jacobians[near], SINGULAR_FACTOR * setup.margin)
+    # those below the global bound: against their own, SINGULAR_FACTOR × local_margin
+    retry = near & ~well
+    if np.any(retry):
+        well[retry] = well_conditioned(jacobians[retry], SINGULAR_FACTOR * local_margin(
+            robot, setup, moved[retry]))
 
     def some(rows: BoolArray) -> npt.NDArray[np.int64]:
         return (np.bincount(pose_index[rows], minlength=N) > 0).astype(np.int64)
