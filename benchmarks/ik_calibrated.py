@@ -18,8 +18,14 @@ form applies. Random joint values give the poses. Prints, per arm:
   how many of them the general 6R gave more solutions than the nominal arm's carried
   ones (those really needed it).
 
+With ``--cpu`` every time is CPU time (``time.process_time``, all threads of this process:
+the machine may be shared), batches the best of ``benchmarks/ik.py``'s REPEAT runs. The
+first line gives EAIK's PUMA 560 call per pose, the yardstick of ``benchmarks/ik.py``,
+measured in the same run (``benchmarks/ik.py``'s ``measure_yardstick``).
+
 Run:
     python benchmarks/ik_calibrated.py [--poses 10000] [--single 200] [--mm 0.5] [--mrad 1] [--why]
+                                       [--cpu]
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ import numpy as np
 
 import dhkin
 from dhkin.ik import calibrated, general6r
+from ik import YARDSTICK, best_time, measure_yardstick  # benchmarks/ik.py
 
 KR16 = [(0.26, -np.pi / 2, 0.675, 0.0), (0.68, 0.0, 0.0, 0.0), (0.035, np.pi / 2, 0.0, 0.0),
         (0.0, -np.pi / 2, -0.67, 0.0), (0.0, np.pi / 2, 0.0, 0.0), (0.0, np.pi, -0.158, 0.0)]
@@ -67,8 +74,15 @@ def same(a: np.ndarray, b: np.ndarray) -> bool:
                                and gap(b, a).min(axis=1).max() < SAME_TOL)
 
 
+CLOCK = [time.perf_counter]
+"""The clock of every time: the wall clock, or ``time.process_time`` with ``--cpu``."""
+
+
 def batched(robot: dhkin.Robot, T: np.ndarray) -> tuple[float, object]:
     robot.ik(T[:600])  # compile / cache, the parallel batch kernel (> 256 poses) included
+    if CLOCK[0] is time.process_time:
+        elapsed, result = best_time(lambda: robot.ik(T), len(T), time.process_time)
+        return elapsed * 1e6, result
     start = time.perf_counter()
     result = robot.ik(T)
     return (time.perf_counter() - start) / len(T) * 1e6, result
@@ -76,11 +90,12 @@ def batched(robot: dhkin.Robot, T: np.ndarray) -> tuple[float, object]:
 
 def single(robot: dhkin.Robot, T: np.ndarray, count: int) -> float:
     robot.ik(T[0])
+    clock = CLOCK[0]
     times = []
     for k in range(min(count, len(T))):
-        start = time.perf_counter()
+        start = clock()
         robot.ik(T[k])
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return float(np.median(times)) * 1e6
 
 
@@ -107,14 +122,19 @@ def main() -> None:
     parser.add_argument("--mrad", type=float, default=1.0)
     parser.add_argument("--seed", type=int, default=14)
     parser.add_argument("--why", action="store_true", help="why poses were handed on")
+    parser.add_argument("--cpu", action="store_true", help="CPU time (time.process_time)")
     args = parser.parse_args()
+    if args.cpu:
+        CLOCK[0] = time.process_time
     dhkin.compile(["closed-form", "general-6r", "numeric"])  # steady state: compiled kernels at every size (issue 15's rule
     # would keep small calls on NumPy in a fresh process)
     rng = np.random.default_rng(args.seed)
     arms = {"UR10": unlimited(dhkin.models.ur10()), "PUMA 560": unlimited(dhkin.models.puma560()),
             "KR 16": dhkin.Robot.from_table(KR16, name="kr16")}
+    measure_yardstick(args.single)
     print(f"{args.poses} poses per arm, perturbation σ {args.mm} mm / {args.mrad} mrad; "
-          "times in µs per pose")
+          f"{'CPU ' if args.cpu else ''}times in µs per pose; EAIK's PUMA 560 call (yardstick): "
+          + (f"{min(YARDSTICK):.2f} µs" if YARDSTICK else "not installed"))
     header = ("arm", "nominal batch", "nominal 1", "calib. batch", "calib. 1", "ratio batch",
               "ratio 1", "6R batch", "to 6R", "differ (own)", "differ (6R)", "q missed")
     print(" | ".join(header))
@@ -129,9 +149,9 @@ def main() -> None:
         calibrated_batch, result = batched(robot, T)
         calibrated_one = single(robot, T, args.single)
         general6r.solve(robot, T[:4])
-        start = time.perf_counter()
+        start = CLOCK[0]()
         general = general6r.solve(robot, T)
-        general_batch = (time.perf_counter() - start) / len(T) * 1e6
+        general_batch = (CLOCK[0]() - start) / len(T) * 1e6
         handed = own = theirs = missed = 0
         why = calibrated.handed_on(robot, T)
         for k in range(len(T)):

@@ -170,12 +170,15 @@ def test_one_pose_call_is_the_general_path_field_for_field(limits: bool) -> None
     robot.ik(T)  # sets the robot up, as a first call does
     why = calibrated.handed_on(robot, T)
     assert np.any(why == 0)
+    setup = calibrated._setup(robot)
+    assert setup is not None
+    compiled = setup.compiled is not None and calibrated.compiled.runs("solve")
     for k in range(len(T)):
         for near in (None, q[k] + 0.05, list(q[k])):
             one = calibrated.solve_one(robot, T[k], near, limits)
             general = calibrated.solve(robot, T[k], q_near=near, limits=limits)
             assert isinstance(general, IKResult)
-            if why[k] or len(general) == 0:
+            if why[k] or len(general) == 0 or not compiled:  # NumPy only: the general path
                 assert one is None
                 continue
             assert one is not None

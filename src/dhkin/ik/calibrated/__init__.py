@@ -486,7 +486,8 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
     setup = entry[1]
     if setup is None or setup.compiled is None or type(T) is not np.ndarray \
             or T.dtype is not _FLOAT64 or T.shape != (4, 4) or not T.flags.carray \
-            or (limits is not True and limits is not False) or _backend("solve", setup) is reference:
+            or (limits is not True and limits is not False) \
+            or _backend("solve", setup) is reference:
         return None
     if q_near is None:
         near, has_near = _NO_NEAR, False

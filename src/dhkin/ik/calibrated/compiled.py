@@ -604,7 +604,7 @@ def _solve_one(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
         for j in range(6):
             if not math.isfinite(near[j]):
                 return -1
-    q, error, inside, keep, codes, count, valid, why, missed = _solve_nb(
+    q, error, inside, _keep, codes, count, _valid, why, _missed = _solve_nb(
         family, c, floats, ints, T.reshape((1, 4, 4)), near.reshape((1, 6)), has_near, limits)
     m = count[0]
     if why[0] != 0 or m == 0:

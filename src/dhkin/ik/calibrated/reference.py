@@ -168,9 +168,9 @@ def closest_approach(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
     return pose_distance(arm.fk(q), T)
 
 
-def well_conditioned(J: FloatArray, bound: float) -> BoolArray:
+def well_conditioned(J: FloatArray, bound: float | FloatArray) -> BoolArray:
     """Whether the smallest singular value of each J (K, 6, 6) is at least ``bound``
-    (its SVD; the compiled twin factors JᵀJ − b²I instead)."""
+    (one for all, or (K,): one each; its SVD; the compiled twin factors JᵀJ − b²I instead)."""
     if J.shape[0] == 0:
         return np.ones(0, dtype=bool)
     return np.linalg.svd(J, compute_uv=False)[:, -1] >= bound
