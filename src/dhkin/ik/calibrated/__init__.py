@@ -188,6 +188,8 @@ class _Setup(NamedTuple):
     """The constants of the compiled pass, packed (:func:`dhkin.ik.calibrated.compiled.pack`)."""
     method: str
     """The ``method`` of a pose solved by the nominal arm's closed form and Newton."""
+    one_labels: dict[bytes, tuple[tuple[str, ...], ...]]
+    """The labels of :func:`solve_one`'s results, by the bytes of their branch codes."""
 
 
 def applies(robot: Robot) -> bool:
@@ -288,7 +290,7 @@ def _build(robot: Robot) -> _Setup | None:
     return _Setup(Nominal(candidate, description), plan, margin, size_of_tolerances, family,
                   labels, revolute, by_code, (low, high, limited),
                   compiled.pack(robot, candidate, margin, size_of_tolerances),
-                  f"closed-form on the nominal arm ({description}) + Newton")
+                  f"closed-form on the nominal arm ({description}) + Newton", {})
 
 
 def _worst_case(robot: Robot, table: FloatArray, snaps: Sequence[tuple[int, int, float]]
@@ -463,6 +465,10 @@ def solve_valid(robot: Robot, T: FloatArray, q_near: Any, limits: bool
 _FLOAT64 = np.dtype(np.float64)
 _NO_NEAR = np.zeros(6)
 """The one-pose kernel's ``near`` when there is none (read only with ``has_near``)."""
+_INSIDE_BY_COUNT = tuple(np.ones(m, dtype=bool) for m in range(9))
+"""``within_limits`` of m solutions with ``limits=True`` (read-only: shared)."""
+for _inside in _INSIDE_BY_COUNT:
+    _inside.setflags(write=False)
 
 
 def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
@@ -503,10 +509,17 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
     if m <= 0:
         return None
     out.setflags(write=False)  # and so every view of it below
-    by_code = setup.by_code
-    labels = tuple([by_code[int(code)] for code in out[compiled.ONE_CODES:compiled.ONE_CODES + m]])
-    inside = out[compiled.ONE_INSIDE:compiled.ONE_INSIDE + m] > 0.5
-    inside.setflags(write=False)
+    codes = out[compiled.ONE_CODES:compiled.ONE_CODES + m]
+    key = codes.tobytes()
+    labels = setup.one_labels.get(key)
+    if labels is None:  # each combination of branches once per robot (at most 2^8 of them)
+        labels = tuple([setup.by_code[int(code)] for code in codes])
+        setup.one_labels[key] = labels
+    if limits:  # every solution kept is within the limits
+        inside = _INSIDE_BY_COUNT[m]
+    else:
+        inside = out[compiled.ONE_INSIDE:compiled.ONE_INSIDE + m] > 0.5
+        inside.setflags(write=False)
     return IKResult._of(out[:6 * m].reshape(m, 6), labels, setup.method,
                         out[compiled.ONE_ERROR:compiled.ONE_ERROR + m], inside, robot._revolute)
 
