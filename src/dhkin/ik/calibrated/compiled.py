@@ -583,7 +583,7 @@ def _solve_batch(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
 
 ONE_ERROR, ONE_INSIDE, ONE_CODES, ONE_SIZE = 48, 56, 64, 72
 """The layout of :func:`_solve_one`'s ``out``: q (8, 6), then the errors (8,), within the
-limits (8,, 1.0 or 0.0) and the nominal branch codes (8,) of the m solutions."""
+limits (8,: 1.0 or 0.0) and the nominal branch codes (8,) of the m solutions."""
 
 
 def _solve_one(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
