@@ -446,6 +446,10 @@ class Robot:
                 one = (_IK_ONE or _ik_one())(  # with limits: for IKResult.outside_limits,
                     self, T, q_near, limits,     # as below
                     (self, method, None, None, options) if limits else None)
+                if one is None and self.n == 6:  # a calibrated arm (issue 14)
+                    one = _ik_calibrated()(self, T, q_near, limits)
+                    if one is not None and limits:
+                        one.__dict__["asked"] = (self, method, None, None, options)
                 if one is not None:
                     return one
             elif arm_angle is not None and method == "auto" and pose_tol is None \
@@ -665,6 +669,14 @@ def _srs_one() -> Any:
 
 
 _SRS_ONE: Any = None
+
+
+@cache
+def _ik_calibrated() -> Any:
+    """:func:`dhkin.ik.calibrated.solve_one`, imported on first use (as :func:`_ik_solve`)."""
+    from dhkin.ik.calibrated import solve_one
+
+    return solve_one
 
 
 def _kernels_input(q: Any, n: int) -> FloatArray:
