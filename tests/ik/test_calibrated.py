@@ -267,6 +267,34 @@ def test_wrist_near_s5_zero_is_handed_on() -> None:
         assert gap(result[k].q, q[k:k + 1]).min() < SAME_TOL
 
 
+UR10_SEED_21 = [
+    (-0.00023616085799052847, 1.5711420322181155, 0.12746809554048494, 0.00023370883252083185),
+    (-0.6129175643683525, 0.000527937407433935, -0.0004977884488955416, -0.0006859598802454465),
+    (-0.5729797967427234, -0.0009466766440811008, -0.00015852750571615956, -0.0007503284178955051),
+    (-2.519194732406993e-05, 1.5711474852932148, 0.164007546431143, 0.0008132059554640962),
+    (9.362448448741554e-05, -1.569866773732932, 0.11546263804568976, 0.00102312023665601),
+    (0.0002640306160723394, -0.0009889881069931245, 0.09259129185578246, -0.001664325825870594),
+]
+"""A UR10 perturbed by σ 0.5 mm / 1 mrad (``benchmarks/ik_calibrated.py``'s ``perturb``,
+seed 21): the calibrated arm of the one pose in 10,000 that the certificate misses."""
+
+
+@pytest.mark.xfail(reason="known defect: at the UR's wrist clamp (s5 = 0) the clamped "
+                          "candidate of a missing branch misses the pose by ~100 local margins "
+                          "while the branch's true closest approach is below one, so the "
+                          "missing-branch check (MARGIN_FACTOR) certifies a pose whose two "
+                          "solutions the nominal arm lacks")
+def test_missing_branch_far_from_its_clamp_is_handed_on() -> None:
+    robot = Robot.from_table(UR10_SEED_21)
+    q = np.array([1.101837755889779, 2.9433777457831027, 0.14431045276412124,
+                  -0.35381860876123383, -0.002438041277350589, -0.9108144806738232])
+    T = robot.fk(q)
+    general = general6r.solve(robot, T)
+    assert len(general) == 2  # the true arm has two solutions, near s5 = 0
+    result = robot.ik(T)
+    assert same_sets(result.q, general.q)
+
+
 def test_perturbation_is_measured_and_bounded_by_the_worst_case() -> None:
     """ε (issue 14): at least the pose difference of the two arms at random q and at
     most the worst-case sum of the snapped constants."""

@@ -71,6 +71,15 @@ were measured: where the general 6R had a pair that the nominal arm misses, the 
 up to 5.7 local margins (UR5), 3.7 (PUMA 560), below 1.8 on the UR10, KR 16 and IRB 140
 (σ 0.5 mm / 1 mrad and 1 mm / 5 mrad, 2,000 poses each).
 
+**Known gap.** κ is not bounded at the UR's wrist clamp (s5 = 0): there the clamped
+candidate can miss the pose by ~100 local margins while the branch's true closest
+approach (a local minimum of the nominal residual from it) misses by less than one, and
+a pose whose two solutions near s5 = 0 the nominal arm lacks is then certified without
+them (one pose in 10,000 of a UR10 at σ 0.5 mm / 1 mrad;
+``tests/ik/test_calibrated.py::test_missing_branch_far_from_its_clamp_is_handed_on``,
+expected to fail until it is fixed). The remedy is to measure each missing branch at its
+local minimum (Levenberg–Marquardt from the clamp) rather than at the clamp.
+
 Seeding Newton from :math:`q_c \pm h v` (v the null direction of the nominal Jacobian
 at the fold) to settle a fold by its pair was tried and is not used: at the UR's wrist
 clamp (s5 = 0) the fold is not simple (its null direction is θ4 − θ6, and four
