@@ -350,7 +350,8 @@ def test_one_pose_call_is_the_general_path_field_for_field(name: str) -> None:
                 general = srs._solve_rigid(robot, geometry, T[k], float(psi[k]), near, limits)
                 object.__setattr__(general, "revolute", robot._revolute)
                 assert _fields(one) == _fields(general)
-                assert not one.q.flags.writeable and not one.within_limits.flags.writeable
+                assert not one.q.flags.writeable
+                assert not one.within_limits.flags.writeable
                 fast_count += srs.solve_one(robot, T[k], float(psi[k]), near, limits) is not None
     assert fast_count > 100  # most of them took the compiled call
     assert robot.ik(T[0], arm_angle=0.3).singular
