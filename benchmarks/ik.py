@@ -85,8 +85,10 @@ def row(label: str, per_pose_us: float, solutions: float, error: float, note: st
             f"  {note}")
 
 
-def measure_yardstick(single: int) -> None:
-    """EAIK's PUMA 560 call per pose (``benchmarks/ik.py``'s unit), into :data:`YARDSTICK`."""
+def measure_yardstick(single: int, clock=time.perf_counter, into: list[float] | None = None
+                      ) -> None:
+    """EAIK's PUMA 560 call per pose [µs] (``benchmarks/ik.py``'s unit) by ``clock``, into
+    ``into`` (:data:`YARDSTICK` by default)."""
     robot = unlimited(dhkin.models.puma560())
     _, T = poses(robot, single)
     try:
@@ -95,8 +97,8 @@ def measure_yardstick(single: int) -> None:
         return
     T_e = T.copy()
     T_e[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T
-    elapsed, _ = best_time(lambda: [solver.IK(T_e[k]) for k in range(single)], single)
-    YARDSTICK.append(elapsed * 1e6)
+    elapsed, _ = best_time(lambda: [solver.IK(T_e[k]) for k in range(single)], single, clock)
+    (YARDSTICK if into is None else into).append(elapsed * 1e6)
 
 
 def bench_dhkin(robot, T, single):

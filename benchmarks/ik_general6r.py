@@ -93,17 +93,26 @@ def timed(function: Callable[[], Any], repeat: int = 1) -> tuple[Any, float]:
     return out, best
 
 
-def yardstick(count: int = 500) -> float:
-    """EAIK's C++ call for the PUMA 560, one pose per call [s] (best of five runs), or NaN
-    where EAIK is not installed."""
+def eaik_puma_calls(count: int) -> Callable[[], object] | None:
+    """EAIK's C++ call for the PUMA 560 on ``count`` random poses, one pose per call, as a
+    thunk to time, or None where EAIK is not installed."""
     robot = without_limits(dhkin.models.puma560())
     try:
         solver, M = eaik_robot(robot)
     except ImportError:
-        return float("nan")
+        return None
     _, T = random_poses(robot, count)
     T[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T  # EAIK's tool frame, as benchmarks/ik.py
-    _, seconds = timed(lambda: [solver.IK(T[k]) for k in range(count)], repeat=5)
+    return lambda: [solver.IK(T[k]) for k in range(count)]
+
+
+def yardstick(count: int = 500) -> float:
+    """EAIK's C++ call for the PUMA 560, one pose per call [s] (best of five runs), or NaN
+    where EAIK is not installed."""
+    calls = eaik_puma_calls(count)
+    if calls is None:
+        return float("nan")
+    _, seconds = timed(calls, repeat=5)
     return seconds / count
 
 
@@ -264,15 +273,10 @@ def no_miss(total: int, rng: np.random.Generator) -> tuple[int, int, float, np.n
 def cpu_yardstick(count: int = 300) -> float:
     """EAIK's C++ call for the PUMA 560, one pose per call [CPU s] (best of
     ``benchmarks/ik.py``'s repeats), or NaN where EAIK is not installed."""
-    robot = without_limits(dhkin.models.puma560())
-    try:
-        solver, M = eaik_robot(robot)
-    except ImportError:
+    calls = eaik_puma_calls(count)
+    if calls is None:
         return float("nan")
-    _, T = random_poses(robot, count)
-    T[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T  # EAIK's tool frame, as benchmarks/ik.py
-    seconds, _ = best_time(lambda: [solver.IK(T[k]) for k in range(count)], count,
-                           time.process_time)
+    seconds, _ = best_time(calls, count, time.process_time)
     return seconds
 
 

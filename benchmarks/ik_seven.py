@@ -123,24 +123,30 @@ def worst(robot: dhkin.Robot, q: np.ndarray, T: np.ndarray) -> float:
     return float(np.max(np.abs(robot.fk(q) - T))) if len(q) else float("nan")
 
 
-def bench_locked(robot, T, k, value, single):
-    fixed = {k: value}
-    robot.ik(T[0], fixed=fixed)
-    robot.ik(T[:50], fixed=fixed)  # compile and cache
+def bench_dhkin(robot, T, single, label, **options):
+    """dhkin ``robot.ik(T, **options)``, one pose per call and one call for a batch: two
+    rows, ``label`` naming the call."""
+    robot.ik(T[0], **options)
+    robot.ik(T[:50], **options)  # compile and cache
     lines = []
-    elapsed, results = best_time(lambda: [robot.ik(T[i], fixed=fixed) for i in range(single)],
+    elapsed, results = best_time(lambda: [robot.ik(T[i], **options) for i in range(single)],
                                  single)
     q = np.concatenate([r.q for r in results])
     targets = np.concatenate([np.broadcast_to(T[i], (len(r), 4, 4))
                               for i, r in enumerate(results)])
-    lines.append(row(f"dhkin ik(T, fixed={{{k}: {value}}}) one pose", elapsed * 1e6,
+    lines.append(row(f"dhkin {label} one pose", elapsed * 1e6,
                      np.mean([len(r) for r in results]), worst(robot, q, targets),
                      results[0].method[:60]))
-    elapsed, batch = best_time(lambda: robot.ik(T, fixed=fixed), len(T))
+    elapsed, batch = best_time(lambda: robot.ik(T, **options), len(T))
     rows = np.nonzero(batch.valid)
     lines.append(row(f"dhkin same, batch of {len(T)}", elapsed * 1e6, float(batch.count.mean()),
                      worst(robot, batch.q[rows], T[rows[0]])))
     return lines
+
+
+def bench_locked(robot, T, k, value, single):
+    """:func:`bench_dhkin` with joint ``k`` locked at ``value``."""
+    return bench_dhkin(robot, T, single, f"ik(T, fixed={{{k}: {value}}})", fixed={k: value})
 
 
 def bench_eaik(robot, T, k, value, single):
@@ -174,22 +180,7 @@ def bench_eaik(robot, T, k, value, single):
 
 def bench_arm_angle(robot, T, psi, single):
     """dhkin ``robot.ik(T, arm_angle=psi)``, one pose per call and one call for a batch."""
-    robot.ik(T[0], arm_angle=psi)
-    robot.ik(T[:50], arm_angle=psi)  # compile and cache
-    lines = []
-    elapsed, results = best_time(lambda: [robot.ik(T[i], arm_angle=psi) for i in range(single)],
-                                 single)
-    q = np.concatenate([r.q for r in results])
-    targets = np.concatenate([np.broadcast_to(T[i], (len(r), 4, 4))
-                              for i, r in enumerate(results)])
-    lines.append(row(f"dhkin ik(T, arm_angle={psi}) one pose", elapsed * 1e6,
-                     np.mean([len(r) for r in results]), worst(robot, q, targets),
-                     results[0].method[:60]))
-    elapsed, batch = best_time(lambda: robot.ik(T, arm_angle=psi), len(T))
-    rows = np.nonzero(batch.valid)
-    lines.append(row(f"dhkin same, batch of {len(T)}", elapsed * 1e6, float(batch.count.mean()),
-                     worst(robot, batch.q[rows], T[rows[0]])))
-    return lines
+    return bench_dhkin(robot, T, single, f"ik(T, arm_angle={psi})", arm_angle=psi)
 
 
 def bench_ssik(name, robot, T, single):

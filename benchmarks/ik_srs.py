@@ -25,8 +25,9 @@ import numpy as np
 
 import dhkin
 from dhkin.ik.srs import arm_angle, arm_angle_intervals
-from ik import YARDSTICK, eaik_robot, unlimited  # benchmarks/ik.py's yardstick
+from ik import YARDSTICK  # benchmarks/ik.py's yardstick
 from ik import best_time as best_of_runs
+from ik import measure_yardstick as ik_measure_yardstick
 
 
 def poses(robot: dhkin.Robot, count: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -54,16 +55,7 @@ def best_time(run, count: int) -> tuple[float, object]:
 def measure_yardstick(single: int) -> None:
     """EAIK's PUMA 560 call per pose (benchmarks/ik.py's ``measure_yardstick``, by this
     script's clock), into ``YARDSTICK``."""
-    robot = unlimited(dhkin.models.puma560())
-    _, T = poses(robot, single)
-    try:
-        solver, M = eaik_robot(robot)
-    except ImportError:
-        return
-    T_e = T.copy()
-    T_e[:, :3, :3] = T[:, :3, :3] @ M[:3, :3].T
-    elapsed, _ = best_time(lambda: [solver.IK(T_e[k]) for k in range(single)], single)
-    YARDSTICK.append(elapsed * 1e6)
+    ik_measure_yardstick(single, time.process_time if CPU[0] else time.perf_counter, YARDSTICK)
 
 
 LINES: list[tuple[str, float, float, float]] = []

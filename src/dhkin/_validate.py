@@ -455,3 +455,24 @@ def as_joint_path(
         pairs.append((index, str(reason)))
     pairs.sort(key=lambda pair: pair[0])
     return q, pairs, mask
+
+
+FLOAT64 = np.dtype(np.float64)
+"""NumPy's float64 dtype, compared by identity in the one-pose calls (faster than ``==``)."""
+
+
+def one_pose_near(q_near: Any, n: int, none: npt.NDArray[np.float64]
+                  ) -> tuple[npt.NDArray[np.float64], bool] | None:
+    """``q_near`` of a one-pose kernel call (``closed_form``, ``calibrated`` and ``srs``'s
+    ``solve_one``): a C-ordered float64 (n,) array and whether there is one, ``none``
+    (read only without one) where ``q_near`` is None, or None where it is bad: the
+    general path then says what is wrong, after checking T."""
+    if q_near is None:
+        return none, False
+    if type(q_near) is np.ndarray and q_near.dtype is FLOAT64 and q_near.shape == (n,) \
+            and q_near.flags.carray:
+        return q_near, True
+    try:
+        return np.array(as_near_values(q_near, n, 1), dtype=float).reshape(n), True
+    except DHKinError:
+        return None

@@ -122,7 +122,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_near_values, as_transform
+from dhkin._validate import as_near_values, as_transform, one_pose_near
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik import general6r
 from dhkin.ik.calibrated import compiled, reference
@@ -504,16 +504,10 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
             or (limits is not True and limits is not False) \
             or _backend("solve", setup) is reference:
         return None
-    if q_near is None:
-        near, has_near = _NO_NEAR, False
-    else:
-        near, has_near = q_near, True
-        if not (type(near) is np.ndarray and near.dtype is _FLOAT64 and near.shape == (6,)
-                and near.flags.carray):
-            try:
-                near = np.array(as_near_values(q_near, 6, 1), dtype=float).reshape(6)
-            except DHKinError:
-                return None  # the general path says what is wrong, after checking T
+    given = one_pose_near(q_near, 6, _NO_NEAR)
+    if given is None:
+        return None  # the general path says what is wrong, after checking T
+    near, has_near = given
     m, out = compiled.solve_one(setup, T, near, has_near, limits)
     if m <= 0:
         return None

@@ -31,7 +31,13 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_near_values, as_tolerance, as_transform, check_translation
+from dhkin._validate import (
+    as_near_values,
+    as_tolerance,
+    as_transform,
+    check_translation,
+    one_pose_near,
+)
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.poses import rigid, with_defect
 from dhkin.ik.result import BranchTable, IKBatchResult, IKResult, ReasonTable
@@ -262,16 +268,10 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True,
     kernels = _KERNELS
     if kernels is None or kernels._compiled is None:
         return None  # the general path decides when to compile
-    if q_near is None:
-        near, has_near = _NO_NEAR, False
-    else:
-        near, has_near = q_near, True
-        if not (type(near) is np.ndarray and near.dtype is _FLOAT64 and near.shape == (6,)
-                and near.flags.carray):
-            try:
-                near = np.array(as_near_values(q_near, 6, 1), dtype=float).reshape(6)
-            except DHKinError:
-                return None  # the general path says what is wrong, after checking T
+    given = one_pose_near(q_near, 6, _NO_NEAR)
+    if given is None:
+        return None  # the general path says what is wrong, after checking T
+    near, has_near = given
     out = np.empty(kernels.ONE_SIZE)
     status = (_ONE_CALL or _one_call(kernels, entry))(entry.one, T, near, has_near, limits, out)
     if status < 0:

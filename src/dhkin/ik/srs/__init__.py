@@ -69,7 +69,7 @@ from typing import Any, cast
 import numpy as np
 import numpy.typing as npt
 
-from dhkin._validate import as_joint_values, as_near_values, check_translation
+from dhkin._validate import as_joint_values, as_near_values, check_translation, one_pose_near
 from dhkin.errors import DHKinError, NoClosedFormError
 from dhkin.ik.closed_form.assemble import Packed, pack, reasons_of_subset, splice
 from dhkin.ik.closed_form.candidates import Candidates, Label, Note
@@ -534,16 +534,10 @@ def solve_one(robot: Robot, T: Any, arm_angle: Any, q_near: Any = None, limits: 
             or T.dtype is not _FLOAT64 or T.shape != (4, 4) or not T.flags.carray \
             or not isinstance(arm_angle, float) or (limits is not True and limits is not False):
         return None
-    if q_near is None:
-        near, has_near = _NO_NEAR, False
-    else:
-        near, has_near = q_near, True
-        if not (type(near) is np.ndarray and near.dtype is _FLOAT64 and near.shape == (7,)
-                and near.flags.carray):
-            try:
-                near = np.array(as_near_values(q_near, 7, 1), dtype=float).reshape(7)
-            except DHKinError:
-                return None  # the general path says what is wrong, after checking T
+    given = one_pose_near(q_near, 7, _NO_NEAR)
+    if given is None:
+        return None  # the general path says what is wrong, after checking T
+    near, has_near = given
     fast = _FAST
     out = np.empty(fast.ONE_SIZE)
     status = fast._compiled[2](entry.plan, T, arm_angle, near, has_near, limits, out)
