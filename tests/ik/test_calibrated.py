@@ -13,8 +13,13 @@ import pytest
 from dhkin import Robot, models
 from dhkin.errors import DHKinError
 from dhkin.ik import calibrated, general6r
-from dhkin.ik.calibrated.reference import MARGIN_FACTOR, MARGIN_RADIUS
-from dhkin.ik.polish import pose_distance
+from dhkin.ik.calibrated.reference import (
+    DESCENT_DAMPING,
+    DESCENT_STEPS,
+    MARGIN_FACTOR,
+    MARGIN_RADIUS,
+)
+from dhkin.ik.polish import newton_polish, pose_distance
 from dhkin.ik.result import IKBatchResult, IKResult
 
 POSE_TOL = 1e-10
@@ -276,15 +281,14 @@ UR10_SEED_21 = [
     (0.0002640306160723394, -0.0009889881069931245, 0.09259129185578246, -0.001664325825870594),
 ]
 """A UR10 perturbed by σ 0.5 mm / 1 mrad (``benchmarks/ik_calibrated.py``'s ``perturb``,
-seed 21): the calibrated arm of the one pose in 10,000 that the certificate misses."""
+seed 21): the arm of the one pose in 10,000 that the certificate missed while it measured
+a missing branch at its clamped candidate (DESCENT_STEPS)."""
 
 
-@pytest.mark.xfail(reason="known defect: at the UR's wrist clamp (s5 = 0) the clamped "
-                          "candidate of a missing branch misses the pose by ~100 local margins "
-                          "while the branch's true closest approach is below one, so the "
-                          "missing-branch check (MARGIN_FACTOR) certifies a pose whose two "
-                          "solutions the nominal arm lacks")
 def test_missing_branch_far_from_its_clamp_is_handed_on() -> None:
+    """At the UR's wrist clamp (s5 = 0) the clamped candidate of the missing branches
+    misses the pose by ~100 local margins, their closest approach by less than one: the
+    descent from the clamp finds that, and the pose goes to the general 6R."""
     robot = Robot.from_table(UR10_SEED_21)
     q = np.array([1.101837755889779, 2.9433777457831027, 0.14431045276412124,
                   -0.35381860876123383, -0.002438041277350589, -0.9108144806738232])
@@ -425,10 +429,11 @@ def test_handed_on_says_why_and_matches_the_hand_off() -> None:
 
 
 def test_near_miss_is_held_to_the_local_margin() -> None:
-    """A missing branch hands the pose on where its miss at the clamped candidate q_c is
-    within MARGIN_FACTOR × (δ(q_c) + MARGIN_RADIUS ε), δ the two arms' pose difference
-    at q_c: the rule recomputed here from forward kinematics; it hands on fewer poses than
-    the global ε would, and the poses it keeps equal the general 6R's."""
+    """A missing branch hands the pose on where its miss (the smaller of that at its
+    clamped candidate and that after DESCENT_STEPS damped steps from it, at the point q_c
+    of the two) is within MARGIN_FACTOR × (δ(q_c) + MARGIN_RADIUS ε), δ the two arms'
+    pose difference at q_c: the rule recomputed here from forward kinematics; it hands on
+    fewer poses than the global ε would, and the poses it keeps equal the general 6R's."""
     rng = np.random.default_rng(12)
     robot = perturb(arm("ur10"), rng, 5e-4, 1e-3)
     setup = calibrated._setup(robot)
@@ -439,8 +444,15 @@ def test_near_miss_is_held_to_the_local_margin() -> None:
     cand, valid, _, _ = calibrated._raw(setup, T, None)
     pose, slot = np.nonzero(~valid & np.all(np.isfinite(cand), axis=-1))
     gaps = cand[pose, slot]
-    miss = calibrated.reference.closest_approach(nominal_arm, T[pose], gaps)
-    delta = pose_distance(robot.fk(gaps), nominal_arm.fk(gaps))
+    clamp = pose_distance(nominal_arm.fk(gaps), T[pose])
+    # the miss is the smaller of the clamp's and that after DESCENT_STEPS damped steps
+    down, after, _ = newton_polish(nominal_arm, T[pose], gaps, steps=DESCENT_STEPS,
+                                   converged=0.0, stall_steps=DESCENT_STEPS, stall_ratio=1.0,
+                                   damping=DESCENT_DAMPING, kernel="numpy")
+    lower = after < clamp
+    miss = np.where(lower, after, clamp)
+    at = np.where(lower[:, None], down, gaps)
+    delta = pose_distance(robot.fk(at), nominal_arm.fk(at))
     local = np.zeros(len(T), dtype=bool)
     local[pose[miss <= MARGIN_FACTOR * (delta + MARGIN_RADIUS * setup.margin)]] = True
     wide = np.zeros(len(T), dtype=bool)

@@ -48,8 +48,8 @@ closed form of the same arm. This module solves it as follows.
 
 **The margin of a missing branch.** Let :math:`q_c` be the clamped candidate of a
 branch that the nominal arm lacks at T (its subproblems at their closest approach), and
-:math:`r = d(F_0(q_c), T)` its miss, :math:`F_0` and :math:`F` the nominal and the true
-arm's forward kinematics, :math:`d` :func:`~dhkin.ik.polish.pose_distance` and
+:math:`r = d(F_0(q_c), T)` its miss (but see below), :math:`F_0` and :math:`F` the
+nominal and the true arm's forward kinematics, :math:`d` :func:`~dhkin.ik.polish.pose_distance` and
 :math:`\delta(q) = d(F(q), F_0(q))`. Suppose the true arm has a solution :math:`q^*` on
 that branch, :math:`F(q^*) = T`. Then :math:`d(F_0(q^*), T) = \delta(q^*)`: the nominal
 arm misses T by δ(q*) at q*, and its closest approach on the branch misses it by no
@@ -71,14 +71,14 @@ were measured: where the general 6R had a pair that the nominal arm misses, the 
 up to 5.7 local margins (UR5), 3.7 (PUMA 560), below 1.8 on the UR10, KR 16 and IRB 140
 (σ 0.5 mm / 1 mrad and 1 mm / 5 mrad, 2,000 poses each).
 
-**Known gap.** κ is not bounded at the UR's wrist clamp (s5 = 0): there the clamped
-candidate can miss the pose by ~100 local margins while the branch's true closest
-approach (a local minimum of the nominal residual from it) misses by less than one, and
-a pose whose two solutions near s5 = 0 the nominal arm lacks is then certified without
-them (one pose in 10,000 of a UR10 at σ 0.5 mm / 1 mrad;
-``tests/ik/test_calibrated.py::test_missing_branch_far_from_its_clamp_is_handed_on``,
-expected to fail until it is fixed). The remedy is to measure each missing branch at its
-local minimum (Levenberg–Marquardt from the clamp) rather than at the clamp.
+**The clamp is not always the closest approach.** At the UR's wrist clamp (s5 = 0) the
+clamped candidate missed a pose by ~100 local margins where the branch's true closest
+approach (a local minimum of the nominal residual) misses by less than one, and the
+pose's two solutions near s5 = 0, which the nominal arm lacks, were lost (one pose in
+10,000 of a UR10 at σ 0.5 mm / 1 mrad). So r is the smaller of the miss at q_c and the
+miss after :data:`~dhkin.ik.calibrated.reference.DESCENT_STEPS` damped Newton steps down
+the nominal residual from q_c, with δ taken at whichever of the two points gave it: a
+smaller r only hands more poses on.
 
 Seeding Newton from :math:`q_c \pm h v` (v the null direction of the nominal Jacobian
 at the fold) to settle a fold by its pair was tried and is not used: at the UR's wrist

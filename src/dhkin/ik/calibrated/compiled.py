@@ -32,6 +32,8 @@ from dhkin._validate import MAX_LENGTH
 from dhkin.ik import general6r
 from dhkin.ik.calibrated.reference import (
     DELICATE,
+    DESCENT_DAMPING,
+    DESCENT_STEPS,
     FAR,
     ILL,
     MARGIN_FACTOR,
@@ -224,6 +226,11 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
     gap_found, gap_jacobians = np.empty(absent), np.empty((absent, 6, n))
     _polish(gap_targets, gaps, nominal_links, nominal_kinds, nominal_modified, nominal_base,
             nominal_tool, 0, 0.0, 0, 1.0, damping, gap_found, gap_jacobians)
+    # and a few damped steps down the nominal residual from it (reference.DESCENT_STEPS)
+    descended, down = gaps.copy(), np.empty(absent)
+    _polish(gap_targets, descended, nominal_links, nominal_kinds, nominal_modified,
+            nominal_base, nominal_tool, DESCENT_STEPS, 0.0, DESCENT_STEPS, 1.0, DESCENT_DAMPING,
+            down, gap_jacobians)
     conditioned = np.empty(carried, dtype=np.bool_)
     _psd(jacobians, bound_sq, conditioned)
     # those below the global bound: against their own, SINGULAR_FACTOR × the local margin
@@ -261,12 +268,14 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
     # the missing branches: each against its own margin δ(q_c) + MARGIN_RADIUS ε (reference)
     for r in range(absent):
         k = gap_owner[r]
-        missed[k] = min(missed[k], gap_found[r])
+        lower = down[r] < gap_found[r]  # (inf where the descent ran off)
+        best = down[r] if lower else gap_found[r]
+        missed[k] = min(missed[k], best)
         for j in range(n):
-            q[j] = gaps[r, j]
+            q[j] = descended[r, j] if lower else gaps[r, j]
         write_pose(pose[0], jacobian(q, nominal_chain, J, work))
         local = pose_distance(jacobian(q, chain, J, work), pose, 0) + MARGIN_RADIUS * margin
-        if gap_found[r] <= margin_factor * local:
+        if best <= margin_factor * local:
             why[k] |= NEAR_MISS
 
 

@@ -62,6 +62,16 @@ MARGIN_RADIUS = 0.1
 """The allowance [rad or m] for the move from a missing branch's closest approach q_c to
 a solution of the true arm near it: the local margin of that branch is
 δ(q_c) + MARGIN_RADIUS × ε (module docstring of :mod:`dhkin.ik.calibrated`)."""
+DESCENT_STEPS = 3
+"""Damped Newton steps down the nominal arm's residual from a missing branch's clamped
+candidate before its miss is measured: the clamp is not the branch's closest approach
+everywhere (at the UR's wrist clamp, s5 = 0, it missed a pose by ~100 local margins where
+three steps reach below one), and the miss is the smaller of the two (module docstring of
+:mod:`dhkin.ik.calibrated`)."""
+DESCENT_DAMPING = 1e-4
+"""The damping of :data:`DESCENT_STEPS` (× trace(J Jᵀ), as
+:func:`~dhkin.ik.polish.newton_polish`): enough for steps towards a pose the nominal arm
+cannot reach (its Jacobian near singular there) to stay short."""
 SEPARATION = 1e-6
 """Solutions of one pose closer than this in every joint converged to the same one."""
 
@@ -139,12 +149,15 @@ def carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: B
     if np.any(absent):
         pose_absent, slot_absent = np.nonzero(absent)
         gaps = cand[pose_absent, slot_absent]
+        clamp = closest_approach(setup.nominal.robot, T[pose_absent], gaps)
+        descended, down = descend(setup.nominal.robot, T[pose_absent], gaps)
+        lower = down < clamp  # (inf where the descent ran off)
+        best = np.where(lower, down, clamp)
         miss = np.full(absent.shape, np.inf)
-        miss[pose_absent, slot_absent] = closest_approach(setup.nominal.robot, T[pose_absent],
-                                                           gaps)
+        miss[pose_absent, slot_absent] = best
         missed = miss.min(axis=1)
-        local = local_margin(robot, setup, gaps)
-        near = miss[pose_absent, slot_absent] <= MARGIN_FACTOR * local
+        local = local_margin(robot, setup, np.where(lower[:, None], descended, gaps))
+        near = best <= MARGIN_FACTOR * local
         why += (np.bincount(pose_absent[near], minlength=N) > 0).astype(np.int64) * NEAR_MISS
     return x, errors, why, missed
 
@@ -166,6 +179,16 @@ def closest_approach(arm: Robot, T: FloatArray, q: FloatArray) -> FloatArray:
         return newton_polish(arm, T, q, steps=0, converged=0.0, stall_steps=0,
                              stall_ratio=1.0, damping=general6r.NEWTON_DAMPING)[1]
     return pose_distance(arm.fk(q), T)
+
+
+def descend(arm: Robot, T: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:data:`DESCENT_STEPS` damped Newton steps of ``arm`` from each row of ``q`` (K, 6)
+    towards ``T`` (K, 4, 4): the rows reached and their pose errors [m + rad]
+    (:func:`~dhkin.ik.polish.newton_polish`, compiled where it runs)."""
+    moved, error, _ = newton_polish(arm, T, q, steps=DESCENT_STEPS, converged=0.0,
+                                    stall_steps=DESCENT_STEPS, stall_ratio=1.0,
+                                    damping=DESCENT_DAMPING)
+    return moved, error
 
 
 def well_conditioned(J: FloatArray, bound: float | FloatArray) -> BoolArray:
