@@ -176,11 +176,13 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
     # gather: rows carried on the true arm, and rows of missing branches (nominal arm)
     carried = 0
     absent = 0
+    finite_rows = np.empty((N, m), dtype=np.bool_)
     for k in range(N):
         for s in range(m):
             finite = True
             for j in range(n):
                 finite = finite and cand[k, s, j] - cand[k, s, j] == 0.0
+            finite_rows[k, s] = finite
             valid[k, s] = valid[k, s] and finite
             errors[k, s] = np.inf
             for j in range(n):
@@ -199,10 +201,7 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds
     b = 0
     for k in range(N):
         for s in range(m):
-            finite = True
-            for j in range(n):
-                finite = finite and cand[k, s, j] - cand[k, s, j] == 0.0
-            if not finite:
+            if not finite_rows[k, s]:
                 continue
             if valid[k, s]:
                 for j in range(n):
