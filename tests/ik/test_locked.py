@@ -262,3 +262,29 @@ def test_one_pose_frame_and_columns_are_the_batch_ones():
     for columns in ([5, 4, 3, 2, 1, 0], [6, 5, 4], [1, 2, 3], [0, 2, 3]):
         assert np.array_equal(rows[:, _as_slice(columns)], rows[:, columns])
     assert isinstance(_as_slice([5, 4, 3, 2, 1, 0]), slice)
+
+
+@pytest.mark.parametrize(("relative", "tip"), [
+    ("franka_panda/panda.urdf", "panda_hand"),
+    ("kuka_iiwa/model.urdf", "lbr_iiwa_link_7"),
+])
+def test_every_joint_of_a_pybullet_urdf_locks(relative, tip):
+    """Files nobody here wrote: pybullet_data's rounded frames leave the Panda's parallel
+    axes parallel to ~5e-12 rad only, whose exact common normal is 1e10 m away; the fold
+    snaps them (FOLD_TOLERANCES) and every joint locks, q among the solutions, each exact."""
+    pybullet_data = pytest.importorskip("pybullet_data")
+    from pathlib import Path
+
+    from dhkin import from_urdf
+
+    robot = from_urdf(Path(pybullet_data.getDataPath()) / relative, tip_link=tip)
+    q = random_q(robot, np.random.default_rng(7), 1)[0]
+    T = robot.fk(q)
+    for k in range(1, 8):
+        if relative.startswith("kuka") and k == 4:
+            continue  # the iiwa's elbow: its self-motion stays (test above)
+        result = robot.ik(T, fixed={k: q[k - 1]}, q_near=q, limits=False)
+        assert len(result) >= 1, (k, result.reason)
+        assert joint_gap(robot, result.q[0], q) < 1e-8, k
+        np.testing.assert_allclose(robot.fk(result.q), np.broadcast_to(T, (len(result), 4, 4)),
+                                   atol=ATOL)

@@ -49,7 +49,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin._validate import as_float_array, as_joint_values, as_near_values
-from dhkin.errors import DHKinError, NoClosedFormError
+from dhkin.errors import DHKinError, NoClosedFormError, RobotDefinitionError
 from dhkin.ik.result import LIMIT_TOL, IKBatchResult, IKResult, ReasonTable, wrap_into_limits
 
 if TYPE_CHECKING:
@@ -60,10 +60,17 @@ __all__ = ["Folded", "as_fixed", "fold", "reversed_chain", "solve"]
 FloatArray = npt.NDArray[np.float64]
 
 FOLD_TOL = 1e-12
-"""Tolerance handed to :func:`dhkin.frames.assign` for an interior fold [rad, m]: far
-below the structure tolerance, so the folded chain is the locked arm to rounding and
-the structure detection of :func:`dhkin.ik.solve` (with its own tolerance and
-refinement) decides what it is."""
+"""First tolerance handed to :func:`dhkin.frames.assign` for a fold [rad, m]: far below
+the structure tolerance, so the folded chain is the locked arm to rounding and the
+structure detection of :func:`dhkin.ik.solve` (with its own tolerance and refinement)
+decides what it is."""
+
+FOLD_TOLERANCES = (FOLD_TOL, 1e-11, 1e-10, 1e-9)
+"""The tolerances a fold tries in turn, keeping the first whose chain passes
+:data:`FOLD_CHECK`. Axes that a file's rounded angles leave parallel to a few 1e-12 rad
+(pybullet_data's ``panda.urdf``: 5e-12) have a common normal 1e10 m away at
+:data:`FOLD_TOL`, a chain that is no chain; snapping them moves the chain by about the
+angle times the arm's size, below :data:`FOLD_CHECK` up to the last tolerance here."""
 
 FOLD_CHECK = 1e-9
 """Largest difference [m, and entries of the rotation] allowed between the folded
@@ -258,15 +265,34 @@ def reversed_chain(chain: Robot) -> Robot:
     directions = -axis[:, :3, 2] @ M_inverse[:3, :3].T
     qlim = [None if not np.isfinite(chain.qlim[:, i]).any() else
             tuple(float(x) for x in chain.qlim[:, i]) for i in range(chain.n)]
-    reverse = assign(points[::-1], directions[::-1], chain.kinds[::-1], tool=M_inverse,
-                     convention=chain.convention, tol=FOLD_TOL, qlim=qlim[::-1],
-                     names=[joint.name for joint in chain.joints][::-1],
-                     name=f"{chain.name or 'robot'} reversed")
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (4, chain.n))
-    gap = np.abs(reverse.fk(q[:, ::-1]) - inverse(chain.fk(q))).max()
-    if not gap <= FOLD_CHECK:  # pragma: no cover - assign is exact to rounding
-        raise DHKinError(f"reversing {chain.name or 'the chain'} failed: off by {gap:.2g}.")
-    return reverse
+    expected = inverse(chain.fk(q))
+    return _exact_assignment(
+        functools.partial(assign, points[::-1], directions[::-1], chain.kinds[::-1],
+                          tool=M_inverse, convention=chain.convention, qlim=qlim[::-1],
+                          names=[joint.name for joint in chain.joints][::-1],
+                          name=f"{chain.name or 'robot'} reversed"),
+        lambda reverse: float(np.abs(reverse.fk(q[:, ::-1]) - expected).max()),
+        f"reversing {chain.name or 'the chain'}")
+
+
+def _exact_assignment(assign_at: Any, gap_of: Any, what: str) -> Robot:
+    """``assign_at(tol=t)`` for the first t of :data:`FOLD_TOLERANCES` whose chain is off
+    by at most :data:`FOLD_CHECK` (``gap_of(chain)``); a :class:`DHKinError` naming
+    ``what`` and the smallest gap where none is."""
+    gaps = []
+    for tol in FOLD_TOLERANCES:
+        try:
+            chain = assign_at(tol=tol)
+        except RobotDefinitionError as error:  # a common normal beyond any arm's size
+            gaps.append(f"{tol:g}: {error}")
+            continue
+        gap = gap_of(chain)
+        if gap <= FOLD_CHECK:
+            return chain
+        gaps.append(f"{tol:g}: off by {gap:.2g}")
+    raise DHKinError(f"{what} failed: no DH chain within {FOLD_CHECK:g} of it at the "
+                     f"fold tolerances tried ({'; '.join(gaps)}).")
 
 
 def _assigned(robot: Robot, middle: Robot, first: int, interior: dict[int, float]) -> Robot:
@@ -284,20 +310,21 @@ def _assigned(robot: Robot, middle: Robot, first: int, interior: dict[int, float
     joints = [middle.joints[i] for i in free]
     qlim = [None if not np.isfinite(middle.qlim[:, i]).any() else
             tuple(float(x) for x in middle.qlim[:, i]) for i in free]
-    chain = assign(np.array([F[:3, 3] for F in axis]), np.array([F[:3, 2] for F in axis]),
-                   "".join(middle.kinds[i] for i in free), tool=middle.fk(q0),
-                   convention=middle.convention, tol=FOLD_TOL, qlim=qlim,
-                   names=[joint.name for joint in joints],
-                   name=f"{robot.name or 'robot'} with joint(s) "
-                        f"{', '.join(f'{k} = {v:g}' for k, v in interior.items())} locked")
     rng = np.random.default_rng(0)
     q = rng.uniform(-np.pi, np.pi, (4, middle.n))
     q[:, [k - first for k in interior]] = [v for v in interior.values()]
-    gap = np.abs(chain.fk(q[:, free]) - middle.fk(q)).max()
-    if not gap <= FOLD_CHECK:  # pragma: no cover - assign is exact to rounding
-        raise DHKinError(f"folding joint(s) {', '.join(map(str, interior))} of "
-                         f"{robot.name or 'the robot'} failed: the chain is off by {gap:.2g}.")
-    return chain
+    expected = middle.fk(q)
+    return _exact_assignment(
+        functools.partial(assign, np.array([F[:3, 3] for F in axis]),
+                          np.array([F[:3, 2] for F in axis]),
+                          "".join(middle.kinds[i] for i in free), tool=middle.fk(q0),
+                          convention=middle.convention, qlim=qlim,
+                          names=[joint.name for joint in joints],
+                          name=f"{robot.name or 'robot'} with joint(s) "
+                               f"{', '.join(f'{k} = {v:g}' for k, v in interior.items())} "
+                               "locked"),
+        lambda chain: float(np.abs(chain.fk(q[:, free]) - expected).max()),
+        f"folding joint(s) {', '.join(map(str, interior))} of {robot.name or 'the robot'}")
 
 
 def solve(
