@@ -593,3 +593,12 @@ def test_a_prismatic_limit_in_millimetres_warns():
     text = '[[joint]]\ntype = "prismatic"\nqlim = [0, 2000]\n'
     with pytest.warns(UnitWarning, match="2000 m is longer than any slide"):
         loads(text)
+
+
+def test_a_urdf_given_as_a_robot_file_says_how_to_read_it(tmp_path: Path) -> None:
+    """`dhkin fk arm.urdf ...` (a newcomer's first try) names from_urdf and `dhkin urdf`."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text("<robot name='arm'/>")
+    with pytest.raises(RobotDefinitionError, match=r"arm.urdf: unknown robot-file format "
+                       r"'.urdf'.*dhkin.from_urdf.*dhkin urdf FILE --tip LINK --out"):
+        load(urdf)

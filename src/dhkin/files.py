@@ -678,9 +678,13 @@ def _json_from_data(data: dict[str, Any]) -> str:
 def _format_of(source: str) -> str:
     suffix = Path(source).suffix.lower()
     if suffix not in FORMATS:
+        hint = (" A URDF is read by dhkin.from_urdf(path, tip_link=...) and written by "
+                "robot.to_urdf(); on the command line `dhkin urdf FILE --tip LINK --out "
+                "ROBOT.toml` makes a robot file of it." if suffix in (".urdf", ".xacro")
+                else "")
         raise RobotDefinitionError(
             f"{source}: unknown robot-file format {suffix or '(no extension)'!r}; "
-            f"expected a .toml or .json file.",
+            f"expected a .toml or .json file.{hint}",
             file=source,
         )
     return FORMATS[suffix]
