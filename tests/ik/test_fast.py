@@ -39,14 +39,14 @@ def test_compiled_equals_numpy(make, limits):
 
 
 def test_kernel_flags_singular_poses_for_the_numpy_path():
-    """A wrist at s5 = 0 is handed back (delicate) so the result carries its reason."""
+    """A wrist at s5 = 0 is flagged singular by the kernel so the result carries its reason."""
     robot = models.articulated()
     plan = ik.closed_form.plan_of(robot)
     fast = closed_form.compiled_plan(robot, plan)
     T = robot.fk(np.array([[0.3, 0.4, -0.5, 0.2, 0.0, 0.1], [0.3, 0.4, -0.5, 0.2, 0.6, 0.1]]))
-    *_, delicate, ok = _fast.run(*fast, T, None, True)
+    *_, singular, ok = _fast.run(*fast, T, None, True)
     assert ok
-    assert delicate.tolist() == [True, False]
+    assert singular.tolist() == [True, False]
 
 
 def test_kernel_reports_non_rigid_pose():
@@ -130,7 +130,8 @@ def test_unreachable_pose_goes_through_the_kernel_once_then_the_reference_once(m
 
 def test_batch_solves_each_pose_once_and_only_rounded_poses_again(monkeypatch):
     """Four poses, one singular, one unreachable, one rounded to 6 decimals: the kernel sees
-    the four and the projected one (not the batch twice), NumPy the singular pose once."""
+    the four and the projected one (not the batch twice), NumPy the singular pose once
+    (for its reason, when read)."""
     robot = models.puma560()
     rng = np.random.default_rng(5)
     q = random_q(robot, rng, 4)
@@ -148,6 +149,8 @@ def test_batch_solves_each_pose_once_and_only_rounded_poses_again(monkeypatch):
     assert result.pose_defect[3] > 0
     assert result.error[3][result.valid[3]].max() < 1e-9
     assert (seen["kernel"], seen["poses"]) == (2, 5)
+    assert seen["reference"] == 1  # the unreachable pose's reason; the kernel finished pose 1
+    assert "singular" in result.reason[1]  # written by NumPy for that pose when read
     assert seen["reference"] == 2  # the singular pose, and the reason of the unreachable one
 
 

@@ -6,9 +6,12 @@ family, from the seed's formulas in :mod:`dhkin.ik.position`, :mod:`dhkin.ik.par
 ordering); its compiled twin is :mod:`~dhkin.ik.closed_form.compiled`.
 
 :func:`solve` is the one entry: :func:`dhkin.ik.solve` calls it with the plan of
-:func:`plan_of`. Each pose goes through the compiled kernel once, where one runs; the poses
-it cannot finish — near a singularity, or without a solution, whose reason needs words —
-go to the NumPy reference once, and their answers are spliced into the kernel's.
+:func:`plan_of`. Each pose goes through the compiled kernel once, where one runs; it
+finishes the singular poses too (flags, merged double roots), and the reason of a pose
+that needs words — singular, or without a solution — is written by the NumPy reference
+for that pose alone when it is read. The few poses the kernel cannot finish (not rigid,
+or singular in a way the reference solves differently) go to the NumPy reference once,
+and their answers are spliced into the kernel's.
 
 Examples
 --------
@@ -361,7 +364,7 @@ def _solve_as_is(
         if entry is None:
             entry = _prepared(robot, plan.tol)
         m = found.counts.item() if single else 0
-        if m > 0 and not found.delicate.item():  # else NumPy says why
+        if m > 0 and not found.delicate.item() and not found.singular.item():  # else words
             clear = IKResult._from_solver(
                 found.q[0, :m], tuple(map(entry.by_code.__getitem__, found.codes[0].tolist()[:m])),
                 method, found.error[0, :m], found.within_limits[0, :m])
@@ -396,7 +399,7 @@ def _resolved(fast: CompiledPlan, found: Solutions, poses: FloatArray, defect: F
         return found._replace(ok=True)
     again = _kernels().run(*fast, poses[rows], None if near is None else near[rows],
                            limits, check)
-    for name in ("q", "codes", "error", "within_limits", "counts", "delicate"):
+    for name in ("q", "codes", "error", "within_limits", "counts", "delicate", "singular"):
         getattr(found, name)[rows] = getattr(again, name)
     return found._replace(ok=again.ok)
 
@@ -425,15 +428,15 @@ def _run_compiled(robot: Robot, plan: Plan, fast: CompiledPlan, poses: FloatArra
 def _merged(robot: Robot, plan: Plan, found: Solutions, poses: FloatArray,
             near: FloatArray | None, limits: bool) -> Packed:
     """The kernel's solutions, with the poses it could not finish from the NumPy reference:
-    the delicate ones (singular, nearly so) solved there once, and those without a solution
-    explained there once, when their reason is read."""
+    the delicate ones solved there once; those without a solution and the singular ones
+    (finished by the kernel) explained there, one pose alone, when their reason is read."""
     from dhkin.ik.closed_form.assemble import Packed, reasons_of_subset, splice
 
     q, codes, error, inside, count = (found.q, found.codes, found.error, found.within_limits,
                                       found.counts)
     delicate = found.delicate
     N = poses.shape[0]
-    singular = np.zeros(N, dtype=bool)
+    singular = found.singular.copy()  # the kernel's, as the reference flags them
     reason: Sequence[str] = ("",) * N
     redo = np.flatnonzero(delicate)
     width = int(count.max()) if N else 0
@@ -441,9 +444,9 @@ def _merged(robot: Robot, plan: Plan, found: Solutions, poses: FloatArray,
         sub, _ = _run_numpy(robot, plan, poses[redo], None if near is None else near[redo], limits)
         width = max(width, splice(q, codes, error, inside, count, singular, redo, sub))
         reason = reasons_of_subset(sub.reason, redo, N)
-    # poses the kernel found no solution for (unreachable, or outside the limits) are
-    # final; NumPy writes why for one of them when its reason is read
-    silent = np.flatnonzero((count == 0) & ~delicate)
+    # poses the kernel found no solution for (unreachable, or outside the limits), or
+    # finished on a singularity, are final; NumPy writes why for one when it is read
+    silent = np.flatnonzero(((count == 0) | found.singular) & ~delicate)
     if silent.size:
         def explain(k: int) -> str:
             alone, _ = _run_numpy(robot, plan, poses[k:k + 1],
@@ -455,8 +458,7 @@ def _merged(robot: Robot, plan: Plan, found: Solutions, poses: FloatArray,
         earlier = reason
         if isinstance(earlier, ReasonTable):
             due |= earlier.due
-        reason = ReasonTable(due, lambda k: explain(k) if count[k] == 0 and not delicate[k]
-                             else earlier[k])
+        reason = ReasonTable(due, lambda k: earlier[k] if delicate[k] else explain(k))
     valid = np.arange(width) < count[:, None]
     return Packed(q[:, :width], valid, codes[:, :width], error[:, :width],
                   inside[:, :width] & valid, singular, reason)

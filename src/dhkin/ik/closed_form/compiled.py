@@ -14,9 +14,11 @@ ordering — with the same branch order, labels and tolerances:
   Stanford arms, revolute or prismatic joint 3),
 - three parallel axes 2 ∥ 3 ∥ 4 with axes 5, 6 meeting (UR).
 
-Poses that need words — no solution, a singular or nearly singular pose, an
-invalid transform — are flagged and handed back to the NumPy path, which
-explains them. Set ``DHKIN_NUMBA=0`` to disable.
+Poses that need words — no solution, a singular pose — are finished here as the
+NumPy path finishes them (flags, merged double roots) and flagged, and the NumPy
+path writes their reason when it is read; an invalid transform, and the few
+singular poses that the reference solves differently (:data:`FOR_NUMPY`, rounding
+it polishes), are handed to the NumPy path. Set ``DHKIN_NUMBA=0`` to disable.
 """
 
 from __future__ import annotations
@@ -39,7 +41,6 @@ from dhkin._compiled.chain import (
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
-    has_near_duplicate,
     order_solutions,
     row_into_limits,
     within_limits,
@@ -65,7 +66,12 @@ from dhkin._compiled.transforms import (
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
 from dhkin._validate import MAX_LENGTH
-from dhkin.ik.closed_form.assemble import ACCEPT_TOL, NEAR_DUPLICATE_TOL
+from dhkin.ik.closed_form.assemble import (
+    ACCEPT_TOL,
+    DUPLICATE_TOL,
+    NEAR_DUPLICATE_TOL,
+    POLISH_TOL,
+)
 from dhkin.ik.decoupling import FREE_TOL, UNREACHED_TOL
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.result import LIMIT_TOL
@@ -300,9 +306,39 @@ def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: An
         valid[s] = two_ok[w]
 
 
+NEAR = 1
+"""Bit of :func:`_branches`: a margin, a sine or a distance below
+:data:`~dhkin.ik.position.NEAR_SINGULAR` on some branch, real or not (the conservative
+test that :func:`_candidates` answers)."""
+
+SINGULAR = 2
+"""Bit of :func:`_branches`: one of the NumPy reference's singular notes holds (its own
+conditions: :func:`dhkin.ik.position.elbow`, :func:`dhkin.ik.position.shoulder`,
+:func:`dhkin.ik.parallel.three_parallel`, the wrist's in
+:func:`dhkin.ik.closed_form.reference.spherical_wrist`)."""
+
+FOR_NUMPY = 4
+"""Bit of :func:`_branches`: a pose that the reference solves differently from the
+kernel, for the NumPy path: the wrist centre on axis 1 of a spherical shoulder (θ1
+free, where the kernel's subproblem 2 returns its roots as computed), or a UR wrist
+with s5 below NEAR_SINGULAR (θ6 moved by :func:`dhkin.ik.parallel._free_theta6`)."""
+
+
 def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
                 codes: Any) -> bool:
-    """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); True if delicate."""
+    """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); True if some
+    branch is nearly singular (:data:`NEAR`; :func:`_branches` says more)."""
+    return (_branches(family, c, T, n, q_ref, cand, valid, codes) & NEAR) != 0
+
+
+def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
+              codes: Any) -> int:
+    """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); returns the
+    bits :data:`NEAR`, :data:`SINGULAR`, :data:`FOR_NUMPY` that hold for the pose.
+
+    :data:`SINGULAR` is the reference's decision, note for note: a condition on a
+    shoulder or elbow branch counts where that branch has a real candidate, the wrist's
+    where its arm branch is real, as the reference's masks do."""
     # the target with the chain's home pose M removed: R_G = R M_R^T, p_G = p - R_G p_M
     TR = (T[n, 0, 0], T[n, 0, 1], T[n, 0, 2], T[n, 1, 0], T[n, 1, 1], T[n, 1, 2],
           T[n, 2, 0], T[n, 2, 1], T[n, 2, 2])
@@ -323,15 +359,15 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
     sine4, sine6 = c[_TILT], c[_TILT + 1]
     if family <= 2:
         B = rotation_product(RG, rotation_at(c, _FY))
-    delicate = False
+    bits = 0
     for s in range(8):
         valid[s] = False
         codes[s] = 0
     if family == 0:
         a, b, ok1, deg1, r1, m1 = rotation_in_plane(h2, h1, subtract(pw, p1),
                                                     dot(h2, subtract(point, p1)))
-        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:
-            delicate = True
+        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:  # on axis 1, or left = right
+            bits |= NEAR | SINGULAR
         o5w = add(rotate_vector(RG, vector_at(c, _OFFSET + 4)), pG)  # a split wrist's o5, h6
         h6w = rotate_vector(RG, h6)
         for i1 in range(2):
@@ -341,8 +377,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
             xd = subtract(x, p2)
             u, v, ok3, margin3 = rotation_at_distance(h3, subtract(point, p3), subtract(p2, p3),
                                                       math.sqrt(dot(xd, xd)))
-            if abs(margin3) < NEAR_SINGULAR:
-                delicate = True
+            if abs(margin3) < NEAR_SINGULAR:  # stretched or folded
+                bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
             shoulder = add(p1, rotate_vector(R1, subtract(p2, p1)))
             h2w = rotate_vector(R1, h2)
             right = arm_side(h1, h2w, shoulder, pw)
@@ -355,7 +391,7 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 slot = 4 * i1 + 2 * i3
                 if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], sine4, sine6,
                           cand, valid, slot) < NEAR_SINGULAR:
-                    delicate = True
+                    bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
                 elbow = add(shoulder, rotate_vector(R12, subtract(p3, p2)))
                 up = elbow_up(h1, shoulder, elbow, pw)
                 code = (1 if right else 0) | (2 if up else 0)
@@ -388,13 +424,16 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 j3 = -bb + root if i3 == 0 else -bb - root
                 y = add(point, scale(j3, h3))
                 R3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-            if abs(margin3) < NEAR_SINGULAR:
-                delicate = True
             # subproblem 2: rot(h1, t1) rot(h2, t2) (y - s) = pw - s
             p = subtract(y, sh)
             t1p, t2p, t1m, t2m, ok2, rest, on_axis = two_rotations(h1, h2, p, target)
-            if abs(rest) < NEAR_SINGULAR or on_axis:
-                delicate = True
+            real = ok3 and ok2
+            if abs(margin3) < NEAR_SINGULAR:  # joint 3 at the limit of its reach
+                bits |= NEAR | (SINGULAR if real else 0)
+            if on_axis:  # θ1 free: the reference takes it from q_ref
+                bits |= NEAR | FOR_NUMPY
+            elif abs(rest) < NEAR_SINGULAR:  # the arm in the plane of axes 1 and 2
+                bits |= NEAR | (SINGULAR if real else 0)
             for ig in range(2):
                 t1 = t1p if ig == 0 else t1m
                 t2 = t2p if ig == 0 else t2m
@@ -402,7 +441,7 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 slot = 4 * i3 + 2 * ig
                 if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], sine4, sine6,
                           cand, valid, slot) < NEAR_SINGULAR:
-                    delicate = True
+                    bits |= NEAR | (SINGULAR if real else 0)
                 h2w = rotate(h1, t1, h2)
                 right = arm_side(h1, h2w, sh, pw)
                 if family == 1:
@@ -416,8 +455,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
     else:
         a, b, ok1, deg1, r1, m1 = rotation_in_plane(h2, h1, subtract(pw, p1),
                                                     dot(h2, subtract(point, p1)))
-        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:
-            delicate = True
+        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:  # on axis 1, or left = right
+            bits |= NEAR | SINGULAR
         # a unit vector perpendicular to h2, as parallel._perpendicular
         ax = 0
         if abs(h2[1]) < abs(h2[ax]):
@@ -465,8 +504,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 source = inverse_rotate_vector(R5, h2)
                 offax = subtract(source, scale(dot(source, h6), h6))
                 off_norm = math.sqrt(dot(offax, offax))
-                if off_norm < NEAR_SINGULAR:
-                    delicate = True
+                if off_norm < NEAR_SINGULAR:  # s5 = 0 nearly: θ6 moved by the reference
+                    bits |= NEAR | FOR_NUMPY
                 t6 = q_ref[5] if off_norm < FREE_TOL else -rotation_to(h6, source, h2G)
                 # R14 = R1^T RG R6^T R5^T
                 Q = product_transposed(product_transposed(transposed_product(R1, RG),
@@ -476,8 +515,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 zd = subtract(z, p2)
                 u, v, ok3, margin3 = rotation_at_distance(h3, subtract(p4, p3), subtract(p2, p3),
                                                           math.sqrt(dot(zd, zd)))
-                if abs(margin3) < NEAR_SINGULAR:
-                    delicate = True
+                if abs(margin3) < NEAR_SINGULAR:  # stretched or folded
+                    bits |= NEAR | (SINGULAR if ok1 and ok5 and ok3 else 0)
                 wrist = add(p1, rotate(h1, t1, subtract(z, p1)))
                 right = arm_side(h1, h2w, shoulder, wrist)
                 for i3 in range(2):
@@ -496,16 +535,26 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                     up = elbow_up(h1, shoulder, elbow, wrist)
                     codes[slot] = ((1 if right else 0) | (2 if up else 0)
                                    | (4 if math.sin(t5) < 0 else 0))
-    return delicate
+    return bits
 
 
 def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
-                 out_count: Any, delicate: Any, start: int, stop: int, packed: Any,
-                 check: bool) -> bool:
+                 out_count: Any, delicate: Any, singular: Any, start: int, stop: int,
+                 packed: Any, check: bool) -> bool:
     r"""Poses start..stop-1; returns False if one is not a rigid transform, or has a
     translation beyond :data:`~dhkin._validate.MAX_LENGTH` (the caller's NumPy check
     then names it).
+
+    A singular pose is finished here as the reference finishes it
+    (:func:`dhkin.ik.closed_form.assemble.pack`): ``singular`` where one of the
+    reference's notes holds (:data:`SINGULAR`) or two kept solutions come within
+    :data:`NEAR_DUPLICATE_TOL` (the later of two within :data:`DUPLICATE_TOL` dropped,
+    :func:`merge_duplicates`), and only where a solution is left. ``delicate`` marks the
+    poses for the NumPy reference: not rigid, :data:`FOR_NUMPY`, a candidate that misses
+    the pose by more than :data:`ACCEPT_TOL` (the reference's polish may save it), or a
+    singular pose with a solution off by more than :data:`POLISH_TOL` (which the
+    reference polishes).
 
     The check of each solution is the robot's own forward kinematics (the DH
     recurrence of :mod:`dhkin._compiled.chain`, ``packed`` its compiled chain), with the
@@ -544,13 +593,17 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 and abs(T[n, 1, 3]) <= MAX_LENGTH and abs(T[n, 2, 3]) <= MAX_LENGTH):
             all_ok = False
             delicate[n] = True
+            singular[n] = False
             out_count[n] = 0
             clear_rows(n, 0, out_q, out_codes, out_error, out_inside)
             continue
         if has_near:
             for j in range(6):
                 q_ref[j] = q_near[n, j]
-        flag = _candidates(family, c, T, n, q_ref, cand, valid, codes)
+        bits = _branches(family, c, T, n, q_ref, cand, valid, codes)
+        flag = (bits & FOR_NUMPY) != 0
+        noted = (bits & SINGULAR) != 0
+        rough = False
         for s in range(8):
             key[s] = np.inf
             if not valid[s]:
@@ -606,17 +659,52 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
             if err > ACCEPT_TOL:
                 flag = True
                 continue
+            if err > POLISH_TOL:
+                rough = True
             if limits and not ins:
                 continue
             key[s] = distance(cand, s, q_ref) if has_near else s
+        if merge_duplicates(key, cand, revolute) < NEAR_DUPLICATE_TOL:
+            noted = True  # two nearly equal solutions: branches meet (a singular pose)
         count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
                                 out_inside)
         out_count[n] = count
-        if has_near_duplicate(out_q, n, count, revolute, NEAR_DUPLICATE_TOL):
-            flag = True  # two nearly equal solutions: a singular pose, for NumPy
         clear_rows(n, count, out_q, out_codes, out_error, out_inside)
-        delicate[n] = flag  # a pose with no solution (count 0) is final; its reason is
-    return all_ok       # written in NumPy only if somebody reads it
+        noted = noted and count > 0
+        singular[n] = noted
+        delicate[n] = flag or (noted and rough)  # a pose with no solution (count 0), or a
+    return all_ok  # singular one, is final; its reason is written in NumPy only when read
+
+
+def merge_duplicates(key: Any, cand: Any, revolute: Any) -> float:
+    """The kept rows (finite ``key``) of a pose merged as
+    :func:`dhkin.ik.closed_form.assemble.pack` merges them: a row within
+    :data:`DUPLICATE_TOL` of an earlier kept row in every joint (revolute joints modulo a
+    turn) is dropped (its key set to inf); returns the smallest gap of the kept pairs
+    left apart (inf where fewer than two), for :data:`NEAR_DUPLICATE_TOL`."""
+    rows = key.shape[0]
+    nearest = np.inf
+    drop = 0  # bit s: row s equals an earlier kept row
+    for s in range(1, rows):
+        if not key[s] < np.inf:
+            continue
+        for t in range(s):
+            if not key[t] < np.inf:
+                continue
+            gap = 0.0
+            for j in range(cand.shape[1]):
+                d = cand[s, j] - cand[t, j]
+                if revolute[j]:
+                    d = math.pi - abs(math.pi - (d - TWO_PI * math.floor(d / TWO_PI)))
+                gap = max(gap, abs(d))
+            if gap < DUPLICATE_TOL:
+                drop |= 1 << s
+            else:
+                nearest = min(nearest, gap)
+    for s in range(rows):
+        if (drop >> s) & 1:
+            key[s] = np.inf
+    return nearest
 
 
 CHUNK = 256
@@ -625,15 +713,15 @@ CHUNK = 256
 
 def _solve_batch(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
-                 out_count: Any, delicate: Any, packed: Any, check: bool) -> bool:
+                 out_count: Any, delicate: Any, singular: Any, packed: Any, check: bool) -> bool:
     """All poses, in chunks spread over the threads; False if a pose is not rigid."""
     N = T.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     ok = np.ones(chunks, dtype=np.bool_)
     for k in prange(chunks):
         ok[k] = _solve_range(family, c, T, q_near, has_near, limits, out_q, out_codes, out_error,
-                             out_inside, out_count, delicate, k * CHUNK, min(N, (k + 1) * CHUNK),
-                             packed, check)
+                             out_inside, out_count, delicate, singular, k * CHUNK,
+                             min(N, (k + 1) * CHUNK), packed, check)
     return bool(np.all(ok))
 
 
@@ -661,7 +749,7 @@ def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
     :data:`ONE_INSIDE`) and returns m + 16 × the branch codes, :data:`CODE_BITS` per
     solution, the first lowest; or -1 where the pose is for the general path, which
     says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
-    :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, or delicate.
+    :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, singular or delicate.
     """
     if has_near:
         for j in range(6):
@@ -673,13 +761,13 @@ def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
     codes = np.empty((1, 8), dtype=np.int64)
     inside = np.empty((1, 8), dtype=np.bool_)
     count = np.zeros(1, dtype=np.int64)
-    delicate = np.zeros(1, dtype=np.bool_)
+    marks = np.zeros((2, 1), dtype=np.bool_)  # delicate, singular
     ok = _solve_range(family, c, T.reshape((1, 4, 4)), q_near.reshape((1, 6)), has_near,
                       limits, out[:ONE_ERROR].reshape((1, 8, 6)),  # q and error in place
                       codes, out[ONE_ERROR:ONE_INSIDE].reshape((1, 8)), inside, count,
-                      delicate, 0, 1, packed, True)
+                      marks[0], marks[1], 0, 1, packed, True)
     m = count[0]
-    if not ok or delicate[0] or m == 0:
+    if not ok or marks[0, 0] or marks[1, 0] or m == 0:
         return -1
     key = 0
     for k in range(m):
@@ -713,8 +801,8 @@ def kernel() -> Any:
     _kernels.announce("closed-form")
     namespace = globals()
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
-                                             "_recentred", "_resolved",
-                                             "_candidates"))
+                                             "_recentred", "_resolved", "_branches",
+                                             "_candidates", "merge_duplicates"))
     single = compile_functions(namespace, ("_solve_range", "_solve_one"), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # numba cannot be imported
@@ -744,7 +832,11 @@ class Solutions(NamedTuple):
     counts: npt.NDArray[np.int64]
     """(N,) number of solutions of each pose."""
     delicate: npt.NDArray[np.bool_]
-    """(N,) poses the NumPy reference must solve: singular or nearly so, or not rigid."""
+    """(N,) poses the NumPy reference must solve: not rigid, or singular in a way the
+    kernel does not finish (:func:`_solve_range`)."""
+    singular: npt.NDArray[np.bool_]
+    """(N,) poses with a solution on a singularity, as the reference flags them
+    (:attr:`dhkin.ik.closed_form.assemble.Packed.singular`); their reason is for NumPy."""
     ok: bool
     """Every pose was a rigid transform (to :data:`POSE_TOL`) with its translation within
     :data:`~dhkin._validate.MAX_LENGTH`."""
@@ -766,13 +858,15 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
     out_error = np.empty((N, 8))
     out_inside = np.empty((N, 8), dtype=np.bool_)
     out_count = np.zeros(N, dtype=np.int64)
-    delicate = np.zeros(N, dtype=np.bool_)
+    marks = np.zeros((2, N), dtype=np.bool_)
+    delicate, singular = marks[0], marks[1]
     near = _NO_NEAR if q_near is None else np.ascontiguousarray(q_near, dtype=float)
     T = np.ascontiguousarray(T)
     if N > CHUNK:  # in parallel chunks
         ok = solver[0](code, consts, T, near, q_near is not None, limits, out_q, out_codes,
-                       out_error, out_inside, out_count, delicate, packed, check)
+                       out_error, out_inside, out_count, delicate, singular, packed, check)
     else:
         ok = solver[1](code, consts, T, near, q_near is not None, limits, out_q, out_codes,
-                       out_error, out_inside, out_count, delicate, 0, N, packed, check)
-    return Solutions(out_q, out_codes, out_error, out_inside, out_count, delicate, bool(ok))
+                       out_error, out_inside, out_count, delicate, singular, 0, N, packed, check)
+    return Solutions(out_q, out_codes, out_error, out_inside, out_count, delicate, singular,
+                     bool(ok))
