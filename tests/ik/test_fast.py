@@ -307,3 +307,105 @@ def test_batch_kernel_refuses_a_translation_beyond_the_bound():
         bad[200, 1, 3] = 2.0 * MAX_LENGTH
         with pytest.raises(InvalidPoseError, match=r"`T` at index \(200,\).*beyond"):
             robot.ik(bad)
+
+
+def _smallest_singular_value(robot, q):
+    return np.linalg.svd(robot.jacobian(q), compute_uv=False)[..., -1]
+
+
+def _near_singular(robot, rng, joints, offsets, count=3):
+    """Configurations at the singularities that moving one of ``joints`` (0-based) reaches
+    from random ones — the smallest singular value of the Jacobian brought down by a grid,
+    then golden sections — and at each ``offset`` from them (near-double elbows, wrists at
+    s5 ≈ 0, shoulders over axis 1 or at its offset's distance)."""
+    lower, upper = robot.qlim
+    lower = np.where(np.isfinite(lower), lower, -np.pi)
+    upper = np.where(np.isfinite(upper), upper, np.pi)
+    golden = (np.sqrt(5.0) - 1.0) / 2.0
+    out = []
+    for _ in range(count):
+        q0 = rng.uniform(lower + 0.1 * (upper - lower), upper - 0.1 * (upper - lower))
+        for j in joints:
+            grid = np.linspace(lower[j], upper[j], 401)
+            Q = np.repeat(q0[None], grid.size, axis=0)
+            Q[:, j] = grid
+            k = int(np.argmin(_smallest_singular_value(robot, Q)))
+
+            def f(x, j=j, q0=q0):
+                q = q0.copy()
+                q[j] = x
+                return _smallest_singular_value(robot, q)
+
+            a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+            c, d = b - golden * (b - a), a + golden * (b - a)
+            fc, fd = f(c), f(d)
+            for _ in range(80):
+                if fc < fd:
+                    b, d, fd = d, c, fc
+                    c = b - golden * (b - a)
+                    fc = f(c)
+                else:
+                    a, c, fc = c, d, fd
+                    d = a + golden * (b - a)
+                    fd = f(d)
+            for offset in offsets:
+                q = q0.copy()
+                q[j] = 0.5 * (a + b) + offset
+                out.append(q)
+    return np.array(out)
+
+
+def _panda_q7_locked():
+    from dhkin.ik.locked import fold
+
+    return fold(models.panda(), {7: np.array(0.3)}).chain
+
+
+SINGULAR_CHAINS = {"puma560": models.puma560, "ur5": models.ur5,
+                   "stanford": lambda: models.get("stanford"), "panda-q7-locked": _panda_q7_locked}
+
+
+@pytest.mark.parametrize("name", list(SINGULAR_CHAINS))
+def test_kernel_finishes_singular_poses_as_the_reference(name):
+    """Near-double elbows, wrists at s5 ≈ 0, shoulders over axis 1 or at its offset's
+    distance: the kernel's answer (with the NumPy path only where it hands a pose over)
+    equals the NumPy reference's field by field — counts, order, branch labels, limit
+    flags, singular flags, reasons; errors to POLISH_TOL; solutions to the pose's
+    conditioning (rounding over the Jacobian's smallest singular value) — and the kernel
+    finishes most of them itself."""
+    from dhkin.ik.closed_form.assemble import POLISH_TOL
+
+    robot = SINGULAR_CHAINS[name]()
+    plan = ik.closed_form.plan_of(robot)
+    fast = closed_form.compiled_plan(robot, plan)
+    assert fast is not None and plan.deviation == 0.0
+    offsets = [0.0, 1e-10, -1e-9, 3e-9, 1e-7, -1e-6, 1e-5, -3e-5, 1e-4, 1e-3]
+    q = _near_singular(robot, np.random.default_rng(1), [1, 2, 4], offsets)
+    T = robot.fk(q)
+    revolute = np.array([kind == "R" for kind in robot.kinds])
+    for near in (None, q + 0.05):
+        for limits in (True, False):
+            expected, names = closed_form._run_numpy(robot, plan, T, near, limits)
+            found, names_fast = closed_form._run_compiled(robot, plan, fast, T, near, limits)
+            assert names == names_fast
+            assert np.array_equal(found.valid, expected.valid)
+            assert np.array_equal(found.singular, expected.singular)
+            assert np.array_equal(np.where(found.valid, found.codes, 0),
+                                  np.where(expected.valid, expected.codes, 0))
+            assert np.array_equal(found.within_limits, expected.within_limits)
+            assert [found.reason[k] for k in range(len(T))] == \
+                [expected.reason[k] for k in range(len(T))]
+            rows = np.nonzero(expected.valid)
+            assert np.max(np.abs(found.error[rows] - expected.error[rows])) <= POLISH_TOL
+            gap = np.abs(found.q[rows] - expected.q[rows])
+            gap = np.where(revolute, np.minimum(gap, 2 * np.pi - gap), gap).max(axis=-1)
+            conditioning = _smallest_singular_value(robot, expected.q[rows])
+            assert np.all(gap <= 1e-9 + 1e-12 / np.maximum(conditioning, 1e-15))
+    kinds = {"elbow": ("stretched", "limit of reach"),
+             "wrist": ("wrist is singular", "axis 6 is parallel"),
+             "shoulder": ("shoulder offset", "plane of axes 1 and 2")}
+    reasons = [expected.reason[k] for k in np.flatnonzero(expected.singular)]
+    for words in kinds.values():  # the poses found cover each singularity
+        assert any(any(word in reason for word in words) for reason in reasons)
+    solved = _fast.run(*fast, T, None, True)  # the kernel alone: most finished there
+    assert np.sum(solved.singular & ~solved.delicate) >= 0.5 * np.sum(expected.singular)

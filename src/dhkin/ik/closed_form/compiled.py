@@ -151,18 +151,32 @@ def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
 
 # ----------------------------------------------------------------- the arm's labels
 
-def arm_side(h1: Any, h2w: Any, shoulder: Any, wrist: Any) -> bool:
-    """The "right" arm (:func:`dhkin.ik.position.arm_side`)."""
-    return dot(cross(h2w, subtract(wrist, shoulder)), h1) > 0.0
+LABEL_NOISE = 1e-12
+"""Relative size [of the arm's lengths] below which the quantity whose sign makes a
+branch label ("right", "elbow-up") is rounding: it vanishes only where the two branches
+it tells apart are one double root (snapped by :func:`~dhkin._compiled.subproblems.snap_double`),
+whose label the reference's own rounding picks; such a pose is for NumPy
+(:data:`FOR_NUMPY`). Off the snap, the quantity is at least about
+:data:`~dhkin.ik.subproblems.DOUBLE_ROOT_TOL` times the lever, four orders above this."""
 
 
-def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> bool:
-    """The elbow above the shoulder-wrist line (:func:`dhkin.ik.position.elbow_up`)."""
+def arm_side(h1: Any, h2w: Any, shoulder: Any, wrist: Any) -> tuple[bool, bool]:
+    """The "right" arm (:func:`dhkin.ik.position.arm_side`), and whether its side is
+    within :data:`LABEL_NOISE` of neither."""
+    line = subtract(wrist, shoulder)
+    side = dot(cross(h2w, line), h1)
+    return side > 0.0, abs(side) <= LABEL_NOISE * max(math.sqrt(dot(line, line)), 1.0)
+
+
+def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> tuple[bool, bool]:
+    """The elbow above the shoulder-wrist line (:func:`dhkin.ik.position.elbow_up`), and
+    whether its height above that line is within :data:`LABEL_NOISE` of 0."""
     line = subtract(wrist, shoulder)
     arm = subtract(elbow, shoulder)
     length_sq = max(dot(line, line), 1e-300)
     off = subtract(arm, scale(dot(arm, line) / length_sq, line))
-    return dot(off, up) > 0.0
+    height = dot(off, up)
+    return height > 0.0, abs(height) <= LABEL_NOISE * max(math.sqrt(dot(arm, arm)), 1.0)
 
 
 def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
@@ -320,8 +334,20 @@ conditions: :func:`dhkin.ik.position.elbow`, :func:`dhkin.ik.position.shoulder`,
 FOR_NUMPY = 4
 """Bit of :func:`_branches`: a pose that the reference solves differently from the
 kernel, for the NumPy path: the wrist centre on axis 1 of a spherical shoulder (θ1
-free, where the kernel's subproblem 2 returns its roots as computed), or a UR wrist
-with s5 below NEAR_SINGULAR (θ6 moved by :func:`dhkin.ik.parallel._free_theta6`)."""
+free, where the kernel's subproblem 2 returns its roots as computed), a branch label
+decided by rounding (:data:`LABEL_NOISE`), or a UR wrist
+with s5 below NEAR_SINGULAR where :func:`dhkin.ik.parallel._free_theta6` may move θ6:
+s5 below FREE_TOL (θ6 free), or an elbow whose margin is within :data:`REACH_NOISE`
+of the edge of its reach."""
+
+REACH_NOISE = 1e-14
+"""Relative rounding of θ6 times s5 on a UR wrist near s5 = 0: with s5 below
+NEAR_SINGULAR the reference keeps θ6 where the elbow reaches the point it gives
+(:func:`dhkin.ik.parallel._free_theta6`), and the kernel's θ6 and the reference's
+differ by about 1e-16 / s5 [rad], which moves that point by at most its distance
+from axis 2 times as much; an elbow margin above REACH_NOISE (1 + that distance) / s5
+[m] leaves the elbow inside its reach at both, so θ6 stays and the kernel's answer is
+the reference's."""
 
 
 def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
@@ -381,7 +407,9 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
             shoulder = add(p1, rotate_vector(R1, subtract(p2, p1)))
             h2w = rotate_vector(R1, h2)
-            right = arm_side(h1, h2w, shoulder, pw)
+            right, tie = arm_side(h1, h2w, shoulder, pw)
+            if tie and ok1 and ok3:  # only a real branch's label counts
+                bits |= FOR_NUMPY
             for i3 in range(2):
                 t3 = u if i3 == 0 else v
                 R3 = unit_axis_rotation(h3, t3)
@@ -393,7 +421,9 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                           cand, valid, slot) < NEAR_SINGULAR:
                     bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
                 elbow = add(shoulder, rotate_vector(R12, subtract(p3, p2)))
-                up = elbow_up(h1, shoulder, elbow, pw)
+                up, tie = elbow_up(h1, shoulder, elbow, pw)
+                if tie and ok1 and ok3:
+                    bits |= FOR_NUMPY
                 code = (1 if right else 0) | (2 if up else 0)
                 codes[slot] = code
                 codes[slot + 1] = code | 4
@@ -431,7 +461,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
             if abs(margin3) < NEAR_SINGULAR:  # joint 3 at the limit of its reach
                 bits |= NEAR | (SINGULAR if real else 0)
             if on_axis:  # θ1 free: the reference takes it from q_ref
-                bits |= NEAR | FOR_NUMPY
+                bits |= NEAR | (FOR_NUMPY if real else 0)
             elif abs(rest) < NEAR_SINGULAR:  # the arm in the plane of axes 1 and 2
                 bits |= NEAR | (SINGULAR if real else 0)
             for ig in range(2):
@@ -443,10 +473,14 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                           cand, valid, slot) < NEAR_SINGULAR:
                     bits |= NEAR | (SINGULAR if real else 0)
                 h2w = rotate(h1, t1, h2)
-                right = arm_side(h1, h2w, sh, pw)
+                right, tie = arm_side(h1, h2w, sh, pw)
+                if tie and real:
+                    bits |= FOR_NUMPY
                 if family == 1:
                     elbow = add(sh, rotate(h1, t1, rotate(h2, t2, subtract(p3, sh))))
-                    second = elbow_up(h1, sh, elbow, pw)
+                    second, tie = elbow_up(h1, sh, elbow, pw)
+                    if tie and real:
+                        bits |= FOR_NUMPY
                 else:
                     second = i3 == 0
                 code = (1 if right else 0) | (2 if second else 0)
@@ -504,8 +538,9 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 source = inverse_rotate_vector(R5, h2)
                 offax = subtract(source, scale(dot(source, h6), h6))
                 off_norm = math.sqrt(dot(offax, offax))
-                if off_norm < NEAR_SINGULAR:  # s5 = 0 nearly: θ6 moved by the reference
-                    bits |= NEAR | FOR_NUMPY
+                near6 = off_norm < NEAR_SINGULAR  # s5 = 0 nearly: θ6 known to rounding / s5
+                if near6:
+                    bits |= NEAR
                 t6 = q_ref[5] if off_norm < FREE_TOL else -rotation_to(h6, source, h2G)
                 # R14 = R1^T RG R6^T R5^T
                 Q = product_transposed(product_transposed(transposed_product(R1, RG),
@@ -517,8 +552,16 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                                                           math.sqrt(dot(zd, zd)))
                 if abs(margin3) < NEAR_SINGULAR:  # stretched or folded
                     bits |= NEAR | (SINGULAR if ok1 and ok5 and ok3 else 0)
+                if near6:  # the reference moves θ6 where the elbow does not reach at it
+                    if off_norm < FREE_TOL or not margin3 > REACH_NOISE * (
+                            1.0 + math.sqrt(dot(zd, zd))) / off_norm:
+                        bits |= FOR_NUMPY
+                    elif ok1 and ok5:
+                        bits |= SINGULAR
                 wrist = add(p1, rotate(h1, t1, subtract(z, p1)))
-                right = arm_side(h1, h2w, shoulder, wrist)
+                right, tie = arm_side(h1, h2w, shoulder, wrist)
+                if tie and ok1 and ok5 and ok3:
+                    bits |= FOR_NUMPY
                 for i3 in range(2):
                     t3 = u if i3 == 0 else v
                     arm = add(p3, rotate(h3, t3, subtract(p4, p3)))
@@ -532,7 +575,9 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                     cand[slot, 5] = t6
                     valid[slot] = ok1 and ok5 and ok3
                     elbow = add(shoulder, rotate(h1, t1, rotate(h2, t2, subtract(p3, p2))))
-                    up = elbow_up(h1, shoulder, elbow, wrist)
+                    up, tie = elbow_up(h1, shoulder, elbow, wrist)
+                    if tie and ok1 and ok5 and ok3:
+                        bits |= FOR_NUMPY
                     codes[slot] = ((1 if right else 0) | (2 if up else 0)
                                    | (4 if math.sin(t5) < 0 else 0))
     return bits
