@@ -165,7 +165,7 @@ def arm_side(h1: Any, h2w: Any, shoulder: Any, wrist: Any) -> tuple[bool, bool]:
     within :data:`LABEL_NOISE` of neither."""
     line = subtract(wrist, shoulder)
     side = dot(cross(h2w, line), h1)
-    return side > 0.0, abs(side) <= LABEL_NOISE * max(math.sqrt(dot(line, line)), 1.0)
+    return side > 0.0, side * side <= LABEL_NOISE * LABEL_NOISE * max(dot(line, line), 1.0)
 
 
 def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> tuple[bool, bool]:
@@ -176,7 +176,7 @@ def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> tuple[bool, bool
     length_sq = max(dot(line, line), 1e-300)
     off = subtract(arm, scale(dot(arm, line) / length_sq, line))
     height = dot(off, up)
-    return height > 0.0, abs(height) <= LABEL_NOISE * max(math.sqrt(dot(arm, arm)), 1.0)
+    return height > 0.0, height * height <= LABEL_NOISE * LABEL_NOISE * max(dot(arm, arm), 1.0)
 
 
 def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
@@ -709,7 +709,7 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
             if limits and not ins:
                 continue
             key[s] = distance(cand, s, q_ref) if has_near else s
-        if merge_duplicates(key, cand, revolute) < NEAR_DUPLICATE_TOL:
+        if merge_duplicates(key, cand, revolute):
             noted = True  # two nearly equal solutions: branches meet (a singular pose)
         count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
                                 out_inside)
@@ -721,14 +721,15 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     return all_ok  # singular one, is final; its reason is written in NumPy only when read
 
 
-def merge_duplicates(key: Any, cand: Any, revolute: Any) -> float:
+def merge_duplicates(key: Any, cand: Any, revolute: Any) -> bool:
     """The kept rows (finite ``key``) of a pose merged as
     :func:`dhkin.ik.closed_form.assemble.pack` merges them: a row within
     :data:`DUPLICATE_TOL` of an earlier kept row in every joint (revolute joints modulo a
-    turn) is dropped (its key set to inf); returns the smallest gap of the kept pairs
-    left apart (inf where fewer than two), for :data:`NEAR_DUPLICATE_TOL`."""
+    turn) is dropped (its key set to inf); returns whether two kept rows left apart are
+    within :data:`NEAR_DUPLICATE_TOL` (the first joint apart by that much settles a pair).
+    """
     rows = key.shape[0]
-    nearest = np.inf
+    near = False
     drop = 0  # bit s: row s equals an earlier kept row
     for s in range(1, rows):
         if not key[s] < np.inf:
@@ -738,18 +739,21 @@ def merge_duplicates(key: Any, cand: Any, revolute: Any) -> float:
                 continue
             gap = 0.0
             for j in range(cand.shape[1]):
-                d = cand[s, j] - cand[t, j]
-                if revolute[j]:
-                    d = math.pi - abs(math.pi - (d - TWO_PI * math.floor(d / TWO_PI)))
-                gap = max(gap, abs(d))
+                d = abs(cand[s, j] - cand[t, j])
+                if revolute[j] and d > math.pi:  # to the nearest whole turn
+                    d = abs(d - TWO_PI * math.floor(d / TWO_PI + 0.5))
+                if d >= NEAR_DUPLICATE_TOL:
+                    gap = np.inf
+                    break
+                gap = max(gap, d)
             if gap < DUPLICATE_TOL:
                 drop |= 1 << s
-            else:
-                nearest = min(nearest, gap)
+            elif gap < NEAR_DUPLICATE_TOL:
+                near = True
     for s in range(rows):
         if (drop >> s) & 1:
             key[s] = np.inf
-    return nearest
+    return near
 
 
 CHUNK = 256
