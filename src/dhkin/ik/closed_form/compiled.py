@@ -340,6 +340,10 @@ with s5 below NEAR_SINGULAR where :func:`dhkin.ik.parallel._free_theta6` may mov
 s5 below FREE_TOL (θ6 free), or an elbow whose margin is within :data:`REACH_NOISE`
 of the edge of its reach."""
 
+ARM_TRIG = 8
+"""Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 1–3 of
+every branch, which the check then takes instead of computing them again."""
+
 REACH_NOISE = 1e-14
 """Relative rounding of θ6 times s5 on a UR wrist near s5 = 0: with s5 below
 NEAR_SINGULAR the reference keeps θ6 where the elbow reaches the point it gives
@@ -354,13 +358,37 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 codes: Any) -> bool:
     """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); True if some
     branch is nearly singular (:data:`NEAR`; :func:`_branches` says more)."""
-    return (_branches(family, c, T, n, q_ref, cand, valid, codes) & NEAR) != 0
+    trig = np.empty((8, 6))
+    return (_branches(family, c, T, n, q_ref, cand, valid, codes, trig) & NEAR) != 0
+
+
+def _axis_rotation(k: Any, cosine: float, sine: float) -> Any:
+    """:func:`~dhkin._compiled.transforms.unit_axis_rotation` of the angle whose cosine
+    and sine are given (the same Rodrigues formula, term for term: the same rounding)."""
+    t = 1.0 - cosine
+    return (cosine + t * k[0] * k[0], t * k[0] * k[1] - sine * k[2],
+            t * k[0] * k[2] + sine * k[1], t * k[1] * k[0] + sine * k[2],
+            cosine + t * k[1] * k[1], t * k[1] * k[2] - sine * k[0],
+            t * k[2] * k[0] - sine * k[1], t * k[2] * k[1] + sine * k[0],
+            cosine + t * k[2] * k[2])
+
+
+def _keep_trig(trig: Any, slot: int, c1: float, s1: float, c2: float, s2: float, c3: float,
+               s3: float) -> None:
+    """The cosines and sines of joints 1-3 of solutions ``slot``, ``slot + 1`` into
+    ``trig`` (8, 6): (c1, s1, c2, s2, c3, s3), for the check (:data:`ARM_TRIG`)."""
+    for w in range(2):
+        trig[slot + w, 0], trig[slot + w, 1] = c1, s1
+        trig[slot + w, 2], trig[slot + w, 3] = c2, s2
+        trig[slot + w, 4], trig[slot + w, 5] = c3, s3
 
 
 def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
-              codes: Any) -> int:
+              codes: Any, trig: Any) -> int:
     """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); returns the
-    bits :data:`NEAR`, :data:`SINGULAR`, :data:`FOR_NUMPY` that hold for the pose.
+    bits :data:`NEAR`, :data:`SINGULAR`, :data:`FOR_NUMPY` that hold for the pose, and
+    :data:`ARM_TRIG` where ``trig`` (8, 6) holds the cosines and sines of joints 1-3 of
+    every branch as the solve computed them (revolute joints 1-3 and no split wrist).
 
     :data:`SINGULAR` is the reference's decision, note for note: a condition on a
     shoulder or elbow branch counts where that branch has a real candidate, the wrist's
@@ -389,6 +417,8 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
     for s in range(8):
         valid[s] = False
         codes[s] = 0
+    if family == 1 and c[_OFFSET] == 0.0:
+        bits |= ARM_TRIG
     if family == 0:
         a, b, ok1, deg1, r1, m1 = rotation_in_plane(h2, h1, subtract(pw, p1),
                                                     dot(h2, subtract(point, p1)))
@@ -396,9 +426,12 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
             bits |= NEAR | SINGULAR
         o5w = add(rotate_vector(RG, vector_at(c, _OFFSET + 4)), pG)  # a split wrist's o5, h6
         h6w = rotate_vector(RG, h6)
+        if c[_OFFSET] == 0.0:
+            bits |= ARM_TRIG
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
-            R1 = unit_axis_rotation(h1, t1)
+            c1, s1 = math.cos(t1), math.sin(t1)
+            R1 = _axis_rotation(h1, c1, s1)
             x = add(p1, inverse_rotate_vector(R1, subtract(pw, p1)))
             xd = subtract(x, p2)
             u, v, ok3, margin3 = rotation_at_distance(h3, subtract(point, p3), subtract(p2, p3),
@@ -412,11 +445,14 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 bits |= FOR_NUMPY
             for i3 in range(2):
                 t3 = u if i3 == 0 else v
-                R3 = unit_axis_rotation(h3, t3)
+                c3, s3 = math.cos(t3), math.sin(t3)
+                R3 = _axis_rotation(h3, c3, s3)
                 y = add(p3, rotate_vector(R3, subtract(point, p3)))
                 t2 = rotation_to(h2, subtract(y, p2), xd)
-                R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
+                c2, s2 = math.cos(t2), math.sin(t2)
+                R12 = rotation_product(R1, _axis_rotation(h2, c2, s2))
                 slot = 4 * i1 + 2 * i3
+                _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], sine4, sine6,
                           cand, valid, slot) < NEAR_SINGULAR:
                     bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
@@ -440,7 +476,8 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                                                           subtract(sh, p3), dist)
                 j3 = u if i3 == 0 else v
                 y = add(p3, rotate(h3, j3, subtract(point, p3)))
-                R3 = unit_axis_rotation(h3, j3)
+                c3, s3 = math.cos(j3), math.sin(j3)
+                R3 = _axis_rotation(h3, c3, s3)
             else:
                 cs = subtract(point, sh)
                 bb = dot(h3, cs)
@@ -454,6 +491,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 j3 = -bb + root if i3 == 0 else -bb - root
                 y = add(point, scale(j3, h3))
                 R3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+                c3, s3 = 1.0, 0.0  # not a revolute joint: no ARM_TRIG
             # subproblem 2: rot(h1, t1) rot(h2, t2) (y - s) = pw - s
             p = subtract(y, sh)
             t1p, t2p, t1m, t2m, ok2, rest, on_axis = two_rotations(h1, h2, p, target)
@@ -467,8 +505,11 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
             for ig in range(2):
                 t1 = t1p if ig == 0 else t1m
                 t2 = t2p if ig == 0 else t2m
-                R12 = rotation_product(unit_axis_rotation(h1, t1), unit_axis_rotation(h2, t2))
+                c1, s1 = math.cos(t1), math.sin(t1)
+                c2, s2 = math.cos(t2), math.sin(t2)
+                R12 = rotation_product(_axis_rotation(h1, c1, s1), _axis_rotation(h2, c2, s2))
                 slot = 4 * i3 + 2 * ig
+                _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], sine4, sine6,
                           cand, valid, slot) < NEAR_SINGULAR:
                     bits |= NEAR | (SINGULAR if real else 0)
@@ -619,17 +660,33 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     q by at most :math:`3 \cdot` SAME_ANGLE_TOL :math:`\cdot (1 + \max_j r_j)`: 3e-13 for
     an arm of 10 m, six orders below :data:`ACCEPT_TOL`. Every solution is still checked
     against the pose by the whole chain, tool included.
+
+    Joints 1–3 of the families that build their rotations (:data:`ARM_TRIG`) take their
+    cosines and sines from the solve: the cosine and sine of the angle t that
+    :func:`_branches` computed (``math.cos``, ``math.sin``, correctly rounded to half
+    an ulp), turned by the joint's DH offset o (exact where o = 0), so the chain is
+    evaluated at the angle t + o to a few ulps, :math:`|\tilde q_j - t_j| \le 4 \epsilon`.
+    The reported :math:`q_j` is t, or t moved by whole turns into the limits (or to the
+    turn nearest ``q_near``): :math:`|q_j - t_j - 2\pi k| \le` ulp(q_j), below 1e-14 for
+    |q_j| < 40 rad. The error reported then differs from that of q by at most
+    :math:`3 (10^{-14} + 4 \epsilon)(1 + \max_j r_j)` more, by the same lever argument:
+    4e-13 for an arm of 10 m.
     """
-    rows = np.empty((4, 8, 6))  # fewer allocations (each costs a one-pose call 40 ns);
-    cand, link_d, cos_t, sin_t = rows[0], rows[1], rows[2], rows[3]  # C-ordered views
+    rows = np.empty((5, 8, 6))  # fewer allocations (each costs a one-pose call 40 ns);
+    cand, link_d, cos_t, sin_t, trig = rows[0], rows[1], rows[2], rows[3], rows[4]  # views
     per_row = np.empty((2, 8))
     key, error = per_row[0], per_row[1]
     marks = np.empty((2, 8), dtype=np.bool_)
     valid, inside = marks[0], marks[1]
     codes = np.empty(8, dtype=np.int64)
     revolute = np.empty(6, dtype=np.bool_)
+    offset_cos, offset_sin = np.empty(3), np.empty(3)  # of joints 1-3's DH offsets
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
+    for j in range(3):
+        offset = joint_link(packed, j, 0.0)[1]
+        offset_cos[j], offset_sin[j] = (1.0, 0.0) if offset == 0.0 else (math.cos(offset),
+                                                                          math.sin(offset))
     prefix = base_frame(packed)
     q_ref = np.zeros(6)
     all_ok = True
@@ -645,7 +702,8 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
         if has_near:
             for j in range(6):
                 q_ref[j] = q_near[n, j]
-        bits = _branches(family, c, T, n, q_ref, cand, valid, codes)
+        bits = _branches(family, c, T, n, q_ref, cand, valid, codes, trig)
+        arm_trig = (bits & ARM_TRIG) != 0
         flag = (bits & FOR_NUMPY) != 0
         noted = (bits & SINGULAR) != 0
         rough = False
@@ -663,6 +721,11 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 for j in range(3 if same else 0, 6):
                     d, theta = joint_link(packed, j, cand[s, j])
                     link_d[s, j] = d
+                    if arm_trig and j < 3 and revolute[j]:  # as the solve computed them
+                        ct, st = trig[s, 2 * j], trig[s, 2 * j + 1]
+                        cos_t[s, j] = ct * offset_cos[j] - st * offset_sin[j]
+                        sin_t[s, j] = st * offset_cos[j] + ct * offset_sin[j]
+                        continue
                     if same:  # the wrist's other solution: its angles from the row before's
                         _, before = joint_link(packed, j, cand[s - 1, j])
                         turn = theta - before - math.pi  # a half turn (θ4, θ6)?
@@ -849,12 +912,13 @@ def kernel() -> Any:
         return None
     _kernels.announce("closed-form")
     namespace = globals()
+    inline = compile_functions(namespace, ("_axis_rotation", "_keep_trig"), inline="always")
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
                                              "_recentred", "_resolved", "_branches",
                                              "_candidates", "merge_duplicates"))
     single = compile_functions(namespace, ("_solve_range", "_solve_one"), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
-    if helpers is None or single is None or batch is None:  # numba cannot be imported
+    if inline is None or helpers is None or single is None or batch is None:  # no numba
         _failed = True
         return None
     _compiled = (batch[0], single[0], single[1])
