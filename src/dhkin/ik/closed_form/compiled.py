@@ -198,10 +198,15 @@ def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
 
 
 def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any,
-           phi_free: float, sine4: float, sine6: float, out: Any, ok: Any, slot: int) -> float:
+           phi_free: float, sine4: float, sine6: float, out: Any, ok: Any, slot: int,
+           trig: Any) -> float:
     """One branch of the arm, ``arm`` = (θ1, θ2, θ3) with R12 R3 its rotation, and both
     wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns the sine
     of the middle Euler angle θ5 + β (0 where a tilted wrist cannot reach the pose).
+    An untilted wrist with β = 0 also writes the cosines and sines of the first
+    solution's θ4, θ5, θ6 into trig[slot, 6:12] (:data:`WRIST_TRIG`), from the
+    quantities of :func:`~dhkin._compiled.transforms.zyz_from_rotation` whose atan2 they
+    are (:func:`_zyz_trig`).
 
     ``sine4``, ``sine6``: the wrist's tilt (:func:`dhkin.ik.decoupling.wrist_tilt`), 0 for
     the seed's wrist; :func:`dhkin.ik.decoupling.wrist_angles` is the NumPy twin."""
@@ -219,6 +224,8 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
     out[slot, 3] = wrap_angle(phi - a)
     out[slot, 4] = wrap_angle(theta) - beta
     out[slot, 5] = wrap_angle(psi - b)
+    if sine4 == 0.0 and sine6 == 0.0 and beta == 0.0:
+        _zyz_trig(X, phi, sin_t, FREE_TOL, trig, slot)
     if sin_t < FREE_TOL:
         for j in range(3, 6):
             out[slot + 1, j] = out[slot, j]
@@ -227,6 +234,26 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
         out[slot + 1, 4] = wrap_angle(-theta) - beta
         out[slot + 1, 5] = wrap_angle(psi + math.pi + b)
     return sine
+
+
+def _zyz_trig(X: Any, phi: float, sin_t: float, tol: float, trig: Any, slot: int) -> None:
+    """The cosines and sines of (φ, θ, ψ) = ``zyz_from_rotation(X, phi, tol)`` (whose φ,
+    sin θ are given) into trig[slot, 6:12]: the arguments of its three atan2 over their
+    length, φ's as it takes them (its cosine and sine where sin θ < ``tol``). Each pair
+    points along its angle to rounding and has length 1 to a few ulps."""
+    rho = math.sqrt(sin_t * sin_t + X[8] * X[8])
+    ct, st = X[8] / rho, sin_t / rho
+    if sin_t < tol:
+        cf, sf = math.cos(phi), math.sin(phi)
+    else:
+        cf, sf = X[2] / sin_t, X[5] / sin_t
+    m0 = cf * X[0] + sf * X[3]  # zyz_from_rotation's, term for term
+    m1 = -sf * X[0] + cf * X[3]
+    n0 = ct * m0 - st * X[6]
+    h = math.sqrt(m1 * m1 + n0 * n0)
+    trig[slot, 6], trig[slot, 7] = cf, sf
+    trig[slot, 8], trig[slot, 9] = ct, st
+    trig[slot, 10], trig[slot, 11] = (n0 / h, m1 / h) if h > 0.0 else (1.0, 0.0)
 
 
 def _recentred(c: Any, RG: Any, o5: Any, h6w: Any, R1: Any, R12: Any, R3: Any, pw: Any,
@@ -297,6 +324,7 @@ def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: An
     height = dot(h2, subtract(o4, p1))
     two = np.empty((2, 6))
     two_ok = np.empty(2, dtype=np.bool_)
+    scratch = np.empty((2, 12))  # the wrist's cosines and sines, unused here
     for s in range(slot, slot + 2):
         if not valid[s]:
             continue
@@ -313,7 +341,7 @@ def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: An
         t2 = rotation_to(h2, subtract(y, p2), xd)
         R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
         _wrist(c[_BETA], R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], c[_TILT],
-               c[_TILT + 1], two, two_ok, 0)
+               c[_TILT + 1], two, two_ok, 0, scratch)
         w = s % 2
         for j in range(6):
             cand[s, j] = two[w, j]
@@ -344,6 +372,11 @@ ARM_TRIG = 8
 """Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 1–3 of
 every branch, which the check then takes instead of computing them again."""
 
+WRIST_TRIG = 16
+"""Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 4–6 of
+the first wrist solution of every branch (an untilted spherical wrist with β = 0 and
+no split: :func:`_zyz_trig`); the second's follow from them (:func:`_solve_range`)."""
+
 REACH_NOISE = 1e-14
 """Relative rounding of θ6 times s5 on a UR wrist near s5 = 0: with s5 below
 NEAR_SINGULAR the reference keeps θ6 where the elbow reaches the point it gives
@@ -358,7 +391,7 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 codes: Any) -> bool:
     """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); True if some
     branch is nearly singular (:data:`NEAR`; :func:`_branches` says more)."""
-    trig = np.empty((8, 6))
+    trig = np.empty((8, 12))
     return (_branches(family, c, T, n, q_ref, cand, valid, codes, trig) & NEAR) != 0
 
 
@@ -387,8 +420,9 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
               codes: Any, trig: Any) -> int:
     """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); returns the
     bits :data:`NEAR`, :data:`SINGULAR`, :data:`FOR_NUMPY` that hold for the pose, and
-    :data:`ARM_TRIG` where ``trig`` (8, 6) holds the cosines and sines of joints 1-3 of
-    every branch as the solve computed them (revolute joints 1-3 and no split wrist).
+    :data:`ARM_TRIG` where ``trig`` (8, 12) holds the cosines and sines of joints 1-3 of
+    every branch as the solve computed them (revolute joints 1-3 and no split wrist),
+    :data:`WRIST_TRIG` where it holds those of joints 4-6 of the even rows.
 
     :data:`SINGULAR` is the reference's decision, note for note: a condition on a
     shoulder or elbow branch counts where that branch has a real candidate, the wrist's
@@ -419,6 +453,8 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
         codes[s] = 0
     if family == 1 and c[_OFFSET] == 0.0:
         bits |= ARM_TRIG
+    if family <= 2 and c[_OFFSET] == 0.0 and beta == 0.0 and sine4 == 0.0 and sine6 == 0.0:
+        bits |= WRIST_TRIG
     if family == 0:
         a, b, ok1, deg1, r1, m1 = rotation_in_plane(h2, h1, subtract(pw, p1),
                                                     dot(h2, subtract(point, p1)))
@@ -454,7 +490,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 slot = 4 * i1 + 2 * i3
                 _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], sine4, sine6,
-                          cand, valid, slot) < NEAR_SINGULAR:
+                          cand, valid, slot, trig) < NEAR_SINGULAR:
                     bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
                 elbow = add(shoulder, rotate_vector(R12, subtract(p3, p2)))
                 up, tie = elbow_up(h1, shoulder, elbow, pw)
@@ -511,7 +547,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 slot = 4 * i3 + 2 * ig
                 _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], sine4, sine6,
-                          cand, valid, slot) < NEAR_SINGULAR:
+                          cand, valid, slot, trig) < NEAR_SINGULAR:
                     bits |= NEAR | (SINGULAR if real else 0)
                 h2w = rotate(h1, t1, h2)
                 right, tie = arm_side(h1, h2w, sh, pw)
@@ -672,18 +708,19 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     :math:`3 (10^{-14} + 4 \epsilon)(1 + \max_j r_j)` more, by the same lever argument:
     4e-13 for an arm of 10 m.
     """
-    rows = np.empty((5, 8, 6))  # fewer allocations (each costs a one-pose call 40 ns);
-    cand, link_d, cos_t, sin_t, trig = rows[0], rows[1], rows[2], rows[3], rows[4]  # views
+    rows = np.empty((4, 8, 6))  # fewer allocations (each costs a one-pose call 40 ns);
+    cand, link_d, cos_t, sin_t = rows[0], rows[1], rows[2], rows[3]  # C-ordered views
+    trig = np.empty((8, 12))
     per_row = np.empty((2, 8))
     key, error = per_row[0], per_row[1]
     marks = np.empty((2, 8), dtype=np.bool_)
     valid, inside = marks[0], marks[1]
     codes = np.empty(8, dtype=np.int64)
     revolute = np.empty(6, dtype=np.bool_)
-    offset_cos, offset_sin = np.empty(3), np.empty(3)  # of joints 1-3's DH offsets
+    offset_cos, offset_sin = np.empty(6), np.empty(6)  # of the joints' DH offsets
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
-    for j in range(3):
+    for j in range(6):
         offset = joint_link(packed, j, 0.0)[1]
         offset_cos[j], offset_sin[j] = (1.0, 0.0) if offset == 0.0 else (math.cos(offset),
                                                                           math.sin(offset))
@@ -704,6 +741,7 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 q_ref[j] = q_near[n, j]
         bits = _branches(family, c, T, n, q_ref, cand, valid, codes, trig)
         arm_trig = (bits & ARM_TRIG) != 0
+        wrist_trig = (bits & WRIST_TRIG) != 0
         flag = (bits & FOR_NUMPY) != 0
         noted = (bits & SINGULAR) != 0
         rough = False
@@ -721,7 +759,7 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 for j in range(3 if same else 0, 6):
                     d, theta = joint_link(packed, j, cand[s, j])
                     link_d[s, j] = d
-                    if arm_trig and j < 3 and revolute[j]:  # as the solve computed them
+                    if revolute[j] and (arm_trig if j < 3 else wrist_trig and not same):
                         ct, st = trig[s, 2 * j], trig[s, 2 * j + 1]
                         cos_t[s, j] = ct * offset_cos[j] - st * offset_sin[j]
                         sin_t[s, j] = st * offset_cos[j] + ct * offset_sin[j]
@@ -912,7 +950,8 @@ def kernel() -> Any:
         return None
     _kernels.announce("closed-form")
     namespace = globals()
-    inline = compile_functions(namespace, ("_axis_rotation", "_keep_trig"), inline="always")
+    inline = compile_functions(namespace, ("_axis_rotation", "_keep_trig", "_zyz_trig"),
+                               inline="always")
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
                                              "_recentred", "_resolved", "_branches",
                                              "_candidates", "merge_duplicates"))
