@@ -378,7 +378,8 @@ def test_kernel_finishes_singular_poses_as_the_reference(name):
     robot = SINGULAR_CHAINS[name]()
     plan = ik.closed_form.plan_of(robot)
     fast = closed_form.compiled_plan(robot, plan)
-    assert fast is not None and plan.deviation == 0.0
+    assert fast is not None
+    assert plan.deviation == 0.0
     offsets = [0.0, 1e-10, -1e-9, 3e-9, 1e-7, -1e-6, 1e-5, -3e-5, 1e-4, 1e-3]
     q = _near_singular(robot, np.random.default_rng(1), [1, 2, 4], offsets)
     T = robot.fk(q)

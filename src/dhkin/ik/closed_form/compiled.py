@@ -377,6 +377,10 @@ WRIST_TRIG = 16
 the first wrist solution of every branch (an untilted spherical wrist with β = 0 and
 no split: :func:`_zyz_trig`); the second's follow from them (:func:`_solve_range`)."""
 
+UR_TRIG = 32
+"""Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 1, 5 and 6
+of every branch of a UR arm (family 3), those of the rotations the solve built."""
+
 REACH_NOISE = 1e-14
 """Relative rounding of θ6 times s5 on a UR wrist near s5 = 0: with s5 below
 NEAR_SINGULAR the reference keeps θ6 where the elbow reaches the point it gives
@@ -422,7 +426,8 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
     bits :data:`NEAR`, :data:`SINGULAR`, :data:`FOR_NUMPY` that hold for the pose, and
     :data:`ARM_TRIG` where ``trig`` (8, 12) holds the cosines and sines of joints 1-3 of
     every branch as the solve computed them (revolute joints 1-3 and no split wrist),
-    :data:`WRIST_TRIG` where it holds those of joints 4-6 of the even rows.
+    :data:`WRIST_TRIG` where it holds those of joints 4-6 of the even rows,
+    :data:`UR_TRIG` where it holds those of joints 1, 5 and 6 of every row.
 
     :data:`SINGULAR` is the reference's decision, note for note: a condition on a
     shoulder or elbow branch counts where that branch has a real candidate, the wrist's
@@ -577,9 +582,12 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
         trial = (1.0 if ax == 0 else 0.0, 1.0 if ax == 1 else 0.0, 1.0 if ax == 2 else 0.0)
         vv = subtract(trial, scale(dot(trial, h2), h2))
         vv = scale(1.0 / math.sqrt(dot(vv, vv)), vv)
+        if c[_OFFSET] == 0.0:
+            bits |= UR_TRIG
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
-            R1 = unit_axis_rotation(h1, t1)
+            c1, s1 = math.cos(t1), math.sin(t1)
+            R1 = _axis_rotation(h1, c1, s1)
             h2G = inverse_rotate_vector(RG, rotate_vector(R1, h2))
             d5 = dot(h2G, h6)
             a5, b5, ok5, _, _, _ = rotation_in_plane(h2, h5, h6, d5)
@@ -611,7 +619,8 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
             h2w = rotate(h1, t1, h2)
             for i5 in range(2):
                 t5 = a5 if i5 == 0 else b5
-                R5 = unit_axis_rotation(h5, t5)
+                c5, s5 = math.cos(t5), math.sin(t5)
+                R5 = _axis_rotation(h5, c5, s5)
                 source = inverse_rotate_vector(R5, h2)
                 offax = subtract(source, scale(dot(source, h6), h6))
                 off_norm = math.sqrt(dot(offax, offax))
@@ -619,9 +628,10 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 if near6:
                     bits |= NEAR
                 t6 = q_ref[5] if off_norm < FREE_TOL else -rotation_to(h6, source, h2G)
+                c6, s6 = math.cos(t6), math.sin(t6)
                 # R14 = R1^T RG R6^T R5^T
                 Q = product_transposed(product_transposed(transposed_product(R1, RG),
-                                                          unit_axis_rotation(h6, t6)), R5)
+                                                          _axis_rotation(h6, c6, s6)), R5)
                 t234 = rotation_to(h2, vv, rotate_vector(Q, vv))
                 z = subtract(x, rotate_vector(Q, subtract(point, p4)))
                 zd = subtract(z, p2)
@@ -650,13 +660,16 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                     cand[slot, 3] = t234 - t2 - t3
                     cand[slot, 4] = t5
                     cand[slot, 5] = t6
+                    trig[slot, 0], trig[slot, 1] = c1, s1
+                    trig[slot, 8], trig[slot, 9] = c5, s5
+                    trig[slot, 10], trig[slot, 11] = c6, s6
                     valid[slot] = ok1 and ok5 and ok3
                     elbow = add(shoulder, rotate(h1, t1, rotate(h2, t2, subtract(p3, p2))))
                     up, tie = elbow_up(h1, shoulder, elbow, wrist)
                     if tie and ok1 and ok5 and ok3:
                         bits |= FOR_NUMPY
                     codes[slot] = ((1 if right else 0) | (2 if up else 0)
-                                   | (4 if math.sin(t5) < 0 else 0))
+                                   | (4 if s5 < 0 else 0))  # s5 = math.sin(t5)
     return bits
 
 
@@ -697,8 +710,9 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     an arm of 10 m, six orders below :data:`ACCEPT_TOL`. Every solution is still checked
     against the pose by the whole chain, tool included.
 
-    Joints 1–3 of the families that build their rotations (:data:`ARM_TRIG`) take their
-    cosines and sines from the solve: the cosine and sine of the angle t that
+    Joints 1–3 of the families that build their rotations (:data:`ARM_TRIG`), and
+    joints 1, 5, 6 of a UR arm (:data:`UR_TRIG`), take their cosines and sines from the
+    solve: the cosine and sine of the angle t that
     :func:`_branches` computed (``math.cos``, ``math.sin``, correctly rounded to half
     an ulp), turned by the joint's DH offset o (exact where o = 0), so the chain is
     evaluated at the angle t + o to a few ulps, :math:`|\tilde q_j - t_j| \le 4 \epsilon`.
@@ -742,6 +756,7 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
         bits = _branches(family, c, T, n, q_ref, cand, valid, codes, trig)
         arm_trig = (bits & ARM_TRIG) != 0
         wrist_trig = (bits & WRIST_TRIG) != 0
+        ur_trig = (bits & UR_TRIG) != 0
         flag = (bits & FOR_NUMPY) != 0
         noted = (bits & SINGULAR) != 0
         rough = False
@@ -759,7 +774,8 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 for j in range(3 if same else 0, 6):
                     d, theta = joint_link(packed, j, cand[s, j])
                     link_d[s, j] = d
-                    if revolute[j] and (arm_trig if j < 3 else wrist_trig and not same):
+                    if revolute[j] and ((arm_trig if j < 3 else wrist_trig and not same)
+                                        or (ur_trig and j != 1 and j != 2 and j != 3)):
                         ct, st = trig[s, 2 * j], trig[s, 2 * j + 1]
                         cos_t[s, j] = ct * offset_cos[j] - st * offset_sin[j]
                         sin_t[s, j] = st * offset_cos[j] + ct * offset_sin[j]
