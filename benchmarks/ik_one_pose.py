@@ -76,11 +76,12 @@ def main() -> None:
                      robot._revolute))]
     T1 = T[None]
     outputs = (np.empty((1, 8, 6)), np.empty((1, 8), dtype=np.int64), np.empty((1, 8)),
-               np.empty((1, 8), dtype=bool), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=bool))
+               np.empty((1, 8), dtype=bool), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=bool),
+               np.zeros(1, dtype=bool))  # ... counts, delicate, singular
     rows += [("general: dhkin.ik.solve", lambda: dhkin.ik.solve(robot, T)),
              ("  closed_form.solve", lambda: closed_form.solve(robot, plan, T, None, True, True,
                                                               pose_tol=POSE_TOL)),
-             ("  compiled.run (6 output arrays)",
+             ("  compiled.run (7 output arrays)",
               lambda: compiled.run(*fast, T1, None, True, True)),
              ("  its kernel (compiled._solve_range)",
               lambda: compiled._compiled[1](fast.code, fast.constants, T1, compiled._NO_NEAR,
