@@ -1026,8 +1026,8 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
     out_error = np.empty((N, 8))
     out_inside = np.empty((N, 8), dtype=np.bool_)
     out_count = np.zeros(N, dtype=np.int64)
-    marks = np.zeros((2, N), dtype=np.bool_)
-    delicate, singular = marks[0], marks[1]
+    delicate = np.zeros(N, dtype=np.bool_)
+    singular = np.zeros(N, dtype=np.bool_)
     near = _NO_NEAR if q_near is None else np.ascontiguousarray(q_near, dtype=float)
     T = np.ascontiguousarray(T)
     if N > CHUNK:  # in parallel chunks
