@@ -14,9 +14,11 @@ ordering — with the same branch order, labels and tolerances:
   Stanford arms, revolute or prismatic joint 3),
 - three parallel axes 2 ∥ 3 ∥ 4 with axes 5, 6 meeting (UR).
 
-Poses that need words — no solution, a singular or nearly singular pose, an
-invalid transform — are flagged and handed back to the NumPy path, which
-explains them. Set ``DHKIN_NUMBA=0`` to disable.
+Poses that need words — no solution, a singular pose — are finished here as the
+NumPy path finishes them (flags, merged double roots) and flagged, and the NumPy
+path writes their reason when it is read; an invalid transform, and the few
+singular poses that the reference solves differently (:data:`FOR_NUMPY`, rounding
+it polishes), are handed to the NumPy path. Set ``DHKIN_NUMBA=0`` to disable.
 """
 
 from __future__ import annotations
@@ -39,7 +41,6 @@ from dhkin._compiled.chain import (
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
-    has_near_duplicate,
     order_solutions,
     row_into_limits,
     within_limits,
@@ -65,7 +66,12 @@ from dhkin._compiled.transforms import (
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
 from dhkin._validate import MAX_LENGTH
-from dhkin.ik.closed_form.assemble import ACCEPT_TOL, NEAR_DUPLICATE_TOL
+from dhkin.ik.closed_form.assemble import (
+    ACCEPT_TOL,
+    DUPLICATE_TOL,
+    NEAR_DUPLICATE_TOL,
+    POLISH_TOL,
+)
 from dhkin.ik.decoupling import FREE_TOL, UNREACHED_TOL
 from dhkin.ik.position import NEAR_SINGULAR
 from dhkin.ik.result import LIMIT_TOL
@@ -145,18 +151,32 @@ def constants(plan: Plan, qlim: FloatArray) -> FloatArray:
 
 # ----------------------------------------------------------------- the arm's labels
 
-def arm_side(h1: Any, h2w: Any, shoulder: Any, wrist: Any) -> bool:
-    """The "right" arm (:func:`dhkin.ik.position.arm_side`)."""
-    return dot(cross(h2w, subtract(wrist, shoulder)), h1) > 0.0
+LABEL_NOISE = 1e-12
+"""Relative size [of the arm's lengths] below which the quantity whose sign makes a
+branch label ("right", "elbow-up") is rounding: it vanishes only where the two branches
+it tells apart are one double root (snapped by :func:`~dhkin._compiled.subproblems.snap_double`),
+whose label the reference's own rounding picks; such a pose is for NumPy
+(:data:`FOR_NUMPY`). Off the snap, the quantity is at least about
+:data:`~dhkin.ik.subproblems.DOUBLE_ROOT_TOL` times the lever, four orders above this."""
 
 
-def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> bool:
-    """The elbow above the shoulder-wrist line (:func:`dhkin.ik.position.elbow_up`)."""
+def arm_side(h1: Any, h2w: Any, shoulder: Any, wrist: Any) -> tuple[bool, bool]:
+    """The "right" arm (:func:`dhkin.ik.position.arm_side`), and whether its side is
+    within :data:`LABEL_NOISE` of neither."""
+    line = subtract(wrist, shoulder)
+    side = dot(cross(h2w, line), h1)
+    return side > 0.0, side * side <= LABEL_NOISE * LABEL_NOISE * max(dot(line, line), 1.0)
+
+
+def elbow_up(up: Any, shoulder: Any, elbow: Any, wrist: Any) -> tuple[bool, bool]:
+    """The elbow above the shoulder-wrist line (:func:`dhkin.ik.position.elbow_up`), and
+    whether its height above that line is within :data:`LABEL_NOISE` of 0."""
     line = subtract(wrist, shoulder)
     arm = subtract(elbow, shoulder)
     length_sq = max(dot(line, line), 1e-300)
     off = subtract(arm, scale(dot(arm, line) / length_sq, line))
-    return dot(off, up) > 0.0
+    height = dot(off, up)
+    return height > 0.0, height * height <= LABEL_NOISE * LABEL_NOISE * max(dot(arm, arm), 1.0)
 
 
 def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
@@ -178,10 +198,15 @@ def tilt_correction(X: Any, sin5: float, singular: bool, sine4: float,
 
 
 def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any,
-           phi_free: float, sine4: float, sine6: float, out: Any, ok: Any, slot: int) -> float:
+           phi_free: float, sine4: float, sine6: float, out: Any, ok: Any, slot: int,
+           trig: Any) -> float:
     """One branch of the arm, ``arm`` = (θ1, θ2, θ3) with R12 R3 its rotation, and both
     wrist solutions on it into out[slot], out[slot + 1] (ok: ``valid``); returns the sine
     of the middle Euler angle θ5 + β (0 where a tilted wrist cannot reach the pose).
+    An untilted wrist with β = 0 also writes the cosines and sines of the first
+    solution's θ4, θ5, θ6 into trig[slot, 6:12] (:data:`WRIST_TRIG`), from the
+    quantities of :func:`~dhkin._compiled.transforms.zyz_from_rotation` whose atan2 they
+    are (:func:`_zyz_trig`).
 
     ``sine4``, ``sine6``: the wrist's tilt (:func:`dhkin.ik.decoupling.wrist_tilt`), 0 for
     the seed's wrist; :func:`dhkin.ik.decoupling.wrist_angles` is the NumPy twin."""
@@ -199,6 +224,8 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
     out[slot, 3] = wrap_angle(phi - a)
     out[slot, 4] = wrap_angle(theta) - beta
     out[slot, 5] = wrap_angle(psi - b)
+    if sine4 == 0.0 and sine6 == 0.0 and beta == 0.0:
+        _zyz_trig(X, phi, sin_t, FREE_TOL, trig, slot)
     if sin_t < FREE_TOL:
         for j in range(3, 6):
             out[slot + 1, j] = out[slot, j]
@@ -207,6 +234,26 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
         out[slot + 1, 4] = wrap_angle(-theta) - beta
         out[slot + 1, 5] = wrap_angle(psi + math.pi + b)
     return sine
+
+
+def _zyz_trig(X: Any, phi: float, sin_t: float, tol: float, trig: Any, slot: int) -> None:
+    """The cosines and sines of (φ, θ, ψ) = ``zyz_from_rotation(X, phi, tol)`` (whose φ,
+    sin θ are given) into trig[slot, 6:12]: the arguments of its three atan2 over their
+    length, φ's as it takes them (its cosine and sine where sin θ < ``tol``). Each pair
+    points along its angle to rounding and has length 1 to a few ulps."""
+    rho = math.sqrt(sin_t * sin_t + X[8] * X[8])
+    ct, st = X[8] / rho, sin_t / rho
+    if sin_t < tol:
+        cf, sf = math.cos(phi), math.sin(phi)
+    else:
+        cf, sf = X[2] / sin_t, X[5] / sin_t
+    m0 = cf * X[0] + sf * X[3]  # zyz_from_rotation's, term for term
+    m1 = -sf * X[0] + cf * X[3]
+    n0 = ct * m0 - st * X[6]
+    h = math.sqrt(m1 * m1 + n0 * n0)
+    trig[slot, 6], trig[slot, 7] = cf, sf
+    trig[slot, 8], trig[slot, 9] = ct, st
+    trig[slot, 10], trig[slot, 11] = (n0 / h, m1 / h) if h > 0.0 else (1.0, 0.0)
 
 
 def _recentred(c: Any, RG: Any, o5: Any, h6w: Any, R1: Any, R12: Any, R3: Any, pw: Any,
@@ -277,6 +324,7 @@ def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: An
     height = dot(h2, subtract(o4, p1))
     two = np.empty((2, 6))
     two_ok = np.empty(2, dtype=np.bool_)
+    scratch = np.empty((2, 12))  # the wrist's cosines and sines, unused here
     for s in range(slot, slot + 2):
         if not valid[s]:
             continue
@@ -293,16 +341,97 @@ def _resolved(c: Any, RG: Any, pG: Any, B: Any, q_ref: Any, cand: Any, valid: An
         t2 = rotation_to(h2, subtract(y, p2), xd)
         R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
         _wrist(c[_BETA], R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], c[_TILT],
-               c[_TILT + 1], two, two_ok, 0)
+               c[_TILT + 1], two, two_ok, 0, scratch)
         w = s % 2
         for j in range(6):
             cand[s, j] = two[w, j]
         valid[s] = two_ok[w]
 
 
+NEAR = 1
+"""Bit of :func:`_branches`: a margin, a sine or a distance below
+:data:`~dhkin.ik.position.NEAR_SINGULAR` on some branch, real or not (the conservative
+test that :func:`_candidates` answers)."""
+
+SINGULAR = 2
+"""Bit of :func:`_branches`: one of the NumPy reference's singular notes holds (its own
+conditions: :func:`dhkin.ik.position.elbow`, :func:`dhkin.ik.position.shoulder`,
+:func:`dhkin.ik.parallel.three_parallel`, the wrist's in
+:func:`dhkin.ik.closed_form.reference.spherical_wrist`)."""
+
+FOR_NUMPY = 4
+"""Bit of :func:`_branches`: a pose that the reference solves differently from the
+kernel, for the NumPy path: the wrist centre on axis 1 of a spherical shoulder (θ1
+free, where the kernel's subproblem 2 returns its roots as computed), a branch label
+decided by rounding (:data:`LABEL_NOISE`), or a UR wrist
+with s5 below NEAR_SINGULAR where :func:`dhkin.ik.parallel._free_theta6` may move θ6:
+s5 below FREE_TOL (θ6 free), or an elbow whose margin is within :data:`REACH_NOISE`
+of the edge of its reach."""
+
+ARM_TRIG = 8
+"""Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 1–3 of
+every branch, which the check then takes instead of computing them again."""
+
+WRIST_TRIG = 16
+"""Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 4–6 of
+the first wrist solution of every branch (an untilted spherical wrist with β = 0 and
+no split: :func:`_zyz_trig`); the second's follow from them (:func:`_solve_range`)."""
+
+UR_TRIG = 32
+"""Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 1, 5 and 6
+of every branch of a UR arm (family 3), those of the rotations the solve built."""
+
+REACH_NOISE = 1e-14
+"""Relative rounding of θ6 times s5 on a UR wrist near s5 = 0: with s5 below
+NEAR_SINGULAR the reference keeps θ6 where the elbow reaches the point it gives
+(:func:`dhkin.ik.parallel._free_theta6`), and the kernel's θ6 and the reference's
+differ by about 1e-16 / s5 [rad], which moves that point by at most its distance
+from axis 2 times as much; an elbow margin above REACH_NOISE (1 + that distance) / s5
+[m] leaves the elbow inside its reach at both, so θ6 stays and the kernel's answer is
+the reference's."""
+
+
 def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
                 codes: Any) -> bool:
-    """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); True if delicate."""
+    """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); True if some
+    branch is nearly singular (:data:`NEAR`; :func:`_branches` says more)."""
+    trig = np.empty((8, 12))
+    return (_branches(family, c, T, n, q_ref, cand, valid, codes, trig) & NEAR) != 0
+
+
+def _axis_rotation(k: Any, cosine: float, sine: float) -> Any:
+    """:func:`~dhkin._compiled.transforms.unit_axis_rotation` of the angle whose cosine
+    and sine are given (the same Rodrigues formula, term for term: the same rounding)."""
+    t = 1.0 - cosine
+    return (cosine + t * k[0] * k[0], t * k[0] * k[1] - sine * k[2],
+            t * k[0] * k[2] + sine * k[1], t * k[1] * k[0] + sine * k[2],
+            cosine + t * k[1] * k[1], t * k[1] * k[2] - sine * k[0],
+            t * k[2] * k[0] - sine * k[1], t * k[2] * k[1] + sine * k[0],
+            cosine + t * k[2] * k[2])
+
+
+def _keep_trig(trig: Any, slot: int, c1: float, s1: float, c2: float, s2: float, c3: float,
+               s3: float) -> None:
+    """The cosines and sines of joints 1-3 of solutions ``slot``, ``slot + 1`` into
+    ``trig`` (8, 6): (c1, s1, c2, s2, c3, s3), for the check (:data:`ARM_TRIG`)."""
+    for w in range(2):
+        trig[slot + w, 0], trig[slot + w, 1] = c1, s1
+        trig[slot + w, 2], trig[slot + w, 3] = c2, s2
+        trig[slot + w, 4], trig[slot + w, 5] = c3, s3
+
+
+def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid: Any,
+              codes: Any, trig: Any) -> int:
+    """Every branch of pose T[n] into cand (8, 6), valid (8,), codes (8,); returns the
+    bits :data:`NEAR`, :data:`SINGULAR`, :data:`FOR_NUMPY` that hold for the pose, and
+    :data:`ARM_TRIG` where ``trig`` (8, 12) holds the cosines and sines of joints 1-3 of
+    every branch as the solve computed them (revolute joints 1-3 and no split wrist),
+    :data:`WRIST_TRIG` where it holds those of joints 4-6 of the even rows,
+    :data:`UR_TRIG` where it holds those of joints 1, 5 and 6 of every row.
+
+    :data:`SINGULAR` is the reference's decision, note for note: a condition on a
+    shoulder or elbow branch counts where that branch has a real candidate, the wrist's
+    where its arm branch is real, as the reference's masks do."""
     # the target with the chain's home pose M removed: R_G = R M_R^T, p_G = p - R_G p_M
     TR = (T[n, 0, 0], T[n, 0, 1], T[n, 0, 2], T[n, 1, 0], T[n, 1, 1], T[n, 1, 2],
           T[n, 2, 0], T[n, 2, 1], T[n, 2, 2])
@@ -323,41 +452,55 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
     sine4, sine6 = c[_TILT], c[_TILT + 1]
     if family <= 2:
         B = rotation_product(RG, rotation_at(c, _FY))
-    delicate = False
+    bits = 0
     for s in range(8):
         valid[s] = False
         codes[s] = 0
+    if family == 1 and c[_OFFSET] == 0.0:
+        bits |= ARM_TRIG
+    if family <= 2 and c[_OFFSET] == 0.0 and beta == 0.0 and sine4 == 0.0 and sine6 == 0.0:
+        bits |= WRIST_TRIG
     if family == 0:
         a, b, ok1, deg1, r1, m1 = rotation_in_plane(h2, h1, subtract(pw, p1),
                                                     dot(h2, subtract(point, p1)))
-        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:
-            delicate = True
+        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:  # on axis 1, or left = right
+            bits |= NEAR | SINGULAR
         o5w = add(rotate_vector(RG, vector_at(c, _OFFSET + 4)), pG)  # a split wrist's o5, h6
         h6w = rotate_vector(RG, h6)
+        if c[_OFFSET] == 0.0:
+            bits |= ARM_TRIG
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
-            R1 = unit_axis_rotation(h1, t1)
+            c1, s1 = math.cos(t1), math.sin(t1)
+            R1 = _axis_rotation(h1, c1, s1)
             x = add(p1, inverse_rotate_vector(R1, subtract(pw, p1)))
             xd = subtract(x, p2)
             u, v, ok3, margin3 = rotation_at_distance(h3, subtract(point, p3), subtract(p2, p3),
                                                       math.sqrt(dot(xd, xd)))
-            if abs(margin3) < NEAR_SINGULAR:
-                delicate = True
+            if abs(margin3) < NEAR_SINGULAR:  # stretched or folded
+                bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
             shoulder = add(p1, rotate_vector(R1, subtract(p2, p1)))
             h2w = rotate_vector(R1, h2)
-            right = arm_side(h1, h2w, shoulder, pw)
+            right, tie = arm_side(h1, h2w, shoulder, pw)
+            if tie and ok1 and ok3:  # only a real branch's label counts
+                bits |= FOR_NUMPY
             for i3 in range(2):
                 t3 = u if i3 == 0 else v
-                R3 = unit_axis_rotation(h3, t3)
+                c3, s3 = math.cos(t3), math.sin(t3)
+                R3 = _axis_rotation(h3, c3, s3)
                 y = add(p3, rotate_vector(R3, subtract(point, p3)))
                 t2 = rotation_to(h2, subtract(y, p2), xd)
-                R12 = rotation_product(R1, unit_axis_rotation(h2, t2))
+                c2, s2 = math.cos(t2), math.sin(t2)
+                R12 = rotation_product(R1, _axis_rotation(h2, c2, s2))
                 slot = 4 * i1 + 2 * i3
+                _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], sine4, sine6,
-                          cand, valid, slot) < NEAR_SINGULAR:
-                    delicate = True
+                          cand, valid, slot, trig) < NEAR_SINGULAR:
+                    bits |= NEAR | (SINGULAR if ok1 and ok3 else 0)
                 elbow = add(shoulder, rotate_vector(R12, subtract(p3, p2)))
-                up = elbow_up(h1, shoulder, elbow, pw)
+                up, tie = elbow_up(h1, shoulder, elbow, pw)
+                if tie and ok1 and ok3:
+                    bits |= FOR_NUMPY
                 code = (1 if right else 0) | (2 if up else 0)
                 codes[slot] = code
                 codes[slot + 1] = code | 4
@@ -374,7 +517,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                                                           subtract(sh, p3), dist)
                 j3 = u if i3 == 0 else v
                 y = add(p3, rotate(h3, j3, subtract(point, p3)))
-                R3 = unit_axis_rotation(h3, j3)
+                c3, s3 = math.cos(j3), math.sin(j3)
+                R3 = _axis_rotation(h3, c3, s3)
             else:
                 cs = subtract(point, sh)
                 bb = dot(h3, cs)
@@ -388,26 +532,37 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                 j3 = -bb + root if i3 == 0 else -bb - root
                 y = add(point, scale(j3, h3))
                 R3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-            if abs(margin3) < NEAR_SINGULAR:
-                delicate = True
+                c3, s3 = 1.0, 0.0  # not a revolute joint: no ARM_TRIG
             # subproblem 2: rot(h1, t1) rot(h2, t2) (y - s) = pw - s
             p = subtract(y, sh)
             t1p, t2p, t1m, t2m, ok2, rest, on_axis = two_rotations(h1, h2, p, target)
-            if abs(rest) < NEAR_SINGULAR or on_axis:
-                delicate = True
+            real = ok3 and ok2
+            if abs(margin3) < NEAR_SINGULAR:  # joint 3 at the limit of its reach
+                bits |= NEAR | (SINGULAR if real else 0)
+            if on_axis:  # θ1 free: the reference takes it from q_ref
+                bits |= NEAR | (FOR_NUMPY if real else 0)
+            elif abs(rest) < NEAR_SINGULAR:  # the arm in the plane of axes 1 and 2
+                bits |= NEAR | (SINGULAR if real else 0)
             for ig in range(2):
                 t1 = t1p if ig == 0 else t1m
                 t2 = t2p if ig == 0 else t2m
-                R12 = rotation_product(unit_axis_rotation(h1, t1), unit_axis_rotation(h2, t2))
+                c1, s1 = math.cos(t1), math.sin(t1)
+                c2, s2 = math.cos(t2), math.sin(t2)
+                R12 = rotation_product(_axis_rotation(h1, c1, s1), _axis_rotation(h2, c2, s2))
                 slot = 4 * i3 + 2 * ig
+                _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], sine4, sine6,
-                          cand, valid, slot) < NEAR_SINGULAR:
-                    delicate = True
+                          cand, valid, slot, trig) < NEAR_SINGULAR:
+                    bits |= NEAR | (SINGULAR if real else 0)
                 h2w = rotate(h1, t1, h2)
-                right = arm_side(h1, h2w, sh, pw)
+                right, tie = arm_side(h1, h2w, sh, pw)
+                if tie and real:
+                    bits |= FOR_NUMPY
                 if family == 1:
                     elbow = add(sh, rotate(h1, t1, rotate(h2, t2, subtract(p3, sh))))
-                    second = elbow_up(h1, sh, elbow, pw)
+                    second, tie = elbow_up(h1, sh, elbow, pw)
+                    if tie and real:
+                        bits |= FOR_NUMPY
                 else:
                     second = i3 == 0
                 code = (1 if right else 0) | (2 if second else 0)
@@ -416,8 +571,8 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
     else:
         a, b, ok1, deg1, r1, m1 = rotation_in_plane(h2, h1, subtract(pw, p1),
                                                     dot(h2, subtract(point, p1)))
-        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:
-            delicate = True
+        if r1 < NEAR_SINGULAR or abs(m1) < NEAR_SINGULAR:  # on axis 1, or left = right
+            bits |= NEAR | SINGULAR
         # a unit vector perpendicular to h2, as parallel._perpendicular
         ax = 0
         if abs(h2[1]) < abs(h2[ax]):
@@ -427,9 +582,12 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
         trial = (1.0 if ax == 0 else 0.0, 1.0 if ax == 1 else 0.0, 1.0 if ax == 2 else 0.0)
         vv = subtract(trial, scale(dot(trial, h2), h2))
         vv = scale(1.0 / math.sqrt(dot(vv, vv)), vv)
+        if c[_OFFSET] == 0.0:
+            bits |= UR_TRIG
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
-            R1 = unit_axis_rotation(h1, t1)
+            c1, s1 = math.cos(t1), math.sin(t1)
+            R1 = _axis_rotation(h1, c1, s1)
             h2G = inverse_rotate_vector(RG, rotate_vector(R1, h2))
             d5 = dot(h2G, h6)
             a5, b5, ok5, _, _, _ = rotation_in_plane(h2, h5, h6, d5)
@@ -461,25 +619,36 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
             h2w = rotate(h1, t1, h2)
             for i5 in range(2):
                 t5 = a5 if i5 == 0 else b5
-                R5 = unit_axis_rotation(h5, t5)
+                c5, s5 = math.cos(t5), math.sin(t5)
+                R5 = _axis_rotation(h5, c5, s5)
                 source = inverse_rotate_vector(R5, h2)
                 offax = subtract(source, scale(dot(source, h6), h6))
                 off_norm = math.sqrt(dot(offax, offax))
-                if off_norm < NEAR_SINGULAR:
-                    delicate = True
+                near6 = off_norm < NEAR_SINGULAR  # s5 = 0 nearly: θ6 known to rounding / s5
+                if near6:
+                    bits |= NEAR
                 t6 = q_ref[5] if off_norm < FREE_TOL else -rotation_to(h6, source, h2G)
+                c6, s6 = math.cos(t6), math.sin(t6)
                 # R14 = R1^T RG R6^T R5^T
                 Q = product_transposed(product_transposed(transposed_product(R1, RG),
-                                                          unit_axis_rotation(h6, t6)), R5)
+                                                          _axis_rotation(h6, c6, s6)), R5)
                 t234 = rotation_to(h2, vv, rotate_vector(Q, vv))
                 z = subtract(x, rotate_vector(Q, subtract(point, p4)))
                 zd = subtract(z, p2)
                 u, v, ok3, margin3 = rotation_at_distance(h3, subtract(p4, p3), subtract(p2, p3),
                                                           math.sqrt(dot(zd, zd)))
-                if abs(margin3) < NEAR_SINGULAR:
-                    delicate = True
+                if abs(margin3) < NEAR_SINGULAR:  # stretched or folded
+                    bits |= NEAR | (SINGULAR if ok1 and ok5 and ok3 else 0)
+                if near6:  # the reference moves θ6 where the elbow does not reach at it
+                    if off_norm < FREE_TOL or not margin3 > REACH_NOISE * (
+                            1.0 + math.sqrt(dot(zd, zd))) / off_norm:
+                        bits |= FOR_NUMPY
+                    elif ok1 and ok5:
+                        bits |= SINGULAR
                 wrist = add(p1, rotate(h1, t1, subtract(z, p1)))
-                right = arm_side(h1, h2w, shoulder, wrist)
+                right, tie = arm_side(h1, h2w, shoulder, wrist)
+                if tie and ok1 and ok5 and ok3:
+                    bits |= FOR_NUMPY
                 for i3 in range(2):
                     t3 = u if i3 == 0 else v
                     arm = add(p3, rotate(h3, t3, subtract(p4, p3)))
@@ -491,21 +660,36 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
                     cand[slot, 3] = t234 - t2 - t3
                     cand[slot, 4] = t5
                     cand[slot, 5] = t6
+                    trig[slot, 0], trig[slot, 1] = c1, s1
+                    trig[slot, 8], trig[slot, 9] = c5, s5
+                    trig[slot, 10], trig[slot, 11] = c6, s6
                     valid[slot] = ok1 and ok5 and ok3
                     elbow = add(shoulder, rotate(h1, t1, rotate(h2, t2, subtract(p3, p2))))
-                    up = elbow_up(h1, shoulder, elbow, wrist)
+                    up, tie = elbow_up(h1, shoulder, elbow, wrist)
+                    if tie and ok1 and ok5 and ok3:
+                        bits |= FOR_NUMPY
                     codes[slot] = ((1 if right else 0) | (2 if up else 0)
-                                   | (4 if math.sin(t5) < 0 else 0))
-    return delicate
+                                   | (4 if s5 < 0 else 0))  # s5 = math.sin(t5)
+    return bits
 
 
 def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
-                 out_count: Any, delicate: Any, start: int, stop: int, packed: Any,
-                 check: bool) -> bool:
+                 out_count: Any, delicate: Any, singular: Any, start: int, stop: int,
+                 packed: Any, check: bool) -> bool:
     r"""Poses start..stop-1; returns False if one is not a rigid transform, or has a
     translation beyond :data:`~dhkin._validate.MAX_LENGTH` (the caller's NumPy check
     then names it).
+
+    A singular pose is finished here as the reference finishes it
+    (:func:`dhkin.ik.closed_form.assemble.pack`): ``singular`` where one of the
+    reference's notes holds (:data:`SINGULAR`) or two kept solutions come within
+    :data:`NEAR_DUPLICATE_TOL` (the later of two within :data:`DUPLICATE_TOL` dropped,
+    :func:`merge_duplicates`), and only where a solution is left. ``delicate`` marks the
+    poses for the NumPy reference: not rigid, :data:`FOR_NUMPY`, a candidate that misses
+    the pose by more than :data:`ACCEPT_TOL` (the reference's polish may save it), or a
+    singular pose with a solution off by more than :data:`POLISH_TOL` (which the
+    reference polishes).
 
     The check of each solution is the robot's own forward kinematics (the DH
     recurrence of :mod:`dhkin._compiled.chain`, ``packed`` its compiled chain), with the
@@ -525,17 +709,35 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
     q by at most :math:`3 \cdot` SAME_ANGLE_TOL :math:`\cdot (1 + \max_j r_j)`: 3e-13 for
     an arm of 10 m, six orders below :data:`ACCEPT_TOL`. Every solution is still checked
     against the pose by the whole chain, tool included.
+
+    Joints 1–3 of the families that build their rotations (:data:`ARM_TRIG`), and
+    joints 1, 5, 6 of a UR arm (:data:`UR_TRIG`), take their cosines and sines from the
+    solve: the cosine and sine of the angle t that
+    :func:`_branches` computed (``math.cos``, ``math.sin``, correctly rounded to half
+    an ulp), turned by the joint's DH offset o (exact where o = 0), so the chain is
+    evaluated at the angle t + o to a few ulps, :math:`|\tilde q_j - t_j| \le 4 \epsilon`.
+    The reported :math:`q_j` is t, or t moved by whole turns into the limits (or to the
+    turn nearest ``q_near``): :math:`|q_j - t_j - 2\pi k| \le` ulp(q_j), below 1e-14 for
+    |q_j| < 40 rad. The error reported then differs from that of q by at most
+    :math:`3 (10^{-14} + 4 \epsilon)(1 + \max_j r_j)` more, by the same lever argument:
+    4e-13 for an arm of 10 m.
     """
     rows = np.empty((4, 8, 6))  # fewer allocations (each costs a one-pose call 40 ns);
     cand, link_d, cos_t, sin_t = rows[0], rows[1], rows[2], rows[3]  # C-ordered views
+    trig = np.empty((8, 12))
     per_row = np.empty((2, 8))
     key, error = per_row[0], per_row[1]
     marks = np.empty((2, 8), dtype=np.bool_)
     valid, inside = marks[0], marks[1]
     codes = np.empty(8, dtype=np.int64)
     revolute = np.empty(6, dtype=np.bool_)
+    offset_cos, offset_sin = np.empty(6), np.empty(6)  # of the joints' DH offsets
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
+    for j in range(6):
+        offset = joint_link(packed, j, 0.0)[1]
+        offset_cos[j], offset_sin[j] = (1.0, 0.0) if offset == 0.0 else (math.cos(offset),
+                                                                          math.sin(offset))
     prefix = base_frame(packed)
     q_ref = np.zeros(6)
     all_ok = True
@@ -544,13 +746,20 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 and abs(T[n, 1, 3]) <= MAX_LENGTH and abs(T[n, 2, 3]) <= MAX_LENGTH):
             all_ok = False
             delicate[n] = True
+            singular[n] = False
             out_count[n] = 0
             clear_rows(n, 0, out_q, out_codes, out_error, out_inside)
             continue
         if has_near:
             for j in range(6):
                 q_ref[j] = q_near[n, j]
-        flag = _candidates(family, c, T, n, q_ref, cand, valid, codes)
+        bits = _branches(family, c, T, n, q_ref, cand, valid, codes, trig)
+        arm_trig = (bits & ARM_TRIG) != 0
+        wrist_trig = (bits & WRIST_TRIG) != 0
+        ur_trig = (bits & UR_TRIG) != 0
+        flag = (bits & FOR_NUMPY) != 0
+        noted = (bits & SINGULAR) != 0
+        rough = False
         for s in range(8):
             key[s] = np.inf
             if not valid[s]:
@@ -565,6 +774,12 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
                 for j in range(3 if same else 0, 6):
                     d, theta = joint_link(packed, j, cand[s, j])
                     link_d[s, j] = d
+                    if revolute[j] and ((arm_trig if j < 3 else wrist_trig and not same)
+                                        or (ur_trig and j != 1 and j != 2 and j != 3)):
+                        ct, st = trig[s, 2 * j], trig[s, 2 * j + 1]
+                        cos_t[s, j] = ct * offset_cos[j] - st * offset_sin[j]
+                        sin_t[s, j] = st * offset_cos[j] + ct * offset_sin[j]
+                        continue
                     if same:  # the wrist's other solution: its angles from the row before's
                         _, before = joint_link(packed, j, cand[s - 1, j])
                         turn = theta - before - math.pi  # a half turn (θ4, θ6)?
@@ -606,17 +821,56 @@ def _solve_range(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limit
             if err > ACCEPT_TOL:
                 flag = True
                 continue
+            if err > POLISH_TOL:
+                rough = True
             if limits and not ins:
                 continue
             key[s] = distance(cand, s, q_ref) if has_near else s
+        if merge_duplicates(key, cand, revolute):
+            noted = True  # two nearly equal solutions: branches meet (a singular pose)
         count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
                                 out_inside)
         out_count[n] = count
-        if has_near_duplicate(out_q, n, count, revolute, NEAR_DUPLICATE_TOL):
-            flag = True  # two nearly equal solutions: a singular pose, for NumPy
         clear_rows(n, count, out_q, out_codes, out_error, out_inside)
-        delicate[n] = flag  # a pose with no solution (count 0) is final; its reason is
-    return all_ok       # written in NumPy only if somebody reads it
+        noted = noted and count > 0
+        singular[n] = noted
+        delicate[n] = flag or (noted and rough)  # a pose with no solution (count 0), or a
+    return all_ok  # singular one, is final; its reason is written in NumPy only when read
+
+
+def merge_duplicates(key: Any, cand: Any, revolute: Any) -> bool:
+    """The kept rows (finite ``key``) of a pose merged as
+    :func:`dhkin.ik.closed_form.assemble.pack` merges them: a row within
+    :data:`DUPLICATE_TOL` of an earlier kept row in every joint (revolute joints modulo a
+    turn) is dropped (its key set to inf); returns whether two kept rows left apart are
+    within :data:`NEAR_DUPLICATE_TOL` (the first joint apart by that much settles a pair).
+    """
+    rows = key.shape[0]
+    near = False
+    drop = 0  # bit s: row s equals an earlier kept row
+    for s in range(1, rows):
+        if not key[s] < np.inf:
+            continue
+        for t in range(s):
+            if not key[t] < np.inf:
+                continue
+            gap = 0.0
+            for j in range(cand.shape[1]):
+                d = abs(cand[s, j] - cand[t, j])
+                if revolute[j] and d > math.pi:  # to the nearest whole turn
+                    d = abs(d - TWO_PI * math.floor(d / TWO_PI + 0.5))
+                if d >= NEAR_DUPLICATE_TOL:
+                    gap = np.inf
+                    break
+                gap = max(gap, d)
+            if gap < DUPLICATE_TOL:
+                drop |= 1 << s
+            elif gap < NEAR_DUPLICATE_TOL:
+                near = True
+    for s in range(rows):
+        if (drop >> s) & 1:
+            key[s] = np.inf
+    return near
 
 
 CHUNK = 256
@@ -625,15 +879,15 @@ CHUNK = 256
 
 def _solve_batch(family: int, c: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
-                 out_count: Any, delicate: Any, packed: Any, check: bool) -> bool:
+                 out_count: Any, delicate: Any, singular: Any, packed: Any, check: bool) -> bool:
     """All poses, in chunks spread over the threads; False if a pose is not rigid."""
     N = T.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     ok = np.ones(chunks, dtype=np.bool_)
     for k in prange(chunks):
         ok[k] = _solve_range(family, c, T, q_near, has_near, limits, out_q, out_codes, out_error,
-                             out_inside, out_count, delicate, k * CHUNK, min(N, (k + 1) * CHUNK),
-                             packed, check)
+                             out_inside, out_count, delicate, singular, k * CHUNK,
+                             min(N, (k + 1) * CHUNK), packed, check)
     return bool(np.all(ok))
 
 
@@ -661,7 +915,7 @@ def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
     :data:`ONE_INSIDE`) and returns m + 16 × the branch codes, :data:`CODE_BITS` per
     solution, the first lowest; or -1 where the pose is for the general path, which
     says why: not finite, not rigid to :data:`DEFAULT_TOL`, a translation beyond
-    :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, or delicate.
+    :data:`MAX_LENGTH`, ``q_near`` not finite, no solution, singular or delicate.
     """
     if has_near:
         for j in range(6):
@@ -673,13 +927,13 @@ def _solve_one(plan: Any, T: Any, q_near: Any, has_near: bool, limits: bool,
     codes = np.empty((1, 8), dtype=np.int64)
     inside = np.empty((1, 8), dtype=np.bool_)
     count = np.zeros(1, dtype=np.int64)
-    delicate = np.zeros(1, dtype=np.bool_)
+    marks = np.zeros((2, 1), dtype=np.bool_)  # delicate, singular
     ok = _solve_range(family, c, T.reshape((1, 4, 4)), q_near.reshape((1, 6)), has_near,
                       limits, out[:ONE_ERROR].reshape((1, 8, 6)),  # q and error in place
                       codes, out[ONE_ERROR:ONE_INSIDE].reshape((1, 8)), inside, count,
-                      delicate, 0, 1, packed, True)
+                      marks[0], marks[1], 0, 1, packed, True)
     m = count[0]
-    if not ok or delicate[0] or m == 0:
+    if not ok or marks[0, 0] or marks[1, 0] or m == 0:
         return -1
     key = 0
     for k in range(m):
@@ -712,12 +966,14 @@ def kernel() -> Any:
         return None
     _kernels.announce("closed-form")
     namespace = globals()
+    inline = compile_functions(namespace, ("_axis_rotation", "_keep_trig", "_zyz_trig"),
+                               inline="always")
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
-                                             "_recentred", "_resolved",
-                                             "_candidates"))
+                                             "_recentred", "_resolved", "_branches",
+                                             "_candidates", "merge_duplicates"))
     single = compile_functions(namespace, ("_solve_range", "_solve_one"), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
-    if helpers is None or single is None or batch is None:  # numba cannot be imported
+    if inline is None or helpers is None or single is None or batch is None:  # no numba
         _failed = True
         return None
     _compiled = (batch[0], single[0], single[1])
@@ -744,7 +1000,11 @@ class Solutions(NamedTuple):
     counts: npt.NDArray[np.int64]
     """(N,) number of solutions of each pose."""
     delicate: npt.NDArray[np.bool_]
-    """(N,) poses the NumPy reference must solve: singular or nearly so, or not rigid."""
+    """(N,) poses the NumPy reference must solve: not rigid, or singular in a way the
+    kernel does not finish (:func:`_solve_range`)."""
+    singular: npt.NDArray[np.bool_]
+    """(N,) poses with a solution on a singularity, as the reference flags them
+    (:attr:`dhkin.ik.closed_form.assemble.Packed.singular`); their reason is for NumPy."""
     ok: bool
     """Every pose was a rigid transform (to :data:`POSE_TOL`) with its translation within
     :data:`~dhkin._validate.MAX_LENGTH`."""
@@ -767,12 +1027,14 @@ def run(code: int, consts: FloatArray, packed: FloatArray, T: FloatArray,
     out_inside = np.empty((N, 8), dtype=np.bool_)
     out_count = np.zeros(N, dtype=np.int64)
     delicate = np.zeros(N, dtype=np.bool_)
+    singular = np.zeros(N, dtype=np.bool_)
     near = _NO_NEAR if q_near is None else np.ascontiguousarray(q_near, dtype=float)
     T = np.ascontiguousarray(T)
     if N > CHUNK:  # in parallel chunks
         ok = solver[0](code, consts, T, near, q_near is not None, limits, out_q, out_codes,
-                       out_error, out_inside, out_count, delicate, packed, check)
+                       out_error, out_inside, out_count, delicate, singular, packed, check)
     else:
         ok = solver[1](code, consts, T, near, q_near is not None, limits, out_q, out_codes,
-                       out_error, out_inside, out_count, delicate, 0, N, packed, check)
-    return Solutions(out_q, out_codes, out_error, out_inside, out_count, delicate, bool(ok))
+                       out_error, out_inside, out_count, delicate, singular, 0, N, packed, check)
+    return Solutions(out_q, out_codes, out_error, out_inside, out_count, delicate, singular,
+                     bool(ok))
