@@ -16,6 +16,7 @@ from typing import Any
 from dhkin.transforms import NEAR_HALF_TURN, SMALL_SINE
 
 __all__ = [
+    "axis_rotation_of",
     "inverse",
     "inverse_rotate_vector",
     "is_rigid",
@@ -30,6 +31,10 @@ __all__ = [
     "wrap_angle",
     "zyz_from_rotation",
 ]
+
+INLINE = ("axis_rotation_of",)
+"""Inlined into its callers at numba's level (:func:`dhkin._compiled.compile_functions`),
+as the closed-form kernel's check had it before it moved here."""
 
 Vector = tuple[float, float, float]
 Matrix = tuple[float, float, float, float, float, float, float, float, float]
@@ -46,7 +51,11 @@ def rotation_at(c: Any, i: int) -> Matrix:
 
 def unit_axis_rotation(k: Any, theta: float) -> Matrix:
     r"""Rodrigues' :math:`\mathrm{rot}(k, \theta)` of a unit axis k."""
-    c, s = math.cos(theta), math.sin(theta)
+    return axis_rotation_of(k, math.cos(theta), math.sin(theta))
+
+
+def axis_rotation_of(k: Any, c: float, s: float) -> Matrix:
+    r""":func:`unit_axis_rotation` of the angle whose cosine c and sine s are given."""
     t = 1.0 - c
     return (c + t * k[0] * k[0], t * k[0] * k[1] - s * k[2], t * k[0] * k[2] + s * k[1],
             t * k[1] * k[0] + s * k[2], c + t * k[1] * k[1], t * k[1] * k[2] - s * k[0],

@@ -53,6 +53,7 @@ from dhkin._compiled.subproblems import (
     two_rotations,
 )
 from dhkin._compiled.transforms import (
+    axis_rotation_of,
     inverse_rotate_vector,
     is_rigid,
     product_transposed,
@@ -399,17 +400,6 @@ def _candidates(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, vali
     return (_branches(family, c, T, n, q_ref, cand, valid, codes, trig) & NEAR) != 0
 
 
-def _axis_rotation(k: Any, cosine: float, sine: float) -> Any:
-    """:func:`~dhkin._compiled.transforms.unit_axis_rotation` of the angle whose cosine
-    and sine are given (the same Rodrigues formula, term for term: the same rounding)."""
-    t = 1.0 - cosine
-    return (cosine + t * k[0] * k[0], t * k[0] * k[1] - sine * k[2],
-            t * k[0] * k[2] + sine * k[1], t * k[1] * k[0] + sine * k[2],
-            cosine + t * k[1] * k[1], t * k[1] * k[2] - sine * k[0],
-            t * k[2] * k[0] - sine * k[1], t * k[2] * k[1] + sine * k[0],
-            cosine + t * k[2] * k[2])
-
-
 def _keep_trig(trig: Any, slot: int, c1: float, s1: float, c2: float, s2: float, c3: float,
                s3: float) -> None:
     """The cosines and sines of joints 1-3 of solutions ``slot``, ``slot + 1`` into
@@ -472,7 +462,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
             c1, s1 = math.cos(t1), math.sin(t1)
-            R1 = _axis_rotation(h1, c1, s1)
+            R1 = axis_rotation_of(h1, c1, s1)
             x = add(p1, inverse_rotate_vector(R1, subtract(pw, p1)))
             xd = subtract(x, p2)
             u, v, ok3, margin3 = rotation_at_distance(h3, subtract(point, p3), subtract(p2, p3),
@@ -487,11 +477,11 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
             for i3 in range(2):
                 t3 = u if i3 == 0 else v
                 c3, s3 = math.cos(t3), math.sin(t3)
-                R3 = _axis_rotation(h3, c3, s3)
+                R3 = axis_rotation_of(h3, c3, s3)
                 y = add(p3, rotate_vector(R3, subtract(point, p3)))
                 t2 = rotation_to(h2, subtract(y, p2), xd)
                 c2, s2 = math.cos(t2), math.sin(t2)
-                R12 = rotation_product(R1, _axis_rotation(h2, c2, s2))
+                R12 = rotation_product(R1, axis_rotation_of(h2, c2, s2))
                 slot = 4 * i1 + 2 * i3
                 _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, t3), ok1 and ok3, F, B, q_ref[3], sine4, sine6,
@@ -518,7 +508,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 j3 = u if i3 == 0 else v
                 y = add(p3, rotate(h3, j3, subtract(point, p3)))
                 c3, s3 = math.cos(j3), math.sin(j3)
-                R3 = _axis_rotation(h3, c3, s3)
+                R3 = axis_rotation_of(h3, c3, s3)
             else:
                 cs = subtract(point, sh)
                 bb = dot(h3, cs)
@@ -548,7 +538,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 t2 = t2p if ig == 0 else t2m
                 c1, s1 = math.cos(t1), math.sin(t1)
                 c2, s2 = math.cos(t2), math.sin(t2)
-                R12 = rotation_product(_axis_rotation(h1, c1, s1), _axis_rotation(h2, c2, s2))
+                R12 = rotation_product(axis_rotation_of(h1, c1, s1), axis_rotation_of(h2, c2, s2))
                 slot = 4 * i3 + 2 * ig
                 _keep_trig(trig, slot, c1, s1, c2, s2, c3, s3)
                 if _wrist(beta, R12, R3, (t1, t2, j3), ok3 and ok2, F, B, q_ref[3], sine4, sine6,
@@ -587,7 +577,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
         for i1 in range(2):
             t1 = q_ref[0] if deg1 else -(a if i1 == 0 else b)
             c1, s1 = math.cos(t1), math.sin(t1)
-            R1 = _axis_rotation(h1, c1, s1)
+            R1 = axis_rotation_of(h1, c1, s1)
             h2G = inverse_rotate_vector(RG, rotate_vector(R1, h2))
             d5 = dot(h2G, h6)
             a5, b5, ok5, _, _, _ = rotation_in_plane(h2, h5, h6, d5)
@@ -620,7 +610,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
             for i5 in range(2):
                 t5 = a5 if i5 == 0 else b5
                 c5, s5 = math.cos(t5), math.sin(t5)
-                R5 = _axis_rotation(h5, c5, s5)
+                R5 = axis_rotation_of(h5, c5, s5)
                 source = inverse_rotate_vector(R5, h2)
                 offax = subtract(source, scale(dot(source, h6), h6))
                 off_norm = math.sqrt(dot(offax, offax))
@@ -631,7 +621,7 @@ def _branches(family: int, c: Any, T: Any, n: int, q_ref: Any, cand: Any, valid:
                 c6, s6 = math.cos(t6), math.sin(t6)
                 # R14 = R1^T RG R6^T R5^T
                 Q = product_transposed(product_transposed(transposed_product(R1, RG),
-                                                          _axis_rotation(h6, c6, s6)), R5)
+                                                          axis_rotation_of(h6, c6, s6)), R5)
                 t234 = rotation_to(h2, vv, rotate_vector(Q, vv))
                 z = subtract(x, rotate_vector(Q, subtract(point, p4)))
                 zd = subtract(z, p2)
@@ -966,7 +956,7 @@ def kernel() -> Any:
         return None
     _kernels.announce("closed-form")
     namespace = globals()
-    inline = compile_functions(namespace, ("_axis_rotation", "_keep_trig", "_zyz_trig"),
+    inline = compile_functions(namespace, ("_keep_trig", "_zyz_trig"),
                                inline="always")
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
                                              "_recentred", "_resolved", "_branches",
