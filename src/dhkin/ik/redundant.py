@@ -256,8 +256,8 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
     (:mod:`dhkin.ik.redundant_compiled`), where the chain left by locking joint k has a
     compiled, exact closed form and its kernels run; else None. Returns as
     :func:`_nearest_numpy`; the poses whose nearest is not a minimum that a search
-    converged to (a grid value, or a search stopped at its step limit) are polished
-    (:func:`_polish`)."""
+    converged to (a grid value, or a search stopped at its step limit) are polished in
+    the kernel (:func:`dhkin.ik.redundant_compiled._polish`, the twin of :func:`_polish`)."""
     searched = _compiled_search(robot, k, values, part, poses, near, limits)
     return None if searched is None else searched[:3]
 
@@ -287,7 +287,8 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
     from dhkin.ik import locked
 
     setup = _search_setup(robot, k, part, limits)
-    base_inverse, tool_inverse, free, free_columns, lower, upper, revolute, periodic = setup
+    (base_inverse, tool_inverse, free, free_columns, lower, upper, revolute, periodic, arm,
+     arm_lower, arm_upper) = setup
     # the chain's target is X A_k(v)^{+-1} or A_k(v)^{+-1} X, X = base^-1 T tool^-1 (or its
     # inverse for a chain run from the tool)
     if N == 1:  # one pose: (4, 4) products and inverse
@@ -297,22 +298,16 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
         X = base_inverse @ poses @ tool_inverse
         if part.inverted:
             X = locked._inverse(X)
-    q_chain, held, distance, codes, converged, error = kernels.run(
+    q_chain, held, distance, codes, _, error = kernels.run(
         fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
         (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
-        lower, upper, revolute, limits, values, periodic, poses, free_columns)
+        lower, upper, revolute, limits, values, periodic, poses, free_columns, arm,
+        arm_lower, arm_upper)  # 3. polished there where no search converged to the answer
     found = np.isfinite(distance)
     q = np.empty((N, n))
     q[:, free] = q_chain
     q[:, k - 1] = held
     q[~found] = np.nan
-    # 3. polished on the self-motion where no search converged to it (it is a grid value,
-    # or a search ended at its step limit), kept where it ends nearer on the pose
-    rough = np.flatnonzero(found & ~converged)
-    if rough.size:
-        q[rough] = _polish(robot, q[rough], poses[rough], near[rough], limits, SEARCH_CONVERGED)
-        distance[rough] = joint_distance(q[rough], near[rough])
-        error[rough] = pose_distance(robot.fk(q[rough]), poses[rough])
     by_code = closed_form._prepared(chain, plan.tol).by_code
     return q, distance, lambda i: by_code[int(codes[i])], error
 
@@ -323,8 +318,10 @@ _SETUPS: dict[tuple[int, int, bool], tuple[Any, tuple[Any, ...]]] = {}
 def _search_setup(robot: Robot, k: int, part: Any, limits: bool) -> tuple[Any, ...]:
     """What :func:`_compiled_search` hands the kernel besides the poses, kept per robot:
     base⁻¹ and tool⁻¹, the free chain's columns (list and int64 array), joint k's limits,
-    whether it is revolute and whether its range is periodic."""
+    whether it is revolute and whether its range is periodic; for the polish, the arm's
+    :func:`~dhkin.ik.polish.polish_constants` and its limits (lower, upper)."""
     from dhkin.ik import locked
+    from dhkin.ik.polish import polish_constants
 
     key = (id(robot), k, limits)
     entry = _SETUPS.get(key)
@@ -333,7 +330,9 @@ def _search_setup(robot: Robot, k: int, part: Any, limits: bool) -> tuple[Any, .
         lower, upper = robot.qlim[:, k - 1]
         setup = (locked._inverse(robot.base), locked._inverse(robot.tool), free,
                  np.array(free, dtype=np.int64), float(lower), float(upper),
-                 robot.kinds[k - 1] == "R", _periodic(robot, k, limits))
+                 robot.kinds[k - 1] == "R", _periodic(robot, k, limits),
+                 polish_constants(robot), np.ascontiguousarray(robot.qlim[0]),
+                 np.ascontiguousarray(robot.qlim[1]))
         entry = (weakref.ref(robot), setup)
         _SETUPS[key] = entry
         weakref.finalize(robot, _SETUPS.pop, key, None)

@@ -18,16 +18,21 @@ with ``X`` computed once per pose (:func:`dhkin.ik.redundant._compiled_nearest`)
    and parabolic steps) over the two grid steps around it, moved on where the minimum
    lies at an end of that bracket (a candidate whose walk ends where an earlier one's
    did is skipped: its search would repeat exactly);
-3. the nearest of every solution evaluated on the way, and the arm's pose error there
-   (its own forward kinematics against the pose, so no check is left to NumPy).
+3. the nearest of every solution evaluated on the way;
+4. where no search converged to it (a grid value, a search stopped after
+   :data:`BRENT_STEPS`), the polish of :func:`dhkin.ik.redundant._polish` along the
+   self-motion, compiled (:func:`_polish`): tangent steps towards ``q_near``, each
+   followed by a Newton step on the pose (the compiled loop of
+   :func:`dhkin.ik.polish.newton_polish`), kept where it ends nearer with the pose
+   reproduced and within the limits;
+5. the arm's pose error at the answer (its own forward kinematics against the pose, so
+   no check is left to NumPy).
 
 Every solution evaluated is a closed-form one at its own locked value, exact to
-rounding, so the one kept needs no polish on the pose; Brent's tolerance
-(:data:`VALUE_TOL`) leaves its distance within rounding of the branch's minimum. Where
-no search converged to it (a grid value, a search stopped after :data:`BRENT_STEPS`),
-:func:`run` says so, and :mod:`dhkin.ik.redundant` polishes it along the self-motion.
-The numba cache of this module is dropped where it is older than the closed forms'
-kernels it compiles in (:func:`_drop_stale_cache`).
+rounding, so one a search converged to needs no polish on the pose; Brent's tolerance
+(:data:`VALUE_TOL`) leaves its distance within rounding of the branch's minimum. The
+numba cache of this module is dropped where it is older than the kernels of other
+modules it compiles in (:func:`_drop_stale_cache`).
 """
 
 from __future__ import annotations
@@ -46,6 +51,15 @@ from dhkin._compiled.ordering import into_limits, row_into_limits, within_limits
 from dhkin._compiled.transforms import inverse, transform_product
 from dhkin.ik.closed_form import compiled as closed_form_compiled
 from dhkin.ik.closed_form.assemble import ACCEPT_TOL
+from dhkin.ik.numeric import compiled as numeric_compiled
+from dhkin.ik.redundant import (
+    FINISH_STEPS,
+    MAX_STEP,
+    NEWTON_DAMPING,
+    POLISH_STEPS,
+    POLISH_TOL,
+    SEARCH_CONVERGED,
+)
 from dhkin.ik.result import LIMIT_TOL
 
 __all__ = ["CANDIDATES", "VALUE_TOL", "kernel", "run"]
@@ -73,6 +87,7 @@ _GOLDEN = 0.3819660112501051  # (3 - sqrt(5)) / 2
 _IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 _LO, _HI, _REV = closed_form_compiled._LO, closed_form_compiled._HI, closed_form_compiled._REV
 _candidates: Any = None  # the closed forms' compiled candidates, bound by kernel()
+_newton: Any = None  # the compiled loop of dhkin.ik.polish.newton_polish, bound by kernel()
 
 
 def _evaluate(v: float, eager: bool, family: int, c: Any, chain: Any, packed: Any, k: int,
@@ -225,16 +240,123 @@ def _grid_distance(grid_q: Any, grid_held: Any, g: int, s: int, ref: Any, near_k
     return math.sqrt(total)
 
 
+def _determinant(M: Any) -> float:  # pragma: no cover - compiled by numba
+    """Determinant of the 6 × 6 ``M`` by Gaussian elimination with partial pivoting
+    (``M`` overwritten)."""
+    det = 1.0
+    for c in range(6):
+        pivot = c
+        for r in range(c + 1, 6):
+            if abs(M[r, c]) > abs(M[pivot, c]):
+                pivot = r
+        if M[pivot, c] == 0.0:
+            return 0.0
+        if pivot != c:
+            det = -det
+            for j in range(6):
+                M[c, j], M[pivot, j] = M[pivot, j], M[c, j]
+        det *= M[c, c]
+        for r in range(c + 1, 6):
+            f = M[r, c] / M[c, c]
+            for j in range(c + 1, 6):
+                M[r, j] -= f * M[c, j]
+    return det
+
+
+def _tangent(J: Any, t: Any, M: Any) -> bool:  # pragma: no cover - compiled by numba
+    r"""The unit null direction of the (6, 7) Jacobian ``J`` into ``t`` (7,), the tangent
+    of the self-motion, as :func:`dhkin.ik.redundant._tangent` (up to its sign, which the
+    step does not see): the signed 6 × 6 minors of J (Cramer's rule), which are
+    :math:`\det J_6\,(-J_6^{-1} j_7, 1)` where the first six columns are regular and
+    the null direction wherever J has rank 6. False where J has a lower rank."""
+    size = 0.0
+    for i in range(7):
+        for r in range(6):
+            col = 0
+            for j in range(7):
+                if j != i:
+                    M[r, col] = J[r, j]
+                    col += 1
+        t[i] = _determinant(M) if i % 2 == 0 else -_determinant(M)
+        size += t[i] * t[i]
+    if not size > 0.0:
+        return False
+    size = math.sqrt(size)
+    for i in range(7):
+        t[i] /= size
+    return True
+
+
+def _polish(q: Any, near: Any, poses: Any, n: int, packed: Any, links: Any, kinds: Any,
+            modified: bool, base: Any, tool: Any, lower: Any, upper: Any, limits: bool,
+            x: Any, error: Any, jacobians: Any, t: Any, M: Any
+            ) -> bool:  # pragma: no cover - compiled by numba
+    """:func:`dhkin.ik.redundant._polish` of the arm's configuration ``q`` (7,) for pose
+    ``n`` of ``poses``, in place: :data:`POLISH_STEPS` steps along the tangent towards
+    ``near`` (at most :data:`MAX_STEP`, stopping below :data:`SEARCH_CONVERGED`), each
+    followed by a Newton step on the pose, then :data:`FINISH_STEPS` Newton steps (the
+    compiled loop of :func:`dhkin.ik.polish.newton_polish` on ``x`` (1, 7), with the
+    arm's ``links`` .. ``tool`` of :func:`dhkin.ik.polish.polish_constants`); ``q`` is
+    replaced where the end is nearer to ``near``, reproduces the pose to
+    :data:`POLISH_TOL` and (``limits``) lies within ``lower``/``upper``. Returns whether
+    it was."""
+    m = q.shape[0]
+    target = poses[n:n + 1]
+    for j in range(m):
+        x[0, j] = q[j]
+    _newton(target, x, links, kinds, modified, base, tool, 1, 0.0, 1, 1.0, NEWTON_DAMPING,
+            error, jacobians)
+    for _ in range(POLISH_STEPS):
+        if not _tangent(jacobians[0], t, M):
+            break
+        along = 0.0
+        for j in range(m):
+            along += t[j] * (near[j] - x[0, j])
+        along = min(max(along, -MAX_STEP), MAX_STEP)
+        if abs(along) < SEARCH_CONVERGED:
+            break
+        for j in range(m):
+            x[0, j] += t[j] * along
+        _newton(target, x, links, kinds, modified, base, tool, 1, 0.0, 1, 1.0,
+                NEWTON_DAMPING, error, jacobians)
+    _newton(target, x, links, kinds, modified, base, tool, FINISH_STEPS, 0.0, FINISH_STEPS,
+            1.0, NEWTON_DAMPING, error, jacobians)
+    before, after = 0.0, 0.0
+    for j in range(m):
+        if not math.isfinite(x[0, j]):
+            return False
+        if limits and (x[0, j] < lower[j] - LIMIT_TOL or x[0, j] > upper[j] + LIMIT_TOL):
+            return False
+        before += (q[j] - near[j]) ** 2
+        after += (x[0, j] - near[j]) ** 2
+    if not after < before:
+        return False
+    state = base_frame(packed)
+    for j in range(m):
+        state = apply_joint(state, packed, j, x[0, j])
+    if packed[1] == 1.0:
+        state = apply_tool(state, packed)
+    if not pose_distance(state, poses, n) < POLISH_TOL:
+        return False
+    for j in range(m):
+        q[j] = x[0, j]
+    return True
+
+
 def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
                   limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+                  links: Any, kinds: Any, modified: bool, base: Any, tool: Any,
+                  arm_lower: Any, arm_upper: Any,
                   out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
                   out_converged: Any, out_error: Any, start: int, stop: int
                   ) -> None:  # pragma: no cover - compiled by numba
     """Poses start..stop-1: the nearest solution (the chain's values ``out_q`` (N, 6), the
     locked value ``out_held``, its distance and branch code), or an infinite distance;
-    ``out_error`` the arm's pose error there (its forward kinematics against ``poses``,
-    the chain's joint j being the arm's ``free[j]``)."""
+    polished (:func:`_polish`, with the arm's ``links`` .. ``tool`` and limits
+    ``arm_lower``/``arm_upper``) where no search converged to it (``out_converged``
+    False); ``out_error`` the arm's pose error there (its forward kinematics against
+    ``poses``, the chain's joint j being the arm's ``free[j]``)."""
     G = values.shape[0]
     step = values[1] - values[0]
     tgt = np.zeros((1, 4, 4))
@@ -252,6 +374,12 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     best_q = np.empty(6)
     revolute = np.empty(6, dtype=np.bool_)
     arm_q = np.empty(7)
+    arm_near = np.empty(7)
+    polish_q = np.empty((1, 7))
+    polish_error = np.empty(1)
+    jacobians = np.empty((1, 6, 7))
+    tangent = np.empty(7)
+    minor = np.empty((6, 6))
     ends = np.empty((CANDIDATES, 2), dtype=np.int64)
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
@@ -381,14 +509,26 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                 ended = False
             if best[0] < before:  # this search found the nearest so far
                 best[3] = 1.0 if ended and best[0] == fx else 0.0
-        out_distance[n] = best[0]
         out_converged[n] = best[3] == 1.0
-        out_held[n] = best[1]
         out_code[n] = np.int64(best[2])
         for j in range(6):
-            out_q[n, j] = best_q[j]
             arm_q[free[j]] = best_q[j]
+            arm_near[free[j]] = r[j]
         arm_q[k] = best[1]
+        arm_near[k] = near_k[n]
+        # 4. polished along the self-motion where no search converged to it
+        if best[0] < np.inf and best[3] != 1.0 and _polish(
+                arm_q, arm_near, poses, n, packed, links, kinds, modified, base, tool,
+                arm_lower, arm_upper, limits, polish_q, polish_error, jacobians, tangent,
+                minor):
+            total = 0.0
+            for j in range(7):
+                total += (arm_q[j] - arm_near[j]) ** 2
+            best[0] = math.sqrt(total)
+        out_distance[n] = best[0]
+        out_held[n] = arm_q[k]
+        for j in range(6):
+            out_q[n, j] = arm_q[free[j]]
         out_error[n] = np.nan
         if best[0] < np.inf:  # the arm's own forward kinematics at the answer
             state = base_frame(packed)
@@ -406,6 +546,8 @@ CHUNK = 16
 def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
                   invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
                   limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+                  links: Any, kinds: Any, modified: bool, base: Any, tool: Any,
+                  arm_lower: Any, arm_upper: Any,
                   out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
                   out_converged: Any, out_error: Any) -> None:  # pragma: no cover - numba
     """All poses, in chunks spread over the threads."""
@@ -413,7 +555,8 @@ def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     chunks = (N + CHUNK - 1) // CHUNK
     for i in prange(chunks):
         _search_range(family, c, chain, packed, k, X, left, invert, ref, near_k, lo, hi,
-                      revolute_k, limits, values, periodic, poses, free, out_q, out_held,
+                      revolute_k, limits, values, periodic, poses, free, links, kinds,
+                      modified, base, tool, arm_lower, arm_upper, out_q, out_held,
                       out_distance, out_code, out_converged, out_error, i * CHUNK,
                       min(N, (i + 1) * CHUNK))
 
@@ -426,18 +569,21 @@ _failed = False
 def kernel() -> Any:
     """The compiled (batch, range) searches, or None where numba is missing or disabled
     (or the closed forms' kernels are)."""
-    global _compiled, _failed, _candidates
+    global _compiled, _failed, _candidates, _newton
     if _compiled is not None or _failed:
         return _compiled
-    if _kernels.numba_module() is None or closed_form_compiled.kernel() is None:
+    if _kernels.numba_module() is None or closed_form_compiled.kernel() is None \
+            or numeric_compiled.polish_kernel() is None:
         _failed = True
         return None
-    _candidates = closed_form_compiled._candidates  # the compiled dispatcher
+    _candidates = closed_form_compiled._candidates  # the compiled dispatchers
+    _newton = numeric_compiled.polish_kernel()
     _drop_stale_cache()
     namespace = globals()
     helpers = compile_functions(namespace, ("_reaches", "_check", "_evaluate", "_keep",
                                             "_keep_checked", "_on_branch", "_on_branch_checked",
-                                            "_grid_distance", "_neighbour"))
+                                            "_grid_distance", "_neighbour", "_determinant",
+                                            "_tangent", "_polish"))
     single = compile_functions(namespace, ("_search_range",), nogil=True)
     batch = compile_functions(namespace, ("_search_batch",), nogil=True, parallel=True)
     if helpers is None or single is None or batch is None:  # pragma: no cover
@@ -448,12 +594,14 @@ def kernel() -> Any:
 
 
 def _drop_stale_cache() -> None:
-    """Remove numba's cache of this module where it is older than the closed forms'
-    kernels it compiles in: numba keys a cached function on its own file only, and these
-    embed ``_candidates`` of :mod:`dhkin.ik.closed_form.compiled`."""
+    """Remove numba's cache of this module where it is older than the kernels of other
+    modules it compiles in: numba keys a cached function on its own file only, and these
+    embed ``_candidates`` of :mod:`dhkin.ik.closed_form.compiled` and the Newton loop of
+    :mod:`dhkin.ik.numeric.compiled`."""
     source = Path(__file__)
     try:
-        stamp = Path(closed_form_compiled.__file__).stat().st_mtime
+        stamp = max(Path(module.__file__).stat().st_mtime  # type: ignore[arg-type]
+                    for module in (closed_form_compiled, numeric_compiled))
     except OSError:  # pragma: no cover
         return
     for directory in _kernels._cache_directories(source):
@@ -469,15 +617,17 @@ def _drop_stale_cache() -> None:
 def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, k: int,
         X: FloatArray, left: bool, invert: bool, ref: FloatArray, near_k: FloatArray,
         lo: float, hi: float, revolute_k: bool, limits: bool, values: FloatArray,
-        periodic: bool, poses: FloatArray, free: npt.NDArray[np.int64]
+        periodic: bool, poses: FloatArray, free: npt.NDArray[np.int64], arm: Any,
+        arm_lower: FloatArray, arm_upper: FloatArray
         ) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64],
                    npt.NDArray[np.bool_], FloatArray]:
     """The search for poses ``X`` (N, 4, 4) (see the module): the free chain's values
     (N, 6), the locked value (N,), the distance to q_near (N,; inf: none found), the
     branch code (N,) of the nearest solution of each pose, (N,) whether it is the
-    minimum a Brent search converged to inside its bracket, and (N,) the arm's pose error
-    there against ``poses`` (N, 4, 4) (NaN where none), the chain's joint j being the
-    arm's ``free[j]`` (0-based)."""
+    minimum a Brent search converged to inside its bracket (else it was polished, with
+    the arm's :func:`dhkin.ik.polish.polish_constants` ``arm`` and its limits
+    ``arm_lower``/``arm_upper``), and (N,) the arm's pose error there against ``poses``
+    (N, 4, 4) (NaN where none), the chain's joint j being the arm's ``free[j]`` (0-based)."""
     batch, single = kernel()
     N = X.shape[0]
     out_q = np.empty((N, 6))
@@ -488,7 +638,8 @@ def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, 
     out_error = np.empty(N)
     args = (family, consts, chain, packed, k, np.ascontiguousarray(X), left, invert,
             np.ascontiguousarray(ref), np.ascontiguousarray(near_k), lo, hi, revolute_k,
-            limits, values, periodic, np.ascontiguousarray(poses), free, out_q, out_held,
+            limits, values, periodic, np.ascontiguousarray(poses), free, arm.links, arm.kinds,
+            arm.modified, arm.base, arm.tool, arm_lower, arm_upper, out_q, out_held,
             out_distance, out_code, out_converged, out_error)
     if N > CHUNK:
         batch(*args)
