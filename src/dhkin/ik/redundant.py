@@ -275,8 +275,7 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
         plan = closed_form.plan_of(chain)
     except NoClosedFormError:
         return None
-    N, n = poses.shape[0], robot.n
-    fast = closed_form.compiled_plan(chain, plan, N * values.size) \
+    fast = closed_form.compiled_plan(chain, plan, poses.shape[0] * values.size) \
         if plan.deviation <= EXACT_TOL else None
     if fast is None:
         return None
@@ -284,30 +283,16 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
 
     if kernels.kernel() is None:  # pragma: no cover - the closed forms' kernels run
         return None
-    from dhkin.ik import locked
-
-    setup = _search_setup(robot, k, part, limits)
-    (base_inverse, tool_inverse, free, free_columns, lower, upper, revolute, periodic, arm,
-     arm_lower, arm_upper) = setup
+    (base_inverse, tool_inverse, _, free_columns, lower, upper, revolute, periodic, arm,
+     arm_lower, arm_upper) = _search_setup(robot, k, part, limits)
     # the chain's target is X A_k(v)^{+-1} or A_k(v)^{+-1} X, X = base^-1 T tool^-1 (or its
-    # inverse for a chain run from the tool)
-    if N == 1:  # one pose: (4, 4) products and inverse
-        X = base_inverse @ poses[0] @ tool_inverse
-        X = (locked._inverse(X) if part.inverted else X)[None]
-    else:
-        X = base_inverse @ poses @ tool_inverse
-        if part.inverted:
-            X = locked._inverse(X)
-    q_chain, held, distance, codes, _, error = kernels.run(
-        fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
-        (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
-        lower, upper, revolute, limits, values, periodic, poses, free_columns, arm,
-        arm_lower, arm_upper)  # 3. polished there where no search converged to the answer
-    found = np.isfinite(distance)
-    q = np.empty((N, n))
-    q[:, free] = q_chain
-    q[:, k - 1] = held
-    q[~found] = np.nan
+    # inverse for a chain run from the tool), made per pose in the kernel; 3. the polish
+    # there where no search converged to the answer
+    q, distance, codes, _, error = kernels.run(
+        fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, poses,
+        base_inverse, tool_inverse, part.inverted, (k == robot.n) == part.inverted,
+        not part.inverted, near, lower, upper, revolute, limits, values, periodic,
+        free_columns, arm, arm_lower, arm_upper)
     by_code = closed_form._prepared(chain, plan.tol).by_code
     return q, distance, lambda i: by_code[int(codes[i])], error
 

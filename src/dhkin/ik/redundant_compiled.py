@@ -7,8 +7,9 @@ target is the pose with the locked link folded out (:func:`dhkin.ik.locked.fold`
 
 .. math:: X\, A_k(v)^{\pm 1} \quad\text{or}\quad A_k(v)^{\pm 1} X,
 
-with ``X`` computed once per pose (:func:`dhkin.ik.redundant._compiled_nearest`) and
-:math:`A_k(v)` (3.10, or Craig's) built from the arm's packed chain here. Per pose:
+with :math:`X = \text{base}^{-1}\, T\, \text{tool}^{-1}` (or its inverse, for a chain run
+from the tool) computed once per pose and :math:`A_k(v)` (3.10, or Craig's) built from
+the arm's packed chain here. Per pose:
 
 1. every solution at each of the G values of the grid, wrapped into the limits as the
    closed form wraps them, checked by the chain's forward kinematics, and its distance
@@ -91,11 +92,12 @@ _newton: Any = None  # the compiled loop of dhkin.ik.polish.newton_polish, bound
 
 
 def _evaluate(v: float, eager: bool, family: int, c: Any, chain: Any, packed: Any, k: int,
-              X: Any, n: int, left: bool, invert: bool, ref: Any, near_k: float, lo: float,
+              X: Any, left: bool, invert: bool, ref: Any, near_k: float, lo: float,
               hi: float, revolute_k: bool, limits: bool, revolute: Any, tgt: Any, cand: Any,
               valid: Any, codes: Any, dist: Any, checked: Any
               ) -> float:  # pragma: no cover - compiled by numba
-    """Every solution of pose ``n`` with joint ``k`` (0-based) locked at v: the chain's
+    """Every solution of the pose with joint ``k`` (0-based) locked at v, ``X`` its top
+    three rows (12,) with base and tool folded out (see the module): the chain's
     values into ``cand`` (8, 6), their distance to q_near into ``dist`` (8,) (inf where
     there is none, or outside the limits); returns the locked value as held (wrapped).
     ``eager``: each solution checked by the chain's forward kinematics here; else only
@@ -112,9 +114,7 @@ def _evaluate(v: float, eager: bool, family: int, c: Any, chain: Any, packed: An
     A = (f[0], f[3], f[6], f[9], f[1], f[4], f[7], f[10], f[2], f[5], f[8], f[11])
     if invert:
         A = inverse(A)
-    Y = (X[n, 0, 0], X[n, 0, 1], X[n, 0, 2], X[n, 0, 3], X[n, 1, 0], X[n, 1, 1], X[n, 1, 2],
-         X[n, 1, 3], X[n, 2, 0], X[n, 2, 1], X[n, 2, 2], X[n, 2, 3])
-    P = transform_product(A, Y) if left else transform_product(Y, A)
+    P = transform_product(A, X) if left else transform_product(X, A)
     for i in range(3):
         for j in range(4):
             tgt[0, i, j] = P[4 * i + j]
@@ -343,20 +343,22 @@ def _polish(q: Any, near: Any, poses: Any, n: int, packed: Any, links: Any, kind
     return True
 
 
-def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
-                  invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
-                  limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, poses: Any,
+                  base_inverse: Any, tool_inverse: Any, inverted: bool, left: bool,
+                  invert: bool, near: Any, lo: float, hi: float, revolute_k: bool,
+                  limits: bool, values: Any, periodic: bool, free: Any,
                   links: Any, kinds: Any, modified: bool, base: Any, tool: Any,
-                  arm_lower: Any, arm_upper: Any,
-                  out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
+                  arm_lower: Any, arm_upper: Any, out_q: Any, out_distance: Any, out_code: Any,
                   out_converged: Any, out_error: Any, start: int, stop: int
                   ) -> None:  # pragma: no cover - compiled by numba
-    """Poses start..stop-1: the nearest solution (the chain's values ``out_q`` (N, 6), the
-    locked value ``out_held``, its distance and branch code), or an infinite distance;
-    polished (:func:`_polish`, with the arm's ``links`` .. ``tool`` and limits
-    ``arm_lower``/``arm_upper``) where no search converged to it (``out_converged``
-    False); ``out_error`` the arm's pose error there (its forward kinematics against
-    ``poses``, the chain's joint j being the arm's ``free[j]``)."""
+    """Poses start..stop-1 of ``poses`` (N, 4, 4), ``near`` (N, 7) the arm's q_near: the
+    nearest solution (the arm's q ``out_q`` (N, 7), its distance and branch code), or an
+    infinite distance and NaN; polished (:func:`_polish`, with the arm's ``links`` ..
+    ``tool`` and limits ``arm_lower``/``arm_upper``) where no search converged to it
+    (``out_converged`` False); ``out_error`` the arm's pose error there (its forward
+    kinematics against ``poses``). The chain's joint j is the arm's ``free[j]``, its
+    target folds out ``base_inverse`` and ``tool_inverse`` (4, 4), inverted where
+    ``inverted`` (a chain run from the tool)."""
     G = values.shape[0]
     step = values[1] - values[0]
     tgt = np.zeros((1, 4, 4))
@@ -381,14 +383,28 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
     tangent = np.empty(7)
     minor = np.empty((6, 6))
     ends = np.empty((CANDIDATES, 2), dtype=np.int64)
+    r = np.empty(6)
     for j in range(6):
         revolute[j] = c[_REV + j] > 0.5
+    B = (base_inverse[0, 0], base_inverse[0, 1], base_inverse[0, 2], base_inverse[0, 3],
+         base_inverse[1, 0], base_inverse[1, 1], base_inverse[1, 2], base_inverse[1, 3],
+         base_inverse[2, 0], base_inverse[2, 1], base_inverse[2, 2], base_inverse[2, 3])
+    E = (tool_inverse[0, 0], tool_inverse[0, 1], tool_inverse[0, 2], tool_inverse[0, 3],
+         tool_inverse[1, 0], tool_inverse[1, 1], tool_inverse[1, 2], tool_inverse[1, 3],
+         tool_inverse[2, 0], tool_inverse[2, 1], tool_inverse[2, 2], tool_inverse[2, 3])
     for n in range(start, stop):
         best[0], best[1], best[2], best[3] = np.inf, np.nan, 0.0, 0.0
         for j in range(6):
             best_q[j] = np.nan
-        r = ref[n]
-        args = (family, c, chain, packed, k, X, n, left, invert, r, near_k[n], lo, hi,
+            r[j] = near[n, free[j]]
+        nk = near[n, k]
+        T = (poses[n, 0, 0], poses[n, 0, 1], poses[n, 0, 2], poses[n, 0, 3],
+             poses[n, 1, 0], poses[n, 1, 1], poses[n, 1, 2], poses[n, 1, 3],
+             poses[n, 2, 0], poses[n, 2, 1], poses[n, 2, 2], poses[n, 2, 3])
+        X = transform_product(transform_product(B, T), E)
+        if inverted:
+            X = inverse(X)
+        args = (family, c, chain, packed, k, X, left, invert, r, nk, lo, hi,
                 revolute_k, limits, revolute, tgt, cand, valid, codes, dist, checked)
         # 1. the grid
         for g in range(G):
@@ -414,9 +430,9 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
             for _walk in range(G):
                 grid_d[g0, s0] = np.inf  # taken
                 fl, sl, gl = _neighbour(grid_q, grid_held, g0 - 1, s0, g0, G, periodic, r,
-                                        near_k[n], cand, dist, anchor)
+                                        nk, cand, dist, anchor)
                 fr, sr, gr = _neighbour(grid_q, grid_held, g0 + 1, s0, g0, G, periodic, r,
-                                        near_k[n], cand, dist, anchor)
+                                        nk, cand, dist, anchor)
                 w, fw, v, fv = x - step, fl, x + step, fr
                 if fl < fx and fl <= fr:
                     g0, s0, x, fx = gl, sl, x - step, fl
@@ -511,11 +527,11 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                 best[3] = 1.0 if ended and best[0] == fx else 0.0
         out_converged[n] = best[3] == 1.0
         out_code[n] = np.int64(best[2])
+        for j in range(7):
+            arm_near[j] = near[n, j]
         for j in range(6):
             arm_q[free[j]] = best_q[j]
-            arm_near[free[j]] = r[j]
         arm_q[k] = best[1]
-        arm_near[k] = near_k[n]
         # 4. polished along the self-motion where no search converged to it
         if best[0] < np.inf and best[3] != 1.0 and _polish(
                 arm_q, arm_near, poses, n, packed, links, kinds, modified, base, tool,
@@ -526,9 +542,8 @@ def _search_range(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, 
                 total += (arm_q[j] - arm_near[j]) ** 2
             best[0] = math.sqrt(total)
         out_distance[n] = best[0]
-        out_held[n] = arm_q[k]
-        for j in range(6):
-            out_q[n, j] = arm_q[free[j]]
+        for j in range(7):
+            out_q[n, j] = arm_q[j] if best[0] < np.inf else np.nan
         out_error[n] = np.nan
         if best[0] < np.inf:  # the arm's own forward kinematics at the answer
             state = base_frame(packed)
@@ -543,22 +558,22 @@ CHUNK = 16
 """Poses per task of the parallel batch loop (a pose costs a few hundred closed forms)."""
 
 
-def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, X: Any, left: bool,
-                  invert: bool, ref: Any, near_k: Any, lo: float, hi: float, revolute_k: bool,
-                  limits: bool, values: Any, periodic: bool, poses: Any, free: Any,
+def _search_batch(family: int, c: Any, chain: Any, packed: Any, k: int, poses: Any,
+                  base_inverse: Any, tool_inverse: Any, inverted: bool, left: bool,
+                  invert: bool, near: Any, lo: float, hi: float, revolute_k: bool,
+                  limits: bool, values: Any, periodic: bool, free: Any,
                   links: Any, kinds: Any, modified: bool, base: Any, tool: Any,
-                  arm_lower: Any, arm_upper: Any,
-                  out_q: Any, out_held: Any, out_distance: Any, out_code: Any,
+                  arm_lower: Any, arm_upper: Any, out_q: Any, out_distance: Any, out_code: Any,
                   out_converged: Any, out_error: Any) -> None:  # pragma: no cover - numba
     """All poses, in chunks spread over the threads."""
-    N = X.shape[0]
+    N = poses.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     for i in prange(chunks):
-        _search_range(family, c, chain, packed, k, X, left, invert, ref, near_k, lo, hi,
-                      revolute_k, limits, values, periodic, poses, free, links, kinds,
-                      modified, base, tool, arm_lower, arm_upper, out_q, out_held,
-                      out_distance, out_code, out_converged, out_error, i * CHUNK,
-                      min(N, (i + 1) * CHUNK))
+        _search_range(family, c, chain, packed, k, poses, base_inverse, tool_inverse,
+                      inverted, left, invert, near, lo, hi, revolute_k, limits, values,
+                      periodic, free, links, kinds, modified, base, tool, arm_lower,
+                      arm_upper, out_q, out_distance, out_code, out_converged, out_error,
+                      i * CHUNK, min(N, (i + 1) * CHUNK))
 
 
 prange = range  # numba.prange once compiled
@@ -615,34 +630,35 @@ def _drop_stale_cache() -> None:
 
 
 def run(family: int, consts: FloatArray, chain: FloatArray, packed: FloatArray, k: int,
-        X: FloatArray, left: bool, invert: bool, ref: FloatArray, near_k: FloatArray,
-        lo: float, hi: float, revolute_k: bool, limits: bool, values: FloatArray,
-        periodic: bool, poses: FloatArray, free: npt.NDArray[np.int64], arm: Any,
-        arm_lower: FloatArray, arm_upper: FloatArray
-        ) -> tuple[FloatArray, FloatArray, FloatArray, npt.NDArray[np.int64],
-                   npt.NDArray[np.bool_], FloatArray]:
-    """The search for poses ``X`` (N, 4, 4) (see the module): the free chain's values
-    (N, 6), the locked value (N,), the distance to q_near (N,; inf: none found), the
-    branch code (N,) of the nearest solution of each pose, (N,) whether it is the
-    minimum a Brent search converged to inside its bracket (else it was polished, with
-    the arm's :func:`dhkin.ik.polish.polish_constants` ``arm`` and its limits
-    ``arm_lower``/``arm_upper``), and (N,) the arm's pose error there against ``poses``
-    (N, 4, 4) (NaN where none), the chain's joint j being the arm's ``free[j]`` (0-based)."""
+        poses: FloatArray, base_inverse: FloatArray, tool_inverse: FloatArray, inverted: bool,
+        left: bool, invert: bool, near: FloatArray, lo: float, hi: float, revolute_k: bool,
+        limits: bool, values: FloatArray, periodic: bool, free: npt.NDArray[np.int64],
+        arm: Any, arm_lower: FloatArray, arm_upper: FloatArray
+        ) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int64], npt.NDArray[np.bool_],
+                   FloatArray]:
+    """The search for ``poses`` (N, 4, 4) from the arm's ``near`` (N, 7) (see the module):
+    the arm's configuration (N, 7; NaN where none was found), its distance to q_near (N,;
+    inf: none), the branch code (N,) of the locked-joint solution it is (or was polished
+    from), (N,) whether it is the minimum a Brent search converged to inside its bracket
+    (else it was polished, with the arm's :func:`dhkin.ik.polish.polish_constants`
+    ``arm`` and its limits ``arm_lower``/``arm_upper``), and (N,) the arm's pose error
+    there (NaN where none). Joint ``k`` (0-based) is swept, the chain's joint j is the
+    arm's ``free[j]``; its targets fold out ``base_inverse`` and ``tool_inverse``, and are
+    inverted where ``inverted`` (a chain run from the tool)."""
     batch, single = kernel()
-    N = X.shape[0]
-    out_q = np.empty((N, 6))
-    out_held = np.empty(N)
+    N = poses.shape[0]
+    out_q = np.empty((N, 7))
     out_distance = np.empty(N)
     out_code = np.empty(N, dtype=np.int64)
     out_converged = np.empty(N, dtype=np.bool_)
     out_error = np.empty(N)
-    args = (family, consts, chain, packed, k, np.ascontiguousarray(X), left, invert,
-            np.ascontiguousarray(ref), np.ascontiguousarray(near_k), lo, hi, revolute_k,
-            limits, values, periodic, np.ascontiguousarray(poses), free, arm.links, arm.kinds,
-            arm.modified, arm.base, arm.tool, arm_lower, arm_upper, out_q, out_held,
-            out_distance, out_code, out_converged, out_error)
+    args = (family, consts, chain, packed, k, np.ascontiguousarray(poses), base_inverse,
+            tool_inverse, inverted, left, invert, np.ascontiguousarray(near), lo, hi,
+            revolute_k, limits, values, periodic, free, arm.links, arm.kinds, arm.modified,
+            arm.base, arm.tool, arm_lower, arm_upper, out_q, out_distance, out_code,
+            out_converged, out_error)
     if N > CHUNK:
         batch(*args)
     else:
         single(*args, 0, N)
-    return out_q, out_held, out_distance, out_code, out_converged, out_error
+    return out_q, out_distance, out_code, out_converged, out_error
