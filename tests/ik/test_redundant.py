@@ -250,3 +250,33 @@ def test_reported_error_and_limit_flags_are_those_of_the_answer(name, limits):
     assert isinstance(one, IKResult)
     np.testing.assert_allclose(one.error, pose_distance(robot.fk(one.q), T[rows[0]]),
                                atol=1e-12)
+
+
+@pytest.mark.parametrize(("name", "limits"), [("panda", True), ("gen3", False)])
+def test_numerical_answer_is_the_numerical_solvers(name, limits):
+    """Step 4 compares with the numerical solver's own answer: its q, error, limit flags
+    and, for a pose out of reach, its reason, one pose and a batch (whose restarts are
+    the batch's own)."""
+    from dhkin.ik.redundant import _numeric_answer
+
+    robot = models.get(name)
+    T, near = _cases(robot, 11, 6)
+    T[-1, :3, 3] += 5.0  # out of reach
+    batch = numeric.solve(robot, T, q_near=near, limits=limits)
+    cases = [(_numeric_answer(robot, T[i:i + 1], near[i:i + 1], limits),
+              [numeric.solve(robot, T[i], q_near=near[i], limits=limits)])
+             for i in range(len(T))]
+    cases.append((_numeric_answer(robot, T, near, limits), [batch[i] for i in range(len(T))]))
+    for answer, results in cases:
+        for i, result in enumerate(results):
+            assert answer.found[i] == (len(result) == 1)
+            if len(result):
+                np.testing.assert_array_equal(answer.q[i], result.q[0])
+                assert answer.error[i] == result.error[0]
+                assert answer.within_limits[i] == result.within_limits[0]
+                assert answer.reason(i) == ""
+            else:
+                assert np.isnan(answer.q[i]).all()
+                assert answer.reason(i) == result.reason
+                assert result.reason
+    assert not cases[-1][0].found[-1]

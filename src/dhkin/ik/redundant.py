@@ -133,8 +133,6 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
             ) -> IKResult | IKBatchResult:
     """The configuration nearest to ``q_near`` (Euclidean in joint space) among all that
     reach ``T`` (4, 4) or (N, 4, 4), checked and rigid; ``q_near`` (n,) or (N, n)."""
-    from dhkin.ik import numeric
-
     single = T.ndim == 2
     poses = T[None] if single else T
     N, n = poses.shape[0], robot.n
@@ -156,10 +154,9 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         return _nearest_one(robot, T, near[0], limits, k, G, best[0],
                             float(best_distance[0]), label,
                             None if found_error is None else float(found_error[0]))
-    answer = numeric.solve(robot, poses, q_near=near, limits=limits)
-    assert isinstance(answer, IKBatchResult)
-    q_numeric = answer.q[:, 0] if answer.q.shape[1] else np.full((N, n), np.nan)
-    numeric_distance = np.where(answer.count > 0, joint_distance(q_numeric, near), np.inf)
+    answer = _numeric_answer(robot, poses, near, limits)
+    q_numeric = answer.q
+    numeric_distance = np.where(answer.found, joint_distance(q_numeric, near), np.inf)
     use_numeric = numeric_distance < best_distance
     q = np.where(use_numeric[:, None], q_numeric, best)
     ok = np.isfinite(np.minimum(best_distance, numeric_distance))
@@ -167,20 +164,17 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses),
                          np.nan)
     else:  # the errors the compiled search and the numerical solver measured
-        numeric_error = answer.error[:, 0] if answer.q.shape[1] else np.full(N, np.nan)
-        error = np.where(ok, np.where(use_numeric, numeric_error, found_error), np.nan)
+        error = np.where(ok, np.where(use_numeric, answer.error, found_error), np.nan)
     if limits and found_error is not None:  # the search keeps only solutions inside them
-        numeric_inside = answer.within_limits[:, 0] if answer.q.shape[1] \
-            else np.zeros(N, dtype=bool)
-        inside = ok & np.where(use_numeric, numeric_inside, True)
+        inside = ok & np.where(use_numeric, answer.within_limits, True)
     else:
         inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
     branch = _Branches(label, use_numeric, ok)
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
 
     def explain(i: int) -> str:
-        return answer.reason[i] or f"no configuration reaches the pose at any of {G} values " \
-            f"of q{k}."
+        return answer.reason(i) or f"no configuration reaches the pose at any of {G} " \
+            f"values of q{k}."
 
     return IKBatchResult(q=np.where(ok[:, None], q, np.nan)[:, None], valid=ok[:, None],
                          branches=branch, method=described, error=error[:, None],
@@ -195,19 +189,16 @@ def _nearest_one(robot: Robot, T: FloatArray, near: FloatArray, limits: bool, k:
     ``best`` (n,) at ``best_distance`` (inf: none) and its pose error (None: not
     measured): the numerical solver's answer instead where it is nearer, in plain
     floats rather than arrays of one."""
-    from dhkin.ik import numeric
-
-    answer = numeric.solve(robot, T, q_near=near, limits=limits)
-    assert isinstance(answer, IKResult)
-    numeric_distance = float(joint_distance(answer.q[0], near)) if len(answer) else np.inf
+    answer = _numeric_answer(robot, T[None], near[None], limits)
+    numeric_distance = float(joint_distance(answer.q[0], near)) if answer.found[0] else np.inf
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
     if numeric_distance < best_distance:
         return IKResult._from_solver(
-            answer.q[:1].copy(), ((),), f"{described}; the numerical solver's answer was "
-            "nearer", answer.error[:1].copy(), answer.within_limits[:1].copy())
+            answer.q[:1], ((),), f"{described}; the numerical solver's answer was nearer",
+            answer.error[:1], answer.within_limits[:1])
     if not best_distance < np.inf:
         return IKResult(q=np.zeros((0, robot.n)), method=described,
-                        reason=answer.reason or "no configuration reaches the pose at any "
+                        reason=answer.reason(0) or "no configuration reaches the pose at any "
                         f"of {G} values of q{k}.")
     q = best[None].copy()
     error = pose_distance(robot.fk(q), T[None]) if found_error is None \
@@ -220,6 +211,56 @@ def _nearest_one(robot: Robot, T: FloatArray, near: FloatArray, limits: bool, k:
     return IKResult._from_solver(
         q, (branch,), f"{described}: q{k} = {best[k - 1]:.6g} on branch "
         f"{'/'.join(branch) or '-'}", error, inside)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Answer:
+    """The numerical solver's answer from q_near for N poses (step 4 of the module)."""
+
+    q: FloatArray
+    """(N, n) its solution, NaN where it found none."""
+    found: np.ndarray
+    """(N,) whether it found one."""
+    error: FloatArray
+    """(N,) the pose error of each [m + rad], NaN where none."""
+    within_limits: np.ndarray
+    """(N,) whether each lies within the joint limits."""
+    reason: Callable[[int], str]
+    """Why pose i has none, as the solver says it ("" where it has one)."""
+
+
+def _numeric_answer(robot: Robot, poses: FloatArray, near: FloatArray, limits: bool
+                    ) -> _Answer:
+    """:func:`dhkin.ik.numeric.solve` of ``poses`` (N, 4, 4) from ``near`` (N, n) with its
+    defaults, one solution each: its iteration (``_run``) and wrapping
+    (``_wrap_into_limits``), and its reason where it found none, as the solver's result
+    has them, without the singularity report of its results (an SVD of the Jacobian of
+    each answer; the nearest's result does not carry it): the same q, errors and limit
+    flags, in about half the time of one pose's call."""
+    from dhkin.ik import numeric
+
+    N = poses.shape[0]
+    options = numeric._Options.parse(
+        numeric.DEFAULT_TOL, None, numeric.DEFAULT_ITERATIONS, numeric.DEFAULT_RESTARTS, 1,
+        numeric.DEFAULT_DISTINCT, 0, "auto", N)
+    start = np.array(near, dtype=float)  # the iteration may write into it
+    outcome = numeric._run(robot, poses, start, limits, options)
+    q = numeric._wrap_into_limits(outcome.found, numeric._chain(robot), robot.qlim,
+                                  limits)[:, 0]
+    found = outcome.count > 0
+    inside = found if limits else found & np.all((q >= robot.qlim[0]) & (q <= robot.qlim[1]),
+                                                 axis=-1)
+    q.setflags(write=False)
+    inside.setflags(write=False)
+    error = outcome.found_error[:, 0]
+    error.setflags(write=False)
+
+    def reason(i: int) -> str:
+        if found[i]:
+            return ""
+        return numeric._failure_reason(robot, outcome, poses[i], i, options, limits)
+
+    return _Answer(q, found, error, inside, reason)
 
 
 def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, poses: FloatArray,
