@@ -40,9 +40,15 @@ on the move from ``q_seed``) and a T-perturbation rescue at degenerate poses.
 Poses come from random q inside the joint limits with the locked joint at its value.
 Times are the best of three runs; the machine may be shared (the load is printed).
 Each is also given as a multiple of EAIK's PUMA 560 call measured in the same run (the
-yardstick the targets of issue 18 are set in).
+yardstick the targets of issue 18 are set in). The locked-joint batch rows also say how
+many of the batch's poses the closed form's compiled kernel hands to its NumPy reference
+(delicate: two solutions within its margin), time the batch without them, and give
+dhkin's batch as a multiple of EAIK's ``IK_batched`` (one thread). ``--threads 1`` runs
+dhkin's compiled kernels on one thread (``numba.set_num_threads``), as EAIK's batch row
+runs; with ``--cpu`` the CPU time of every thread counts.
 
-Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000] [--cpu]``
+Usage: ``python benchmarks/ik_seven.py [--batch 1000] [--single 200] [--cases 1000] [--cpu]
+[--threads N]``
 """
 
 from __future__ import annotations
@@ -125,7 +131,7 @@ def worst(robot: dhkin.Robot, q: np.ndarray, T: np.ndarray) -> float:
 
 def bench_dhkin(robot, T, single, label, **options):
     """dhkin ``robot.ik(T, **options)``, one pose per call and one call for a batch: two
-    rows, ``label`` naming the call."""
+    rows, ``label`` naming the call; the batch's time per pose [us] in :data:`BATCH`."""
     robot.ik(T[0], **options)
     robot.ik(T[:50], **options)  # compile and cache
     lines = []
@@ -138,6 +144,7 @@ def bench_dhkin(robot, T, single, label, **options):
                      np.mean([len(r) for r in results]), worst(robot, q, targets),
                      results[0].method[:60]))
     elapsed, batch = best_time(lambda: robot.ik(T, **options), len(T))
+    BATCH[0] = elapsed * 1e6
     rows = np.nonzero(batch.valid)
     lines.append(row(f"dhkin same, batch of {len(T)}", elapsed * 1e6, float(batch.count.mean()),
                      worst(robot, batch.q[rows], T[rows[0]])))
@@ -145,11 +152,38 @@ def bench_dhkin(robot, T, single, label, **options):
 
 
 def bench_locked(robot, T, k, value, single):
-    """:func:`bench_dhkin` with joint ``k`` locked at ``value``."""
-    return bench_dhkin(robot, T, single, f"ik(T, fixed={{{k}: {value}}})", fixed={k: value})
+    """:func:`bench_dhkin` with joint ``k`` locked at ``value``, and the batch again without
+    its delicate poses (:func:`delicate`): the rows, and the two batches' times per pose."""
+    lines = bench_dhkin(robot, T, single, f"ik(T, fixed={{{k}: {value}}})", fixed={k: value})
+    hard = delicate(robot, T, k, value)
+    clean = T[~hard]
+    elapsed, _ = best_time(lambda: robot.ik(clean, fixed={k: value}), len(clean))
+    lines.append(row(f"dhkin same, {len(clean)} not delicate", elapsed * 1e6, float("nan"),
+                     float("nan"), f"{int(hard.sum())} of {len(T)} delicate (closed form's "
+                     "NumPy redo)"))
+    return lines, (BATCH[0], elapsed * 1e6)
 
 
-def bench_eaik(robot, T, k, value, single):
+BATCH = [float("nan")]
+"""The time per pose [us] of :func:`bench_dhkin`'s last batch."""
+
+
+def delicate(robot, T, k, value):
+    """(N,) the poses that the closed form's compiled kernel leaves to its NumPy reference
+    (two solutions within its margin, a singular pose), with joint k locked at ``value``."""
+    from dhkin.ik import closed_form, locked
+
+    part = locked.fold(robot, {k: np.array(value)})
+    plan = closed_form.plan_of(part.chain)
+    fast = closed_form.compiled_plan(part.chain, plan, len(T))
+    if fast is None:
+        return np.zeros(len(T), dtype=bool)
+    return closed_form._kernels().run(*fast, locked._solve_frame(part, T), None, True).delicate
+
+
+def bench_eaik(robot, T, k, value, single, batches=None):
+    """EAIK's locked-joint solver, per pose and batched; ``batches`` (dhkin's batch per
+    pose [us], all poses and those not delicate) given, the batch row says their ratios."""
     try:
         from eaik.IK_HP import HPRobot
     except ImportError:
@@ -174,7 +208,10 @@ def bench_eaik(robot, T, k, value, single):
     lines = [row("EAIK IK(T) per pose (C++), locked", elapsed * 1e6,
                  np.mean([len(e) for e in exact]), worst(robot, q, targets))]
     elapsed, _ = best_time(lambda: solver.IK_batched(T_e, 1), len(T))
-    lines.append(row("EAIK IK_batched (1 thread)", elapsed * 1e6, float("nan"), float("nan")))
+    eaik = elapsed * 1e6
+    note = "" if batches is None else (f"dhkin's batch {batches[0] / eaik:.2f}x of it, "
+                                       f"without the delicate poses {batches[1] / eaik:.2f}x")
+    lines.append(row("EAIK IK_batched (1 thread)", eaik, float("nan"), float("nan"), note))
     return lines
 
 
@@ -279,8 +316,14 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=1000)
     parser.add_argument("--cpu", action="store_true",
                         help="time by CPU time (process_time), not the wall clock")
+    parser.add_argument("--threads", type=int, default=0,
+                        help="threads of dhkin's compiled kernels (numba); 0: numba's default")
     args = parser.parse_args()
     CPU[0] = args.cpu
+    if args.threads:
+        import numba
+
+        numba.set_num_threads(args.threads)
     dhkin.compile(["closed-form", "numeric"])  # steady state: compiled kernels at every size (issue 15's rule
     # would keep small calls on NumPy in a fresh process)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs "
@@ -295,9 +338,10 @@ def main() -> None:
         T = robot.fk(q_locked[:args.batch])
         print(f"{name}, q{k} locked at {value} (joint limits removed, as EAIK has none)")
         free = unlimited(robot)
-        for line in bench_locked(free, T, k, value, args.single):
+        lines, batches = bench_locked(free, T, k, value, args.single)
+        for line in lines:
             print(line)
-        for line in bench_eaik(free, T, k, value, args.single):
+        for line in bench_eaik(free, T, k, value, args.single, batches):
             print(line)
         print(f"{name}, numerical and global nearest (within the joint limits)")
         rng = np.random.default_rng(1)
