@@ -262,3 +262,32 @@ def test_one_pose_frame_and_columns_are_the_batch_ones():
     for columns in ([5, 4, 3, 2, 1, 0], [6, 5, 4], [1, 2, 3], [0, 2, 3]):
         assert np.array_equal(rows[:, _as_slice(columns)], rows[:, columns])
     assert isinstance(_as_slice([5, 4, 3, 2, 1, 0]), slice)
+
+
+@pytest.mark.parametrize(("name", "k"), [("panda", 7), ("gen3", 1)])
+def test_one_pose_by_the_one_pose_kernel_is_the_general_paths(name, k, monkeypatch):
+    """One pose goes through the closed form's one-pose kernel where it applies; its
+    result is the general path's, field for field, with and without q_near and limits."""
+    from dhkin.ik import closed_form
+
+    robot = models.get(name)
+    rng = np.random.default_rng(5)
+    q = random_q(robot, rng, 12)
+    q[:, k - 1] = 0.3
+    T = robot.fk(q)
+    near = q + rng.normal(0.0, 0.2, q.shape)
+    cases = [(T[i], near[i] if i % 2 else None, i % 3 != 0) for i in range(len(T))]
+    fast = [robot.ik(pose, q_near=qn, limits=limits, fixed={k: 0.3})
+            for pose, qn, limits in cases]
+    calls = []
+    monkeypatch.setattr(closed_form, "solve_one",
+                        lambda *args, **kwargs: calls.append(args) or None)
+    for (pose, qn, limits), one in zip(cases, fast):
+        general = robot.ik(pose, q_near=qn, limits=limits, fixed={k: 0.3})
+        np.testing.assert_array_equal(one.q, general.q)
+        np.testing.assert_array_equal(one.error, general.error)
+        np.testing.assert_array_equal(one.within_limits, general.within_limits)
+        assert one.branches == general.branches
+        assert one.method == general.method
+        assert (one.singular, one.reason) == (general.singular, general.reason)
+    assert len(calls) == len(cases)  # the shortcut was on the way of every call

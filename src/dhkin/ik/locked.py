@@ -409,8 +409,9 @@ def _solve_chain(chain: Robot, target: FloatArray, near: Any, limits: bool, meth
                  options: dict[str, Any]) -> IKResult | IKBatchResult:
     """:func:`dhkin.ik.solve` of the free chain for ``target`` (L⁻¹ T R⁻¹ of a checked,
     rigid T: rigid itself): a chain with a closed form goes straight to it (as
-    :func:`dhkin.ik.solve` would, without checking the pose again), any other through
-    :func:`dhkin.ik.solve`."""
+    :func:`dhkin.ik.solve` would, without checking the pose again; one pose through its
+    one-pose kernel, :func:`dhkin.ik.closed_form.solve_one`, where that applies), any
+    other through :func:`dhkin.ik.solve`."""
     from dhkin.ik import closed_form
 
     if method != "numeric" and not options:
@@ -419,6 +420,11 @@ def _solve_chain(chain: Robot, target: FloatArray, near: Any, limits: bool, meth
         except NoClosedFormError:
             plan = None
         if plan is not None:
+            if target.ndim == 2 and check and structure_tol is None:
+                # one pose: the one-pose kernel where it applies (the same result)
+                one = closed_form.solve_one(chain, target, near, limits)
+                if one is not None:
+                    return one
             return closed_form.solve(chain, plan, target, near, limits, check)
     from dhkin.ik import solve as solve_chain
 
