@@ -136,7 +136,9 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
     single = T.ndim == 2
     poses = T[None] if single else T
     N, n = poses.shape[0], robot.n
-    near = np.broadcast_to(np.asarray(q_near, dtype=float).reshape(-1, n), (N, n))
+    near = q_near if type(q_near) is np.ndarray and q_near.shape == (N, n) \
+        and q_near.dtype == np.float64 else \
+        np.broadcast_to(np.asarray(q_near, dtype=float).reshape(-1, n), (N, n))
     k = sweep_joint(robot)
     assert k is not None
     values, swept = _grid_fold(robot, k, limits)
