@@ -242,9 +242,10 @@ def _numeric_answer(robot: Robot, poses: FloatArray, near: FloatArray, limits: b
     from dhkin.ik import numeric
 
     N = poses.shape[0]
-    options = numeric._Options.parse(
-        numeric.DEFAULT_TOL, None, numeric.DEFAULT_ITERATIONS, numeric.DEFAULT_RESTARTS, 1,
-        numeric.DEFAULT_DISTINCT, 0, "auto", N)
+    tol, orientation_tol, iterations, restarts, solutions, distinct, seed, kernel = \
+        _numeric_defaults()
+    options = numeric._Options.parse(tol, orientation_tol, iterations, restarts, solutions,
+                                     distinct, seed, kernel, N)
     start = np.array(near, dtype=float)  # the iteration may write into it
     outcome = numeric._run(robot, poses, start, limits, options)
     q = numeric._wrap_into_limits(outcome.found, numeric._chain(robot), robot.qlim,
@@ -263,6 +264,20 @@ def _numeric_answer(robot: Robot, poses: FloatArray, near: FloatArray, limits: b
         return numeric._failure_reason(robot, outcome, poses[i], i, options, limits)
 
     return _Answer(q, found, error, inside, reason)
+
+
+@functools.cache
+def _numeric_defaults() -> tuple[Any, ...]:
+    """The defaults of :func:`dhkin.ik.numeric.solve`'s options, in the order its
+    ``_Options.parse`` takes them (tol .. kernel)."""
+    import inspect
+
+    from dhkin.ik import numeric
+
+    parameters = inspect.signature(numeric.solve).parameters
+    return tuple(parameters[name].default for name in (
+        "tol", "orientation_tol", "iterations", "restarts", "solutions", "distinct", "seed",
+        "kernel"))
 
 
 def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, poses: FloatArray,
