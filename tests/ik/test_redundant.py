@@ -204,6 +204,34 @@ def test_stale_compiled_cache_is_dropped(tmp_path, monkeypatch):
     assert other.exists()
 
 
+def test_compiled_cache_older_than_the_numerical_kernels_is_dropped(tmp_path, monkeypatch):
+    """The compiled search embeds the numerical solver's compiled Newton loop (its polish):
+    its numba cache is removed where it is older than that module too."""
+    import os
+    from pathlib import Path
+
+    from dhkin import _kernels
+    from dhkin.ik import redundant_compiled
+    from dhkin.ik.closed_form import compiled as closed_form_compiled
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    (folder,) = _kernels._cache_directories(Path(redundant_compiled.__file__))
+    folder.mkdir(parents=True)
+    stamp = Path(closed_form_compiled.__file__).stat().st_mtime
+    numeric_source = tmp_path / "compiled.py"  # stands for dhkin/ik/numeric/compiled.py
+    numeric_source.write_text("")
+    os.utime(numeric_source, (stamp + 100.0, stamp + 100.0))
+    monkeypatch.setattr(redundant_compiled.numeric_compiled, "__file__", str(numeric_source))
+    old = folder / "redundant_compiled._polish-1.py311.nbi"
+    new = folder / "redundant_compiled._polish-1.py311.1.nbc"
+    for path, age in ((old, 10.0), (new, 110.0)):
+        path.write_text("")
+        os.utime(path, (stamp + age, stamp + age))
+    redundant_compiled._drop_stale_cache()
+    assert not old.exists()  # newer than the closed forms, older than the numerical kernels
+    assert new.exists()
+
+
 @pytest.mark.parametrize("name", ARMS)
 def test_compiled_search_with_base_and_tool(name):
     """A base and a tool fold into the search's per-pose factor (the Panda's chain run
