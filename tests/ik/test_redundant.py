@@ -204,6 +204,34 @@ def test_stale_compiled_cache_is_dropped(tmp_path, monkeypatch):
     assert other.exists()
 
 
+def test_compiled_cache_older_than_the_numerical_kernels_is_dropped(tmp_path, monkeypatch):
+    """The compiled search embeds the numerical solver's compiled Newton loop (its polish):
+    its numba cache is removed where it is older than that module too."""
+    import os
+    from pathlib import Path
+
+    from dhkin import _kernels
+    from dhkin.ik import redundant_compiled
+    from dhkin.ik.closed_form import compiled as closed_form_compiled
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    (folder,) = _kernels._cache_directories(Path(redundant_compiled.__file__))
+    folder.mkdir(parents=True)
+    stamp = Path(closed_form_compiled.__file__).stat().st_mtime
+    numeric_source = tmp_path / "compiled.py"  # stands for dhkin/ik/numeric/compiled.py
+    numeric_source.write_text("")
+    os.utime(numeric_source, (stamp + 100.0, stamp + 100.0))
+    monkeypatch.setattr(redundant_compiled.numeric_compiled, "__file__", str(numeric_source))
+    old = folder / "redundant_compiled._polish-1.py311.nbi"
+    new = folder / "redundant_compiled._polish-1.py311.1.nbc"
+    for path, age in ((old, 10.0), (new, 110.0)):
+        path.write_text("")
+        os.utime(path, (stamp + age, stamp + age))
+    redundant_compiled._drop_stale_cache()
+    assert not old.exists()  # newer than the closed forms, older than the numerical kernels
+    assert new.exists()
+
+
 @pytest.mark.parametrize("name", ARMS)
 def test_compiled_search_with_base_and_tool(name):
     """A base and a tool fold into the search's per-pose factor (the Panda's chain run
@@ -250,3 +278,33 @@ def test_reported_error_and_limit_flags_are_those_of_the_answer(name, limits):
     assert isinstance(one, IKResult)
     np.testing.assert_allclose(one.error, pose_distance(robot.fk(one.q), T[rows[0]]),
                                atol=1e-12)
+
+
+@pytest.mark.parametrize(("name", "limits"), [("panda", True), ("gen3", False)])
+def test_numerical_answer_is_the_numerical_solvers(name, limits):
+    """Step 4 compares with the numerical solver's own answer: its q, error, limit flags
+    and, for a pose out of reach, its reason, one pose and a batch (whose restarts are
+    the batch's own)."""
+    from dhkin.ik.redundant import _numeric_answer
+
+    robot = models.get(name)
+    T, near = _cases(robot, 11, 6)
+    T[-1, :3, 3] += 5.0  # out of reach
+    batch = numeric.solve(robot, T, q_near=near, limits=limits)
+    cases = [(_numeric_answer(robot, T[i:i + 1], near[i:i + 1], limits),
+              [numeric.solve(robot, T[i], q_near=near[i], limits=limits)])
+             for i in range(len(T))]
+    cases.append((_numeric_answer(robot, T, near, limits), [batch[i] for i in range(len(T))]))
+    for answer, results in cases:
+        for i, result in enumerate(results):
+            assert answer.found[i] == (len(result) == 1)
+            if len(result):
+                np.testing.assert_array_equal(answer.q[i], result.q[0])
+                assert answer.error[i] == result.error[0]
+                assert answer.within_limits[i] == result.within_limits[0]
+                assert answer.reason(i) == ""
+            else:
+                assert np.isnan(answer.q[i]).all()
+                assert answer.reason(i) == result.reason
+                assert result.reason
+    assert not cases[-1][0].found[-1]

@@ -133,12 +133,12 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
             ) -> IKResult | IKBatchResult:
     """The configuration nearest to ``q_near`` (Euclidean in joint space) among all that
     reach ``T`` (4, 4) or (N, 4, 4), checked and rigid; ``q_near`` (n,) or (N, n)."""
-    from dhkin.ik import numeric
-
     single = T.ndim == 2
     poses = T[None] if single else T
     N, n = poses.shape[0], robot.n
-    near = np.broadcast_to(np.asarray(q_near, dtype=float).reshape(-1, n), (N, n))
+    near = q_near if type(q_near) is np.ndarray and q_near.shape == (N, n) \
+        and q_near.dtype == np.float64 else \
+        np.broadcast_to(np.asarray(q_near, dtype=float).reshape(-1, n), (N, n))
     k = sweep_joint(robot)
     assert k is not None
     values, swept = _grid_fold(robot, k, limits)
@@ -156,10 +156,9 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         return _nearest_one(robot, T, near[0], limits, k, G, best[0],
                             float(best_distance[0]), label,
                             None if found_error is None else float(found_error[0]))
-    answer = numeric.solve(robot, poses, q_near=near, limits=limits)
-    assert isinstance(answer, IKBatchResult)
-    q_numeric = answer.q[:, 0] if answer.q.shape[1] else np.full((N, n), np.nan)
-    numeric_distance = np.where(answer.count > 0, joint_distance(q_numeric, near), np.inf)
+    answer = _numeric_answer(robot, poses, near, limits)
+    q_numeric = answer.q
+    numeric_distance = np.where(answer.found, joint_distance(q_numeric, near), np.inf)
     use_numeric = numeric_distance < best_distance
     q = np.where(use_numeric[:, None], q_numeric, best)
     ok = np.isfinite(np.minimum(best_distance, numeric_distance))
@@ -167,20 +166,17 @@ def nearest(robot: Robot, T: FloatArray, q_near: FloatArray, limits: bool
         error = np.where(ok, pose_distance(robot.fk(np.where(ok[:, None], q, 0.0)), poses),
                          np.nan)
     else:  # the errors the compiled search and the numerical solver measured
-        numeric_error = answer.error[:, 0] if answer.q.shape[1] else np.full(N, np.nan)
-        error = np.where(ok, np.where(use_numeric, numeric_error, found_error), np.nan)
+        error = np.where(ok, np.where(use_numeric, answer.error, found_error), np.nan)
     if limits and found_error is not None:  # the search keeps only solutions inside them
-        numeric_inside = answer.within_limits[:, 0] if answer.q.shape[1] \
-            else np.zeros(N, dtype=bool)
-        inside = ok & np.where(use_numeric, numeric_inside, True)
+        inside = ok & np.where(use_numeric, answer.within_limits, True)
     else:
         inside = ok & robot.within_limits(np.where(ok[:, None], q, 0.0), tol=LIMIT_TOL)
     branch = _Branches(label, use_numeric, ok)
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
 
     def explain(i: int) -> str:
-        return answer.reason[i] or f"no configuration reaches the pose at any of {G} values " \
-            f"of q{k}."
+        return answer.reason(i) or f"no configuration reaches the pose at any of {G} " \
+            f"values of q{k}."
 
     return IKBatchResult(q=np.where(ok[:, None], q, np.nan)[:, None], valid=ok[:, None],
                          branches=branch, method=described, error=error[:, None],
@@ -195,19 +191,16 @@ def _nearest_one(robot: Robot, T: FloatArray, near: FloatArray, limits: bool, k:
     ``best`` (n,) at ``best_distance`` (inf: none) and its pose error (None: not
     measured): the numerical solver's answer instead where it is nearer, in plain
     floats rather than arrays of one."""
-    from dhkin.ik import numeric
-
-    answer = numeric.solve(robot, T, q_near=near, limits=limits)
-    assert isinstance(answer, IKResult)
-    numeric_distance = float(joint_distance(answer.q[0], near)) if len(answer) else np.inf
+    answer = _numeric_answer(robot, T[None], near[None], limits)
+    numeric_distance = float(joint_distance(answer.q[0], near)) if answer.found[0] else np.inf
     described = f"global nearest over the self-motion (q{k} swept, {G} values, polished)"
     if numeric_distance < best_distance:
         return IKResult._from_solver(
-            answer.q[:1].copy(), ((),), f"{described}; the numerical solver's answer was "
-            "nearer", answer.error[:1].copy(), answer.within_limits[:1].copy())
+            answer.q[:1], ((),), f"{described}; the numerical solver's answer was nearer",
+            answer.error[:1], answer.within_limits[:1])
     if not best_distance < np.inf:
         return IKResult(q=np.zeros((0, robot.n)), method=described,
-                        reason=answer.reason or "no configuration reaches the pose at any "
+                        reason=answer.reason(0) or "no configuration reaches the pose at any "
                         f"of {G} values of q{k}.")
     q = best[None].copy()
     error = pose_distance(robot.fk(q), T[None]) if found_error is None \
@@ -220,6 +213,71 @@ def _nearest_one(robot: Robot, T: FloatArray, near: FloatArray, limits: bool, k:
     return IKResult._from_solver(
         q, (branch,), f"{described}: q{k} = {best[k - 1]:.6g} on branch "
         f"{'/'.join(branch) or '-'}", error, inside)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Answer:
+    """The numerical solver's answer from q_near for N poses (step 4 of the module)."""
+
+    q: FloatArray
+    """(N, n) its solution, NaN where it found none."""
+    found: np.ndarray
+    """(N,) whether it found one."""
+    error: FloatArray
+    """(N,) the pose error of each [m + rad], NaN where none."""
+    within_limits: np.ndarray
+    """(N,) whether each lies within the joint limits."""
+    reason: Callable[[int], str]
+    """Why pose i has none, as the solver says it ("" where it has one)."""
+
+
+def _numeric_answer(robot: Robot, poses: FloatArray, near: FloatArray, limits: bool
+                    ) -> _Answer:
+    """:func:`dhkin.ik.numeric.solve` of ``poses`` (N, 4, 4) from ``near`` (N, n) with its
+    defaults, one solution each: its iteration (``_run``) and wrapping
+    (``_wrap_into_limits``), and its reason where it found none, as the solver's result
+    has them, without the singularity report of its results (an SVD of the Jacobian of
+    each answer; the nearest's result does not carry it): the same q, errors and limit
+    flags, in about half the time of one pose's call."""
+    from dhkin.ik import numeric
+
+    N = poses.shape[0]
+    tol, orientation_tol, iterations, restarts, solutions, distinct, seed, kernel = \
+        _numeric_defaults()
+    options = numeric._Options.parse(tol, orientation_tol, iterations, restarts, solutions,
+                                     distinct, seed, kernel, N)
+    start = np.array(near, dtype=float)  # the iteration may write into it
+    outcome = numeric._run(robot, poses, start, limits, options)
+    q = numeric._wrap_into_limits(outcome.found, numeric._chain(robot), robot.qlim,
+                                  limits)[:, 0]
+    found = outcome.count > 0
+    inside = found if limits else found & np.all((q >= robot.qlim[0]) & (q <= robot.qlim[1]),
+                                                 axis=-1)
+    q.setflags(write=False)
+    inside.setflags(write=False)
+    error = outcome.found_error[:, 0]
+    error.setflags(write=False)
+
+    def reason(i: int) -> str:
+        if found[i]:
+            return ""
+        return numeric._failure_reason(robot, outcome, poses[i], i, options, limits)
+
+    return _Answer(q, found, error, inside, reason)
+
+
+@functools.cache
+def _numeric_defaults() -> tuple[Any, ...]:
+    """The defaults of :func:`dhkin.ik.numeric.solve`'s options, in the order its
+    ``_Options.parse`` takes them (tol .. kernel)."""
+    import inspect
+
+    from dhkin.ik import numeric
+
+    parameters = inspect.signature(numeric.solve).parameters
+    return tuple(parameters[name].default for name in (
+        "tol", "orientation_tol", "iterations", "restarts", "solutions", "distinct", "seed",
+        "kernel"))
 
 
 def _nearest_numpy(robot: Robot, k: int, values: FloatArray, swept: _Swept, poses: FloatArray,
@@ -256,8 +314,8 @@ def _compiled_nearest(robot: Robot, k: int, values: FloatArray, part: Any, poses
     (:mod:`dhkin.ik.redundant_compiled`), where the chain left by locking joint k has a
     compiled, exact closed form and its kernels run; else None. Returns as
     :func:`_nearest_numpy`; the poses whose nearest is not a minimum that a search
-    converged to (a grid value, or a search stopped at its step limit) are polished
-    (:func:`_polish`)."""
+    converged to (a grid value, or a search stopped at its step limit) are polished in
+    the kernel (:func:`dhkin.ik.redundant_compiled._polish`, the twin of :func:`_polish`)."""
     searched = _compiled_search(robot, k, values, part, poses, near, limits)
     return None if searched is None else searched[:3]
 
@@ -275,8 +333,7 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
         plan = closed_form.plan_of(chain)
     except NoClosedFormError:
         return None
-    N, n = poses.shape[0], robot.n
-    fast = closed_form.compiled_plan(chain, plan, N * values.size) \
+    fast = closed_form.compiled_plan(chain, plan, poses.shape[0] * values.size) \
         if plan.deviation <= EXACT_TOL else None
     if fast is None:
         return None
@@ -284,35 +341,16 @@ def _compiled_search(robot: Robot, k: int, values: FloatArray, part: Any, poses:
 
     if kernels.kernel() is None:  # pragma: no cover - the closed forms' kernels run
         return None
-    from dhkin.ik import locked
-
-    setup = _search_setup(robot, k, part, limits)
-    base_inverse, tool_inverse, free, free_columns, lower, upper, revolute, periodic = setup
+    (base_inverse, tool_inverse, _, free_columns, lower, upper, revolute, periodic, arm,
+     arm_lower, arm_upper) = _search_setup(robot, k, part, limits)
     # the chain's target is X A_k(v)^{+-1} or A_k(v)^{+-1} X, X = base^-1 T tool^-1 (or its
-    # inverse for a chain run from the tool)
-    if N == 1:  # one pose: (4, 4) products and inverse
-        X = base_inverse @ poses[0] @ tool_inverse
-        X = (locked._inverse(X) if part.inverted else X)[None]
-    else:
-        X = base_inverse @ poses @ tool_inverse
-        if part.inverted:
-            X = locked._inverse(X)
-    q_chain, held, distance, codes, converged, error = kernels.run(
-        fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, X,
-        (k == n) == part.inverted, not part.inverted, near[:, free], near[:, k - 1],
-        lower, upper, revolute, limits, values, periodic, poses, free_columns)
-    found = np.isfinite(distance)
-    q = np.empty((N, n))
-    q[:, free] = q_chain
-    q[:, k - 1] = held
-    q[~found] = np.nan
-    # 3. polished on the self-motion where no search converged to it (it is a grid value,
-    # or a search ended at its step limit), kept where it ends nearer on the pose
-    rough = np.flatnonzero(found & ~converged)
-    if rough.size:
-        q[rough] = _polish(robot, q[rough], poses[rough], near[rough], limits, SEARCH_CONVERGED)
-        distance[rough] = joint_distance(q[rough], near[rough])
-        error[rough] = pose_distance(robot.fk(q[rough]), poses[rough])
+    # inverse for a chain run from the tool), made per pose in the kernel; 3. the polish
+    # there where no search converged to the answer
+    q, distance, codes, _, error = kernels.run(
+        fast.code, fast.constants, fast.packed_chain, robot.packed_chain, k - 1, poses,
+        base_inverse, tool_inverse, part.inverted, (k == robot.n) == part.inverted,
+        not part.inverted, near, lower, upper, revolute, limits, values, periodic,
+        free_columns, arm, arm_lower, arm_upper)
     by_code = closed_form._prepared(chain, plan.tol).by_code
     return q, distance, lambda i: by_code[int(codes[i])], error
 
@@ -323,8 +361,10 @@ _SETUPS: dict[tuple[int, int, bool], tuple[Any, tuple[Any, ...]]] = {}
 def _search_setup(robot: Robot, k: int, part: Any, limits: bool) -> tuple[Any, ...]:
     """What :func:`_compiled_search` hands the kernel besides the poses, kept per robot:
     base⁻¹ and tool⁻¹, the free chain's columns (list and int64 array), joint k's limits,
-    whether it is revolute and whether its range is periodic."""
+    whether it is revolute and whether its range is periodic; for the polish, the arm's
+    :func:`~dhkin.ik.polish.polish_constants` and its limits (lower, upper)."""
     from dhkin.ik import locked
+    from dhkin.ik.polish import polish_constants
 
     key = (id(robot), k, limits)
     entry = _SETUPS.get(key)
@@ -333,7 +373,9 @@ def _search_setup(robot: Robot, k: int, part: Any, limits: bool) -> tuple[Any, .
         lower, upper = robot.qlim[:, k - 1]
         setup = (locked._inverse(robot.base), locked._inverse(robot.tool), free,
                  np.array(free, dtype=np.int64), float(lower), float(upper),
-                 robot.kinds[k - 1] == "R", _periodic(robot, k, limits))
+                 robot.kinds[k - 1] == "R", _periodic(robot, k, limits),
+                 polish_constants(robot), np.ascontiguousarray(robot.qlim[0]),
+                 np.ascontiguousarray(robot.qlim[1]))
         entry = (weakref.ref(robot), setup)
         _SETUPS[key] = entry
         weakref.finalize(robot, _SETUPS.pop, key, None)
