@@ -192,6 +192,11 @@ def test_stale_compiled_cache_is_dropped(tmp_path, monkeypatch):
     (folder,) = _kernels._cache_directories(Path(redundant_compiled.__file__))
     folder.mkdir(parents=True)
     stamp = Path(closed_form_compiled.__file__).stat().st_mtime
+    # the numerical kernels' file no newer than the closed forms' (the test below has it newer)
+    numeric_source = tmp_path / "compiled.py"
+    numeric_source.write_text("")
+    os.utime(numeric_source, (stamp, stamp))
+    monkeypatch.setattr(redundant_compiled.numeric_compiled, "__file__", str(numeric_source))
     old = folder / "redundant_compiled._evaluate-1.py311.nbi"
     new = folder / "redundant_compiled._evaluate-1.py311.1.nbc"
     other = folder / "compiled._candidates-1.py311.nbi"
