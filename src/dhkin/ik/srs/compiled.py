@@ -69,7 +69,8 @@ FloatArray = npt.NDArray[np.float64]
 # layout of the constants vector
 _AXES, _POINTS, _S, _W, _E, _REF, _F1, _F1Y, _B1, _F2, _F2Y, _B2, _MINV, _LO, _HI, _TOL = (
     0, 21, 42, 45, 48, 51, 54, 63, 72, 73, 82, 91, 92, 108, 115, 122)
-_SIZE = 123
+_TRIG_B1, _TRIG_B2 = 123, 125  # cos β, sin β of the shoulder and of the wrist
+_SIZE = 127
 
 
 def constants(srs: Any, qlim: FloatArray, line_tol: float) -> FloatArray:
@@ -94,6 +95,8 @@ def constants(srs: Any, qlim: FloatArray, line_tol: float) -> FloatArray:
     out[_LO:_LO + 7] = qlim[0]
     out[_HI:_HI + 7] = qlim[1]
     out[_TOL] = line_tol
+    out[_TRIG_B1:_TRIG_B1 + 2] = np.cos(beta1), np.sin(beta1)
+    out[_TRIG_B2:_TRIG_B2 + 2] = np.cos(beta2), np.sin(beta2)
     return out
 
 
@@ -107,16 +110,53 @@ def _frame(a: Any, b: Any) -> Any:
     return (x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
 
 
-def _euler(X: Any, beta: float, phi_free: float, out: Any, row: int, first: int) -> float:
-    """Both ZYZ rows of X into out[row], out[row + 1] at columns first..first+2; sin θ."""
+def _euler(X: Any, beta: float, cb: float, sb: float, phi_free: float, link: Any, first: int,
+           out: Any, trig: Any) -> float:
+    r"""Both ZYZ rows of X (``zyz_from_rotation``, the seed's (2.54)–(2.59)) into out (2, 3),
+    the middle angle less β (cos β = ``cb``, sin β = ``sb``); returns sin θ.
+
+    And into trig (2, 3, 2) the cosine and sine of each joint's DH angle
+    :math:`q_j + \theta_{0,j}` (j = ``first`` + 0, 1, 2; ``link[j, 5:7]`` the cosine and
+    sine of the offset :math:`\theta_{0,j}`) without a sine or cosine call: those of
+    :math:`\operatorname{atan2}(y, x)` are :math:`(x, y)/\sqrt{x^2 + y^2}`, of the
+    arguments of the atan2 that made it; a flip's angles are φ + π, -θ, ψ + π (signs
+    only); the turns by -β and by the offset are angle sums.
+    """
     phi, theta, psi, sin_t = zyz_from_rotation(X, phi_free, FREE_TOL)
-    out[row, first] = wrap_angle(phi)
-    out[row, first + 1] = wrap_angle(theta) - beta
-    out[row, first + 2] = wrap_angle(psi)
-    out[row + 1, first] = wrap_angle(phi + math.pi)
-    out[row + 1, first + 1] = wrap_angle(-theta) - beta
-    out[row + 1, first + 2] = wrap_angle(psi + math.pi)
+    # the arguments of zyz_from_rotation's three atan2, its own expressions (compiled
+    # into the same registers, not evaluated again)
+    rho = math.sqrt(sin_t * sin_t + X[8] * X[8])
+    ct, st = X[8] / rho, sin_t / rho
+    if sin_t < FREE_TOL:
+        cf, sf = math.cos(phi), math.sin(phi)
+    else:
+        cf, sf = X[2] / sin_t, X[5] / sin_t
+    m0 = cf * X[0] + sf * X[3]
+    m1 = -sf * X[0] + cf * X[3]
+    n0 = ct * m0 - st * X[6]
+    h = math.sqrt(m1 * m1 + n0 * n0)
+    cp, sp = n0 / h, m1 / h
+    out[0, 0] = wrap_angle(phi)
+    out[0, 1] = wrap_angle(theta) - beta
+    out[0, 2] = wrap_angle(psi)
+    out[1, 0] = wrap_angle(phi + math.pi)
+    out[1, 1] = wrap_angle(-theta) - beta
+    out[1, 2] = wrap_angle(psi + math.pi)
+    _joint_trig(trig, 0, 0, link, first, cf, sf)
+    _joint_trig(trig, 0, 1, link, first + 1, ct * cb + st * sb, st * cb - ct * sb)
+    _joint_trig(trig, 0, 2, link, first + 2, cp, sp)
+    _joint_trig(trig, 1, 0, link, first, -cf, -sf)
+    _joint_trig(trig, 1, 1, link, first + 1, ct * cb - st * sb, -st * cb - ct * sb)
+    _joint_trig(trig, 1, 2, link, first + 2, -cp, -sp)
     return sin_t
+
+
+def _joint_trig(trig: Any, row: int, k: int, link: Any, j: int, c: float, s: float) -> None:
+    """trig[row, k] = cosine and sine of joint j's DH angle, from (c, s) of its joint value
+    (the offset's turn is exact where the offset is 0)."""
+    co, so = link[j, 5], link[j, 6]
+    trig[row, k, 0] = c * co - s * so
+    trig[row, k, 1] = s * co + c * so
 
 
 def _g(c: Any, T: Any, n: int, i: int, j: int, start: float) -> float:
@@ -126,8 +166,10 @@ def _g(c: Any, T: Any, n: int, i: int, j: int, start: float) -> float:
 
 
 def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
-                shoulder: Any, wrist: Any) -> bool:
-    """The 8 branches of pose T[n] at ψ into cand (8, 7); True where the pose is delicate."""
+                shoulder: Any, wrist: Any, link: Any, trig: Any, cos_t: Any, sin_t: Any
+                ) -> bool:
+    """The 8 branches of pose T[n] at ψ into cand (8, 7), the cosines and sines of their DH
+    angles into cos_t, sin_t (8, 7) (see :func:`_euler`); True where the pose is delicate."""
     line_tol = c[_TOL]
     # G = T M⁻¹ (M⁻¹'s bottom row is 0 0 0 1), in registers
     RG = (_g(c, T, n, 0, 0, 0.0), _g(c, T, n, 0, 1, 0.0), _g(c, T, n, 0, 2, 0.0),
@@ -160,6 +202,7 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
     for e in range(2):
         q4 = plus if e == 0 else minus
         R4 = unit_axis_rotation(h4, q4)
+        c4, s4 = math.cos(q4 + link[3, 4]), math.sin(q4 + link[3, 4])  # as R4's
         u = subtract(add(rotate_vector(R4, subtract(W0, p4)), p4), S)
         nu = math.sqrt(dot(u, u))
         s = cross(u, e0)
@@ -171,11 +214,13 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
         R_ref = product_transposed(_frame(v, target), _frame(u, e0))
         R03 = rotation_product(turn, R_ref)
         X1 = transposed_product(rotation_at(c, _F1), rotation_product(R03, rotation_at(c, _F1Y)))
-        if _euler(X1, c[_B1], q_ref[0], shoulder, 0, 0) < NEAR_SINGULAR:
+        if _euler(X1, c[_B1], c[_TRIG_B1], c[_TRIG_B1 + 1], q_ref[0], link, 0, shoulder,
+                  trig[0]) < NEAR_SINGULAR:
             return True
         R47 = transposed_product(rotation_product(R03, R4), RG)
         X2 = transposed_product(rotation_at(c, _F2), rotation_product(R47, rotation_at(c, _F2Y)))
-        if _euler(X2, c[_B2], q_ref[4], wrist, 0, 0) < NEAR_SINGULAR:
+        if _euler(X2, c[_B2], c[_TRIG_B2], c[_TRIG_B2 + 1], q_ref[4], link, 4, wrist,
+                  trig[1]) < NEAR_SINGULAR:
             return True
         for sh in range(2):
             for wr in range(2):
@@ -183,32 +228,63 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
                 for j in range(3):
                     cand[row, j] = shoulder[sh, j]
                     cand[row, 4 + j] = wrist[wr, j]
+                    cos_t[row, j] = trig[0, sh, j, 0]
+                    sin_t[row, j] = trig[0, sh, j, 1]
+                    cos_t[row, 4 + j] = trig[1, wr, j, 0]
+                    sin_t[row, 4 + j] = trig[1, wr, j, 1]
                 cand[row, 3] = q4
+                cos_t[row, 3] = c4
+                sin_t[row, 3] = s4
     return False
-
-
-def _same_arm(cand: Any, s: int) -> bool:
-    """Whether row s of the candidates (8, 7) is a wrist flip (odd) with the q1..q4 of the
-    row before: the check's product of the first four links serves both."""
-    return (s & 1) == 1 and cand[s, 0] == cand[s - 1, 0] and cand[s, 1] == cand[s - 1, 1] \
-        and cand[s, 2] == cand[s - 1, 2] and cand[s, 3] == cand[s - 1, 3]
 
 
 def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, start: int, stop: int, packed: Any) -> bool:
-    """Poses start..stop-1; returns False if one is not a rigid transform."""
+    r"""Poses start..stop-1; returns False if one is not a rigid transform.
+
+    Every solution is checked by the robot's own forward kinematics (the DH recurrence
+    (3.5) of :mod:`dhkin._compiled.chain`, base and tool included) against the pose,
+    with the product of the first four links shared by the two wrist flips (which
+    share q1..q4). The cosines and sines of the DH angles come from the solve
+    (:func:`_euler`: the normalised arguments of the atan2 that made each angle, the
+    flips' by signs, q4's from the cosine and sine of Rodrigues' R4), not from a sine
+    and cosine of each returned value; what the check evaluates is the forward
+    kinematics of a q̃ near the returned q:
+
+    - a pair :math:`(x, y)/\sqrt{x^2 + y^2}` is the cosine and sine of
+      :math:`a = \operatorname{atan2}(y, x)` to within 2u (u = 2⁻⁵³, the unit
+      roundoff: one rounding each of the square root and the division, and the
+      square root's argument), and the turns by -β and by the DH offset (angle
+      sums with cosines and sines of β and of the offset rounded to u) add 4u each;
+    - the returned value is a, plus π (a flip), less β, plus whole turns (the
+      wrapping into the limits, and the turn nearest ``q_near``), each step rounded:
+      within :math:`4u(|q_j| + 2\pi)` of the angle whose cosine and sine those are;
+
+    so the joint angles of the check lie within
+    :math:`\delta_j = 12u + 4u(|q_j| + 2\pi)` of q (in angle, and the pairs off the
+    unit circle by at most 12u). A joint's turn δ moves the tool by at most
+    :math:`\delta(1 + r_j)` in :func:`~dhkin._compiled.chain.pose_distance`'s measure
+    (rotation [rad] plus position [m], r_j the distance from axis j to the tool point),
+    and a pair off the circle by η scales one link's rotation by 1 + η, moving it by at
+    most :math:`\eta(1 + r_j)`: the error reported differs from the forward-kinematics
+    error of the returned q by at most :math:`\sum_j 2\delta_j (1 + r_j)` (first order)
+    — for joints within ±2π and an arm of 2 m, 7 · 2 · 12e-15 · 3 = 5e-13, a hundredth of
+    :data:`~dhkin.ik.closed_form.assemble.POLISH_TOL`, above which a solution goes to
+    the NumPy path's Newton polish.
+    """
     # the scratch arrays: views of three allocations (each costs the one-pose call)
-    work = np.empty(243)
+    work = np.empty(281)
     cand = work[0:56].reshape((8, 7))
     shoulder = work[56:62].reshape((2, 3))
     wrist = work[62:68].reshape((2, 3))
     key = work[68:76]
     error = work[76:84]
     q_ref = work[84:91]
-    link = work[91:126].reshape((7, 5))  # the check's: a, cos α, sin α, d, θ offset
-    cos_t = work[126:182].reshape((8, 7))
-    sin_t = work[182:238].reshape((8, 7))
+    link = work[91:140].reshape((7, 7))  # a, cos α, sin α, d, θ offset, its cosine, sine
+    cos_t = work[140:196].reshape((8, 7))
+    sin_t = work[196:252].reshape((8, 7))
+    trig = work[252:276].reshape((2, 2, 3, 2))  # (shoulder, wrist) × flip × joint × (cos, sin)
     flags = np.empty(15, dtype=np.bool_)
     inside = flags[0:8]
     revolute = flags[8:15]
@@ -226,7 +302,10 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         link[j, 1] = packed[row + COS_ALPHA]
         link[j, 2] = packed[row + SIN_ALPHA]
         link[j, 3] = packed[row + D]
-        link[j, 4] = packed[row + THETA]
+        offset = packed[row + THETA]
+        link[j, 4] = offset
+        link[j, 5] = 1.0 if offset == 0.0 else math.cos(offset)
+        link[j, 6] = 0.0 if offset == 0.0 else math.sin(offset)
     base = base_frame(packed)
     prefix = base
     all_ok = True
@@ -240,7 +319,8 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         if has_near:
             for j in range(7):
                 q_ref[j] = q_near[n, j]
-        flag = _candidates(c, T, n, psi[n], q_ref, cand, shoulder, wrist)
+        flag = _candidates(c, T, n, psi[n], q_ref, cand, shoulder, wrist, link, trig, cos_t,
+                           sin_t)
         if flag:
             delicate[n] = True
             continue
@@ -248,25 +328,11 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
             # the turn nearest q_near within the limits, as assemble.pack
             row_into_limits(cand, s, c, _LO, _HI, revolute, q_ref, has_near, LIMIT_TOL)
             inside[s] = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
-            # the sines of the check, all first (the processor overlaps them); a joint
-            # value equal to the row before's (q1..q4 of the other wrist flip) or to the
-            # row two before's (q4..q7 of the other shoulder flip) takes its sines
-            for j in range(7):
-                x = cand[s, j]
-                if s >= 1 and x == cand[s - 1, j]:
-                    cos_t[s, j] = cos_t[s - 1, j]
-                    sin_t[s, j] = sin_t[s - 1, j]
-                elif s >= 2 and x == cand[s - 2, j]:
-                    cos_t[s, j] = cos_t[s - 2, j]
-                    sin_t[s, j] = sin_t[s - 2, j]
-                else:
-                    theta = x + link[j, 4]
-                    cos_t[s, j] = math.cos(theta)
-                    sin_t[s, j] = math.sin(theta)
         for s in range(8):
             key[s] = np.inf
-            # the check: the robot's own forward kinematics (the DH recurrence (3.5))
-            if not _same_arm(cand, s):
+            # the check: the robot's own forward kinematics (the DH recurrence (3.5));
+            # an odd row is the even row's other wrist flip: the same first four links
+            if s & 1 == 0:
                 prefix = base
                 for j in range(4):
                     prefix = apply_link(prefix, modified, link[j, 0], link[j, 1], link[j, 2],
@@ -401,7 +467,7 @@ def kernel() -> Any:
         _failed = True
         return None
     namespace = globals()
-    inline = compile_functions(namespace, ("_g", "_same_arm"), inline="always")
+    inline = compile_functions(namespace, ("_g", "_joint_trig"), inline="always")
     helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
