@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 import dhkin
 from dhkin import DHKinError, NoClosedFormError, Robot
 from dhkin.ik import srs
-from dhkin.transforms import rot_x, rot_z, translation
+from dhkin.transforms import rigid_pose, rot_x, rot_z, translation
 
 POSE_TOL = 1e-10
 TWO_PI = 2.0 * np.pi
@@ -282,6 +282,71 @@ def test_compiled_path_agrees_with_numpy(name: str) -> None:
             if not limits:  # (within the limits some have no solution, hence no flag)
                 assert fast.singular[:3].all()
             assert fast.reason[3] == slow.reason[3] != ""
+
+
+def test_nearly_stretched_poses_are_solved_and_explained_by_the_kernel() -> None:
+    """A nearly stretched elbow (subproblem 3's margin below NEAR_SINGULAR, q4 ~ 3e-4) is
+    solved by the kernel, not handed to NumPy, and reads as the NumPy path does: the same
+    solutions, labels, singular flag and reason."""
+    robot = ARMS["iiwa14"]
+    geometry = srs.detect(robot)
+    if geometry.compiled is None:
+        pytest.skip("numba is not installed (or DHKIN_NUMBA=0)")
+    rng = np.random.default_rng(41)
+    q = rng.uniform(-1.0, 1.0, (40, 7))
+    q[:, 3] = 3e-4 * np.where(rng.uniform(size=40) < 0.5, -1.0, 1.0)
+    q[20:, 3] = rng.uniform(0.5, 1.5, 20)                    # and clear poses between them
+    T = robot.fk(q)
+    psi = srs.arm_angle(robot, q)
+    found = srs._fast().run(geometry.compiled, robot.packed_chain, T, psi, None, False)
+    delicate, stretched = found[5], found[6]
+    assert stretched[:20].all()
+    assert not delicate[:20].any()
+    assert not stretched[20:].any()
+    fast = srs._compiled(robot, geometry, geometry.compiled, T, psi, None, False)
+    slow = srs._numpy(robot, geometry, T, psi, None, False)
+    assert fast is not None
+    assert np.array_equal(fast.valid, slow.valid)
+    assert_allclose(fast.q[fast.valid], slow.q[slow.valid], atol=1e-11)
+    assert np.array_equal(fast.codes[fast.valid], slow.codes[slow.valid])
+    assert np.array_equal(fast.singular, slow.singular)
+    assert fast.singular[:20].all()
+    assert list(fast.reason) == list(slow.reason)
+    batch = robot.ik(T, arm_angle=psi, limits=False)
+    assert batch.singular[:20].all()
+    assert "stretched" in batch.reason[0]
+    assert np.all(_pose_gap(robot, batch.q[batch.valid], T[np.nonzero(batch.valid)[0]])
+                  < POSE_TOL)
+
+
+def test_batch_as_given_is_checked_by_the_kernel_and_projected_where_rounded() -> None:
+    """A float64 batch goes to the kernel unchecked; a rounded batch is projected (and
+    reports its defect), a NaN or a far translation is refused with the pose named, as
+    for a batch checked in NumPy first."""
+    robot = ARMS["iiwa14"]
+    rng = np.random.default_rng(43)
+    q = _random_q(robot, rng, 300)
+    T = robot.fk(q)
+    psi = srs.arm_angle(robot, q)
+    exact = robot.ik(T, arm_angle=psi, limits=False)
+    assert exact.pose_defect is None or not np.any(exact.pose_defect)
+    rounded = np.round(T, 6)
+    projected = robot.ik(rounded, arm_angle=psi, limits=False)
+    assert np.all(projected.pose_defect > 0)
+    nearest, defect = rigid_pose(rounded)
+    assert_allclose(projected.pose_defect, defect)
+    again = robot.ik(nearest, arm_angle=psi, limits=False)  # exact now: the kernel's first pass
+    assert np.array_equal(projected.valid, again.valid)
+    assert np.array_equal(projected.q[projected.valid], again.q[again.valid])
+    assert np.array_equal(projected.singular, again.singular)
+    bad = T.copy()
+    bad[150, 0, 0] = np.nan
+    with pytest.raises(dhkin.InvalidPoseError):
+        robot.ik(bad, arm_angle=psi)
+    far = T.copy()
+    far[150, 1, 3] = 1e7
+    with pytest.raises(dhkin.InvalidPoseError, match=r"at index \(150,\)"):
+        robot.ik(far, arm_angle=psi)
 
 
 def test_rounded_pose_is_projected_and_reports_its_defect() -> None:

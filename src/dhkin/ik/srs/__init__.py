@@ -75,12 +75,19 @@ from dhkin.ik.closed_form.assemble import Packed, pack, reasons_of_subset, splic
 from dhkin.ik.closed_form.candidates import Candidates, Label, Note
 from dhkin.ik.decoupling import axis_rotation, wrist_angles, wrist_centre, wrist_frame
 from dhkin.ik.position import NEAR_SINGULAR
-from dhkin.ik.result import LIMIT_TOL, BranchTable, IKBatchResult, IKResult, wrap_into_limits
+from dhkin.ik.result import (
+    LIMIT_TOL,
+    BranchTable,
+    IKBatchResult,
+    IKResult,
+    ReasonTable,
+    wrap_into_limits,
+)
 from dhkin.ik.structure import Chain, chain_of, intersection
 from dhkin.ik.subproblems import rotation_at_distance, rotation_in_plane
 from dhkin.robot import Robot
 from dhkin.tolerances import GEOMETRY_TOL, POSE_TOL
-from dhkin.transforms import inverse
+from dhkin.transforms import DEFAULT_TOL, inverse
 
 __all__ = ["BRANCH_NAMES", "SRS", "ArmAngleIntervals", "PoseGeometry", "applies", "arm_angle",
            "arm_angle_intervals", "branch_angles", "candidates", "detect", "pose_geometry",
@@ -95,6 +102,10 @@ BRANCH_NAMES = (("elbow-up", "elbow-down"), ("shoulder-no-flip", "shoulder-flip"
                 ("no-flip", "flip"))
 """``(when_false, when_true)`` of the three labels, in bit order: elbow root of
 subproblem 3 ("+" root is "elbow-up"), the shoulder's and the wrist's ZYZ flip."""
+
+STRETCHED_REASON = ("the arm is stretched or folded (elbow on the shoulder–wrist line): the "
+                    "arm angle is measured from a second point of axis 4")
+"""The reason of a pose whose elbow (subproblem 3) has a margin below ``NEAR_SINGULAR``."""
 
 LINE_TOL = 1e-9
 """Sine below which two directions of the construction count as parallel: the elbow
@@ -374,8 +385,7 @@ def candidates(srs: SRS, G: FloatArray, psi: FloatArray, q_ref: FloatArray) -> C
     shoulder_singular = ok & np.any(sin2 < NEAR_SINGULAR, axis=1)
     wrist_singular = ok & np.any(sin6 < NEAR_SINGULAR, axis=1)
     singular = [
-        Note(stretched, lambda k: "the arm is stretched or folded (elbow on the shoulder–wrist "
-             "line): the arm angle is measured from a second point of axis 4"),
+        Note(stretched, lambda k: STRETCHED_REASON),
         Note(on_axis, lambda k: "the wrist centre lies on axis 1: the reference plane of the "
              "arm angle is undefined and ψ is measured from axis 2 at q = 0"),
         Note(shoulder_singular, lambda k: f"the shoulder is singular (s2 = "
@@ -442,9 +452,19 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
         found = solve_one(robot, T, arm_angle, q_near, limits)
         if found is not None:
             return found
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.ndim == 3 \
+            and T.shape[1:] == (4, 4) and pose_tol >= DEFAULT_TOL and srs.compiled is not None \
+            and _fast().kernel_for(T.shape[0]) is not None:
+        # a batch as given: the kernel checks rigidity and the translation bound itself,
+        # so a batch it accepts pays no check in NumPy (else: checked, projected, again)
+        unchecked = _solve_rigid(robot, srs, T, arm_angle, q_near, limits, checked=False)
+        if unchecked is not None:
+            return unchecked
     T, defect = rigid(T, pose_tol)
     check_translation(T)
-    result = with_defect(_solve_rigid(robot, srs, T, arm_angle, q_near, limits), defect)
+    solved = _solve_rigid(robot, srs, T, arm_angle, q_near, limits)
+    assert solved is not None  # checked poses: the kernel refuses none
+    result = with_defect(solved, defect)
     if tol == GEOMETRY_TOL and srs.compiled is not None and id(robot) not in _ONE \
             and _fast()._compiled is not None:
         _remember(robot, srs)  # the next one-pose call of this robot: solve_one
@@ -557,8 +577,11 @@ _LABELS_BY_CODE = tuple(tuple(BRANCH_NAMES[j][(code >> j) & 1] for j in range(3)
 
 
 def _solve_rigid(robot: Robot, srs: SRS, T: FloatArray, arm_angle: npt.ArrayLike,
-                 q_near: npt.ArrayLike | None, limits: bool) -> IKResult | IKBatchResult:
-    """:func:`solve` for poses already checked (and projected)."""
+                 q_near: npt.ArrayLike | None, limits: bool, checked: bool = True
+                 ) -> IKResult | IKBatchResult | None:
+    """:func:`solve` for poses already checked (and projected); ``checked`` False: a float64
+    (N, 4, 4) batch as given, and None where the compiled kernel refuses one of them
+    (see :func:`_compiled`)."""
     poses, psi, single = _poses_and_angles(T, arm_angle)
     N = poses.shape[0]
     near = as_near_values(q_near, robot.n, N)
@@ -568,7 +591,10 @@ def _solve_rigid(robot: Robot, srs: SRS, T: FloatArray, arm_angle: npt.ArrayLike
     from dhkin.ik.srs import compiled as _srs_fast
 
     if consts is not None and _srs_fast.kernel_for(N) is not None:
-        packed = _compiled(robot, srs, consts, poses, psi, near, limits)
+        found = _compiled(robot, srs, consts, poses, psi, near, limits, checked)
+        if found is None:
+            return None
+        packed = found
     else:
         packed = _numpy(robot, srs, poses, psi, near, limits)
     if single:
@@ -594,15 +620,22 @@ def _numpy(robot: Robot, srs: SRS, poses: FloatArray, psi: FloatArray,
 
 
 def _compiled(robot: Robot, srs: SRS, consts: FloatArray, poses: FloatArray, psi: FloatArray,
-              near: FloatArray | None, limits: bool) -> Packed:
-    """The compiled path (:mod:`dhkin.ik.srs.compiled`); the poses it flags are redone in NumPy."""
+              near: FloatArray | None, limits: bool, checked: bool = True) -> Packed | None:
+    """The compiled path (:mod:`dhkin.ik.srs.compiled`); the poses it flags are redone in
+    NumPy, the stretched ones it solved are singular (:data:`STRETCHED_REASON`).
+
+    ``checked`` False: ``poses`` are as the caller gave them, and None where the kernel
+    refused one (not rigid to ``DEFAULT_TOL``, or beyond the translation bound): the
+    caller checks and projects them, and solves again."""
     from dhkin.ik.srs import compiled as _srs_fast
 
-    q, codes, error, inside, count, delicate, ok = _srs_fast.run(
+    q, codes, error, inside, count, delicate, stretched, ok = _srs_fast.run(
         consts, robot.packed_chain, poses, psi, near, limits)
+    if not ok and not checked:
+        return None
     N = poses.shape[0]
     redo = np.flatnonzero(delicate) if ok else np.arange(N)
-    singular = np.zeros(N, dtype=bool)
+    singular = stretched.copy() if ok else np.zeros(N, dtype=bool)
     reason: Any = ("",) * N
     width = int(count.max()) if N else 0
     if redo.size:
@@ -610,6 +643,10 @@ def _compiled(robot: Robot, srs: SRS, consts: FloatArray, poses: FloatArray, psi
                      limits)
         width = max(width, splice(q, codes, error, inside, count, singular, redo, sub))
         reason = reasons_of_subset(sub.reason, redo, N)
+    if ok and stretched.any():
+        earlier = reason
+        due = stretched | earlier.due if isinstance(earlier, ReasonTable) else stretched
+        reason = ReasonTable(due, lambda k: STRETCHED_REASON if stretched[k] else earlier[k])
     valid = np.arange(width) < count[:, None]
     return Packed(q[:, :width], valid, codes[:, :width], error[:, :width],
                   inside[:, :width] & valid, singular, reason)

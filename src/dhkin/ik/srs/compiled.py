@@ -167,9 +167,11 @@ def _g(c: Any, T: Any, n: int, i: int, j: int, start: float) -> float:
 
 def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
                 shoulder: Any, wrist: Any, link: Any, trig: Any, cos_t: Any, sin_t: Any
-                ) -> bool:
+                ) -> int:
     """The 8 branches of pose T[n] at ψ into cand (8, 7), the cosines and sines of their DH
-    angles into cos_t, sin_t (8, 7) (see :func:`_euler`); True where the pose is delicate."""
+    angles into cos_t, sin_t (8, 7) (see :func:`_euler`); returns :data:`DELICATE` where
+    the pose is for the NumPy path, :data:`STRETCHED` where the arm is stretched or
+    folded (subproblem 3's margin below ``NEAR_SINGULAR``: singular, solved), else 0."""
     line_tol = c[_TOL]
     # G = T M⁻¹ (M⁻¹'s bottom row is 0 0 0 1), in registers
     RG = (_g(c, T, n, 0, 0, 0.0), _g(c, T, n, 0, 1, 0.0), _g(c, T, n, 0, 2, 0.0),
@@ -183,18 +185,19 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
     v = subtract(w, S)
     dist = math.sqrt(dot(v, v))
     if not dist > 0.0:
-        return True
+        return DELICATE
     vh = scale(1.0 / dist, v)
     h4 = vector_at(c, _AXES + 9)
     p4 = vector_at(c, _POINTS + 9)
     plus, minus, real, margin = rotation_at_distance(h4, subtract(W0, p4), subtract(S, p4), dist)
-    if not real or margin < NEAR_SINGULAR:
-        return True
+    if not real:
+        return DELICATE
+    note = STRETCHED if margin < NEAR_SINGULAR else 0
     ref = vector_at(c, _REF)
     along = subtract(ref, scale(dot(ref, vh), vh))
     size = math.sqrt(dot(along, along))
     if size < line_tol:
-        return True
+        return DELICATE
     r = scale(1.0 / size, along)
     turn = unit_axis_rotation(vh, psi)
     e0 = subtract(vector_at(c, _E), S)
@@ -207,7 +210,7 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
         nu = math.sqrt(dot(u, u))
         s = cross(u, e0)
         if math.sqrt(dot(s, s)) < line_tol * nu * ne0:
-            return True  # stretched: the NumPy path measures ψ from a second point
+            return DELICATE  # E on the line: the NumPy path measures ψ from a second point
         a = dot(e0, u) / dist
         b = math.sqrt(max(dot(e0, e0) - a * a, 0.0))
         target = add(scale(a, vh), scale(b, r))
@@ -216,12 +219,12 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
         X1 = transposed_product(rotation_at(c, _F1), rotation_product(R03, rotation_at(c, _F1Y)))
         if _euler(X1, c[_B1], c[_TRIG_B1], c[_TRIG_B1 + 1], q_ref[0], link, 0, shoulder,
                   trig[0]) < NEAR_SINGULAR:
-            return True
+            return DELICATE
         R47 = transposed_product(rotation_product(R03, R4), RG)
         X2 = transposed_product(rotation_at(c, _F2), rotation_product(R47, rotation_at(c, _F2Y)))
         if _euler(X2, c[_B2], c[_TRIG_B2], c[_TRIG_B2 + 1], q_ref[4], link, 4, wrist,
                   trig[1]) < NEAR_SINGULAR:
-            return True
+            return DELICATE
         for sh in range(2):
             for wr in range(2):
                 row = 4 * e + 2 * sh + wr
@@ -235,13 +238,22 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
                 cand[row, 3] = q4
                 cos_t[row, 3] = c4
                 sin_t[row, 3] = s4
-    return False
+    return note
 
 
 def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
-                 out_count: Any, delicate: Any, start: int, stop: int, packed: Any) -> bool:
-    r"""Poses start..stop-1; returns False if one is not a rigid transform.
+                 out_count: Any, delicate: Any, stretched: Any, start: int, stop: int,
+                 packed: Any) -> bool:
+    r"""Poses start..stop-1; returns False at the first that is not a finite rigid
+    transform (to ``DEFAULT_TOL``) or has a translation beyond
+    :data:`~dhkin._validate.MAX_LENGTH`, leaving the rest unsolved: the caller checks
+    and projects the poses in NumPy (which names a bad one) and solves them again.
+
+    ``delicate[n]``: pose n is for the NumPy path, which explains or polishes it;
+    ``stretched[n]``: the arm is stretched or folded and the pose is solved here, and
+    singular for that reason alone (no other note of the NumPy path applies: those
+    poses are delicate).
 
     Every solution is checked by the robot's own forward kinematics (the DH recurrence
     (3.5) of :mod:`dhkin._compiled.chain`, base and tool included) against the pose,
@@ -308,22 +320,23 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         link[j, 6] = 0.0 if offset == 0.0 else math.sin(offset)
     base = base_frame(packed)
     prefix = base
-    all_ok = True
     for n in range(start, stop):
         out_count[n] = 0
         clear_rows(n, 0, out_q, out_codes, out_error, out_inside)
-        if not is_rigid(T, n, DEFAULT_TOL):
-            all_ok = False
+        stretched[n] = False
+        if not (is_rigid(T, n, DEFAULT_TOL) and abs(T[n, 0, 3]) <= MAX_LENGTH
+                and abs(T[n, 1, 3]) <= MAX_LENGTH and abs(T[n, 2, 3]) <= MAX_LENGTH):
             delicate[n] = True
-            continue
+            return False
         if has_near:
             for j in range(7):
                 q_ref[j] = q_near[n, j]
-        flag = _candidates(c, T, n, psi[n], q_ref, cand, shoulder, wrist, link, trig, cos_t,
+        note = _candidates(c, T, n, psi[n], q_ref, cand, shoulder, wrist, link, trig, cos_t,
                            sin_t)
-        if flag:
+        if note == DELICATE:
             delicate[n] = True
             continue
+        flag = False
         for s in range(8):
             # the turn nearest q_near within the limits, as assemble.pack
             row_into_limits(cand, s, c, _LO, _HI, revolute, q_ref, has_near, LIMIT_TOL)
@@ -356,23 +369,28 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         if has_near_duplicate(out_q, n, count, revolute, NEAR_DUPLICATE_TOL):
             flag = True  # two nearly equal solutions: a singular pose, for NumPy
         delicate[n] = flag or count == 0
-    return all_ok
+        stretched[n] = note == STRETCHED and not delicate[n]
+    return True
 
 
 CHUNK = 256
 """Poses per task of the parallel batch loop."""
 
+DELICATE, STRETCHED = 1, 2
+"""Codes of :func:`_candidates`: a pose for the NumPy path; a stretched or folded arm
+(solved, singular)."""
+
 
 def _solve_batch(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
-                 out_count: Any, delicate: Any, packed: Any) -> bool:
+                 out_count: Any, delicate: Any, stretched: Any, packed: Any) -> bool:
     """All poses, in chunks spread over the threads; False if a pose is not rigid."""
     N = T.shape[0]
     chunks = (N + CHUNK - 1) // CHUNK
     ok = np.ones(chunks, dtype=np.bool_)
     for k in prange(chunks):
         ok[k] = _solve_range(c, T, psi, q_near, has_near, limits, out_q, out_codes, out_error,
-                             out_inside, out_count, delicate, k * CHUNK,
+                             out_inside, out_count, delicate, stretched, k * CHUNK,
                              min(N, (k + 1) * CHUNK), packed)
     return bool(np.all(ok))
 
@@ -405,13 +423,10 @@ def _solve_one(plan: Any, T: Any, psi: float, q_near: Any, has_near: bool, limit
     plus, from bit :data:`INSIDE_SHIFT`, one bit per solution within the limits; or -1
     where the pose is for the general path, which says why: not finite, not rigid to
     :data:`DEFAULT_TOL`, a translation beyond :data:`MAX_LENGTH`, ψ or ``q_near`` not
-    finite, no solution, or delicate.
+    finite, no solution, delicate or stretched (singular: the general path says so).
     """
     if not math.isfinite(psi):
         return -1
-    for i in range(3):
-        if not abs(T[i, 3]) <= MAX_LENGTH:  # NaN too
-            return -1
     if has_near:
         for j in range(7):
             if not math.isfinite(q_near[j]):
@@ -423,15 +438,16 @@ def _solve_one(plan: Any, T: Any, psi: float, q_near: Any, has_near: bool, limit
     numbers = np.zeros(9, dtype=np.int64)
     codes = numbers[0:8].reshape((1, 8))
     count = numbers[8:9]
-    flags = np.zeros(9, dtype=np.bool_)
+    flags = np.zeros(10, dtype=np.bool_)
     inside = flags[0:8].reshape((1, 8))
     delicate = flags[8:9]
+    stretched = flags[9:10]
     ok = _solve_range(c, T.reshape((1, 4, 4)), angle, q_near.reshape((1, 7)), has_near, limits,
                       out[:ONE_ERROR].reshape((1, 8, 7)), codes,  # q and error in place
-                      out[ONE_ERROR:ONE_SIZE].reshape((1, 8)), inside, count, delicate, 0, 1,
-                      packed)
+                      out[ONE_ERROR:ONE_SIZE].reshape((1, 8)), inside, count, delicate,
+                      stretched, 0, 1, packed)
     m = count[0]
-    if not ok or delicate[0] or m == 0:
+    if not ok or delicate[0] or stretched[0] or m == 0:
         return -1
     key = 0
     mask = 0
@@ -485,7 +501,9 @@ _NO_NEAR = np.zeros((1, 7))
 def run(consts: FloatArray, packed: FloatArray, T: FloatArray, psi: FloatArray,
         q_near: FloatArray | None, limits: bool) -> tuple[Any, ...]:
     """The compiled solver on T (N, 4, 4) at ψ (N,): ``q`` (N, 8, 7) NaN-padded, ``codes``,
-    ``error``, ``inside`` (N, 8), ``count``, ``delicate`` (N,) and whether all were rigid."""
+    ``error``, ``inside`` (N, 8), ``count``, ``delicate``, ``stretched`` (N,) (see
+    :func:`_solve_range`) and whether every pose was rigid and within reach of the
+    translation bound (else the rest are not solved)."""
     batch, single, _ = kernel()
     N = T.shape[0]
     out_q = np.empty((N, 8, 7))
@@ -494,10 +512,11 @@ def run(consts: FloatArray, packed: FloatArray, T: FloatArray, psi: FloatArray,
     out_inside = np.empty((N, 8), dtype=np.bool_)
     out_count = np.empty(N, dtype=np.int64)
     delicate = np.zeros(N, dtype=np.bool_)
+    stretched = np.zeros(N, dtype=np.bool_)
     T = np.ascontiguousarray(T, dtype=np.float64)
     psi = np.ascontiguousarray(psi, dtype=np.float64)
     near = _NO_NEAR if q_near is None else np.ascontiguousarray(q_near, dtype=np.float64)
     args = (consts, T, psi, near, q_near is not None, limits, out_q, out_codes, out_error,
-            out_inside, out_count, delicate)
+            out_inside, out_count, delicate, stretched)
     ok = single(*args, 0, N, packed) if N <= CHUNK else batch(*args, packed)
-    return out_q, out_codes, out_error, out_inside, out_count, delicate, bool(ok)
+    return out_q, out_codes, out_error, out_inside, out_count, delicate, stretched, bool(ok)
