@@ -36,7 +36,6 @@ from dhkin._compiled.chain import (
 from dhkin._compiled.ordering import (
     clear_rows,
     distance,
-    has_near_duplicate,
     order_solutions,
     row_into_limits,
     within_limits,
@@ -71,6 +70,8 @@ _AXES, _POINTS, _S, _W, _E, _REF, _F1, _F1Y, _B1, _F2, _F2Y, _B2, _MINV, _LO, _H
     0, 21, 42, 45, 48, 51, 54, 63, 72, 73, 82, 91, 92, 108, 115, 122)
 _TRIG_B1, _TRIG_B2 = 123, 125  # cos β, sin β of the shoulder and of the wrist
 _SIZE = 127
+
+TWO_PI = 2.0 * math.pi
 
 
 def constants(srs: Any, qlim: FloatArray, line_tol: float) -> FloatArray:
@@ -205,7 +206,12 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
     for e in range(2):
         q4 = plus if e == 0 else minus
         R4 = unit_axis_rotation(h4, q4)
-        c4, s4 = math.cos(q4 + link[3, 4]), math.sin(q4 + link[3, 4])  # as R4's
+        # q4's cosine and sine from Rodrigues' R4 (trace 1 + 2 cos, skew part sin · h4),
+        # turned by the DH offset: no sine or cosine call
+        cq = 0.5 * (R4[0] + R4[4] + R4[8] - 1.0)
+        sq = 0.5 * (h4[0] * (R4[7] - R4[5]) + h4[1] * (R4[2] - R4[6]) + h4[2] * (R4[3] - R4[1]))
+        c4 = cq * link[3, 5] - sq * link[3, 6]
+        s4 = sq * link[3, 5] + cq * link[3, 6]
         u = subtract(add(rotate_vector(R4, subtract(W0, p4)), p4), S)
         nu = math.sqrt(dot(u, u))
         s = cross(u, e0)
@@ -241,6 +247,33 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
     return note
 
 
+def _apart(d: float, tol: float) -> bool:
+    """Whether ``abs(wrap_angle(d)) >= tol`` (tol < π/2), without wrap_angle's modulo where
+    |d| settles it: below tol it is d itself, and up to 2π - 2·tol the wrapped value is at
+    least 2·tol away from 0 (the modulo costs a two-pose pair loop 20 ns)."""
+    a = abs(d)
+    if a < tol:
+        return False
+    if a <= TWO_PI - 2.0 * tol:
+        return True
+    return abs(wrap_angle(d)) >= tol
+
+
+def _near_duplicate(out_q: Any, n: int, count: int, tol: float) -> bool:
+    """``has_near_duplicate`` (:mod:`dhkin._compiled.ordering`) of pose n's ``count``
+    solutions, every joint revolute (an S-R-S arm), each gap by :func:`_apart`."""
+    for i in range(count):
+        for k in range(i + 1, count):
+            near = True
+            for j in range(7):  # the first joint apart settles the pair
+                if _apart(out_q[n, i, j] - out_q[n, k, j], tol):
+                    near = False
+                    break
+            if near:
+                return True
+    return False
+
+
 def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, stretched: Any, start: int, stop: int,
@@ -260,15 +293,16 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     with the product of the first four links shared by the two wrist flips (which
     share q1..q4). The cosines and sines of the DH angles come from the solve
     (:func:`_euler`: the normalised arguments of the atan2 that made each angle, the
-    flips' by signs, q4's from the cosine and sine of Rodrigues' R4), not from a sine
+    flips' by signs, q4's from the entries of Rodrigues' R4), not from a sine
     and cosine of each returned value; what the check evaluates is the forward
     kinematics of a q̃ near the returned q:
 
     - a pair :math:`(x, y)/\sqrt{x^2 + y^2}` is the cosine and sine of
       :math:`a = \operatorname{atan2}(y, x)` to within 2u (u = 2⁻⁵³, the unit
       roundoff: one rounding each of the square root and the division, and the
-      square root's argument), and the turns by -β and by the DH offset (angle
-      sums with cosines and sines of β and of the offset rounded to u) add 4u each;
+      square root's argument), q4's from R4 (its trace and skew part) within 4u,
+      and the turns by -β and by the DH offset (angle sums with cosines and sines
+      of β and of the offset rounded to u) add 4u each;
     - the returned value is a, plus π (a flip), less β, plus whole turns (the
       wrapping into the limits, and the turn nearest ``q_near``), each step rounded:
       within :math:`4u(|q_j| + 2\pi)` of the angle whose cosine and sine those are;
@@ -366,7 +400,7 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
                                 out_inside)
         out_count[n] = count
-        if has_near_duplicate(out_q, n, count, revolute, NEAR_DUPLICATE_TOL):
+        if _near_duplicate(out_q, n, count, NEAR_DUPLICATE_TOL):
             flag = True  # two nearly equal solutions: a singular pose, for NumPy
         delicate[n] = flag or count == 0
         stretched[n] = note == STRETCHED and not delicate[n]
@@ -483,7 +517,8 @@ def kernel() -> Any:
         _failed = True
         return None
     namespace = globals()
-    inline = compile_functions(namespace, ("_g", "_joint_trig"), inline="always")
+    inline = compile_functions(namespace, ("_g", "_joint_trig", "_apart", "_near_duplicate"),
+                               inline="always")
     helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
