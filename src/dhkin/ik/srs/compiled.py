@@ -112,11 +112,11 @@ def _frame(a: Any, b: Any) -> Any:
 
 
 def _euler(X: Any, beta: float, cb: float, sb: float, phi_free: float, link: Any, first: int,
-           out: Any, trig: Any) -> float:
+           out: Any, trig: Any, e: int, side: int) -> float:
     r"""Both ZYZ rows of X (``zyz_from_rotation``, the seed's (2.54)–(2.59)) into out (2, 3),
     the middle angle less β (cos β = ``cb``, sin β = ``sb``); returns sin θ.
 
-    And into trig (2, 3, 2) the cosine and sine of each joint's DH angle
+    And into trig[e, side] (2 flips, 3 joints, 2) the cosine and sine of each joint's DH angle
     :math:`q_j + \theta_{0,j}` (j = ``first`` + 0, 1, 2; ``link[j, 5:7]`` the cosine and
     sine of the offset :math:`\theta_{0,j}`) without a sine or cosine call: those of
     :math:`\operatorname{atan2}(y, x)` are :math:`(x, y)/\sqrt{x^2 + y^2}`, of the
@@ -143,21 +143,22 @@ def _euler(X: Any, beta: float, cb: float, sb: float, phi_free: float, link: Any
     out[1, 0] = wrap_angle(phi + math.pi)
     out[1, 1] = wrap_angle(-theta) - beta
     out[1, 2] = wrap_angle(psi + math.pi)
-    _joint_trig(trig, 0, 0, link, first, cf, sf)
-    _joint_trig(trig, 0, 1, link, first + 1, ct * cb + st * sb, st * cb - ct * sb)
-    _joint_trig(trig, 0, 2, link, first + 2, cp, sp)
-    _joint_trig(trig, 1, 0, link, first, -cf, -sf)
-    _joint_trig(trig, 1, 1, link, first + 1, ct * cb - st * sb, -st * cb - ct * sb)
-    _joint_trig(trig, 1, 2, link, first + 2, -cp, -sp)
+    _joint_trig(trig, e, side, 0, 0, link, first, cf, sf)
+    _joint_trig(trig, e, side, 0, 1, link, first + 1, ct * cb + st * sb, st * cb - ct * sb)
+    _joint_trig(trig, e, side, 0, 2, link, first + 2, cp, sp)
+    _joint_trig(trig, e, side, 1, 0, link, first, -cf, -sf)
+    _joint_trig(trig, e, side, 1, 1, link, first + 1, ct * cb - st * sb, -st * cb - ct * sb)
+    _joint_trig(trig, e, side, 1, 2, link, first + 2, -cp, -sp)
     return sin_t
 
 
-def _joint_trig(trig: Any, row: int, k: int, link: Any, j: int, c: float, s: float) -> None:
-    """trig[row, k] = cosine and sine of joint j's DH angle, from (c, s) of its joint value
-    (the offset's turn is exact where the offset is 0)."""
+def _joint_trig(trig: Any, e: int, side: int, flip: int, k: int, link: Any, j: int, c: float,
+                s: float) -> None:
+    """trig[e, side, flip, k] = cosine and sine of joint j's DH angle, from (c, s) of its
+    joint value (the offset's turn is exact where the offset is 0)."""
     co, so = link[j, 5], link[j, 6]
-    trig[row, k, 0] = c * co - s * so
-    trig[row, k, 1] = s * co + c * so
+    trig[e, side, flip, k, 0] = c * co - s * so
+    trig[e, side, flip, k, 1] = s * co + c * so
 
 
 def _g(c: Any, T: Any, n: int, i: int, j: int, start: float) -> float:
@@ -167,10 +168,10 @@ def _g(c: Any, T: Any, n: int, i: int, j: int, start: float) -> float:
 
 
 def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
-                shoulder: Any, wrist: Any, link: Any, trig: Any, cos_t: Any, sin_t: Any
-                ) -> int:
-    """The 8 branches of pose T[n] at ψ into cand (8, 7), the cosines and sines of their DH
-    angles into cos_t, sin_t (8, 7) (see :func:`_euler`); returns :data:`DELICATE` where
+                shoulder: Any, wrist: Any, link: Any, trig: Any, trig4: Any) -> int:
+    """The 8 branches of pose T[n] at ψ into cand (8, 7) (row 4e + 2s + w: elbow e, shoulder
+    flip s, wrist flip w), the cosines and sines of their DH angles into trig (elbow, side,
+    flip, joint, 2) (see :func:`_euler`) and trig4 (elbow, 2); returns :data:`DELICATE` where
     the pose is for the NumPy path, :data:`STRETCHED` where the arm is stretched or
     folded (subproblem 3's margin below ``NEAR_SINGULAR``: singular, solved), else 0."""
     line_tol = c[_TOL]
@@ -201,6 +202,11 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
         return DELICATE
     r = scale(1.0 / size, along)
     turn = unit_axis_rotation(vh, psi)
+    # the frame of (v, the elbow target at ψ = 0), the NumPy path's _frame(v, target), is
+    # (v̂, r, v̂ × r) for either elbow: the target is a v̂ + b r with b > 0 (b = 0 is an
+    # elbow on the line, handed on below); turned by ψ once for both
+    z = cross(vh, r)
+    turned = rotation_product(turn, (vh[0], r[0], z[0], vh[1], r[1], z[1], vh[2], r[2], z[2]))
     e0 = subtract(vector_at(c, _E), S)
     ne0 = math.sqrt(dot(e0, e0))
     for e in range(2):
@@ -210,26 +216,22 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
         # turned by the DH offset: no sine or cosine call
         cq = 0.5 * (R4[0] + R4[4] + R4[8] - 1.0)
         sq = 0.5 * (h4[0] * (R4[7] - R4[5]) + h4[1] * (R4[2] - R4[6]) + h4[2] * (R4[3] - R4[1]))
-        c4 = cq * link[3, 5] - sq * link[3, 6]
-        s4 = sq * link[3, 5] + cq * link[3, 6]
+        trig4[e, 0] = cq * link[3, 5] - sq * link[3, 6]
+        trig4[e, 1] = sq * link[3, 5] + cq * link[3, 6]
         u = subtract(add(rotate_vector(R4, subtract(W0, p4)), p4), S)
         nu = math.sqrt(dot(u, u))
         s = cross(u, e0)
         if math.sqrt(dot(s, s)) < line_tol * nu * ne0:
             return DELICATE  # E on the line: the NumPy path measures ψ from a second point
-        a = dot(e0, u) / dist
-        b = math.sqrt(max(dot(e0, e0) - a * a, 0.0))
-        target = add(scale(a, vh), scale(b, r))
-        R_ref = product_transposed(_frame(v, target), _frame(u, e0))
-        R03 = rotation_product(turn, R_ref)
+        R03 = product_transposed(turned, _frame(u, e0))  # rot(v̂, ψ) R_03(0)
         X1 = transposed_product(rotation_at(c, _F1), rotation_product(R03, rotation_at(c, _F1Y)))
         if _euler(X1, c[_B1], c[_TRIG_B1], c[_TRIG_B1 + 1], q_ref[0], link, 0, shoulder,
-                  trig[0]) < NEAR_SINGULAR:
+                  trig, e, 0) < NEAR_SINGULAR:
             return DELICATE
         R47 = transposed_product(rotation_product(R03, R4), RG)
         X2 = transposed_product(rotation_at(c, _F2), rotation_product(R47, rotation_at(c, _F2Y)))
         if _euler(X2, c[_B2], c[_TRIG_B2], c[_TRIG_B2 + 1], q_ref[4], link, 4, wrist,
-                  trig[1]) < NEAR_SINGULAR:
+                  trig, e, 1) < NEAR_SINGULAR:
             return DELICATE
         for sh in range(2):
             for wr in range(2):
@@ -237,13 +239,7 @@ def _candidates(c: Any, T: Any, n: int, psi: float, q_ref: Any, cand: Any,
                 for j in range(3):
                     cand[row, j] = shoulder[sh, j]
                     cand[row, 4 + j] = wrist[wr, j]
-                    cos_t[row, j] = trig[0, sh, j, 0]
-                    sin_t[row, j] = trig[0, sh, j, 1]
-                    cos_t[row, 4 + j] = trig[1, wr, j, 0]
-                    sin_t[row, 4 + j] = trig[1, wr, j, 1]
                 cand[row, 3] = q4
-                cos_t[row, 3] = c4
-                sin_t[row, 3] = s4
     return note
 
 
@@ -272,6 +268,22 @@ def _near_duplicate(out_q: Any, n: int, count: int, tol: float) -> bool:
             if near:
                 return True
     return False
+
+
+def _in_order(key: Any, cand: Any, codes: Any, error: Any, inside: Any, n: int, out_q: Any,
+              out_codes: Any, out_error: Any, out_inside: Any) -> int:
+    """``order_solutions`` where each kept row's key is its number (no ``q_near``): the
+    rows with a finite key as they come, into row n of the outputs; returns their count."""
+    count = 0
+    for s in range(8):
+        if key[s] < np.inf:
+            for j in range(7):
+                out_q[n, count, j] = cand[s, j]
+            out_codes[n, count] = codes[s]
+            out_error[n, count] = error[s]
+            out_inside[n, count] = inside[s]
+            count += 1
+    return count
 
 
 def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
@@ -320,7 +332,7 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     the NumPy path's Newton polish.
     """
     # the scratch arrays: views of three allocations (each costs the one-pose call)
-    work = np.empty(281)
+    work = np.empty(192)
     cand = work[0:56].reshape((8, 7))
     shoulder = work[56:62].reshape((2, 3))
     wrist = work[62:68].reshape((2, 3))
@@ -328,9 +340,8 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     error = work[76:84]
     q_ref = work[84:91]
     link = work[91:140].reshape((7, 7))  # a, cos α, sin α, d, θ offset, its cosine, sine
-    cos_t = work[140:196].reshape((8, 7))
-    sin_t = work[196:252].reshape((8, 7))
-    trig = work[252:276].reshape((2, 2, 3, 2))  # (shoulder, wrist) × flip × joint × (cos, sin)
+    trig = work[140:188].reshape((2, 2, 2, 3, 2))  # elbow, side, flip, joint, (cos, sin)
+    trig4 = work[188:192].reshape((2, 2))  # elbow, (cos, sin) of joint 4
     flags = np.empty(15, dtype=np.bool_)
     inside = flags[0:8]
     revolute = flags[8:15]
@@ -365,8 +376,7 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         if has_near:
             for j in range(7):
                 q_ref[j] = q_near[n, j]
-        note = _candidates(c, T, n, psi[n], q_ref, cand, shoulder, wrist, link, trig, cos_t,
-                           sin_t)
+        note = _candidates(c, T, n, psi[n], q_ref, cand, shoulder, wrist, link, trig, trig4)
         if note == DELICATE:
             delicate[n] = True
             continue
@@ -379,15 +389,19 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
             key[s] = np.inf
             # the check: the robot's own forward kinematics (the DH recurrence (3.5));
             # an odd row is the even row's other wrist flip: the same first four links
-            if s & 1 == 0:
+            e, sh, wr = s >> 2, (s >> 1) & 1, s & 1
+            if wr == 0:
                 prefix = base
-                for j in range(4):
+                for j in range(3):
                     prefix = apply_link(prefix, modified, link[j, 0], link[j, 1], link[j, 2],
-                                        link[j, 3], cos_t[s, j], sin_t[s, j])
+                                        link[j, 3], trig[e, 0, sh, j, 0], trig[e, 0, sh, j, 1])
+                prefix = apply_link(prefix, modified, link[3, 0], link[3, 1], link[3, 2],
+                                    link[3, 3], trig4[e, 0], trig4[e, 1])
             state = prefix
-            for j in range(4, 7):
-                state = apply_link(state, modified, link[j, 0], link[j, 1], link[j, 2],
-                                   link[j, 3], cos_t[s, j], sin_t[s, j])
+            for j in range(3):
+                state = apply_link(state, modified, link[4 + j, 0], link[4 + j, 1],
+                                   link[4 + j, 2], link[4 + j, 3], trig[e, 1, wr, j, 0],
+                                   trig[e, 1, wr, j, 1])
             if has_tool:
                 state = apply_tool(state, packed)
             err = pose_distance(state, T, n)
@@ -397,8 +411,12 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
             if limits and not inside[s]:
                 continue
             key[s] = distance(cand, s, q_ref) if has_near else s
-        count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
-                                out_inside)
+        if has_near:
+            count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes,
+                                    out_error, out_inside)
+        else:
+            count = _in_order(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
+                              out_inside)
         out_count[n] = count
         if _near_duplicate(out_q, n, count, NEAR_DUPLICATE_TOL):
             flag = True  # two nearly equal solutions: a singular pose, for NumPy
@@ -517,8 +535,8 @@ def kernel() -> Any:
         _failed = True
         return None
     namespace = globals()
-    inline = compile_functions(namespace, ("_g", "_joint_trig", "_apart", "_near_duplicate"),
-                               inline="always")
+    inline = compile_functions(namespace, ("_g", "_joint_trig", "_apart", "_near_duplicate",
+                                           "_in_order"), inline="always")
     helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
