@@ -454,10 +454,10 @@ class Robot:
                     return one
             elif arm_angle is not None and method == "auto" and pose_tol is None \
                     and fixed is None and not options:  # issue 18: one pose at an arm angle
-                one = (_SRS_ONE or _srs_one())(self, T, arm_angle, q_near, limits)
+                one = (_SRS_ONE or _srs_one())(  # with limits: for IKResult.outside_limits
+                    self, T, arm_angle, q_near, limits,
+                    (self, method, None, arm_angle, options) if limits else None)
                 if one is not None:
-                    if limits:
-                        one.__dict__["asked"] = (self, method, None, arm_angle, options)
                     return one
         elif _xp.handles(T):  # PyTorch, JAX, CuPy: issue 21
             unsupported = {"pose_tol": pose_tol, "fixed": fixed, "arm_angle": arm_angle}

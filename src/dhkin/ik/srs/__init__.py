@@ -473,13 +473,18 @@ def solve(robot: Robot, T: npt.ArrayLike, arm_angle: npt.ArrayLike,
 
 class _One:
     """What :func:`solve_one` needs of one S-R-S robot: its plan for the compiled
-    one-pose kernel, the label tuples by kernel status, the method string."""
+    one-pose kernel, the kernel and its output layout (attributes here: a module's
+    attribute costs the call a lookup more), the label tuples by kernel status, the
+    method string."""
 
-    __slots__ = ("labels", "method", "plan", "robot")
+    __slots__ = ("error", "kernel", "labels", "method", "plan", "robot", "size")
 
     def __init__(self, robot: Robot, plan: FloatArray) -> None:
+        fast = _fast()
         self.robot = weakref.ref(robot)
         self.plan = plan
+        self.kernel = fast._compiled[2]
+        self.size, self.error = fast.ONE_SIZE, fast.ONE_ERROR
         self.labels: dict[int, tuple[tuple[tuple[str, ...], ...], BoolArray]] = {}
         self.method = f"closed-form: {DESCRIPTION}"
 
@@ -533,8 +538,8 @@ _FLOAT64 = np.dtype(np.float64)
 _NO_NEAR = np.zeros(7)
 
 
-def solve_one(robot: Robot, T: Any, arm_angle: Any, q_near: Any = None, limits: bool = True
-              ) -> IKResult | None:
+def solve_one(robot: Robot, T: Any, arm_angle: Any, q_near: Any = None, limits: bool = True,
+              asked: Any = None) -> IKResult | None:
     """``robot.ik(T, arm_angle=psi)`` (and with ``q_near``) for the common call, or None
     where it does not apply and :func:`solve` answers.
 
@@ -547,28 +552,31 @@ def solve_one(robot: Robot, T: Any, arm_angle: Any, q_near: Any = None, limits: 
     wraps into the limits and orders by ``q_near``, and hands back every pose that
     needs words (refused, rounded to be projected, singular, stretched, no solution),
     which the general path then solves and explains. The result is the general
-    path's, field for field.
+    path's, field for field; ``asked`` is its :attr:`~dhkin.IKResult.asked` (set by
+    :meth:`dhkin.Robot.ik` with limits, for ``outside_limits``).
     """
     entry = _ONE.get(id(robot))
     if entry is None or entry.robot() is not robot or type(T) is not np.ndarray \
             or T.dtype is not _FLOAT64 or T.shape != (4, 4) or not T.flags.carray \
             or not isinstance(arm_angle, float) or (limits is not True and limits is not False):
         return None
-    given = one_pose_near(q_near, 7, _NO_NEAR)
-    if given is None:
-        return None  # the general path says what is wrong, after checking T
-    near, has_near = given
-    fast = _FAST
-    out = np.empty(fast.ONE_SIZE)
-    status = fast._compiled[2](entry.plan, T, arm_angle, near, has_near, limits, out)
+    if q_near is None:  # the common call: no function call for it
+        near, has_near = _NO_NEAR, False
+    else:
+        given = one_pose_near(q_near, 7, _NO_NEAR)
+        if given is None:
+            return None  # the general path says what is wrong, after checking T
+        near, has_near = given
+    out = np.empty(entry.size)
+    status = entry.kernel(entry.plan, T, arm_angle, near, has_near, limits, out)
     if status < 0:
         return None
     out.setflags(write=False)  # and so every view of it below
     m = status & 15
-    error = fast.ONE_ERROR
+    error = entry.error
     labels, inside = entry.labels.get(status) or entry.label(status)
     return IKResult._of(out[:7 * m].reshape(m, 7), labels, entry.method, out[error:error + m],
-                        inside, robot._revolute)
+                        inside, robot._revolute, asked)
 
 
 _LABELS_BY_CODE = tuple(tuple(BRANCH_NAMES[j][(code >> j) & 1] for j in range(3))

@@ -327,12 +327,30 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     and a pair off the circle by η scales one link's rotation by 1 + η, moving it by at
     most :math:`\eta(1 + r_j)`: the error reported differs from the forward-kinematics
     error of the returned q by at most :math:`\sum_j 2\delta_j (1 + r_j)` (first order)
-    — for joints within ±2π and an arm of 2 m, 7 · 2 · 12e-15 · 3 = 5e-13, a hundredth of
-    :data:`~dhkin.ik.closed_form.assemble.POLISH_TOL`, above which a solution goes to
-    the NumPy path's Newton polish.
+    — for joints within ±2π (δ_j ≤ 62u = 7e-15) and an arm of 2 m, 7 · 2 · 7e-15 · 3 =
+    3e-13, a thirtieth of :data:`~dhkin.ik.closed_form.assemble.POLISH_TOL`, above which
+    a solution goes to the NumPy path's Newton polish (measured: within 3e-15 of the
+    error of fk(q) on 10,000 iiwa poses).
     """
     # the scratch arrays: views of three allocations (each costs the one-pose call)
-    work = np.empty(192)
+    work = np.empty(WORK)
+    flags = np.empty(FLAGS, dtype=np.bool_)
+    codes = np.empty(8, dtype=np.int64)
+    return _solve_poses(c, T, psi, q_near, has_near, limits, out_q, out_codes, out_error,
+                        out_inside, out_count, delicate, stretched, start, stop, packed, work,
+                        flags, codes)
+
+
+WORK, FLAGS = 192, 15
+"""Sizes of the float and bool scratch of :func:`_solve_poses`."""
+
+
+def _solve_poses(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
+                 out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
+                 out_count: Any, delicate: Any, stretched: Any, start: int, stop: int,
+                 packed: Any, work: Any, flags: Any, codes: Any) -> bool:
+    """:func:`_solve_range` in the caller's scratch: ``work`` (:data:`WORK` floats),
+    ``flags`` (:data:`FLAGS` bools), ``codes`` (8 integers)."""
     cand = work[0:56].reshape((8, 7))
     shoulder = work[56:62].reshape((2, 3))
     wrist = work[62:68].reshape((2, 3))
@@ -342,10 +360,9 @@ def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     link = work[91:140].reshape((7, 7))  # a, cos α, sin α, d, θ offset, its cosine, sine
     trig = work[140:188].reshape((2, 2, 2, 3, 2))  # elbow, side, flip, joint, (cos, sin)
     trig4 = work[188:192].reshape((2, 2))  # elbow, (cos, sin) of joint 4
-    flags = np.empty(15, dtype=np.bool_)
     inside = flags[0:8]
     revolute = flags[8:15]
-    codes = np.empty(8, dtype=np.int64)  # row 4e + 2s + w: elbow e, shoulder s, wrist w
+    # codes: row 4e + 2s + w: elbow e, shoulder s, wrist w
     for s in range(8):
         codes[s] = ((s >> 2) & 1) | (((s >> 1) & 1) << 1) | ((s & 1) << 2)
     revolute[:] = True
@@ -485,19 +502,20 @@ def _solve_one(plan: Any, T: Any, psi: float, q_near: Any, has_near: bool, limit
                 return -1
     c = plan[:_SIZE]
     packed = plan[_SIZE:]
-    angle = np.empty(1)
-    angle[0] = psi
-    numbers = np.zeros(9, dtype=np.int64)
+    # one allocation of each type: the kernel's scratch and this call's
+    work = np.empty(WORK + 1)
+    work[WORK] = psi
+    numbers = np.zeros(17, dtype=np.int64)
     codes = numbers[0:8].reshape((1, 8))
     count = numbers[8:9]
-    flags = np.zeros(10, dtype=np.bool_)
+    flags = np.zeros(10 + FLAGS, dtype=np.bool_)
     inside = flags[0:8].reshape((1, 8))
     delicate = flags[8:9]
     stretched = flags[9:10]
-    ok = _solve_range(c, T.reshape((1, 4, 4)), angle, q_near.reshape((1, 7)), has_near, limits,
-                      out[:ONE_ERROR].reshape((1, 8, 7)), codes,  # q and error in place
+    ok = _solve_poses(c, T.reshape((1, 4, 4)), work[WORK:], q_near.reshape((1, 7)), has_near,
+                      limits, out[:ONE_ERROR].reshape((1, 8, 7)), codes,  # q, error in place
                       out[ONE_ERROR:ONE_SIZE].reshape((1, 8)), inside, count, delicate,
-                      stretched, 0, 1, packed)
+                      stretched, 0, 1, packed, work[:WORK], flags[10:], numbers[9:])
     m = count[0]
     if not ok or delicate[0] or stretched[0] or m == 0:
         return -1
@@ -537,7 +555,7 @@ def kernel() -> Any:
     namespace = globals()
     inline = compile_functions(namespace, ("_g", "_joint_trig", "_apart", "_near_duplicate",
                                            "_in_order"), inline="always")
-    helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates"))
+    helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates", "_solve_poses"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     one = compile_functions(namespace, ("_solve_one",))
