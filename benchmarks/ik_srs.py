@@ -12,7 +12,9 @@ yardstick, measured in the same run at the start and at the end, the faster take
 so that figures from different machines (or a loaded one) compare; without EAIK
 the column is empty.
 
-Usage: ``python benchmarks/ik_srs.py [--batch 10000] [--single 1000] [--cpu]``
+Usage: ``python benchmarks/ik_srs.py [--batch 10000] [--single 1000] [--cpu] [--threads N]``
+(``--threads 1``: the batches on one of numba's threads, whose CPU time ``--cpu`` then
+measures without the other threads' waiting)
 """
 
 from __future__ import annotations
@@ -89,10 +91,17 @@ def main() -> None:
     parser.add_argument("--single", type=int, default=1_000)
     parser.add_argument("--cpu", action="store_true",
                         help="time by CPU time (process_time), not the wall clock")
+    parser.add_argument("--threads", type=int, default=0,
+                        help="numba threads for the batches (default: numba's)")
     args = parser.parse_args()
     CPU[0] = args.cpu
+    if args.threads:
+        import numba
+
+        numba.set_num_threads(args.threads)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; "
-          f"{'CPU time' if args.cpu else 'wall clock'}, best of runs")
+          f"{'CPU time' if args.cpu else 'wall clock'}, best of runs"
+          + (f"; {args.threads} numba thread(s)" if args.threads else ""))
     dhkin.compile(["closed-form"])  # steady state: compiled kernels at every size (issue 15's rule
     # would keep small calls on NumPy in a fresh process)
     measure_yardstick(args.single)

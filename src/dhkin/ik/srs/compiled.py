@@ -383,9 +383,8 @@ def _solve_poses(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
     base = base_frame(packed)
     prefix = base
     for n in range(start, stop):
-        out_count[n] = 0
-        clear_rows(n, 0, out_q, out_codes, out_error, out_inside)
-        stretched[n] = False
+        out_count[n] = 0  # rows past the count are cleared below (a delicate pose's by
+        stretched[n] = False  # the caller, which writes the NumPy path's answer over them)
         if not (is_rigid(T, n, DEFAULT_TOL) and abs(T[n, 0, 3]) <= MAX_LENGTH
                 and abs(T[n, 1, 3]) <= MAX_LENGTH and abs(T[n, 2, 3]) <= MAX_LENGTH):
             delicate[n] = True
@@ -435,6 +434,7 @@ def _solve_poses(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
             count = _in_order(key, cand, codes, error, inside, n, out_q, out_codes, out_error,
                               out_inside)
         out_count[n] = count
+        clear_rows(n, count, out_q, out_codes, out_error, out_inside)
         if _near_duplicate(out_q, n, count, NEAR_DUPLICATE_TOL):
             flag = True  # two nearly equal solutions: a singular pose, for NumPy
         delicate[n] = flag or count == 0
