@@ -483,7 +483,7 @@ class _One:
         fast = _fast()
         self.robot = weakref.ref(robot)
         self.plan = plan
-        self.kernel = fast._compiled[2]
+        self.kernel = _entry_point(fast._compiled[2], plan, fast.ONE_SIZE)
         self.size, self.error = fast.ONE_SIZE, fast.ONE_ERROR
         self.labels: dict[int, tuple[tuple[tuple[str, ...], ...], BoolArray]] = {}
         self.method = f"closed-form: {DESCRIPTION}"
@@ -505,6 +505,23 @@ class _One:
             self.labels.clear()
         self.labels[status] = (labels, inside)
         return labels, inside
+
+
+def _entry_point(dispatcher: Any, plan: FloatArray, size: int) -> Any:
+    """The one-pose kernel (``compiled._solve_one``) as its compiled entry point for the
+    argument types :func:`solve_one` passes — float64 C arrays (``plan``; ``T`` (4, 4),
+    C-ordered and writeable; ``q_near`` (7,); the output), a float ψ, two bools — which
+    it has checked; or its numba dispatcher where numba keeps no entry point. As
+    :func:`dhkin.ik.closed_form._one_call`: the dispatcher works out the types of its
+    seven arguments at every call (about 0.6 µs of the one-pose call).
+    """
+    args = (plan, np.eye(4), 0.5, _NO_NEAR, False, True, np.empty(size))
+    dispatcher(*args)  # compiled (or loaded) for these types, if it was not yet
+    try:
+        key = tuple(dispatcher.typeof_pyval(a) for a in args)
+        return dispatcher.overloads[key].entry_point
+    except (AttributeError, KeyError, TypeError):  # another numba: the dispatcher
+        return dispatcher
 
 
 LABEL_CACHE = 4096
