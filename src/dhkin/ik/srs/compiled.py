@@ -137,12 +137,13 @@ def _euler(X: Any, beta: float, cb: float, sb: float, phi_free: float, link: Any
     n0 = ct * m0 - st * X[6]
     h = math.sqrt(m1 * m1 + n0 * n0)
     cp, sp = n0 / h, m1 / h
-    out[0, 0] = wrap_angle(phi)
+    phi_w, psi_w = wrap_angle(phi), wrap_angle(psi)
+    out[0, 0] = phi_w
     out[0, 1] = wrap_angle(theta) - beta
-    out[0, 2] = wrap_angle(psi)
-    out[1, 0] = wrap_angle(phi + math.pi)
+    out[0, 2] = psi_w
+    out[1, 0] = _half_turn(phi_w)
     out[1, 1] = wrap_angle(-theta) - beta
-    out[1, 2] = wrap_angle(psi + math.pi)
+    out[1, 2] = _half_turn(psi_w)
     _joint_trig(trig, e, side, 0, 0, link, first, cf, sf)
     _joint_trig(trig, e, side, 0, 1, link, first + 1, ct * cb + st * sb, st * cb - ct * sb)
     _joint_trig(trig, e, side, 0, 2, link, first + 2, cp, sp)
@@ -150,6 +151,12 @@ def _euler(X: Any, beta: float, cb: float, sb: float, phi_free: float, link: Any
     _joint_trig(trig, e, side, 1, 1, link, first + 1, ct * cb - st * sb, -st * cb - ct * sb)
     _joint_trig(trig, e, side, 1, 2, link, first + 2, -cp, -sp)
     return sin_t
+
+
+def _half_turn(x: float) -> float:
+    """``wrap_angle(x + π)`` of x in [-π, π] without its modulo (which half the flipped
+    angles would take): x - π above 0, else x + π."""
+    return x - math.pi if x > 0.0 else x + math.pi
 
 
 def _joint_trig(trig: Any, e: int, side: int, flip: int, k: int, link: Any, j: int, c: float,
@@ -553,8 +560,8 @@ def kernel() -> Any:
         _failed = True
         return None
     namespace = globals()
-    inline = compile_functions(namespace, ("_g", "_joint_trig", "_apart", "_near_duplicate",
-                                           "_in_order"), inline="always")
+    inline = compile_functions(namespace, ("_g", "_joint_trig", "_half_turn", "_apart",
+                                           "_near_duplicate", "_in_order"), inline="always")
     helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates", "_solve_poses"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
