@@ -293,6 +293,42 @@ def _in_order(key: Any, cand: Any, codes: Any, error: Any, inside: Any, n: int, 
     return count
 
 
+def _check(modified: bool, c: Any, T: Any, n: int, packed: Any, has_tool: bool, link: Any,
+           trig: Any, trig4: Any, base: Any, cand: Any, inside: Any, key: Any, error: Any,
+           q_ref: Any, has_near: bool, limits: bool) -> bool:
+    """The check of pose n's 8 rows (see :func:`_solve_range`): ``error`` and the sort
+    ``key`` (inf: not kept) of each; True where one misses by more than rounding."""
+    flag = False
+    prefix = base
+    for s in range(8):
+        key[s] = np.inf
+        # the check: the robot's own forward kinematics (the DH recurrence (3.5));
+        # an odd row is the even row's other wrist flip: the same first four links
+        e, sh, wr = s >> 2, (s >> 1) & 1, s & 1
+        if wr == 0:
+            prefix = base
+            for j in range(3):
+                prefix = apply_link(prefix, modified, link[j, 0], link[j, 1], link[j, 2],
+                                    link[j, 3], trig[e, 0, sh, j, 0], trig[e, 0, sh, j, 1])
+            prefix = apply_link(prefix, modified, link[3, 0], link[3, 1], link[3, 2],
+                                link[3, 3], trig4[e, 0], trig4[e, 1])
+        state = prefix
+        for j in range(3):
+            state = apply_link(state, modified, link[4 + j, 0], link[4 + j, 1],
+                               link[4 + j, 2], link[4 + j, 3], trig[e, 1, wr, j, 0],
+                               trig[e, 1, wr, j, 1])
+        if has_tool:
+            state = apply_tool(state, packed)
+        err = pose_distance(state, T, n)
+        error[s] = err
+        if not err <= POLISH_TOL:
+            flag = True  # rounding-damaged: NumPy polishes it
+        if limits and not inside[s]:
+            continue
+        key[s] = distance(cand, s, q_ref) if has_near else s
+    return flag
+
+
 def _solve_range(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: bool,
                  out_q: Any, out_codes: Any, out_error: Any, out_inside: Any,
                  out_count: Any, delicate: Any, stretched: Any, start: int, stop: int,
@@ -388,7 +424,6 @@ def _solve_poses(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
         link[j, 5] = 1.0 if offset == 0.0 else math.cos(offset)
         link[j, 6] = 0.0 if offset == 0.0 else math.sin(offset)
     base = base_frame(packed)
-    prefix = base
     for n in range(start, stop):
         out_count[n] = 0  # rows past the count are cleared below (a delicate pose's by
         stretched[n] = False  # the caller, which writes the NumPy path's answer over them)
@@ -408,32 +443,14 @@ def _solve_poses(c: Any, T: Any, psi: Any, q_near: Any, has_near: bool, limits: 
             # the turn nearest q_near within the limits, as assemble.pack
             row_into_limits(cand, s, c, _LO, _HI, revolute, q_ref, has_near, LIMIT_TOL)
             inside[s] = within_limits(cand, s, c, _LO, _HI, LIMIT_TOL)
-        for s in range(8):
-            key[s] = np.inf
-            # the check: the robot's own forward kinematics (the DH recurrence (3.5));
-            # an odd row is the even row's other wrist flip: the same first four links
-            e, sh, wr = s >> 2, (s >> 1) & 1, s & 1
-            if wr == 0:
-                prefix = base
-                for j in range(3):
-                    prefix = apply_link(prefix, modified, link[j, 0], link[j, 1], link[j, 2],
-                                        link[j, 3], trig[e, 0, sh, j, 0], trig[e, 0, sh, j, 1])
-                prefix = apply_link(prefix, modified, link[3, 0], link[3, 1], link[3, 2],
-                                    link[3, 3], trig4[e, 0], trig4[e, 1])
-            state = prefix
-            for j in range(3):
-                state = apply_link(state, modified, link[4 + j, 0], link[4 + j, 1],
-                                   link[4 + j, 2], link[4 + j, 3], trig[e, 1, wr, j, 0],
-                                   trig[e, 1, wr, j, 1])
-            if has_tool:
-                state = apply_tool(state, packed)
-            err = pose_distance(state, T, n)
-            error[s] = err
-            if not err <= POLISH_TOL:
-                flag = True  # rounding-damaged: NumPy polishes it
-            if limits and not inside[s]:
-                continue
-            key[s] = distance(cand, s, q_ref) if has_near else s
+        # the check, with the convention a constant in each copy (a tenth of a pose)
+        if modified:
+            rough = _check(True, c, T, n, packed, has_tool, link, trig, trig4, base, cand,
+                           inside, key, error, q_ref, has_near, limits)
+        else:
+            rough = _check(False, c, T, n, packed, has_tool, link, trig, trig4, base, cand,
+                           inside, key, error, q_ref, has_near, limits)
+        flag = flag or rough
         if has_near:
             count = order_solutions(key, cand, codes, error, inside, n, out_q, out_codes,
                                     out_error, out_inside)
@@ -562,7 +579,8 @@ def kernel() -> Any:
     namespace = globals()
     inline = compile_functions(namespace, ("_g", "_joint_trig", "_half_turn", "_apart",
                                            "_near_duplicate", "_in_order"), inline="always")
-    helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates", "_solve_poses"))
+    helpers = compile_functions(namespace, ("_frame", "_euler", "_candidates", "_check",
+                                            "_solve_poses"))
     single = compile_functions(namespace, ("_solve_range",), nogil=True)
     batch = compile_functions(namespace, ("_solve_batch",), nogil=True, parallel=True)
     one = compile_functions(namespace, ("_solve_one",))
