@@ -409,6 +409,59 @@ def _damped_step(J: Any, e: Any, damping: float, A: Any, q: Any) -> bool:  # pra
     return finite
 
 
+PIVOT_FLOOR = 1e-6
+"""A pivot of :func:`_newton_step`'s elimination below this × the largest entry of J
+sends the step to :func:`_damped_step`: only near a singular J does the damping of
+:func:`dhkin.ik.polish.newton_polish` (1e-14 × trace(J Jᵀ)) change the step by more than
+rounding."""
+
+
+def _newton_step(J: Any, e: Any, damping: float, A: Any, G: Any,
+                 q: Any) -> bool:  # pragma: no cover - numba
+    r"""The Newton step :math:`\Delta q = J^{-1} e` of a (6, 6) ``J`` by Gaussian
+    elimination with partial pivoting on ``A`` = [J | e] (6, 7), added to ``q`` (6,)
+    where it is finite (returns whether it was), no allocation: a third of the work of
+    the damped normal equations of :func:`_damped_step`, whose step it is up to rounding
+    (relative :math:`\mu / \sigma_{min}^2`, μ = ``damping`` × trace(J Jᵀ), 1e-14 of it);
+    where a pivot falls below :data:`PIVOT_FLOOR` × the largest entry of J (near a
+    singular J, where the damping keeps the step finite) it is :func:`_damped_step`'s, in
+    ``G`` (6, 6)."""
+    largest = 0.0
+    for r in range(6):
+        for c in range(6):
+            A[r, c] = J[r, c]
+            largest = max(largest, abs(J[r, c]))
+        A[r, 6] = e[r]
+    floor = PIVOT_FLOOR * largest
+    for c in range(6):
+        pivot = c
+        for r in range(c + 1, 6):
+            if abs(A[r, c]) > abs(A[pivot, c]):
+                pivot = r
+        if not abs(A[pivot, c]) > floor:
+            return _damped_step(J, e, damping, G, q)
+        if pivot != c:
+            for k in range(c, 7):
+                A[c, k], A[pivot, k] = A[pivot, k], A[c, k]
+        inverse = 1.0 / A[c, c]
+        for r in range(c + 1, 6):
+            factor = A[r, c] * inverse
+            if factor != 0.0:
+                for k in range(c + 1, 7):
+                    A[r, k] -= factor * A[c, k]
+    finite = True
+    for r in range(5, -1, -1):
+        total = A[r, 6]
+        for k in range(r + 1, 6):
+            total -= A[r, k] * A[k, 6]
+        A[r, 6] = total / A[r, r]
+        finite = finite and A[r, 6] - A[r, 6] == 0.0
+    if finite:
+        for i in range(6):
+            q[i] += A[i, 6]
+    return finite
+
+
 def _carry_rows(targets: Any, rows: Any, chain: Any, steps: int, converged: float,
                 stall_steps: int, stall_ratio: float, damping: float, found: Any,
                 jacobians: Any) -> None:  # pragma: no cover - numba
@@ -421,9 +474,8 @@ def _carry_rows(targets: Any, rows: Any, chain: Any, steps: int, converged: floa
     step by :func:`_damped_step`, and no allocation per row: ``found`` (K,) the pose
     errors (inf where not finite), ``jacobians`` (K, 6, 6) the Jacobian at the last
     evaluation, which the certificate's conditioning test reads."""
-    J, work, A, e, q = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)), np.empty(6), \
-        np.empty(6)
-    links = np.empty((6, 3))
+    J, work, A, G = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 7)), np.empty((6, 6))
+    e, q, links = np.empty(6), np.empty(6), np.empty((6, 3))
     for k in range(rows.shape[0]):
         for j in range(6):
             q[j] = rows[k, j]
@@ -439,7 +491,7 @@ def _carry_rows(targets: Any, rows: Any, chain: Any, steps: int, converged: floa
             previous = size
             if step == steps or not moving:
                 break
-            _damped_step(J, e, damping, A, q)
+            _newton_step(J, e, damping, A, G, q)
         for j in range(6):
             rows[k, j] = q[j]
         found[k] = size if size - size == 0.0 else np.inf
@@ -490,7 +542,8 @@ _psd: Any = None
 _together: Any = None
 _CARRY = ("_carry_rows", "_descend_rows")
 """The carry's loops, compiled for :func:`_carry_range` (:func:`_carry_kernel`)."""
-_CARRY_INLINE = ("_links", "_frame", "_pose_and_jacobian", "_size", "_damped_step")
+_CARRY_INLINE = ("_links", "_frame", "_pose_and_jacobian", "_size", "_damped_step",
+                 "_newton_step")
 """Their per-row pieces, inlined into them (a call passing arrays costs reference counting
 on each: :data:`dhkin._compiled.chain.INLINE`)."""
 
