@@ -82,9 +82,16 @@ def runs(stage: str) -> bool:
     """Whether the compiled ``stage`` runs in this process: ``"candidates"``,
     ``"carry"``, ``"checks"`` (:func:`well_conditioned`, :func:`converged_together`,
     :func:`tidy`) or ``"solve"`` (:func:`solve_pass`); compiles it on first use."""
+    key = _STAGES[stage]
+    if key in _raw_state:  # decided: each robot.ik of one pose asks (a dict look-up)
+        return _raw_state[key] is not None
     kernel = {"candidates": _raw_kernel, "carry": _carry_kernel, "checks": _check_kernels,
               "solve": _solve_kernel}[stage]
     return kernel() is not None
+
+
+_STAGES = {"candidates": "kernel", "carry": "carry", "checks": "checks", "solve": "solve"}
+"""The key of each stage's compiled kernel in ``_raw_state``."""
 
 
 def family_constants(arm: Robot, plan: Plan) -> tuple[int, FloatArray] | None:
@@ -154,16 +161,13 @@ def carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: B
                                         FloatArray]:
     """:func:`dhkin.ik.calibrated.reference.carry`, compiled: one pass (:func:`_carry_range`)."""
     kernel = _carry_kernel()
-    true, arm = polish_constants(robot), polish_constants(setup.nominal.robot)
     N, m, n = cand.shape
     x = np.empty((N, m, n))
     errors = np.empty((N, m))
     why = np.empty(N, dtype=np.int64)
     missed = np.empty(N)
     bound = SINGULAR_FACTOR * setup.margin
-    kernel(np.ascontiguousarray(T), np.ascontiguousarray(cand), valid, delicate,
-           true.links, true.kinds, true.modified, true.base, true.tool,
-           arm.links, arm.kinds, arm.modified, arm.base, arm.tool, setup.revolute,
+    kernel(np.ascontiguousarray(T), np.ascontiguousarray(cand), valid, delicate, setup.revolute,
            general6r.NEWTON_STEPS, general6r.CONVERGED_TOL * setup.size, general6r.STALL_STEPS,
            general6r.STALL_RATIO, general6r.NEWTON_DAMPING, general6r.ACCEPT_TOL * setup.size,
            STEP_LIMIT, bound * bound, SEPARATION, MARGIN_FACTOR, setup.margin,
@@ -171,19 +175,18 @@ def carry(robot: Robot, setup: _Setup, T: FloatArray, cand: FloatArray, valid: B
     return x, errors, why, missed
 
 
-def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, links: Any, kinds: Any,
-                 modified: bool, base: Any, tool: Any, nominal_links: Any, nominal_kinds: Any,
-                 nominal_modified: bool, nominal_base: Any, nominal_tool: Any, revolute: Any,
+def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, revolute: Any,
                  steps: int, converged: float, stall_steps: int, stall_ratio: float,
                  damping: float, accept: float, step_limit: float, bound_sq: float,
                  separation: float, margin_factor: float, margin: float, chain: Any,
                  nominal_chain: Any, x: Any, errors: Any, why: Any,
                  missed: Any) -> None:  # pragma: no cover - numba
-    """:func:`~dhkin.ik.calibrated.reference.carry`: the rows of all poses gathered, two
-    calls of the compiled polish (:func:`dhkin.ik.polish.polish_kernel`: Newton on the true
-    arm for the nominal solutions, no step on the nominal arm for the missing branches'
-    closest approach), then the certificate pose after pose (the Cholesky and duplicate
-    tests of :func:`_psd_range` and :func:`_together_range`)."""
+    """:func:`~dhkin.ik.calibrated.reference.carry`: the rows of all poses gathered, Newton
+    on the true arm (``chain``, packed) from the nominal solutions (:func:`_carry_rows`),
+    the missing branches' miss on the nominal arm (``nominal_chain``) at their clamped
+    candidates and after the descent from them (:func:`_descend_rows`), then the
+    certificate pose after pose (the Cholesky and duplicate tests of :func:`_psd_range` and
+    :func:`_together_range`)."""
     N, m, n = cand.shape
     # gather: rows carried on the true arm, and rows of missing branches (nominal arm)
     carried = 0
@@ -322,6 +325,37 @@ def _pose_and_jacobian(q: Any, packed: Any, J: Any, work: Any,
     operations on the same values as :func:`~dhkin._compiled.chain.jacobian`, so the same
     bits, in 0.45 instead of 0.71 µs (UR10)."""
     _links(q, packed, links)
+    return _chain_at(packed, J, work, links)
+
+
+def _turn_links(q: Any, previous: Any, packed: Any, links: Any) -> None:  # pragma: no cover
+    r"""``links`` (6, 3) of :func:`_links` moved from the joint values ``previous`` (6,) to
+    ``q`` (6,) without a sine or cosine where a revolute joint moved by at most
+    :data:`TURN_BOUND`: with δ = q − previous (exact, the two are that close),
+    :math:`\cos(\theta + \delta) = c - (c h + s \sin\delta)`,
+    :math:`\sin(\theta + \delta) = s + (c \sin\delta - s h)`, h = 1 − cos δ, both by
+    their series (to δ⁴ and δ⁵: below 1e-21 at |δ| ≤ 1e-3), so each value is within a few
+    units in the last place of the sine and cosine themselves; a larger move takes
+    :func:`_links`'s. The Newton steps after the first move the joints by 1e-6 and less."""
+    for j in range(6):
+        delta = q[j] - previous[j]
+        if packed[LINKS + 6 * j + KIND] == PRISMATIC or not abs(delta) <= TURN_BOUND:
+            d, theta = joint_link(packed, j, q[j])
+            links[j, 0] = d
+            links[j, 1] = math.cos(theta)
+            links[j, 2] = math.sin(theta)
+            continue
+        square = delta * delta
+        sine = delta * (1.0 - square / 6.0 * (1.0 - square / 20.0))
+        versine = 0.5 * square * (1.0 - square / 12.0)
+        c, s = links[j, 1], links[j, 2]
+        links[j, 1] = c - (c * versine + s * sine)
+        links[j, 2] = s + (c * sine - s * versine)
+
+
+def _chain_at(packed: Any, J: Any, work: Any, links: Any) -> Any:  # pragma: no cover - numba
+    """The tool frame and Jacobian of :func:`_pose_and_jacobian` at the joints' d, cos θ,
+    sin θ in ``links`` (6, 3) (:func:`_links` or :func:`_turn_links`)."""
     modified = packed[0] == 1.0
     frame = base_frame(packed)
     for j in range(6):
@@ -409,6 +443,9 @@ def _damped_step(J: Any, e: Any, damping: float, A: Any, q: Any) -> bool:  # pra
     return finite
 
 
+TURN_BOUND = 1e-3
+"""The largest move [rad] of a revolute joint between two evaluations of the carry whose
+sine and cosine :func:`_turn_links` advances by series instead of computing them."""
 PIVOT_FLOOR = 1e-6
 """A pivot of :func:`_newton_step`'s elimination below this × the largest entry of J
 sends the step to :func:`_damped_step`: only near a singular J does the damping of
@@ -475,14 +512,15 @@ def _carry_rows(targets: Any, rows: Any, chain: Any, steps: int, converged: floa
     errors (inf where not finite), ``jacobians`` (K, 6, 6) the Jacobian at the last
     evaluation, which the certificate's conditioning test reads."""
     J, work, A, G = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 7)), np.empty((6, 6))
-    e, q, links = np.empty(6), np.empty(6), np.empty((6, 3))
+    e, q, before, links = np.empty(6), np.empty(6), np.empty(6), np.empty((6, 3))
     for k in range(rows.shape[0]):
         for j in range(6):
             q[j] = rows[k, j]
         previous = np.inf
         size = np.inf
+        _links(q, chain, links)
         for step in range(steps + 1):
-            frame = _pose_and_jacobian(q, chain, J, work, links)
+            frame = _chain_at(chain, J, work, links)
             e[0], e[1], e[2], e[3], e[4], e[5] = pose_error(frame, targets, k)
             size = _size(e[0], e[1], e[2], e[3], e[4], e[5])
             moving = size > converged
@@ -491,7 +529,10 @@ def _carry_rows(targets: Any, rows: Any, chain: Any, steps: int, converged: floa
             previous = size
             if step == steps or not moving:
                 break
-            _newton_step(J, e, damping, A, G, q)
+            for j in range(6):
+                before[j] = q[j]
+            if _newton_step(J, e, damping, A, G, q):
+                _turn_links(q, before, chain, links)
         for j in range(6):
             rows[k, j] = q[j]
         found[k] = size if size - size == 0.0 else np.inf
@@ -542,8 +583,8 @@ _psd: Any = None
 _together: Any = None
 _CARRY = ("_carry_rows", "_descend_rows")
 """The carry's loops, compiled for :func:`_carry_range` (:func:`_carry_kernel`)."""
-_CARRY_INLINE = ("_links", "_frame", "_pose_and_jacobian", "_size", "_damped_step",
-                 "_newton_step")
+_CARRY_INLINE = ("_links", "_turn_links", "_chain_at", "_frame", "_pose_and_jacobian", "_size",
+                 "_damped_step", "_newton_step")
 """Their per-row pieces, inlined into them (a call passing arrays costs reference counting
 on each: :data:`dhkin._compiled.chain.INLINE`)."""
 
@@ -794,19 +835,13 @@ def _solve_range(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
     """:func:`_raw_range`, :func:`_carry_range` and :func:`_tidy_range` in one call, the
     constants unpacked from :func:`pack`."""
     N = T.shape[0]
-    links, nominal_links = floats[0:30].copy().reshape((6, 5)), floats[30:60].copy().reshape((6, 5))
-    base, tool = floats[60:76].copy().reshape((4, 4)), floats[76:92].copy().reshape((4, 4))
-    nominal_base = floats[92:108].copy().reshape((4, 4))
-    nominal_tool = floats[108:124].copy().reshape((4, 4))
     low, high = floats[124:130].copy(), floats[130:136].copy()
     converged, stall_ratio, damping, accept = floats[136], floats[137], floats[138], floats[139]
     step_limit, bound_sq, separation, margin_factor = floats[140], floats[141], floats[142], \
         floats[143]
     margin = floats[144]
     chain, nominal_chain = floats[145:215].copy(), floats[215:285].copy()
-    kinds, nominal_kinds = ints[0:6].copy(), ints[6:12].copy()
     revolute = ints[12:18] != 0
-    modified, nominal_modified = ints[18] != 0, ints[19] != 0
     steps, stall_steps, limited = ints[20], ints[21], ints[22] != 0
     cand = np.full((N, 8, 6), np.nan)
     valid = np.zeros((N, 8), dtype=np.bool_)
@@ -815,10 +850,9 @@ def _solve_range(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
     _raw_nb(family, c, T, near, has_near, cand, valid, codes, delicate)
     x, errors = np.empty((N, 8, 6)), np.empty((N, 8))
     why, missed = np.empty(N, dtype=np.int64), np.empty(N)
-    _carry_nb(T, cand, valid, delicate, links, kinds, modified, base, tool, nominal_links,
-              nominal_kinds, nominal_modified, nominal_base, nominal_tool, revolute, steps,
-              converged, stall_steps, stall_ratio, damping, accept, step_limit, bound_sq,
-              separation, margin_factor, margin, chain, nominal_chain, x, errors, why, missed)
+    _carry_nb(T, cand, valid, delicate, revolute, steps, converged, stall_steps, stall_ratio,
+              damping, accept, step_limit, bound_sq, separation, margin_factor, margin, chain,
+              nominal_chain, x, errors, why, missed)
     certified = valid.copy()
     for k in range(N):
         if why[k] != 0:
