@@ -197,8 +197,9 @@ class _Setup(NamedTuple):
     """The constants of the compiled pass, packed (:func:`dhkin.ik.calibrated.compiled.pack`)."""
     method: str
     """The ``method`` of a pose solved by the nominal arm's closed form and Newton."""
-    one_labels: dict[bytes, tuple[tuple[str, ...], ...]]
-    """The labels of :func:`solve_one`'s results, by the bytes of their branch codes."""
+    one_labels: dict[int, tuple[tuple[str, ...], ...]]
+    """The labels of :func:`solve_one`'s results, by the kernel's status (their count and
+    branch codes: :data:`dhkin.ik.calibrated.compiled.ONE_CODE_BITS`)."""
 
 
 def applies(robot: Robot) -> bool:
@@ -508,16 +509,16 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True
     if given is None:
         return None  # the general path says what is wrong, after checking T
     near, has_near = given
-    m, out = compiled.solve_one(setup, T, near, has_near, limits)
-    if m <= 0:
+    status, out = compiled.solve_one(setup, T, near, has_near, limits)
+    if status <= 0:
         return None
+    m = status & 15
     out.setflags(write=False)  # and so every view of it below
-    codes = out[compiled.ONE_CODES:compiled.ONE_CODES + m]
-    key = codes.tobytes()
-    labels = setup.one_labels.get(key)
+    labels = setup.one_labels.get(status)
     if labels is None:  # each combination of branches once per robot (at most 2^8 of them)
-        labels = tuple([setup.by_code[int(code)] for code in codes])
-        setup.one_labels[key] = labels
+        labels = tuple([setup.by_code[int(code)]
+                        for code in out[compiled.ONE_CODES:compiled.ONE_CODES + m]])
+        setup.one_labels[status] = labels
     if limits:  # every solution kept is within the limits
         inside = _INSIDE_BY_COUNT[m]
     else:

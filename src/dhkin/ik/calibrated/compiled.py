@@ -891,13 +891,17 @@ def _solve_batch(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
 ONE_ERROR, ONE_INSIDE, ONE_CODES, ONE_SIZE = 48, 56, 64, 72
 """The layout of :func:`_solve_one`'s ``out``: q (8, 6), then the errors (8,), within the
 limits (8,: 1.0 or 0.0) and the nominal branch codes (8,) of the m solutions."""
+ONE_CODE_BITS = 6
+"""Bits of each branch code in :func:`_solve_one`'s status (codes of up to 6 label pairs):
+m in bits 0–3, then the m codes, so that the status is the key of the result's labels."""
 
 
 def _solve_one(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
                has_near: bool, limits: bool, out: Any) -> int:  # pragma: no cover - numba
     """One pose ``T`` (4, 4) by :func:`_solve_range`, for the one-pose call
     (:func:`dhkin.ik.calibrated.solve_one`): writes the m solutions into ``out``
-    (:data:`ONE_SIZE`) and returns m; or -1 where the pose is for the general path, which
+    (:data:`ONE_SIZE`) and returns its status, m and their branch codes
+    (:data:`ONE_CODE_BITS`); or -1 where the pose is for the general path, which
     checks, explains or hands it on: not finite, not rigid to
     :data:`~dhkin.tolerances.RIGID_TOL`, a translation beyond
     :data:`~dhkin._validate.MAX_LENGTH`, ``q_near`` not finite, uncertified (any bit of
@@ -916,19 +920,22 @@ def _solve_one(family: int, c: Any, floats: Any, ints: Any, T: Any, near: Any,
     m = count[0]
     if why[0] != 0 or m == 0:
         return -1
+    status = m
     for s in range(m):
         for j in range(6):
             out[6 * s + j] = q[0, s, j]
         out[ONE_ERROR + s] = error[0, s]
         out[ONE_INSIDE + s] = 1.0 if inside[0, s] else 0.0
         out[ONE_CODES + s] = codes[0, s]
-    return m
+        status |= codes[0, s] << (4 + ONE_CODE_BITS * s)
+    return status
 
 
 def solve_one(setup: _Setup, T: FloatArray, near: FloatArray, has_near: bool,
               limits: bool) -> tuple[int, FloatArray]:
-    """:func:`_solve_one` of a float64 C-ordered (4, 4) ``T`` and (6,) ``near``: m (-1: the
-    general path) and ``out``. ``setup.compiled`` must be set and :func:`runs` ``("solve")``."""
+    """:func:`_solve_one` of a float64 C-ordered (4, 4) ``T`` and (6,) ``near``: the status
+    (m in its bits 0–3; -1: the general path) and ``out``. ``setup.compiled`` must be set
+    and :func:`runs` ``("solve")``."""
     code, constants = setup.compiled  # type: ignore[misc]
     floats, ints = setup.packed
     out = np.empty(ONE_SIZE)
