@@ -235,14 +235,13 @@ def _carry_range(T: Any, cand: Any, valid: Any, delicate: Any, revolute: Any,
                 gap_owner[b] = k
                 b += 1
     found, jacobians = np.empty(carried), np.empty((carried, 6, n))
+    conditioned = np.empty(carried, dtype=np.bool_)  # (the Cholesky test of _psd_range)
     _carry_rows(targets, rows, chain, steps, converged, stall_steps, stall_ratio, damping,
-                found, jacobians)
+                bound_sq, found, jacobians, conditioned)
     # the missing branches' clamp miss, and a few damped steps down the nominal residual
     # from it (reference.DESCENT_STEPS)
     gap_found, descended, down = np.empty(absent), gaps.copy(), np.empty(absent)
     _descend_rows(gap_targets, descended, nominal_chain, gap_found, down)
-    conditioned = np.empty(carried, dtype=np.bool_)
-    _psd(jacobians, bound_sq, conditioned)
     # those below the global bound: against their own, SINGULAR_FACTOR × the local margin
     J, work, q, pose = np.empty((6, n)), np.empty((n, 6)), np.empty(n), np.empty((1, 4, 4))
     factor_sq = bound_sq / (margin * margin) if margin > 0.0 else 0.0
@@ -304,28 +303,16 @@ def _links(q: Any, packed: Any, links: Any) -> None:  # pragma: no cover - numba
         links[j, 2] = math.sin(theta)
 
 
-def _frame(q: Any, packed: Any, links: Any) -> Any:  # pragma: no cover - numba
-    """The tool frame of ``q`` (6,) of a packed chain, without its Jacobian: the frame of
-    :func:`_pose_and_jacobian` (the same operations, so the same bits); ``links`` (6, 3)
-    is work (:func:`_links`)."""
-    _links(q, packed, links)
+def _frame(packed: Any, links: Any) -> Any:  # pragma: no cover - numba
+    """The tool frame of a packed 6-joint chain at the joints' d, cos θ, sin θ in ``links``
+    (6, 3) (:func:`_links` or :func:`_turn_links`), without its Jacobian: the frame of
+    :func:`_chain_at` (the same operations, so the same bits)."""
     frame = base_frame(packed)
     for j in range(6):
         frame = apply_joint_at(frame, packed, j, links[j, 0], links[j, 1], links[j, 2])
     if packed[1] == 1.0:
         frame = apply_tool(frame, packed)
     return frame
-
-
-def _pose_and_jacobian(q: Any, packed: Any, J: Any, work: Any,
-                       links: Any) -> Any:  # pragma: no cover - numba
-    """:func:`~dhkin._compiled.chain.jacobian` of a 6-joint chain (the tool frame of ``q``,
-    its Jacobian into ``J`` (6, 6), each joint's z and o into ``work`` (6, 6)) in one pass,
-    with the sines and cosines of :func:`_links` (``links`` (6, 3) work) first: the same
-    operations on the same values as :func:`~dhkin._compiled.chain.jacobian`, so the same
-    bits, in 0.45 instead of 0.71 µs (UR10)."""
-    _links(q, packed, links)
-    return _chain_at(packed, J, work, links)
 
 
 def _turn_links(q: Any, previous: Any, packed: Any, links: Any) -> None:  # pragma: no cover
@@ -354,8 +341,12 @@ def _turn_links(q: Any, previous: Any, packed: Any, links: Any) -> None:  # prag
 
 
 def _chain_at(packed: Any, J: Any, work: Any, links: Any) -> Any:  # pragma: no cover - numba
-    """The tool frame and Jacobian of :func:`_pose_and_jacobian` at the joints' d, cos θ,
-    sin θ in ``links`` (6, 3) (:func:`_links` or :func:`_turn_links`)."""
+    """:func:`~dhkin._compiled.chain.jacobian` of a 6-joint chain in one pass: the tool
+    frame, its Jacobian into ``J`` (6, 6) and each joint's z and o into ``work`` (6, 6), at
+    the joints' d, cos θ, sin θ in ``links`` (6, 3) (:func:`_links`, or :func:`_turn_links`
+    after a step): the same operations as :func:`~dhkin._compiled.chain.jacobian` (so the
+    same bits from the same sines), with the sines and cosines out of the recurrence (0.45
+    instead of 0.71 µs per evaluation, UR10)."""
     modified = packed[0] == 1.0
     frame = base_frame(packed)
     for j in range(6):
@@ -500,17 +491,20 @@ def _newton_step(J: Any, e: Any, damping: float, A: Any, G: Any,
 
 
 def _carry_rows(targets: Any, rows: Any, chain: Any, steps: int, converged: float,
-                stall_steps: int, stall_ratio: float, damping: float, found: Any,
-                jacobians: Any) -> None:  # pragma: no cover - numba
+                stall_steps: int, stall_ratio: float, damping: float, bound_sq: float,
+                found: Any, jacobians: Any,
+                conditioned: Any) -> None:  # pragma: no cover - numba
     """Newton on the true arm (``chain``, packed) from each row of ``rows`` (K, 6) towards
     ``targets`` (K, 4, 4), in place: the carry of :func:`_carry_range`, specialised to a
     6-joint chain. The iteration of :func:`dhkin.ik.polish.newton_polish` (its stopping
     rules, damping and step, operation for operation its compiled loop's, so the same
     rows, errors and Jacobians to the bit), with each evaluation's frame and Jacobian in
     one pass (each joint's sine and cosine once) and the pose error from that frame, the
-    step by :func:`_damped_step`, and no allocation per row: ``found`` (K,) the pose
+    step by :func:`_newton_step`, and no allocation per row: ``found`` (K,) the pose
     errors (inf where not finite), ``jacobians`` (K, 6, 6) the Jacobian at the last
-    evaluation, which the certificate's conditioning test reads."""
+    evaluation, and ``conditioned`` (K,) the certificate's conditioning test on it while it
+    is at hand: JᵀJ − ``bound_sq`` I positive definite (the Cholesky of :func:`_psd_range`,
+    the same operations)."""
     J, work, A, G = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 7)), np.empty((6, 6))
     e, q, before, links = np.empty(6), np.empty(6), np.empty(6), np.empty((6, 3))
     for k in range(rows.shape[0]):
@@ -539,6 +533,14 @@ def _carry_rows(targets: Any, rows: Any, chain: Any, steps: int, converged: floa
         for r in range(6):
             for j in range(6):
                 jacobians[k, r, j] = J[r, j]
+        for i in range(6):
+            for j in range(i + 1):
+                total = 0.0
+                for r in range(6):
+                    total += J[r, i] * J[r, j]
+                G[i, j] = total
+            G[i, i] -= bound_sq
+        conditioned[k] = cholesky(G, 6)
 
 
 def _descend_rows(targets: Any, rows: Any, chain: Any, clamp: Any,
@@ -561,8 +563,9 @@ def _descend_rows(targets: Any, rows: Any, chain: Any, clamp: Any,
         previous = np.inf
         size = np.inf
         for step in range(DESCENT_STEPS + 1):
-            frame = (_frame(q, chain, links) if step == DESCENT_STEPS
-                     else _pose_and_jacobian(q, chain, J, work, links))
+            _links(q, chain, links)  # (damped steps: larger moves than _turn_links is for)
+            frame = (_frame(chain, links) if step == DESCENT_STEPS
+                     else _chain_at(chain, J, work, links))
             e[0], e[1], e[2], e[3], e[4], e[5] = pose_error(frame, targets, k)
             size = _size(e[0], e[1], e[2], e[3], e[4], e[5])
             if step == 0:
@@ -583,8 +586,8 @@ _psd: Any = None
 _together: Any = None
 _CARRY = ("_carry_rows", "_descend_rows")
 """The carry's loops, compiled for :func:`_carry_range` (:func:`_carry_kernel`)."""
-_CARRY_INLINE = ("_links", "_turn_links", "_chain_at", "_frame", "_pose_and_jacobian", "_size",
-                 "_damped_step", "_newton_step")
+_CARRY_INLINE = ("_links", "_turn_links", "_chain_at", "_frame", "_size", "_damped_step",
+                 "_newton_step")
 """Their per-row pieces, inlined into them (a call passing arrays costs reference counting
 on each: :data:`dhkin._compiled.chain.INLINE`)."""
 
