@@ -504,3 +504,52 @@ def test_q_near_picks_the_turn_of_each_angle() -> None:
     np.testing.assert_allclose(robot.ik(T, q_near=q).q[0], q, atol=1e-9)
     batch = robot.ik(np.stack([T, T]), q_near=q)
     np.testing.assert_allclose(batch.q[:, 0], [q, q], atol=1e-9)
+
+
+@pytest.mark.parametrize(("name", "length", "angle"), [("ur10", 5e-4, 1e-3), ("kr16", 2e-3, 1e-2)])
+def test_compiled_carry_decides_as_the_numpy_one(name: str, length: float, angle: float) -> None:
+    """The compiled carry (its own Newton: the frame and Jacobian in one pass, elimination
+    with partial pivoting, the sines after a step advanced by series) and the NumPy carry
+    (dhkin.ik.polish.newton_polish, an SVD for the conditioning): the same hand-off bits and
+    missing-branch misses per pose, the same converged rows and their solutions."""
+    rng = np.random.default_rng(13)
+    robot = perturb(arm(name), rng, length, angle)
+    q = rng.uniform(-np.pi, np.pi, (200, 6))
+    T = robot.fk(q)
+    robot.ik(T[:2])  # sets the robot up and compiles, as a first call does
+    setup = calibrated._setup(robot)
+    assert setup is not None
+    if not calibrated.compiled.runs("carry"):
+        pytest.skip("numba is not installed")
+    cand, valid, _, delicate = calibrated._raw(setup, T, None)
+    x, error, why, missed = calibrated.compiled.carry(robot, setup, T, cand, valid.copy(),
+                                                      delicate)
+    x_ref, error_ref, why_ref, missed_ref = calibrated.reference.carry(
+        robot, setup, T, cand, valid.copy(), delicate)
+    np.testing.assert_array_equal(why, why_ref)
+    np.testing.assert_allclose(missed, missed_ref, rtol=1e-9)
+    good = error < general6r.ACCEPT_TOL * setup.size
+    np.testing.assert_array_equal(good, error_ref < general6r.ACCEPT_TOL * setup.size)
+    np.testing.assert_allclose(x[good], x_ref[good], atol=1e-9)
+    assert np.all(error[good] < POSE_TOL)
+    assert 0 < np.count_nonzero(why) < len(T)
+
+
+def test_sines_advanced_by_series_match_the_sines() -> None:
+    """The carry's sines and cosines after a Newton step (compiled._turn_links, series in
+    the move δ up to TURN_BOUND, the library's sine beyond it) are within a few units in
+    the last place of np.sin and np.cos at the new joint values."""
+    robot = perturb(arm("ur10"), np.random.default_rng(14), 5e-4, 1e-3)
+    packed = robot._chain.packed
+    rng = np.random.default_rng(15)
+    offsets = np.array([joint.offset for joint in robot.joints])
+    worst = 0.0
+    for scale in (1e-12, 1e-6, 1e-3, 0.05):  # the last beyond TURN_BOUND
+        q = rng.uniform(-np.pi, np.pi, 6)
+        moved = q + scale * rng.uniform(-1.0, 1.0, 6)
+        links = np.empty((6, 3))
+        calibrated.compiled._links(q, packed, links)
+        calibrated.compiled._turn_links(moved, q, packed, links)
+        worst = max(worst, float(np.abs(links[:, 1] - np.cos(moved + offsets)).max()),
+                    float(np.abs(links[:, 2] - np.sin(moved + offsets)).max()))
+    assert worst < 1e-15

@@ -3,8 +3,27 @@ r"""The calibrated solver's compiled twin (numba, optional) of :mod:`dhkin.ik.ca
 The same functions with the same signatures — :func:`nominal_candidates`, :func:`carry`,
 :func:`well_conditioned`, :func:`converged_together`, :func:`tidy` — run pose after pose
 in compiled loops (``*_range``), with a Cholesky test of :math:`J^TJ - b^2 I` instead of
-an SVD; the carry gathers the rows of all poses for two calls of the compiled polish
-(the carried rows, the missing branches' closest approaches), not one call per row.
+an SVD; the carry gathers the rows of all poses for two compiled loops, not one call per
+row: Newton on the true arm from the nominal solutions (:func:`_carry_rows`) and the
+missing branches' miss and descent on the nominal arm (:func:`_descend_rows`).
+
+**The carry's Newton** is the iteration of :func:`dhkin.ik.polish.newton_polish` (the
+general 6R's steps, tolerances, stall rules) specialised to a 6-joint chain and written
+for its cost (measured on a UR10, CPU time: 4.9 → 2.6 µs per carried solution, 3 steps
+and 4 evaluations each): each evaluation's frame and Jacobian in one pass
+(:func:`_chain_at`) with the twelve sines and cosines in a loop of their own
+(:func:`_links`), after a step advanced by their series in the move
+(:func:`_turn_links`, to a few units in the last place); the step by elimination with
+partial pivoting on [J | e] (:func:`_newton_step`), the damped normal equations of the
+shared kernel (:func:`_damped_step`) only where a pivot is tiny, which is where the
+damping changes the step by more than rounding; the conditioning test's Cholesky on the
+last evaluation's Jacobian in the same loop; work arrays allocated once per call, not per
+row. The descent of a missing branch keeps the damped step (its damping is real),
+measures the clamp's miss at its first evaluation and takes its last evaluation without
+the Jacobian (:func:`_frame`). The decisions are the shared kernel's: on 2,000 poses each
+of five calibrated arms at two calibrations the hand-off bits and misses are equal pose for
+pose and every certified solution agrees to 1e-12 (only rows that do not converge, which
+hand their pose on either way, end elsewhere).
 :func:`solve_pass` runs the three stages of a batch in one compiled call
 (:func:`_solve_range`, its constants packed by :func:`pack`; more than :data:`CHUNK`
 poses in chunks over the threads); the reference has no such function: there the
@@ -942,8 +961,33 @@ def solve_one(setup: _Setup, T: FloatArray, near: FloatArray, has_near: bool,
     code, constants = setup.compiled  # type: ignore[misc]
     floats, ints = setup.packed
     out = np.empty(ONE_SIZE)
-    return _solve_kernel()[2](code, constants, floats, ints, T, near, has_near, limits,
-                              out), out
+    call = _ONE_CALL[0]
+    if call is None:
+        call = _one_call((code, constants, floats, ints, T, near, has_near, limits, out))
+    return call(code, constants, floats, ints, T, near, has_near, limits, out), out
+
+
+def _one_call(args: tuple[Any, ...]) -> Any:
+    """The one-pose kernel (:func:`_solve_one`) as its compiled entry point for the types
+    of ``args``, kept in :data:`_ONE_CALL`; or its numba dispatcher where numba keeps no
+    entry point (as :mod:`dhkin.ik.closed_form`'s one-pose call). Every call passes the
+    same types: a Python int, C-ordered float64 arrays (the packed constants of
+    :func:`pack` and the closed form's, ``T`` (4, 4), ``near`` (6,), ``out``), a C-ordered
+    int64 array and two bools, which :func:`dhkin.ik.calibrated.solve_one` checks; the
+    dispatcher would work them out again at every call."""
+    dispatcher = _solve_kernel()[2]
+    dispatcher(*args)  # compiled (or loaded) for these types, if it was not yet
+    try:
+        key = tuple(dispatcher.typeof_pyval(a) for a in args)
+        call = dispatcher.overloads[key].entry_point
+    except (AttributeError, KeyError, TypeError):  # another numba: the dispatcher
+        call = dispatcher
+    _ONE_CALL[0] = call
+    return call
+
+
+_ONE_CALL: list[Any] = [None]
+"""The entry point of :func:`_one_call`, once found."""
 
 
 prange = range  # numba.prange once compiled
