@@ -22,8 +22,8 @@ closed form of the same arm. This module solves it as follows.
 3. **Newton** on the true arm's exact forward kinematics from every nominal solution
    (:func:`dhkin.ik.polish.newton_polish` in NumPy; where numba is installed its
    iteration specialised to a 6-joint chain, :func:`dhkin.ik.calibrated.compiled._carry_rows`:
-   the same stopping rules, tolerances and certificate, 2.6 µs per solution instead of
-   the shared kernel's 4.9).
+   the same stopping rules, tolerances and certificate, 2.8 µs per solution instead of
+   the shared kernel's 5.2, the conditioning test included).
 4. **Certificate**, per pose: every solution reproduces the pose to
    :data:`dhkin.ik.general6r.ACCEPT_TOL` (1e-10 per metre of size), moved by at most
    :data:`STEP_LIMIT` from its nominal start and is not near-singular

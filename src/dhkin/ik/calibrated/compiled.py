@@ -9,10 +9,10 @@ missing branches' miss and descent on the nominal arm (:func:`_descend_rows`).
 
 **The carry's Newton** is the iteration of :func:`dhkin.ik.polish.newton_polish` (the
 general 6R's steps, tolerances, stall rules) specialised to a 6-joint chain and written
-for its cost (measured on a UR10, CPU time: 4.9 → 2.6 µs per carried solution, 3 steps
-and 4 evaluations each): each evaluation's frame and Jacobian in one pass
-(:func:`_chain_at`) with the twelve sines and cosines in a loop of their own
-(:func:`_links`), after a step advanced by their series in the move
+for its cost (measured on a UR10, CPU time: 5.2 → 2.8 µs per carried solution, 3 steps
+and 4 evaluations each, the conditioning test included): each evaluation's frame and
+Jacobian in one pass (:func:`_chain_at`) with the twelve sines and cosines in a loop of
+their own (:func:`_links`), after a step advanced by their series in the move
 (:func:`_turn_links`, to a few units in the last place); the step by elimination with
 partial pivoting on [J | e] (:func:`_newton_step`), the damped normal equations of the
 shared kernel (:func:`_damped_step`) only where a pivot is tiny, which is where the
