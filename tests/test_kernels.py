@@ -203,3 +203,28 @@ def fresh_environment() -> dict:
     env = {key: value for key, value in os.environ.items() if key != "DHKIN_NUMBA"}
     env["PYTHONPATH"] = str(Path(dhkin.__file__).resolve().parents[1])
     return env
+
+
+@pytest.mark.parametrize("use", list(_kernels.USES))
+def test_each_use_writes_its_probe_into_the_cache(use):
+    """After a use's kernels ran, cached(use) says so: its probe is a kernel that its
+    solves compile and numba caches (the general 6R's probe was one no solve calls, so
+    every process said "compiling ... about 30 s" while it loaded from the cache)."""
+    pytest.importorskip("numba")
+    import os
+
+    if os.environ.get("DHKIN_NUMBA") == "0" or os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        pytest.skip("the compiled kernels are off")
+    import dhkin
+    from dhkin import models
+
+    dhkin.compile([use])
+    robot = models.get("jaco") if use == "general-6r" else models.puma560()
+    q = np.full((3, robot.n), 0.3)
+    if use == "fk":
+        robot.fk(np.tile(q, (200, 1)))
+    elif use == "numeric":
+        robot.ik(robot.fk(q[0]), q_near=q[0] + 0.1, method="numeric")
+    else:
+        robot.ik(robot.fk(q))
+    assert _kernels.cached(use)

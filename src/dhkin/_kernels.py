@@ -243,8 +243,8 @@ USES = {
     "numeric": Use("numerical inverse kinematics", ("ik/numeric/compiled.py", "_nb_solve"),
                    2.5e-2, 1.9e-3, 0.15, 19.0),
     # general 6R (Jaco): NumPy 5 ms per call, 0.8 ms per pose; compiled 2-3 ms, 0.7 ms
-    "general-6r": Use("general-6R inverse kinematics", ("ik/general6r/compiled.py", "_solve_roots"),
-                      2e-3, 1e-4, 0.4, 30.0),
+    "general-6r": Use("general-6R inverse kinematics",
+                      ("ik/general6r/compiled.py", "_regular_range"), 2e-3, 1e-4, 0.4, 30.0),
 }
 """The kernel families, compiled per use (:func:`dhkin.compile` names them)."""
 
