@@ -197,6 +197,31 @@ def test_one_pose_call_equals_the_general_path(make, limits):
     assert taken >= 30  # of 36: the kernel answered (the rest were delicate poses)
 
 
+@pytest.mark.parametrize("name", ["puma560", "kr5", "irb140", "stanford_arm"])
+def test_one_pose_whose_solutions_all_violate_a_limit(name):
+    """A pose whose every solution lies outside the joint limits (random q past them):
+    the one-pose call answers it (no NumPy reference, 4 ms) with the general path's
+    empty result and reason, field for field, with and without q_near; a pose with a
+    solution inside, or with none at all, is answered as before."""
+    robot = models.get(name)
+    rng = np.random.default_rng(41)
+    lower, upper = robot.qlim
+    span = np.where(np.isfinite(upper - lower), upper - lower, 2 * np.pi)
+    q = rng.uniform(lower - 0.3 * span, upper + 0.3 * span, (60, robot.n))
+    T = robot.fk(q)
+    robot.ik(T[0])
+    answered = 0
+    for k in range(len(T)):
+        for near in (None, q[k] + 0.1):
+            fast, slow = robot.ik(T[k], near), general(robot, T[k], near)
+            _same_result(fast, slow)
+            assert fast.outside_limits == slow.outside_limits
+            if len(slow) == 0:
+                answered += closed_form.solve_one(robot, T[k], near) is not None
+                assert slow.reason.startswith("every one of the")
+    assert answered >= 10, answered
+
+
 def test_one_pose_call_hands_back_what_needs_words():
     """The one-pose kernel declines (None), and robot.ik answers as the general path does:
     a rounded pose (projected, pose_defect), NaN, a translation beyond MAX_LENGTH,

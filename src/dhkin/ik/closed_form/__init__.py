@@ -259,7 +259,9 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True,
     everything the general path checks of such a call — finite, rigid, the translation
     within :data:`dhkin._validate.MAX_LENGTH`, ``q_near`` finite — and hands back every
     pose that needs words (refused, rounded to be projected, singular, no solution),
-    which the general path then solves and explains. The result is the general path's,
+    which the general path then solves and explains — but for a pose whose solutions all
+    violate a joint limit, answered here (:func:`_outside_limits`: ~0.1 ms, the NumPy
+    reference's reason ~4 ms). The result is the general path's,
     field for field; ``asked`` is its :attr:`~dhkin.ik.result.IKResult.asked`
     (:meth:`dhkin.Robot.ik` passes it).
     """
@@ -276,9 +278,11 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True,
         return None  # the general path says what is wrong, after checking T
     near, has_near = given
     out = np.empty(kernels.ONE_SIZE)
-    status = (_ONE_CALL or _one_call(kernels, entry))(entry.one, T, near, has_near, limits, out)
+    call = _ONE_CALL or _one_call(kernels, entry)
+    status = call(entry.one, T, near, has_near, limits, out)
     if status < 0:
-        return None
+        return _outside_limits(robot, entry, call, T, near, has_near, out, asked) \
+            if limits else None
     out.setflags(write=False)  # and so every view of it below
     m = status & 15
     error = kernels.ONE_ERROR
@@ -288,6 +292,48 @@ def solve_one(robot: Robot, T: Any, q_near: Any = None, limits: bool = True,
         inside.setflags(write=False)
     return IKResult._of(out[:6 * m].reshape(m, 6), entry.labels.get(status) or entry.label(status),
                         entry.method, out[error:error + m], inside, robot._revolute, asked)
+
+
+def _outside_limits(robot: Robot, entry: _Prepared, call: Any, T: FloatArray,
+                    near: FloatArray, has_near: bool, out: FloatArray, asked: Any
+                    ) -> IKResult | None:
+    """The empty result of a pose whose every solution violates a joint limit, with the
+    reason the NumPy reference writes (``assemble._why_none``), or None (the general path).
+
+    The kernel without the limits tells: where it answers, the pose passed every check
+    and is neither singular nor delicate, so the call with them handed it back for having
+    no solution inside. The sentence names the solution nearest the limits (least total
+    violation) and its worst joint; where several are nearest and would be named
+    differently, the candidates' order decides, and the general path writes it.
+    """
+    status = call(entry.one, T, near, has_near, False, out)
+    if status < 0:
+        return None
+    m = status & 15
+    from dhkin.ik.closed_form.compiled import ONE_ERROR
+
+    candidates = out[:6 * m].reshape(m, 6)
+    lower, upper = robot.qlim
+    # below lower or above upper, never both: the reference's sum of the two clipped
+    # differences, to the bit, in fewer NumPy calls (each costs more than its arithmetic)
+    violation = np.maximum(np.maximum(lower - candidates, candidates - upper), 0.0)
+    total = violation.sum(axis=1)
+    nearest = (total == total.min()).tolist()
+    rows = candidates.tolist()
+    names = {(joint, rows[k][joint]) for k, joint in enumerate(violation.argmax(axis=1).tolist())
+             if nearest[k]}
+    if len(names) != 1:
+        return None
+    ((joint, value),) = names
+    out.setflags(write=False)  # and so every view of it below
+    result = IKResult._of(out[:0].reshape(0, 6), (), entry.method, out[ONE_ERROR:ONE_ERROR],
+                          _INSIDE_BY_COUNT[0], robot._revolute, asked)
+    result.__dict__["owned"] = False  # as the general path's IKResult(...) of it
+    result.__dict__["reason"] = (
+        f"every one of the {m} solution(s) violates a joint limit; the closest has "
+        f"q{joint + 1} = {value:.6g} outside [{float(lower[joint]):.6g}, "
+        f"{float(upper[joint]):.6g}]")
+    return result
 
 
 def solve(
