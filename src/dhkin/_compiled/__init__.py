@@ -38,7 +38,7 @@ import types
 from collections.abc import Iterable, MutableMapping
 from typing import Any
 
-__all__ = ["CORE", "compile_functions", "numba_module"]
+__all__ = ["CORE", "compile_functions", "entry_point", "numba_module"]
 
 CORE = ("vectors", "transforms", "chain", "subproblems", "ordering", "linalg")
 """The modules of the core, compiled together the first time any kernel is."""
@@ -79,6 +79,23 @@ def compile_functions(namespace: MutableMapping[str, Any], names: Iterable[str],
         _compile_core(numba)
     _link(namespace, numba)
     return tuple(_jit(namespace, name, numba, options) for name in names)
+
+
+def entry_point(dispatcher: Any, args: tuple[Any, ...]) -> Any:
+    """The compiled entry point of numba ``dispatcher`` for the types of ``args`` (called
+    with them once, so compiled or loaded), or the dispatcher where this numba keeps none.
+
+    A dispatcher works out the types of its arguments at every call (0.6–1.3 µs of a
+    one-pose call here); a caller that always passes the same types (checked by it) calls
+    the entry point instead: the one-pose calls of the closed form, the calibrated arms and
+    the S-R-S arm angle.
+    """
+    dispatcher(*args)
+    try:
+        key = tuple(dispatcher.typeof_pyval(a) for a in args)
+        return dispatcher.overloads[key].entry_point
+    except (AttributeError, KeyError, TypeError):  # another numba: the dispatcher
+        return dispatcher
 
 
 def _jit(namespace: MutableMapping[str, Any], name: str, numba: Any,

@@ -29,12 +29,14 @@ __all__ = [
     "transposed_product",
     "unit_axis_rotation",
     "wrap_angle",
+    "zyz_arguments",
     "zyz_from_rotation",
+    "zyz_trig",
 ]
 
-INLINE = ("axis_rotation_of",)
-"""Inlined into its callers at numba's level (:func:`dhkin._compiled.compile_functions`),
-as the closed-form kernel's check had it before it moved here."""
+INLINE = ("axis_rotation_of", "zyz_arguments", "zyz_trig")
+"""Inlined into their callers at numba's level (:func:`dhkin._compiled.compile_functions`),
+as the kernels that had them as their own functions did."""
 
 Vector = tuple[float, float, float]
 Matrix = tuple[float, float, float, float, float, float, float, float, float]
@@ -127,18 +129,39 @@ def zyz_from_rotation(X: Any, phi_singular: float, tol: float) -> tuple[float, f
     φ = ``phi_singular`` where sin θ < ``tol`` (the seed's (2.54)–(2.59))."""
     sin_t = math.sqrt(X[2] * X[2] + X[5] * X[5])
     theta = math.atan2(sin_t, X[8])
+    phi = phi_singular if sin_t < tol else math.atan2(X[5], X[2])
+    m1, n0 = zyz_arguments(X, phi, sin_t, tol)[4:]
+    return phi, theta, math.atan2(m1, n0), sin_t
+
+
+def zyz_arguments(X: Any, phi: float, sin_t: float, tol: float
+                  ) -> tuple[float, float, float, float, float, float]:
+    """What :func:`zyz_from_rotation` takes the atan2 of, given its φ and sin θ: (cos φ,
+    sin φ) as it uses them (X's over sin θ, or of φ where sin θ < ``tol``), θ's
+    (X[8], sin θ) over their length, and ψ's (m1, n0), in that order."""
     rho = math.sqrt(sin_t * sin_t + X[8] * X[8])
     ct, st = X[8] / rho, sin_t / rho
     if sin_t < tol:
-        phi = phi_singular
         cf, sf = math.cos(phi), math.sin(phi)
     else:
-        phi = math.atan2(X[5], X[2])
         cf, sf = X[2] / sin_t, X[5] / sin_t
     m0 = cf * X[0] + sf * X[3]
     m1 = -sf * X[0] + cf * X[3]
-    n0 = ct * m0 - st * X[6]
-    return phi, theta, math.atan2(m1, n0), sin_t
+    return cf, sf, ct, st, m1, ct * m0 - st * X[6]
+
+
+def zyz_trig(X: Any, phi: float, sin_t: float, tol: float
+             ) -> tuple[float, float, float, float, float, float]:
+    """The cosines and sines (cφ, sφ, cθ, sθ, cψ, sψ) of the angles of
+    :func:`zyz_from_rotation` (whose φ and sin θ are given), without a sine or cosine
+    call where sin θ ≥ ``tol``: each atan2's arguments over their length
+    (:func:`zyz_arguments`). Each pair points along its angle to rounding and has length 1
+    to a few ulps."""
+    cf, sf, ct, st, m1, n0 = zyz_arguments(X, phi, sin_t, tol)
+    h = math.sqrt(m1 * m1 + n0 * n0)
+    if h > 0.0:
+        return cf, sf, ct, st, n0 / h, m1 / h
+    return cf, sf, ct, st, 1.0, 0.0
 
 
 def rotation_log(M: Any) -> Vector:

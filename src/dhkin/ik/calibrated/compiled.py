@@ -42,7 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dhkin import _kernels
-from dhkin._compiled import compile_functions
+from dhkin._compiled import compile_functions, entry_point
 from dhkin._compiled.chain import (
     KIND,
     LINKS,
@@ -975,13 +975,7 @@ def _one_call(args: tuple[Any, ...]) -> Any:
     :func:`pack` and the closed form's, ``T`` (4, 4), ``near`` (6,), ``out``), a C-ordered
     int64 array and two bools, which :func:`dhkin.ik.calibrated.solve_one` checks; the
     dispatcher would work them out again at every call."""
-    dispatcher = _solve_kernel()[2]
-    dispatcher(*args)  # compiled (or loaded) for these types, if it was not yet
-    try:
-        key = tuple(dispatcher.typeof_pyval(a) for a in args)
-        call = dispatcher.overloads[key].entry_point
-    except (AttributeError, KeyError, TypeError):  # another numba: the dispatcher
-        call = dispatcher
+    call = entry_point(_solve_kernel()[2], args)
     _ONE_CALL[0] = call
     return call
 

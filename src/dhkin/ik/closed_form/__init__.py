@@ -232,16 +232,11 @@ def _one_call(kernels: Any, entry: _Prepared) -> Any:
     them already (``T`` a C-ordered float64 (4, 4) array, ``q_near`` a float64 (6,) one).
     """
     global _ONE_CALL
-    dispatcher = kernels._compiled[2]
-    args = (entry.one, np.eye(4), _NO_NEAR, False, True, np.empty(kernels.ONE_SIZE))
-    dispatcher(*args)  # compiled (or loaded) for these types, if it was not yet
-    try:
-        key = tuple(dispatcher.typeof_pyval(a) for a in args)
-        call = dispatcher.overloads[key].entry_point
-    except (AttributeError, KeyError, TypeError):  # another numba: the dispatcher
-        call = dispatcher
-    _ONE_CALL = call
-    return call
+    from dhkin._compiled import entry_point
+
+    _ONE_CALL = entry_point(kernels._compiled[2], (entry.one, np.eye(4), _NO_NEAR, False, True,
+                                                   np.empty(kernels.ONE_SIZE)))
+    return _ONE_CALL
 
 
 _ONE_CALL: Any = None

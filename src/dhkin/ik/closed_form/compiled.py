@@ -64,6 +64,7 @@ from dhkin._compiled.transforms import (
     unit_axis_rotation,
     wrap_angle,
     zyz_from_rotation,
+    zyz_trig,
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
 from dhkin._validate import MAX_LENGTH
@@ -207,7 +208,7 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
     An untilted wrist with β = 0 also writes the cosines and sines of the first
     solution's θ4, θ5, θ6 into trig[slot, 6:12] (:data:`WRIST_TRIG`), from the
     quantities of :func:`~dhkin._compiled.transforms.zyz_from_rotation` whose atan2 they
-    are (:func:`_zyz_trig`).
+    are (:func:`~dhkin._compiled.transforms.zyz_trig`).
 
     ``sine4``, ``sine6``: the wrist's tilt (:func:`dhkin.ik.decoupling.wrist_tilt`), 0 for
     the seed's wrist; :func:`dhkin.ik.decoupling.wrist_angles` is the NumPy twin."""
@@ -226,7 +227,8 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
     out[slot, 4] = wrap_angle(theta) - beta
     out[slot, 5] = wrap_angle(psi - b)
     if sine4 == 0.0 and sine6 == 0.0 and beta == 0.0:
-        _zyz_trig(X, phi, sin_t, FREE_TOL, trig, slot)
+        (trig[slot, 6], trig[slot, 7], trig[slot, 8], trig[slot, 9], trig[slot, 10],
+         trig[slot, 11]) = zyz_trig(X, phi, sin_t, FREE_TOL)
     if sin_t < FREE_TOL:
         for j in range(3, 6):
             out[slot + 1, j] = out[slot, j]
@@ -235,26 +237,6 @@ def _wrist(beta: float, R12: Any, R3: Any, arm: Any, valid: bool, F: Any, B: Any
         out[slot + 1, 4] = wrap_angle(-theta) - beta
         out[slot + 1, 5] = wrap_angle(psi + math.pi + b)
     return sine
-
-
-def _zyz_trig(X: Any, phi: float, sin_t: float, tol: float, trig: Any, slot: int) -> None:
-    """The cosines and sines of (φ, θ, ψ) = ``zyz_from_rotation(X, phi, tol)`` (whose φ,
-    sin θ are given) into trig[slot, 6:12]: the arguments of its three atan2 over their
-    length, φ's as it takes them (its cosine and sine where sin θ < ``tol``). Each pair
-    points along its angle to rounding and has length 1 to a few ulps."""
-    rho = math.sqrt(sin_t * sin_t + X[8] * X[8])
-    ct, st = X[8] / rho, sin_t / rho
-    if sin_t < tol:
-        cf, sf = math.cos(phi), math.sin(phi)
-    else:
-        cf, sf = X[2] / sin_t, X[5] / sin_t
-    m0 = cf * X[0] + sf * X[3]  # zyz_from_rotation's, term for term
-    m1 = -sf * X[0] + cf * X[3]
-    n0 = ct * m0 - st * X[6]
-    h = math.sqrt(m1 * m1 + n0 * n0)
-    trig[slot, 6], trig[slot, 7] = cf, sf
-    trig[slot, 8], trig[slot, 9] = ct, st
-    trig[slot, 10], trig[slot, 11] = (n0 / h, m1 / h) if h > 0.0 else (1.0, 0.0)
 
 
 def _recentred(c: Any, RG: Any, o5: Any, h6w: Any, R1: Any, R12: Any, R3: Any, pw: Any,
@@ -376,7 +358,8 @@ every branch, which the check then takes instead of computing them again."""
 WRIST_TRIG = 16
 """Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 4–6 of
 the first wrist solution of every branch (an untilted spherical wrist with β = 0 and
-no split: :func:`_zyz_trig`); the second's follow from them (:func:`_solve_range`)."""
+no split: :func:`~dhkin._compiled.transforms.zyz_trig`); the second's follow from them
+(:func:`_solve_range`)."""
 
 UR_TRIG = 32
 """Bit of :func:`_branches`: its ``trig`` holds the cosines and sines of joints 1, 5 and 6
@@ -956,7 +939,7 @@ def kernel() -> Any:
         return None
     _kernels.announce("closed-form")
     namespace = globals()
-    inline = compile_functions(namespace, ("_keep_trig", "_zyz_trig"),
+    inline = compile_functions(namespace, ("_keep_trig",),
                                inline="always")
     helpers = compile_functions(namespace, ("arm_side", "elbow_up", "tilt_correction", "_wrist",
                                              "_recentred", "_resolved", "_branches",

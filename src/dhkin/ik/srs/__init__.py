@@ -515,13 +515,9 @@ def _entry_point(dispatcher: Any, plan: FloatArray, size: int) -> Any:
     :func:`dhkin.ik.closed_form._one_call`: the dispatcher works out the types of its
     seven arguments at every call (about 0.6 µs of the one-pose call).
     """
-    args = (plan, np.eye(4), 0.5, _NO_NEAR, False, True, np.empty(size))
-    dispatcher(*args)  # compiled (or loaded) for these types, if it was not yet
-    try:
-        key = tuple(dispatcher.typeof_pyval(a) for a in args)
-        return dispatcher.overloads[key].entry_point
-    except (AttributeError, KeyError, TypeError):  # another numba: the dispatcher
-        return dispatcher
+    from dhkin._compiled import entry_point
+
+    return entry_point(dispatcher, (plan, np.eye(4), 0.5, _NO_NEAR, False, True, np.empty(size)))
 
 
 LABEL_CACHE = 4096

@@ -51,6 +51,7 @@ from dhkin._compiled.transforms import (
     unit_axis_rotation,
     wrap_angle,
     zyz_from_rotation,
+    zyz_trig,
 )
 from dhkin._compiled.vectors import add, cross, dot, scale, subtract, vector_at
 from dhkin._validate import MAX_LENGTH
@@ -124,19 +125,9 @@ def _euler(X: Any, beta: float, cb: float, sb: float, phi_free: float, link: Any
     only); the turns by -β and by the offset are angle sums.
     """
     phi, theta, psi, sin_t = zyz_from_rotation(X, phi_free, FREE_TOL)
-    # the arguments of zyz_from_rotation's three atan2, its own expressions (compiled
-    # into the same registers, not evaluated again)
-    rho = math.sqrt(sin_t * sin_t + X[8] * X[8])
-    ct, st = X[8] / rho, sin_t / rho
-    if sin_t < FREE_TOL:
-        cf, sf = math.cos(phi), math.sin(phi)
-    else:
-        cf, sf = X[2] / sin_t, X[5] / sin_t
-    m0 = cf * X[0] + sf * X[3]
-    m1 = -sf * X[0] + cf * X[3]
-    n0 = ct * m0 - st * X[6]
-    h = math.sqrt(m1 * m1 + n0 * n0)
-    cp, sp = n0 / h, m1 / h
+    # the arguments of zyz_from_rotation's three atan2, its own expressions (inlined:
+    # compiled into the same registers, not evaluated again)
+    cf, sf, ct, st, cp, sp = zyz_trig(X, phi, sin_t, FREE_TOL)
     phi_w, psi_w = wrap_angle(phi), wrap_angle(psi)
     out[0, 0] = phi_w
     out[0, 1] = wrap_angle(theta) - beta
