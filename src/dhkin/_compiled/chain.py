@@ -38,6 +38,7 @@ __all__ = [
     "base_frame",
     "dh_transform",
     "jacobian",
+    "jacobian_columns",
     "joint_link",
     "pose_distance",
     "pose_error",
@@ -45,7 +46,7 @@ __all__ = [
     "write_pose",
 ]
 
-INLINE = ("jacobian", "pose_error")
+INLINE = ("jacobian", "jacobian_columns", "pose_error")
 """Functions that :func:`dhkin._compiled.compile_functions` inlines into their callers
 (at numba's level): a call passing arrays costs reference counting (atomic) on each of
 them, once per step of an iteration (measured: +8-10% CPU per target of the numerical
@@ -218,6 +219,15 @@ def jacobian(q: Any, packed: Any, J: Any, work: Any) -> Frame:  # pragma: no cov
                 work[j, 3 + r] = frame[9 + r]
     if packed[1] == 1.0:
         frame = apply_tool(frame, packed)
+    jacobian_columns(frame, packed, work, J, n)
+    return frame
+
+
+def jacobian_columns(frame: Any, packed: Any, work: Any, J: Any,
+                     n: int) -> None:  # pragma: no cover - numba
+    r"""The columns of :func:`jacobian` into ``J`` (6, n) from the tool ``frame`` and each
+    joint's z and o in ``work`` (n, 6): :math:`[z \times (o_e - o);\ z]` of a revolute
+    joint, :math:`[z;\ 0]` of a prismatic one."""
     for j in range(n):
         zx, zy, zz = work[j, 0], work[j, 1], work[j, 2]
         if packed[LINKS + 6 * j + KIND] == PRISMATIC:
@@ -229,7 +239,6 @@ def jacobian(q: Any, packed: Any, J: Any, work: Any) -> Frame:  # pragma: no cov
             J[1, j] = zz * rx - zx * rz
             J[2, j] = zx * ry - zy * rx
             J[3, j], J[4, j], J[5, j] = zx, zy, zz
-    return frame
 
 
 def pose_distance(frame: Any, T: Any, n: int) -> float:  # pragma: no cover - compiled by numba

@@ -51,6 +51,7 @@ from dhkin._compiled.chain import (
     apply_tool,
     base_frame,
     jacobian,
+    jacobian_columns,
     joint_link,
     pose_distance,
     pose_error,
@@ -380,17 +381,7 @@ def _chain_at(packed: Any, J: Any, work: Any, links: Any) -> Any:  # pragma: no 
                 work[j, 3 + r] = frame[9 + r]
     if packed[1] == 1.0:
         frame = apply_tool(frame, packed)
-    for j in range(6):
-        zx, zy, zz = work[j, 0], work[j, 1], work[j, 2]
-        if packed[LINKS + 6 * j + KIND] == PRISMATIC:
-            J[0, j], J[1, j], J[2, j] = zx, zy, zz
-            J[3, j] = J[4, j] = J[5, j] = 0.0
-        else:
-            rx, ry, rz = frame[9] - work[j, 3], frame[10] - work[j, 4], frame[11] - work[j, 5]
-            J[0, j] = zy * rz - zz * ry
-            J[1, j] = zz * rx - zx * rz
-            J[2, j] = zx * ry - zy * rx
-            J[3, j], J[4, j], J[5, j] = zx, zy, zz
+    jacobian_columns(frame, packed, work, J, 6)
     return frame
 
 
