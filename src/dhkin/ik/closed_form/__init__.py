@@ -293,7 +293,8 @@ def _outside_limits(robot: Robot, entry: _Prepared, call: Any, T: FloatArray,
                     near: FloatArray, has_near: bool, out: FloatArray, asked: Any
                     ) -> IKResult | None:
     """The empty result of a pose whose every solution violates a joint limit, with the
-    reason the NumPy reference writes (``assemble._why_none``), or None (the general path).
+    reason the NumPy reference writes (:func:`~dhkin.ik.closed_form.assemble.limits_reason`),
+    or None (the general path).
 
     The kernel without the limits tells: where it answers, the pose passed every check
     and is neither singular nor delicate, so the call with them handed it back for having
@@ -305,29 +306,17 @@ def _outside_limits(robot: Robot, entry: _Prepared, call: Any, T: FloatArray,
     if status < 0:
         return None
     m = status & 15
+    from dhkin.ik.closed_form.assemble import limits_reason
     from dhkin.ik.closed_form.compiled import ONE_ERROR
 
-    candidates = out[:6 * m].reshape(m, 6)
-    lower, upper = robot.qlim
-    # below lower or above upper, never both: the reference's sum of the two clipped
-    # differences, to the bit, in fewer NumPy calls (each costs more than its arithmetic)
-    violation = np.maximum(np.maximum(lower - candidates, candidates - upper), 0.0)
-    total = violation.sum(axis=1)
-    nearest = (total == total.min()).tolist()
-    rows = candidates.tolist()
-    names = {(joint, rows[k][joint]) for k, joint in enumerate(violation.argmax(axis=1).tolist())
-             if nearest[k]}
-    if len(names) != 1:
+    reason = limits_reason(robot, out[:6 * m].reshape(m, 6), unique=True)
+    if reason is None:
         return None
-    ((joint, value),) = names
     out.setflags(write=False)  # and so every view of it below
     result = IKResult._of(out[:0].reshape(0, 6), (), entry.method, out[ONE_ERROR:ONE_ERROR],
                           _INSIDE_BY_COUNT[0], robot._revolute, asked)
     result.__dict__["owned"] = False  # as the general path's IKResult(...) of it
-    result.__dict__["reason"] = (
-        f"every one of the {m} solution(s) violates a joint limit; the closest has "
-        f"q{joint + 1} = {value:.6g} outside [{float(lower[joint]):.6g}, "
-        f"{float(upper[joint]):.6g}]")
+    result.__dict__["reason"] = reason
     return result
 
 

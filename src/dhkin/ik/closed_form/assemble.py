@@ -246,12 +246,29 @@ def _why_none(
                     f"general, and this arm sets {what_it_sets(describe, robot.kinds)}; {miss}")
         return (f"unreachable: the {robot.n}-joint arm ({describe}) cannot reach this pose; "
                 f"{miss}")
+    text = limits_reason(robot, q[k][solves[k]])
+    assert text is not None  # only unique=True declines
+    return text
+
+
+def limits_reason(robot: Robot, candidates: FloatArray, unique: bool = False) -> str | None:
+    """Why a pose whose solutions ``candidates`` (m, n) all lie outside the joint limits has
+    none: the solution nearest the limits (least total violation, the first of them) and
+    its worst joint. ``unique``: None where the solutions nearest the limits would not all
+    name the same joint and value (the candidates' order would decide)."""
     lower, upper = robot.qlim
-    candidates = q[k][solves[k]]
-    violation = np.maximum(lower - candidates, 0.0) + np.maximum(candidates - upper, 0.0)
-    best = int(np.argmin(violation.sum(axis=1)))
-    joint = int(np.argmax(violation[best]))
-    value = float(candidates[best, joint])
-    return (f"every one of the {len(candidates)} solution(s) violates a joint limit; "
+    # below lower or above upper, never both: the two clipped differences' sum, to the bit
+    violation = np.maximum(np.maximum(lower - candidates, candidates - upper), 0.0)
+    total = violation.sum(axis=1)
+    worst = violation.argmax(axis=1).tolist()
+    rows = candidates.tolist()
+    nearest = (total == total.min()).tolist()
+    names = {(joint, rows[k][joint]) for k, joint in enumerate(worst) if nearest[k]}
+    if unique and len(names) != 1:
+        return None
+    best = nearest.index(True)
+    joint, value = worst[best], rows[best][worst[best]]
+    return (f"every one of the {len(rows)} solution(s) violates a joint limit; "
             "the closest has "
-            f"q{joint + 1} = {value:.6g} outside [{lower[joint]:.6g}, {upper[joint]:.6g}]")
+            f"q{joint + 1} = {value:.6g} outside [{float(lower[joint]):.6g}, "
+            f"{float(upper[joint]):.6g}]")
